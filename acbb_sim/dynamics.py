@@ -87,6 +87,7 @@ class SimulationSetup:
     params : (N_PARAMS,) float64
     grid : (n_steps + 1,) float64  step boundaries [s], starting at 0
     record : (n_steps + 1,) bool  True at the coarse (uniform, internal-rate) boundaries
+    edge : (n_steps + 1,) bool  True at defect-window entries and exits (where the drop may jump)
     cage_t, cage_psi : (n_knots,) piecewise-linear cage angle psi_c(t) [s], [rad] (slip jitter)
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
@@ -99,6 +100,7 @@ class SimulationSetup:
     params: np.ndarray
     grid: np.ndarray
     record: np.ndarray
+    edge: np.ndarray
     cage_t: np.ndarray
     cage_psi: np.ndarray
     defect_tables: np.ndarray
@@ -127,7 +129,7 @@ def _cage_angle(t, ct, cp, ptr):
     return cp[ptr] + w * (cp[ptr + 1] - cp[ptr]), ptr
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _interp_table(tab, pos):
     # linear interpolation of tab at fractional index pos in [0, n-1]
     n = tab.shape[0]
@@ -140,8 +142,8 @@ def _interp_table(tab, pos):
     return tab[i] * (1.0 - w) + tab[i + 1] * w
 
 
-@numba.njit(cache=True)
-def _kinematics(t, p, ct, cp, ptr, dtab, cb, sb, hb):
+@numba.njit(cache=True, inline="always")
+def _kinematics(t, p, ct, cp, ptr, dtab, ck, sk, cb, sb, hb):
     """Ball positions and defect drops at time t: cos/sin(psi_k) into cb, sb and h_k into hb; returns ptr.
 
     They depend on t only, so an RK4 step needs them three times (start, middle, end), not four.
@@ -158,11 +160,23 @@ def _kinematics(t, p, ct, cp, ptr, dtab, cb, sb, hb):
     if kind == 1 or kind == 2:
         thd = p[I_THD]
         th0 = psi_c + p[I_PHOFF] + p[I_PHRATE] * t
-        for k in range(zb):
-            th = th0 + k * dpsi
-            th = th - two_pi * math.floor(th / two_pi)
+        if thd < dpsi:
+            # At most one ball is inside the defect: the first ball at or past the entry, k = ceil(r / dpsi) with
+            # r = mod(-th0, 2 pi) the angle ball 0 still has to travel to the entry.
+            r = -th0 - two_pi * math.floor(-th0 / two_pi)
+            k = int(math.ceil(r / dpsi))
+            th = k * dpsi - r
+            if k >= zb:
+                k = 0
+                th = two_pi - r
             if th < thd:
                 hb[k] = _interp_table(dtab[0], th / thd * (ntab - 1))
+        else:
+            for k in range(zb):
+                th = th0 + k * dpsi
+                th = th - two_pi * math.floor(th / two_pi)
+                if th < thd:
+                    hb[k] = _interp_table(dtab[0], th / thd * (ntab - 1))
     elif kind == 3:
         thd = p[I_THD]
         th = p[I_SPIN0] + p[I_SPIN] * t
@@ -181,16 +195,14 @@ def _kinematics(t, p, ct, cp, ptr, dtab, cb, sb, hb):
                 if k != ii:
                     hb[k] = hi * math.cos(dpsi * (ii - k))
     c0, s0 = math.cos(psi_c), math.sin(psi_c)
-    cd, sd = math.cos(dpsi), math.sin(dpsi)
-    for k in range(zb):
-        cb[k] = c0
-        sb[k] = s0
-        c0, s0 = c0 * cd - s0 * sd, s0 * cd + c0 * sd  # rotation recurrence instead of sin/cos per ball
+    for k in range(zb):  # psi_k = psi_c + k dpsi by angle addition (ck, sk = cos, sin of k dpsi)
+        cb[k] = c0 * ck[k] - s0 * sk[k]
+        sb[k] = s0 * ck[k] + c0 * sk[k]
     return ptr
 
 
-@numba.njit(cache=True)
-def _forces(s, p, ftab, atab, cb, sb, hb, out):
+@numba.njit(cache=True, inline="always")
+def _forces(s, p, fpoly, atab, cb, sb, hb, out):
     """State s = (x, y, z, vx, vy, vz) [m, m/s]; writes (vx, vy, vz, ax, ay, az) into out (ring EOM)."""
     zb = int(p[I_Z])
     model = int(p[I_MODEL])
@@ -215,58 +227,50 @@ def _forces(s, p, ftab, atab, cb, sb, hb, out):
     else:
         a1 = p[I_A10] + z
         a20 = p[I_A20]
-        t1min, t1d, t2min, t2d = p[I_T1MIN], p[I_T1D], p[I_T2MIN], p[I_T2D]
         n1, n2 = int(p[I_N1]), int(p[I_N2])
-        for k in range(zb):
-            a2 = a20 + x * cb[k] + y * sb[k]
-            amag = math.sqrt(a1 * a1 + a2 * a2)
-            rho = amag - BD - hb[k]  # total approach, Eq. (19) exact rigid-ring form
-            f1 = 0.0
-            f2 = 0.0
-            if rho > 0.0 and model == 1:
-                f = K * rho * math.sqrt(rho)
-                f1 = f * a1 / amag
-                f2 = f * a2 / amag
-            if model == 0:
-                # High-speed ball force from the quasi-static table. Not gated on rho > 0: with alpha_i != alpha_o
-                # the ball centre is off the line of centres, and at speed the inner contact stays loaded below
-                # |A| = BD.
-                scale = (amag - hb[k]) / amag  # A' = A - h A/|A|
-                u = (a1 * scale - t1min) / t1d
-                v = (a2 * scale - t2min) / t2d
-                if u < 0.0:
-                    u = 0.0
-                elif u > n1 - 1.000001:
-                    u = n1 - 1.000001
-                if v < 1.0:
-                    v = 1.0
-                elif v > n2 - 2.000001:
-                    v = n2 - 2.000001
+        if model == 1:
+            for k in range(zb):
+                a2 = a20 + x * cb[k] + y * sb[k]
+                amag = math.sqrt(a1 * a1 + a2 * a2)
+                rho = amag - BD - hb[k]  # total approach, Eq. (19) exact rigid-ring form
+                if rho > 0.0:
+                    f = K * rho * math.sqrt(rho) / amag
+                    fx += f * a2 * cb[k]
+                    fy += f * a2 * sb[k]
+                    fz += f * a1
+        else:
+            # High-speed ball force from the quasi-static table. Not gated on rho > 0: with alpha_i != alpha_o the
+            # ball centre is off the line of centres, and at speed the inner contact stays loaded below |A| = BD.
+            t1min, t2min = p[I_T1MIN], p[I_T2MIN]
+            inv1, inv2 = 1.0 / p[I_T1D], 1.0 / p[I_T2D]
+            u_hi, v_hi = n1 - 1.000001, n2 - 2.000001
+            u0 = min(max((a1 - t1min) * inv1, 0.0), u_hi)  # A1 is the same for every ball outside a defect
+            for k in range(zb):
+                a2 = a20 + x * cb[k] + y * sb[k]
+                if hb[k] != 0.0:
+                    amag = math.sqrt(a1 * a1 + a2 * a2)
+                    scale = (amag - hb[k]) / amag  # A' = A - h A/|A|
+                    u = min(max((a1 * scale - t1min) * inv1, 0.0), u_hi)
+                    v = (a2 * scale - t2min) * inv2
+                else:
+                    u = u0
+                    v = (a2 - t2min) * inv2
+                v = min(max(v, 1.0), v_hi)
                 i = int(u)
                 j = int(v)
                 wu = u - i
-                # Catmull-Rom (C1) along A2, the direction each ball sweeps as the ring and the balls move, so
-                # the interpolated force has no kinks at cell edges; linear along A1 (the same for all balls).
                 q = v - j
-                q2 = q * q
-                q3 = q2 * q
-                c_m = 0.5 * (-q3 + 2.0 * q2 - q)
-                c_0 = 0.5 * (3.0 * q3 - 5.0 * q2 + 2.0)
-                c_1 = 0.5 * (-3.0 * q3 + 4.0 * q2 + q)
-                c_2 = 0.5 * (q3 - q2)
-                for comp in range(2):
-                    lo = (c_m * ftab[i, j - 1, comp] + c_0 * ftab[i, j, comp] + c_1 * ftab[i, j + 1, comp]
-                          + c_2 * ftab[i, j + 2, comp])
-                    hi = (c_m * ftab[i + 1, j - 1, comp] + c_0 * ftab[i + 1, j, comp]
-                          + c_1 * ftab[i + 1, j + 1, comp] + c_2 * ftab[i + 1, j + 2, comp])
-                    val = lo + wu * (hi - lo)
-                    if comp == 0:
-                        f1 += val
-                    else:
-                        f2 += val
-            fx += f2 * cb[k]
-            fy += f2 * sb[k]
-            fz += f1
+                # Cell (i, j): Catmull-Rom cubics in q along A2 for row i (F1, F2) and for the row difference
+                # i+1 - i (F1, F2), 4 coefficients each (``_force_poly``); linear along A1.
+                b = (i * n2 + j) * 16
+                f1 = fpoly[b] + q * (fpoly[b + 1] + q * (fpoly[b + 2] + q * fpoly[b + 3]))
+                f2 = fpoly[b + 4] + q * (fpoly[b + 5] + q * (fpoly[b + 6] + q * fpoly[b + 7]))
+                d1 = fpoly[b + 8] + q * (fpoly[b + 9] + q * (fpoly[b + 10] + q * fpoly[b + 11]))
+                d2 = fpoly[b + 12] + q * (fpoly[b + 13] + q * (fpoly[b + 14] + q * fpoly[b + 15]))
+                f2 += wu * d2
+                fx += f2 * cb[k]
+                fy += f2 * sb[k]
+                fz += f1 + wu * d1
     m, c = p[I_M], p[I_C]
     out[0] = s[3]
     out[1] = s[4]
@@ -281,8 +285,11 @@ def _forces(s, p, ftab, atab, cb, sb, hb, out):
 
 
 @numba.njit(cache=True)
-def _integrate_one(p, grid, record, ct, cp, dtab, ftab, atab, rec_out):
-    """Classical RK4 over the step boundaries in ``grid``; stores the state at recorded boundaries."""
+def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
+    """Classical RK4 over the step boundaries in ``grid``; stores the state where ``flags`` bit 0 is set.
+
+    flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge
+    """
     s = np.empty(6)
     s[0], s[1], s[2] = p[I_X0], p[I_Y0], p[I_Z0]
     s[3], s[4], s[5] = p[I_VX0], p[I_VY0], p[I_VZ0]
@@ -295,32 +302,41 @@ def _integrate_one(p, grid, record, ct, cp, dtab, ftab, atab, rec_out):
     # ball kinematics at the start (a), the middle (m) and the end (e) of a step
     ca, sa, ha = np.empty(zb), np.empty(zb), np.empty(zb)
     cm, sm, hm = np.empty(zb), np.empty(zb), np.empty(zb)
+    ck = np.cos(np.arange(zb) * (2.0 * math.pi / zb))
+    sk = np.sin(np.arange(zb) * (2.0 * math.pi / zb))
     ptr = 0
-    # Step boundaries sit on defect entries and exits, where a profile without the cap jumps. The first stage is
-    # evaluated just inside the step (t + eps h) and the last just before its end (t + h - eps h), so each step sees
-    # the one-sided limit of its own side, never a value decided by rounding.
+    # Step boundaries sit on defect entries and exits (flag bit 1), where a profile without the cap jumps. There the
+    # first stage is evaluated just inside the step (t + eps h) and the last just before its end (t + h - eps h), so
+    # each step sees the one-sided limit of its own side, never a value decided by rounding. Elsewhere the kinematics
+    # are continuous: the end of one step is evaluated at t + h exactly and reused as the start of the next.
     eps = 1e-7
     irec = 0
-    if record[0]:
+    if flags[0] & 1:
         for q in range(6):
             rec_out[irec, q] = s[q]
         irec += 1
+    have_start = False
     for n in range(grid.shape[0] - 1):
         t = grid[n]
         h = grid[n + 1] - t
-        ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, ca, sa, ha)
-        _forces(s, p, ftab, atab, ca, sa, ha, k1)
-        ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, cm, sm, hm)
+        if not have_start:
+            ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
+        _forces(s, p, fpoly, atab, ca, sa, ha, k1)
+        ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, ck, sk, cm, sm, hm)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k1[q]
-        _forces(tmp, p, ftab, atab, cm, sm, hm, k2)
+        _forces(tmp, p, fpoly, atab, cm, sm, hm, k2)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k2[q]
-        _forces(tmp, p, ftab, atab, cm, sm, hm, k3)
-        ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, ca, sa, ha)
+        _forces(tmp, p, fpoly, atab, cm, sm, hm, k3)
+        have_start = (flags[n + 1] & 2) == 0
+        if have_start:
+            ptr = _kinematics(grid[n + 1], p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
+        else:
+            ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
         for q in range(6):
             tmp[q] = s[q] + h * k3[q]
-        _forces(tmp, p, ftab, atab, ca, sa, ha, k4)
+        _forces(tmp, p, fpoly, atab, ca, sa, ha, k4)
         for q in range(6):
             s[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
         if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])
@@ -328,7 +344,7 @@ def _integrate_one(p, grid, record, ct, cp, dtab, ftab, atab, rec_out):
             return STATUS_NON_FINITE
         if abs(s[0]) > _DIVERGENCE_LIMIT or abs(s[1]) > _DIVERGENCE_LIMIT or abs(s[2]) > _DIVERGENCE_LIMIT:
             return STATUS_DIVERGED
-        if record[n + 1]:
+        if flags[n + 1] & 1:
             for q in range(6):
                 rec_out[irec, q] = s[q]
             irec += 1
@@ -336,15 +352,13 @@ def _integrate_one(p, grid, record, ct, cp, dtab, ftab, atab, rec_out):
 
 
 @numba.njit(cache=True, parallel=True)
-def _integrate_many(P, grids, goff, records, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
+def _integrate_many(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
                     status):
     for b in numba.prange(P.shape[0]):
-        n1, n2 = int(P[b, I_N1]), int(P[b, I_N2])
         ntab = int(P[b, I_NTAB])
         dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
-        ft = ftabs[foff[b]:foff[b] + n1 * n2 * 2].reshape((n1, n2, 2))
-        status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], records[goff[b]:goff[b + 1]],
-                                   cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ft,
+        status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
+                                   cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
                                    atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]])
 
 
@@ -384,17 +398,18 @@ def integrate_batch(setups: list[SimulationSetup]) -> list[Trajectory]:
     P = np.stack([s.params for s in setups])
     grids = [s.grid for s in setups]
     recs = [s.record for s in setups]
+    flags = [s.record.astype(np.int8) | (s.edge.astype(np.int8) << 1) for s in setups]
     goff = _offsets(grids)
     coff = _offsets([s.cage_t for s in setups])
     dflat = [s.defect_tables.ravel() for s in setups]
-    fflat = [s.force_table.ravel() for s in setups]
+    fflat = [_force_poly(s.force_table) for s in setups]
     doff, foff, aoff = _offsets(dflat), _offsets(fflat), _offsets([s.alpha_table for s in setups])
     nrec = [int(r.sum()) for r in recs]
     roff = np.zeros(len(setups) + 1, dtype=np.int64)
     roff[1:] = np.cumsum(nrec)
     rec_out = np.full((roff[-1], 6), np.nan)
     status = np.zeros(len(setups), dtype=np.int64)
-    _integrate_many(P, np.concatenate(grids), goff, np.concatenate(recs), np.concatenate([s.cage_t for s in setups]),
+    _integrate_many(P, np.concatenate(grids), goff, np.concatenate(flags), np.concatenate([s.cage_t for s in setups]),
                     np.concatenate([s.cage_psi for s in setups]), coff, np.concatenate(dflat), doff,
                     np.concatenate(fflat), foff, np.concatenate([s.alpha_table for s in setups]), aoff, rec_out, roff,
                     status)
@@ -419,6 +434,40 @@ def integrate(setup: SimulationSetup) -> Trajectory:
 # Building a setup
 
 _TABLE_CACHE: dict = {}
+_POLY_CACHE: dict = {}
+
+
+def _force_poly(table: np.ndarray) -> np.ndarray:
+    """Per-cell interpolation coefficients of the force table, flattened for the kernel.
+
+    For cell (i, j) of a (n1, n2, 2) table F (rows: A1, columns: A2), the 16 numbers at (i n2 + j) 16 are
+    the Catmull-Rom cubic in q = fractional A2 index (coefficients of 1, q, q^2, q^3) through F[i, j-1..j+2]
+    for F1, then for F2, then the same for the row difference F[i+1] - F[i]. The kernel evaluates them by Horner
+    and interpolates linearly in A1. Catmull-Rom (C1) along A2, the direction each ball sweeps as the ring and the
+    balls move, keeps the interpolated force free of kinks at cell edges. Cells j = 0 and j >= n2 - 2 and row
+    n1 - 1 are zero (the kernel clamps to 1 <= j <= n2 - 3, i <= n1 - 2). Cached by table identity.
+
+    Returns
+    -------
+    (n1 n2 16,) float64
+    """
+    key = id(table)
+    hit = _POLY_CACHE.get(key)
+    if hit is not None and hit[0] is table:
+        return hit[1]
+    n1, n2, _ = table.shape
+    out = np.zeros((n1, n2, 4, 4))
+    if n1 >= 2 and n2 >= 4:
+        rows = np.concatenate([table[:-1], table[1:] - table[:-1]], axis=-1)  # (n1-1, n2, 4): F1, F2, dF1, dF2
+        pm, p0, p1, p2 = rows[:, :-3], rows[:, 1:-2], rows[:, 2:-1], rows[:, 3:]
+        coef = np.stack([p0, 0.5 * (p1 - pm), pm - 2.5 * p0 + 2.0 * p1 - 0.5 * p2,
+                         0.5 * (-pm + 3.0 * p0 - 3.0 * p1 + p2)], axis=-1)  # (n1-1, n2-3, 4 series, 4 coeffs)
+        out[:-1, 1:-2] = coef
+    flat = out.ravel()
+    if len(_POLY_CACHE) > 64:
+        _POLY_CACHE.clear()
+    _POLY_CACHE[key] = (table, flat)
+    return flat
 
 
 def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_width: float = 20e-6):
@@ -489,25 +538,31 @@ def _coarse_points(t_end, dt_coarse):
 
 
 def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1):
+    """Step boundaries, their record flags and their edge flags (True on a defect-window entry or exit)."""
     coarse = _coarse_points(t_end, dt_coarse)
     extra = [np.linspace(a, b, max(2, math.ceil((b - a) / dt_fine) + 1)) for a, b in windows]
+    edges = [np.isin(np.arange(len(e)), (0, len(e) - 1)) for e in extra]
     if substeps > 1:
         extra.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
+        edges.append(np.zeros(len(extra[-1]), bool))
     pts = np.concatenate([[0.0], coarse] + extra)
     flag = np.concatenate([[False], np.ones(len(coarse), bool), np.zeros(len(pts) - len(coarse) - 1, bool)])
+    edge = np.concatenate([np.zeros(len(coarse) + 1, bool)] + edges)
     keep = (pts >= 0) & (pts <= coarse[-1])
-    pts, flag = pts[keep], flag[keep]
+    pts, flag, edge = pts[keep], flag[keep], edge[keep]
     order = np.lexsort((~flag, pts))
-    pts, flag = pts[order], flag[order]
+    pts, flag, edge = pts[order], flag[order], edge[order]
     eps = 1e-3 * dt_fine
     drop = np.zeros(len(pts), bool)
     close = np.nonzero(np.diff(pts) < eps)[0]
-    for i in close:  # keep coarse points; among extras keep the first
+    for i in close:  # keep coarse points; among extras keep the first; an edge stays an edge
         if flag[i + 1]:
             drop[i] = True
+            edge[i + 1] |= edge[i]
         else:
             drop[i + 1] = True
-    return pts[~drop], flag[~drop]
+            edge[i] |= edge[i + 1]
+    return pts[~drop], flag[~drop], edge[~drop]
 
 
 def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str = "high_speed",
@@ -648,12 +703,13 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         grid = np.concatenate([[0.0], fine])
         record = np.zeros(len(grid), bool)
         record[1::n_sub] = True
+        edge = np.zeros(len(grid), bool)  # defect edges fall inside steps
     else:
         if dt_fine is None:
             dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) \
                 else dt_coarse
-        grid, record = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps)
-    return SimulationSetup(params=p, grid=grid, record=record, cage_t=cage_t, cage_psi=cage_psi,
+        grid, record, edge = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps)
+    return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
                            defect_tables=tables, force_table=np.ascontiguousarray(ftab), alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,
                            windows=np.array(windows).reshape(-1, 2))
