@@ -515,20 +515,30 @@ def _cage_knots(omega_c: float, t_end: float, psi0: float, slip_std: float, n_ba
 
 
 def _windows_linear(t_a, t_b, th_a, th_b, thd, period):
-    """Intervals within [t_a, t_b] where mod(theta, period) < thd, theta linear from th_a to th_b."""
-    out = []
-    if th_b == th_a:
-        return out
-    lo, hi = min(th_a, th_b), max(th_a, th_b)
+    """Intervals within [t_a, t_b] where mod(theta, period) < thd, theta linear from th_a to th_b.
+
+    Vectorised over segments: t_a, t_b, th_a, th_b are arrays of equal shape (n_seg,) (scalars work too).
+
+    Returns
+    -------
+    (n_w, 2) float64  window start and end times [s]
+    """
+    t_a, t_b, th_a, th_b = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (t_a, t_b, th_a, th_b))
+    moving = th_b != th_a
+    t_a, t_b, th_a, th_b = t_a[moving], t_b[moving], th_a[moving], th_b[moving]
+    lo, hi = np.minimum(th_a, th_b), np.maximum(th_a, th_b)
     rate = (th_b - th_a) / (t_b - t_a)
-    for nper in range(math.ceil((lo - thd) / period), math.floor(hi / period) + 1):
-        e0, e1 = nper * period, nper * period + thd
-        ta = t_a + (e0 - th_a) / rate
-        tb = t_a + (e1 - th_a) / rate
-        a, b = max(min(ta, tb), t_a), min(max(ta, tb), t_b)
-        if b > a:
-            out.append((a, b))
-    return out
+    n0 = np.ceil((lo - thd) / period).astype(np.int64)
+    count = np.maximum(np.floor(hi / period).astype(np.int64) - n0 + 1, 0)
+    seg = np.repeat(np.arange(len(t_a)), count)
+    nper = n0[seg] + (np.arange(len(seg)) - np.repeat(np.cumsum(count) - count, count))
+    e0 = nper * period
+    ta = t_a[seg] + (e0 - th_a[seg]) / rate[seg]
+    tb = t_a[seg] + (e0 + thd - th_a[seg]) / rate[seg]
+    a = np.maximum(np.minimum(ta, tb), t_a[seg])
+    b = np.minimum(np.maximum(ta, tb), t_b[seg])
+    ok = b > a
+    return np.stack([a[ok], b[ok]], axis=-1)
 
 
 def _coarse_points(t_end, dt_coarse):
@@ -538,14 +548,26 @@ def _coarse_points(t_end, dt_coarse):
 
 
 def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1):
-    """Step boundaries, their record flags and their edge flags (True on a defect-window entry or exit)."""
+    """Step boundaries, their record flags and their edge flags (True on a defect-window entry or exit).
+
+    windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
+    """
     coarse = _coarse_points(t_end, dt_coarse)
-    extra = [np.linspace(a, b, max(2, math.ceil((b - a) / dt_fine) + 1)) for a, b in windows]
-    edges = [np.isin(np.arange(len(e)), (0, len(e) - 1)) for e in extra]
+    windows = np.asarray(windows, dtype=float).reshape(-1, 2)
+    a, b = windows[:, 0], windows[:, 1]
+    # points per window, as linspace(a, b, m); the 1e-9 keeps a window of exactly k dt_fine at k steps, not k + 1
+    m = np.maximum(2, np.ceil((b - a) / dt_fine - 1e-9).astype(np.int64) + 1)
+    win = np.repeat(np.arange(len(a)), m)
+    j = np.arange(len(win)) - np.repeat(np.cumsum(m) - m, m)
+    frac = j / (m[win] - 1)
+    extra_pts = a[win] + frac * (b - a)[win]
+    extra_pts[j == m[win] - 1] = b[win][j == m[win] - 1]  # exact end points, as linspace
+    extras = [extra_pts]
+    edges = [(j == 0) | (j == m[win] - 1)]
     if substeps > 1:
-        extra.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
-        edges.append(np.zeros(len(extra[-1]), bool))
-    pts = np.concatenate([[0.0], coarse] + extra)
+        extras.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
+        edges.append(np.zeros(len(extras[-1]), bool))
+    pts = np.concatenate([[0.0], coarse] + extras)
     flag = np.concatenate([[False], np.ones(len(coarse), bool), np.zeros(len(pts) - len(coarse) - 1, bool)])
     edge = np.concatenate([np.zeros(len(coarse) + 1, bool)] + edges)
     keep = (pts >= 0) & (pts <= coarse[-1])
@@ -629,7 +651,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     p[I_DKIND] = _DEFECT_CODE[kind]
     tables = np.zeros((2, n_table))
     cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, rng)
-    windows: list[tuple[float, float]] = []
+    windows = np.zeros((0, 2))
     transit = math.inf
     if kind in ("outer_race", "inner_race"):
         race = "outer" if kind == "outer_race" else "inner"
@@ -643,16 +665,16 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         p[I_PHRATE] = -omega if kind == "inner_race" else 0.0
         rate = omega_c + p[I_PHRATE]
         transit = thd / abs(rate) if rate != 0 else math.inf
-        for k in range(z):
-            off = 2 * math.pi * k / z + p[I_PHOFF]
-            for i in range(len(cage_t) - 1):
-                ta, tb = cage_t[i], min(cage_t[i + 1], t_end)
-                if ta >= t_end:
-                    break
-                tha = cage_psi[i] + off + p[I_PHRATE] * ta
-                thb = cage_psi[i] + (cage_psi[i + 1] - cage_psi[i]) * (tb - ta) / (cage_t[i + 1] - ta) + off \
-                    + p[I_PHRATE] * tb
-                windows += _windows_linear(ta, tb, tha, thb, thd, 2 * math.pi)
+        # Every ball k over every linear piece i of the cage angle: theta = psi_c + 2 pi k / z + offset + rate t.
+        n_seg = min(int(np.searchsorted(cage_t, t_end)), len(cage_t) - 1)  # pieces starting before t_end
+        ta = cage_t[:n_seg]
+        tb = np.minimum(cage_t[1:n_seg + 1], t_end)
+        slope = (cage_psi[1:n_seg + 1] - cage_psi[:n_seg]) / (cage_t[1:n_seg + 1] - ta)
+        off = (2 * math.pi * np.arange(z) / z + p[I_PHOFF])[:, None]
+        tha = cage_psi[:n_seg] + off + p[I_PHRATE] * ta
+        thb = cage_psi[:n_seg] + slope * (tb - ta) + off + p[I_PHRATE] * tb
+        windows = _windows_linear(np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel(),
+                                  tha.ravel(), thb.ravel(), thd, 2 * math.pi)
     elif kind == "ball":
         thd = defect.length / (D / 2)
         ro = contact_radii(D, dm, alpha_mean, bearing.outer_groove_radius, "outer")

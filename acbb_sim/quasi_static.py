@@ -117,8 +117,11 @@ class BallState:
     status: np.ndarray
 
 
-def _ball_terms(c: _Constants, A1, A2, X1, X2, omega):
-    """Eqs. (2), (3), (6), (8)-(13) for given ball positions; returns the scaled residuals and terms."""
+def _ball_terms(c: _Constants, A1, A2, X1, X2, omega, full: bool = True):
+    """Eqs. (2), (3), (6), (8)-(13) for given ball positions; returns the scaled residuals and terms.
+
+    ``full=False`` (Newton iterations) skips the terms dict (returns None for it).
+    """
     dxi, dzi = A2 - X2, A1 - X1
     Delta_o = np.hypot(X1, X2)
     Delta_i = np.hypot(dzi, dxi)
@@ -148,6 +151,8 @@ def _ball_terms(c: _Constants, A1, A2, X1, X2, omega):
     # Eq. (7), lines 3-4 (ball axial and radial equilibrium, Eq. (5))
     r1 = mo * cao - Q_o * sao + Q_i * sai - mi * cai
     r2 = Q_o * cao + mo * sao - Q_i * cai - mi * sai - F_c
+    if not full:
+        return r1 / _Q_REF, r2 / _Q_REF, None
     terms = dict(delta_i=d_i, delta_o=d_o, alpha_i=np.arctan2(sai, cai), alpha_o=np.arctan2(sao, cao),
                  Q_i=Q_i, Q_o=Q_o, F_c=F_c, M_g=M_g, orbit_ratio=orbit, spin_ratio=spin,
                  beta=np.arctan(tb), F1=Q_i * sai - mi * cai, F2=Q_i * cai + mi * sai)
@@ -181,13 +186,13 @@ def _newton_balls(c: _Constants, A1, A2, omega, X1, X2, tol=1e-13, max_iter=60):
     h = 1e-9
     max_step = 3e-6 / D  # limit each step to 3 um
     act = np.arange(u1.size)
-    r1, r2, _ = _ball_terms(c, A1f, A2f, u1 * D, u2 * D, omega)
+    r1, r2, _ = _ball_terms(c, A1f, A2f, u1 * D, u2 * D, omega, full=False)
     for _ in range(max_iter):
         if act.size == 0:
             break
         a1_, a2_, x1, x2, q1, q2 = A1f[act], A2f[act], u1[act], u2[act], r1[act], r2[act]
-        a1, a2, _ = _ball_terms(c, a1_, a2_, (x1 + h) * D, x2 * D, omega)
-        b1, b2, _ = _ball_terms(c, a1_, a2_, x1 * D, (x2 + h) * D, omega)
+        a1, a2, _ = _ball_terms(c, a1_, a2_, (x1 + h) * D, x2 * D, omega, full=False)
+        b1, b2, _ = _ball_terms(c, a1_, a2_, x1 * D, (x2 + h) * D, omega, full=False)
         j11, j21 = (a1 - q1) / h, (a2 - q2) / h
         j12, j22 = (b1 - q1) / h, (b2 - q2) / h
         det = j11 * j22 - j12 * j21
@@ -204,7 +209,7 @@ def _newton_balls(c: _Constants, A1, A2, omega, X1, X2, tol=1e-13, max_iter=60):
         # Backtracking: halve the step where the residual grew (at most 8 times).
         t = np.ones_like(s1)
         for _ in range(8):
-            n1, n2, _ = _ball_terms(c, a1_, a2_, (x1 + t * s1) * D, (x2 + t * s2) * D, omega)
+            n1, n2, _ = _ball_terms(c, a1_, a2_, (x1 + t * s1) * D, (x2 + t * s2) * D, omega, full=False)
             worse = np.hypot(n1, n2) > rn0 * (1 + 1e-12) + 1e-14
             if not np.any(worse):
                 break
@@ -526,9 +531,23 @@ def ball_force_table(bearing: Bearing, speed_rpm: float, A1_grid, A2_grid, *, ra
     -------
     F1, F2 : (n1, n2) [N]; status : (n1, n2) int8 (0 converged)
     """
-    A1, A2 = np.meshgrid(np.asarray(A1_grid, float), np.asarray(A2_grid, float), indexing="ij")
-    s = ball_equilibrium(bearing, A1, A2, speed_rpm, race_control=race_control, gyro_sign=gyro_sign)
-    return s.F1, s.F2, s.status
+    a1g, a2g = np.asarray(A1_grid, float), np.asarray(A2_grid, float)
+    A1, A2 = np.meshgrid(a1g, a2g, indexing="ij")
+    kw = dict(race_control=race_control, gyro_sign=gyro_sign)
+    # Speed continuation for the centre point only, then Newton at full speed for the whole grid from its ball
+    # position (the ball centre barely moves across a table of a few tens of um): ~8x faster than continuing
+    # every point, and it also converges where continuation stalls near contact loss. Points that still fail are
+    # retried with continuation.
+    centre = ball_equilibrium(bearing, a1g[len(a1g) // 2:len(a1g) // 2 + 1], a2g[len(a2g) // 2:len(a2g) // 2 + 1],
+                              speed_rpm, **kw)
+    s = ball_equilibrium(bearing, A1, A2, speed_rpm, X0=(np.full(A1.shape, centre.X1[0]),
+                                                         np.full(A1.shape, centre.X2[0])), **kw)
+    F1, F2, status = s.F1.copy(), s.F2.copy(), s.status.copy()
+    bad = status != CONVERGED
+    if np.any(bad):
+        r = ball_equilibrium(bearing, A1[bad], A2[bad], speed_rpm, **kw)
+        F1[bad], F2[bad], status[bad] = r.F1, r.F2, r.status
+    return F1, F2, status
 
 
 def gyroscopic_torque_balance(bearing: Bearing, solution: QuasiStaticSolution) -> tuple[np.ndarray, np.ndarray]:

@@ -141,12 +141,12 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
     modes = cfg.transfer_modes if cfg.transfer_modes is not None else random_modes(rng)
     signals = {}
     if traj.status == 0:
-        for axis, name in ((1, "accel_y_m_s2"), (0, "accel_x_m_s2")):
-            a = traj.accel[:, axis]
-            a = a - a.mean()  # an accelerometer does not see the static (gravity-free) mean
-            if modes:
-                a = transfer_path(a, fs_int, modes)
-            a = resample(a, fs_int, cfg.fs_hz)[:n_out]
+        both = traj.accel[:, [1, 0]].T  # (2, n): y, x; the path and the resampling filter both rows at once
+        both = both - both.mean(axis=1, keepdims=True)  # an accelerometer does not see the static mean
+        if modes:
+            both = transfer_path(both, fs_int, modes)
+        both = resample(both, fs_int, cfg.fs_hz)[:, :n_out]
+        for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
             a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
             if cfg.noise_rms_m_s2:
                 # An absolute floor: unlike an SNR it keeps amplitude information, so a healthy bearing's tiny

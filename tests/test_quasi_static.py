@@ -182,6 +182,24 @@ def test_ball_table_static_limit(qin):
     assert np.all(st == 0)
 
 
+@pytest.mark.parametrize("rpm", [1797.0, 10000.0, 30000.0])
+def test_ball_table_warm_start_matches_continuation(qin, rpm):
+    # The table is solved at full speed from the centre point's ball position; the same points solved each by
+    # speed continuation must agree wherever continuation converged, and the table must converge everywhere.
+    qs = solve_quasi_static(qin, rpm, 500, 400)
+    a10, a20 = qs.groove_separation
+    a1 = a10 + qs.axial_displacement + np.linspace(-20e-6, 20e-6, 9)
+    a2 = a20 + np.linspace(-abs(qs.radial_displacement) - 20e-6, abs(qs.radial_displacement) + 20e-6, 11)
+    F1, F2, st = ball_force_table(qin, rpm, a1, a2)
+    A1, A2 = np.meshgrid(a1, a2, indexing="ij")
+    ref = ball_equilibrium(qin, A1, A2, rpm)
+    ok = ref.status == 0
+    assert np.all(st == 0)
+    assert ok.sum() > 0.5 * ok.size
+    assert_allclose(F1[ok], ref.F1[ok], rtol=0, atol=1e-7)
+    assert_allclose(F2[ok], ref.F2[ok], rtol=0, atol=1e-7)
+
+
 def test_ball_equilibrium_vectorised_matches_single(qin):
     a1 = qin.BD * math.sin(qin.contact_angle) + np.array([10e-6, 17e-6, 25e-6])
     a2 = qin.BD * math.cos(qin.contact_angle) + np.array([0.0, 2e-6, -3e-6])
