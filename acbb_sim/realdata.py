@@ -188,14 +188,20 @@ def _positive(value: str, where: str) -> float:
 def _read_signal(path: Path, key: str | None, where: str) -> np.ndarray:
     suffix = path.suffix.lower()
     if suffix == ".mat":
-        m = _load_mat(path)
+        try:
+            m = _load_mat(path)
+        except RealDataError as exc:
+            raise RealDataError(f"{where}: {exc}") from None
         if not key:
             cand = [k for k in m if not k.startswith("__") and np.asarray(m[k]).dtype != object
                     and np.asarray(m[k]).size > 1]
             if len(cand) != 1:
                 raise RealDataError(f"{where}: signal_key is required for {path.name} (variables: {sorted(cand)})")
             key = cand[0]
-        x = _mat_key(m, key, path)
+        try:
+            x = _mat_key(m, key, path)
+        except RealDataError as exc:  # name the manifest row, like every other manifest error
+            raise RealDataError(f"{where}: signal_key: {exc}") from None
     elif suffix == ".npy":
         x = np.load(path, allow_pickle=False)
     elif suffix == ".csv":

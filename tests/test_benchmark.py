@@ -1,5 +1,7 @@
-"""acbb benchmark end to end on a tiny model: a manifest of .npy files always, the shared CWRU files when present."""
+"""acbb benchmark end to end on a tiny model: a manifest of .npy files always; the shared CWRU files, through
+``cwru:`` and through the committed 48 kHz manifest ``datasets/real/cwru48k_manifest.csv``, when present."""
 
+import csv
 import json
 import os
 from pathlib import Path
@@ -11,6 +13,11 @@ from acbb_sim.cli import main
 
 REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 CWRU = REALDATA / "cwru"
+# The committed manifest's paths are relative to the CSV: ../shared/realdata beside the repository, not ACBB_REALDATA.
+REPO = Path(__file__).resolve().parents[1]
+MANIFEST48 = REPO / "datasets" / "real" / "cwru48k_manifest.csv"
+CWRU48 = REPO.parent / "shared" / "realdata" / "cwru" / "48k_DE"
+REQUIRED_KEYS = ("accuracy", "macro_f1", "per_class_recall", "confusion_matrix", "labels", "baseline_envelope_accuracy")
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +53,7 @@ def test_benchmark_on_a_manifest(tiny_model, tmp_path, capsys):
     assert main(["benchmark", "--model", str(tiny_model), "--real", f"manifest:{tmp_path / 'm.csv'}",
                  "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    for key in ("accuracy", "macro_f1", "per_class_recall", "confusion_matrix", "labels",
-                "baseline_envelope_accuracy", "chance_uniform_accuracy", "per_recording"):
+    for key in REQUIRED_KEYS + ("chance_uniform_accuracy", "per_recording"):
         assert key in m
     assert m["n_recordings"] == 4 and m["n_windows"] == 4 * (6000 // 512)
     assert np.sum(m["confusion_matrix"]) == m["n_windows"]
@@ -80,6 +86,62 @@ def test_benchmark_on_cwru(tiny_model, tmp_path):
     assert 0.0 <= m["accuracy"] <= 1.0 and 0.0 <= m["baseline_envelope_accuracy"] <= 1.0
     assert sum(r["n_windows"] for r in m["per_recording"]) == m["n_windows"]
     assert {r["label"] for r in m["per_recording"]} == {"healthy", "outer_race", "inner_race", "ball"}
+
+
+needs_cwru48 = pytest.mark.skipif(not CWRU48.is_dir(), reason=f"real CWRU 48 kHz data not found at {CWRU48}")
+
+
+def _check_report(m: dict, out: Path, n_recordings: int) -> dict:
+    for key in REQUIRED_KEYS:
+        assert key in m, key
+    assert m["n_recordings"] == n_recordings and m["labels"] == ["healthy", "outer_race", "inner_race", "ball"]
+    assert set(m["per_class_recall"]) == set(m["labels"])
+    assert np.asarray(m["confusion_matrix"]).shape == (4, 4) and np.sum(m["confusion_matrix"]) == m["n_windows"]
+    assert 0.0 <= m["accuracy"] <= 1.0 and 0.0 <= m["macro_f1"] <= 1.0 and 0.0 <= m["baseline_envelope_accuracy"] <= 1
+    assert sum(r["n_windows"] for r in m["per_recording"]) == m["n_windows"]
+    assert (out / "summary.md").is_file() and (out / "envelope_inner_race.png").is_file()
+    return {r["recording"]: r for r in m["per_recording"]}
+
+
+@needs_cwru48
+def test_benchmark_on_cwru48k_manifest_subset(tiny_model, tmp_path):
+    # Four rows of the committed manifest (one per class, the shortest files), rewritten into tmp_path with
+    # absolute paths to the same real files and bearing YAML: the full 14-recording run is the slow test below.
+    keep = ("normal_0_97", "48k_Drive_End_OR007@3_0_148", "48k_Drive_End_IR014_0_174", "48k_Drive_End_B007_0_122")
+    with open(MANIFEST48, newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows = [r for r in reader if Path(r["path"]).stem in keep]
+        fields = reader.fieldnames
+    for r in rows:
+        r["path"] = str((MANIFEST48.parent / r["path"]).resolve())
+        r["bearing"] = str(MANIFEST48.parent / r["bearing"])
+    with open(tmp_path / "subset.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fields)
+        w.writeheader()
+        w.writerows(rows)
+    out = tmp_path / "report"
+    assert main(["benchmark", "--model", str(tiny_model), "--real", f"manifest:{tmp_path / 'subset.csv'}",
+                 "--out", str(out)]) == 0
+    per = _check_report(json.loads((out / "metrics.json").read_text()), out, 4)
+    assert [per[n]["label"] for n in keep] == ["healthy", "outer_race", "inner_race", "ball"]
+    assert per["48k_Drive_End_IR014_0_174"]["n_windows"] == 63788 // 512  # the tiny model's 512-sample windows
+    assert per["48k_Drive_End_B007_0_122"]["size_true_mm"] == 0.178 and per["normal_0_97"]["size_true_mm"] is None
+
+
+@pytest.mark.slow
+@needs_cwru48
+def test_benchmark_on_cwru48k_manifest(tiny_model, tmp_path, monkeypatch):
+    # The command of datasets/real/README.md, run from the repository root: the manifest's relative paths (signals
+    # and bearing YAML) resolve against the CSV. About 15-20 s on 2 cores, mostly the per-window envelope baseline.
+    monkeypatch.chdir(REPO)
+    out = tmp_path / "cwru48k"
+    spec = "manifest:datasets/real/cwru48k_manifest.csv"
+    assert main(["benchmark", "--model", str(tiny_model), "--real", spec, "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    per = _check_report(m, out, 14)
+    assert m["real"] == spec
+    assert sum(r["label"] == "outer_race" for r in per.values()) == 7  # OR @3, @6 and @12 are all listed
+    assert per["48k_Drive_End_B021_0_226"]["size_true_mm"] == 0.533
 
 
 def test_benchmark_bad_input(tiny_model, tmp_path, capsys):
