@@ -31,11 +31,13 @@ def register(subparsers) -> None:
     p.add_argument("--grid", required=True, help="grid YAML file (see datasets/quick.yaml)")
     p.add_argument("--out", required=True, help="dataset folder (created; resumed if it holds this grid)")
     p.add_argument("--n-jobs", type=_positive_int("--n-jobs"), default=None,
-                   help="local worker processes, one numba thread each (default: all usable cores; loky only)")
+                   help="local workers (threads or processes; default: all usable cores; not used with dask)")
     p.add_argument("--shard-size", type=_positive_int("--shard-size"), default=None,
                    help="samples per shard at most (overrides the grid's shard_size)")
-    p.add_argument("--backend", choices=["loky", "dask"], default="loky",
-                   help="loky: local processes (default); dask: the cluster at --scheduler")
+    p.add_argument("--backend", choices=["auto", "threads", "loky", "dask"], default="auto",
+                   help="threads: worker threads in one process (the integration runs without the GIL); loky: "
+                        "worker processes; auto (default): threads up to 4 jobs, loky above; dask: the cluster at "
+                        "--scheduler")
     p.add_argument("--scheduler", default=None, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the dataset in --out even if it was made from another grid")
@@ -50,7 +52,7 @@ def _cmd_generate(args) -> int:
     from .grid import load_grid
 
     grid = load_grid(args.grid).with_shard_size(args.shard_size)
-    if args.backend == "loky" and args.scheduler is not None:
+    if args.backend != "dask" and args.scheduler is not None:
         raise ValueError("--scheduler: only used with --backend dask")
     if args.dry_run:
         print(dry_run(grid, args.out, n_jobs=args.n_jobs, overwrite=args.overwrite))

@@ -351,10 +351,22 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
     return STATUS_OK
 
 
-@numba.njit(cache=True, parallel=True)
+@numba.njit(cache=True, parallel=True, nogil=True)
 def _integrate_many(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
                     status):
     for b in numba.prange(P.shape[0]):
+        ntab = int(P[b, I_NTAB])
+        dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
+        status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
+                                   cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
+                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]])
+
+
+@numba.njit(cache=True, nogil=True)
+def _integrate_serial(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
+                      status):
+    # ``_integrate_many`` in one thread, without the GIL: for callers that are parallel themselves (threads).
+    for b in range(P.shape[0]):
         ntab = int(P[b, I_NTAB])
         dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
         status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
@@ -391,8 +403,12 @@ class Trajectory:
         return STATUS_NAMES[self.status]
 
 
-def integrate_batch(setups: list[SimulationSetup]) -> list[Trajectory]:
-    """Integrate a batch of simulations in parallel (numba threads over simulations)."""
+def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> list[Trajectory]:
+    """Integrate a batch of simulations, in parallel over numba threads (``parallel``) or in the calling thread.
+
+    The serial path releases the GIL, so Python threads can run several batches at once. Both paths run the same
+    compiled ``_integrate_one``: results are bit-identical.
+    """
     if not setups:
         return []
     P = np.stack([s.params for s in setups])
@@ -409,10 +425,10 @@ def integrate_batch(setups: list[SimulationSetup]) -> list[Trajectory]:
     roff[1:] = np.cumsum(nrec)
     rec_out = np.full((roff[-1], 6), np.nan)
     status = np.zeros(len(setups), dtype=np.int64)
-    _integrate_many(P, np.concatenate(grids), goff, np.concatenate(flags), np.concatenate([s.cage_t for s in setups]),
-                    np.concatenate([s.cage_psi for s in setups]), coff, np.concatenate(dflat), doff,
-                    np.concatenate(fflat), foff, np.concatenate([s.alpha_table for s in setups]), aoff, rec_out, roff,
-                    status)
+    kernel = _integrate_many if parallel else _integrate_serial
+    kernel(P, np.concatenate(grids), goff, np.concatenate(flags), np.concatenate([s.cage_t for s in setups]),
+           np.concatenate([s.cage_psi for s in setups]), coff, np.concatenate(dflat), doff, np.concatenate(fflat), foff,
+           np.concatenate([s.alpha_table for s in setups]), aoff, rec_out, roff, status)
     out = []
     for b, s in enumerate(setups):
         states = rec_out[roff[b]:roff[b + 1]]
@@ -547,10 +563,12 @@ def _coarse_points(t_end, dt_coarse):
     return (np.arange(n_c + 1) + 0.5) * dt_coarse
 
 
-def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1):
+def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=()):
     """Step boundaries, their record flags and their edge flags (True on a defect-window entry or exit).
 
     windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
+    knots : (n_k,) [s] extra boundaries, neither recorded nor edges: the kinks of the piecewise-linear cage angle
+        (slip), where the ball speeds jump; a step across one would lose RK4's order there.
     """
     coarse = _coarse_points(t_end, dt_coarse)
     windows = np.asarray(windows, dtype=float).reshape(-1, 2)
@@ -567,6 +585,8 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1):
     if substeps > 1:
         extras.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
         edges.append(np.zeros(len(extras[-1]), bool))
+    extras.append(np.asarray(knots, dtype=float))
+    edges.append(np.zeros(len(extras[-1]), bool))
     pts = np.concatenate([[0.0], coarse] + extras)
     flag = np.concatenate([[False], np.ones(len(coarse), bool), np.zeros(len(pts) - len(coarse) - 1, bool)])
     edge = np.concatenate([np.zeros(len(coarse) + 1, bool)] + edges)
@@ -730,7 +750,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         if dt_fine is None:
             dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) \
                 else dt_coarse
-        grid, record, edge = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps)
+        knots = cage_t[1:-1] if len(cage_t) > 2 else ()
+        grid, record, edge = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps, knots)
     return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
                            defect_tables=tables, force_table=np.ascontiguousarray(ftab), alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,

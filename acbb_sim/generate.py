@@ -11,7 +11,7 @@ One sample is followed from the grid to a row like this:
    sample's simulator seed is ``SeedSequence(seed, spawn_key=(sample_id,)).generate_state(1, uint64)[0] >> 1``
    (63 bits, so it fits Parquet int64 and ``acbb simulate --seed``); its randomised parameters (speed jitter,
    defect angle, SNR, slip, custom transfer path) come from ``SeedSequence(seed, spawn_key=(sample_id, 0))``.
-3. Workers (joblib: loky locally, or a Dask cluster) simulate chunks of a shard, one numba thread each;
+3. Workers (joblib: threads or loky processes locally, or a Dask cluster) simulate chunks of a shard, one thread each;
    the parent assembles each shard in sample order and writes it atomically (temporary name, fsync,
    rename). A rerun skips the shards already on disk, so an interrupted run resumes to the same bytes.
 4. ``OUT/dataset_info.json`` (resolved grid, version, schema, counts, completion state, failed samples) and
@@ -41,7 +41,7 @@ import numpy as np
 from . import __version__
 from .grid import CHANNELS, GRID_AXES, GridConfig
 from .sensor import random_modes
-from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate, simulate_batch
+from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate_batch
 
 __all__ = [
     "FORMAT",
@@ -325,23 +325,17 @@ def _failed_row(cfg: SimulationConfig, status: str) -> dict:
 
 
 def _simulate_chunk(shard_pos: int, chunk_pos: int, configs: list, labels: list) -> tuple[int, int, list[dict]]:
-    """Worker task: simulate a chunk with one numba thread; an exception fails only its own sample."""
-    import numba
-
-    previous = numba.get_num_threads()
-    numba.set_num_threads(1)  # one thread per worker: the workers are the parallelism
+    """Worker task: simulate a chunk in the calling thread (the workers are the parallelism; the compiled
+    integration releases the GIL, so thread workers run in parallel too); an exception fails only its own sample."""
     try:
-        try:
-            rows = simulate_batch(configs)
-        except Exception:  # find the culprit; the others still count
-            rows = []
-            for cfg in configs:
-                try:
-                    rows.append(simulate(cfg))
-                except Exception as exc:
-                    rows.append(_failed_row(cfg, f"exception: {type(exc).__name__}: {exc}"))
-    finally:
-        numba.set_num_threads(previous)
+        rows = simulate_batch(configs, parallel=False)
+    except Exception:  # find the culprit; the others still count
+        rows = []
+        for cfg in configs:
+            try:
+                rows.append(simulate_batch([cfg], parallel=False)[0])
+            except Exception as exc:
+                rows.append(_failed_row(cfg, f"exception: {type(exc).__name__}: {exc}"))
     for row, lab in zip(rows, labels, strict=True):
         row.update(lab)
     return shard_pos, chunk_pos, rows
@@ -732,13 +726,29 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
 # Running
 
 
+BACKENDS = ("auto", "threads", "loky", "dask")
+AUTO_THREADS_MAX = 4
+"""``auto`` uses threads up to this many jobs and loky processes above. Per sample, about 15 % of the work (setup,
+sensor path, resampling) holds the GIL; the integration does not. Threads skip the worker start-up (imports, numba
+cache, force tables per process), which dominates small grids, but the GIL share caps them at a few cores."""
+
+
+def resolve_backend(backend: str, n_jobs: int) -> str:
+    """The backend ``generate`` runs: ``auto`` becomes ``threads`` or ``loky`` by ``n_jobs``."""
+    if backend not in BACKENDS:
+        raise ValueError(f"--backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "auto":
+        return "threads" if n_jobs <= AUTO_THREADS_MAX else "loky"
+    return backend
+
+
 @contextlib.contextmanager
 def _backend(backend: str, scheduler: str | None):
     """joblib settings for the run; with Dask, connect first so that a bad address writes nothing."""
-    if backend == "loky":
+    if backend in ("threads", "loky"):
         if scheduler is not None:
             raise ValueError("--scheduler: only used with --backend dask")
-        yield {"backend": "loky"}
+        yield {"backend": "threading" if backend == "threads" else "loky"}
     elif backend == "dask":
         if not scheduler:
             raise ValueError("--scheduler: required with --backend dask (e.g. tcp://127.0.0.1:8786)")
@@ -752,10 +762,10 @@ def _backend(backend: str, scheduler: str | None):
         with client, joblib.parallel_config(backend="dask"):
             yield {}
     else:
-        raise ValueError(f"--backend: must be one of loky, dask, got {backend!r}")
+        raise ValueError(f"--backend: must be one of {', '.join(BACKENDS)}, got {backend!r}")
 
 
-def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, backend: str = "loky",
+def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, backend: str = "auto",
              scheduler: str | None = None, overwrite: bool = False, progress: bool = True) -> dict:
     """Simulate a grid into a dataset folder, resuming whatever is already there.
 
@@ -766,9 +776,11 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
     out : str or Path
         Dataset folder: ``data/{split}-{index:05d}-of-{count:05d}.parquet``, ``dataset_info.json``, ``README.md``.
     n_jobs : int, optional
-        Worker processes for the loky backend (default: all usable cores). Results do not depend on it.
-    backend : {"loky", "dask"}
-        ``"dask"`` runs the tasks on the cluster at ``scheduler``; the parent process writes the files.
+        Local workers, threads or processes (default: all usable cores). Results do not depend on it.
+    backend : {"auto", "threads", "loky", "dask"}
+        ``"threads"``: worker threads in this process (the integration runs without the GIL); ``"loky"``: worker
+        processes; ``"auto"`` (default): threads up to ``AUTO_THREADS_MAX`` jobs, loky above. ``"dask"`` runs the
+        tasks on the cluster at ``scheduler``; the parent process writes the files. Results do not depend on it.
     scheduler : str, optional
         Dask scheduler address (``tcp://host:port``).
     overwrite : bool
@@ -790,13 +802,15 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
         raise ValueError(f"--n-jobs: must be an integer >= 1, got {n_jobs!r}")
     out = Path(out)
     plan = make_plan(grid)
+    jobs = n_jobs or default_n_jobs()
+    backend = resolve_backend(backend, jobs)
     with _backend(backend, scheduler) as parallel_kw:
         summaries = _open_folder(out, plan, overwrite)
         for note in plan.notes:
             print(f"acbb: note: {note}", file=sys.stderr)
         todo = [s for s in plan.shards if s.name not in summaries]
         if todo:
-            jobs = (n_jobs or default_n_jobs()) if backend == "loky" else -1  # dask: every worker of the cluster
+            jobs = jobs if backend != "dask" else -1  # dask: every worker of the cluster
             _run_shards(out, plan, todo, summaries, joblib_kw={"n_jobs": jobs, **parallel_kw}, progress=progress)
         return _write_description(out, plan, summaries, "complete")
 

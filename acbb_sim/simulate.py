@@ -187,10 +187,11 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
     }
 
 
-def simulate_batch(configs: list[SimulationConfig]) -> list[dict]:
-    """Simulate several configurations; the integrations run in parallel (numba threads)."""
+def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> list[dict]:
+    """Simulate several configurations; the integrations run in parallel over numba threads (``parallel``) or in
+    the calling thread without the GIL (for callers that are parallel themselves)."""
     prepared = [_prepare(c) for c in configs]
-    trajs = integrate_batch([p[1] for p in prepared])
+    trajs = integrate_batch([p[1] for p in prepared], parallel=parallel)
     return [_finish(c, p[0], t, p[2]) for c, p, t in zip(configs, prepared, trajs, strict=True)]
 
 

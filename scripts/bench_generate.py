@@ -1,7 +1,11 @@
 """Throughput of the dataset generator: samples per hour for a grid at --n-jobs 1 and 2 (same run), the scaling
 from one to two jobs, and the peak memory of the parent and of each worker.
 
-    python scripts/bench_generate.py [--grid datasets/quick.yaml] [--jobs 1 2]
+    python scripts/bench_generate.py [--grid datasets/quick.yaml] [--runs 1:auto 2:auto 2:loky]
+
+Each run is N:BACKEND (``acbb generate --n-jobs N --backend BACKEND``); the default backend ``auto`` means threads
+for these job counts, so the default runs are the default command at 1 and 2 jobs, then loky processes at 2 jobs
+for comparison. Scaling is relative to the first run.
 
 Each configuration runs `acbb generate` in a fresh subprocess (cold caches, as a user would see it) into a
 temporary folder; memory is the peak resident set size of the process tree sampled every 0.1 s with psutil
@@ -33,9 +37,9 @@ def _digest(folder: Path) -> str:
     return h.hexdigest()
 
 
-def _run(grid: Path, out: Path, n_jobs: int) -> dict:
+def _run(grid: Path, out: Path, n_jobs: int, backend: str) -> dict:
     cmd = [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid), "--out", str(out),
-           "--n-jobs", str(n_jobs), "--no-progress"]
+           "--n-jobs", str(n_jobs), "--backend", backend, "--no-progress"]
     t0 = time.perf_counter()
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -70,14 +74,29 @@ def _run(grid: Path, out: Path, n_jobs: int) -> dict:
             "digest": _digest(out), "stdout": stdout.strip()}
 
 
+_WARM = """
+import sys
+from acbb_sim.generate import make_plan, sample_config
+from acbb_sim.grid import load_grid
+from acbb_sim.simulate import simulate_batch
+grid = load_grid(sys.argv[1])
+plan = make_plan(grid)
+simulate_batch([sample_config(grid, plan.conditions, 0)[0]], parallel=False)
+"""
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default=str(ROOT / "datasets" / "quick.yaml"))
-    ap.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--runs", nargs="+", default=["1:auto", "2:auto", "2:loky"], help="N:BACKEND per run")
     args = ap.parse_args(argv)
+    runs = []
+    for text in args.runs:
+        j, _, b = text.partition(":")
+        runs.append((int(j), b or "auto"))
 
     sys.path.insert(0, str(ROOT))
-    from acbb_sim.generate import default_n_jobs, make_plan
+    from acbb_sim.generate import default_n_jobs, make_plan, resolve_backend
     from acbb_sim.grid import load_grid
 
     grid = load_grid(args.grid)
@@ -86,30 +105,37 @@ def main(argv=None) -> int:
     print(f"grid {grid.dataset_id}: {len(plan.conditions)} conditions, {n} samples of {grid.signal.duration_s:g} s "
           f"at {grid.signal.fs_hz:g} Hz, {len(plan.shards)} shards")
     print(f"machine: {default_n_jobs()} usable cores, load average before {os.getloadavg()[0]:.2f}")
+    # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, ~20 s): the timed runs
+    # then see what a user's second and later runs see. Each timed run is still a fresh process.
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", _WARM, args.grid], cwd=ROOT, check=True)
+    print(f"numba cache warm-up (one sample, own process): {time.perf_counter() - t0:.1f} s")
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for j in args.jobs:
-            results[j] = _run(Path(args.grid), Path(tmp) / f"jobs{j}", j)
-            r = results[j]
-            print(f"  n_jobs {j}: {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
+        for j, b in runs:
+            key = (j, resolve_backend(b, j))
+            results[key] = _run(Path(args.grid), Path(tmp) / f"jobs{j}-{b}", j, b)
+            r = results[key]
+            print(f"  n_jobs {j} backend {b} ({key[1]}): {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
     print(f"load average after {os.getloadavg()[0]:.2f}")
     print()
     # Wall-clock figures are what this machine gave; on a shared machine (load average above the core count)
     # they understate the scaling. The CPU-based figures assume each worker has a core of its own: n_jobs
     # workers finish in cpu_s / n_jobs, which is what an otherwise idle machine with n_jobs cores would show.
-    print(f"{'n_jobs':>6} {'wall s':>7} {'samples/h':>10} {'scaling':>8} {'CPU s':>7} {'samples/h':>10} "
+    print(f"{'n_jobs':>6} {'backend':>8} {'wall s':>7} {'samples/h':>10} {'scaling':>8} {'CPU s':>7} {'samples/h':>10} "
           f"{'scaling':>8} {'parent MB':>10} {'per worker MB':>14}")
-    print(f"{'':>6} {'':>7} {'(wall)':>10} {'(wall)':>8} {'':>7} {'(CPU est)':>10} {'(CPU)':>8}")
-    first = results[args.jobs[0]]
-    for j, r in results.items():
+    print(f"{'':>6} {'':>8} {'':>7} {'(wall)':>10} {'(wall)':>8} {'':>7} {'(CPU est)':>10} {'(CPU)':>8}")
+    (j0, _), first = next(iter(results.items()))
+    for (j, b), r in results.items():
         rate = n / r["wall_s"] * 3600
         est = n / (r["cpu_s"] / j) * 3600
-        est_first = n / (first["cpu_s"] / args.jobs[0]) * 3600
-        worker = r["worker_rss"] if r["n_workers"] else r["parent_rss"]  # n_jobs 1 simulates in the parent
-        print(f"{j:>6} {r['wall_s']:>7.1f} {rate:>10.0f} {first['wall_s'] / r['wall_s']:>7.2f}x {r['cpu_s']:>7.1f} "
-              f"{est:>10.0f} {est / est_first:>7.2f}x {r['parent_rss'] / 1e6:>10.0f} {worker / 1e6:>14.0f}")
+        est_first = n / (first["cpu_s"] / j0) * 3600
+        worker = r["worker_rss"] if r["n_workers"] else r["parent_rss"]  # threads and n_jobs 1: the parent
+        print(f"{j:>6} {b:>8} {r['wall_s']:>7.1f} {rate:>10.0f} {first['wall_s'] / r['wall_s']:>7.2f}x "
+              f"{r['cpu_s']:>7.1f} {est:>10.0f} {est / est_first:>7.2f}x {r['parent_rss'] / 1e6:>10.0f} "
+              f"{worker / 1e6:>14.0f}")
     same = len({r["digest"] for r in results.values()}) == 1
-    print(f"datasets byte-identical across n_jobs: {'yes' if same else 'NO'}")
+    print(f"datasets byte-identical across runs: {'yes' if same else 'NO'}")
     return 0 if same else 1
 
 

@@ -216,6 +216,21 @@ def test_n_jobs_2_is_bit_identical(reference, tmp_path, monkeypatch):
     assert snapshot(tmp_path / "ds") == snapshot(out)
 
 
+@pytest.mark.parametrize("backend", ["threads", "loky"])
+def test_local_backends_are_bit_identical(reference, tmp_path, monkeypatch, backend):
+    out, _ = reference
+    monkeypatch.setattr(gen, "CHUNK_SAMPLES", 2)
+    generate(tiny(), tmp_path / "ds", n_jobs=2, backend=backend, progress=False)
+    assert snapshot(tmp_path / "ds") == snapshot(out)
+
+
+def test_auto_backend_choice():
+    assert gen.resolve_backend("auto", 1) == "threads" and gen.resolve_backend("auto", 4) == "threads"
+    assert gen.resolve_backend("auto", 5) == "loky" and gen.resolve_backend("dask", 2) == "dask"
+    with pytest.raises(ValueError, match="--backend: must be one of auto, threads, loky, dask, got 'mpi'"):
+        gen.resolve_backend("mpi", 2)
+
+
 def test_dask_backend_is_bit_identical(reference, tmp_path, monkeypatch):
     distributed = pytest.importorskip("distributed")
     out, _ = reference
@@ -330,8 +345,8 @@ def test_foreign_folder_is_never_touched(tmp_path):
 def test_failed_samples_are_counted_not_written(tmp_path, monkeypatch):
     real = gen.simulate_batch
 
-    def fail_sample_3(configs):
-        rows = real(configs)
+    def fail_sample_3(configs, parallel=True):
+        rows = real(configs, parallel=parallel)
         bad = sample_seed(42, 3)
         for r in rows:
             if r["seed"] == bad:
@@ -351,15 +366,16 @@ def test_exception_in_one_sample_fails_only_that_sample(monkeypatch):
     plan = make_plan(g)
     specs = [sample_config(g, plan.conditions, i) for i in (0, 1)]
     configs = [s[0] for s in specs]
-    real = gen.simulate
+    real = gen.simulate_batch
 
-    def boom(cfg):
-        if cfg.seed == configs[1].seed:
+    def batch(cfgs, parallel=True):
+        if len(cfgs) > 1:
+            raise ValueError("batch")  # the whole chunk fails: the worker retries one by one
+        if cfgs[0].seed == configs[1].seed:
             raise ValueError("bad luck")
-        return real(cfg)
+        return real(cfgs, parallel=parallel)
 
-    monkeypatch.setattr(gen, "simulate_batch", lambda c: (_ for _ in ()).throw(ValueError("batch")))
-    monkeypatch.setattr(gen, "simulate", boom)
+    monkeypatch.setattr(gen, "simulate_batch", batch)
     _, _, rows = gen._simulate_chunk(0, 0, configs, [s[1] for s in specs])
     assert rows[0]["status"] == "ok" and rows[1]["status"] == "exception: ValueError: bad luck"
 
