@@ -21,6 +21,7 @@ References
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -118,14 +119,13 @@ def mode_sos(mode: Mode, fs: float) -> np.ndarray:
         )
     wn = 2.0 * math.pi * mode.frequency_hz
     zeta = mode.damping_ratio
-    # Analogue zeros, poles and gain of T(s); the numerator 2 zeta wn (s + wn / (2 zeta)).
-    z = np.array([-wn / (2.0 * zeta)])
-    p = np.roots([1.0, 2.0 * zeta * wn, wn**2])
-    k = 2.0 * zeta * wn
-    # Prewarping: bilinear_zpk uses s = 2 fs_w (z - 1)/(z + 1); choose fs_w so that wn maps onto itself.
-    fs_w = wn / (2.0 * math.tan(wn / (2.0 * fs)))
-    zd, pd, kd = scipy.signal.bilinear_zpk(z, p, k, fs_w)
-    return scipy.signal.zpk2sos(zd, pd, kd)
+    # s = c (z - 1)/(z + 1) with c = wn / tan(wn / (2 fs)) (prewarped so that wn maps onto itself); multiplying
+    # numerator and denominator of T by (z + 1)^2 gives the section in closed form.
+    c = wn / math.tan(wn / (2.0 * fs))
+    d = 2.0 * zeta * wn * c
+    b = np.array([d + wn**2, 2.0 * wn**2, wn**2 - d])
+    a = np.array([c**2 + d + wn**2, 2.0 * (wn**2 - c**2), c**2 - d + wn**2])
+    return np.concatenate([b / a[0], a / a[0]])[None, :]
 
 
 def transfer_path(accel, fs: float, modes) -> np.ndarray:
@@ -366,12 +366,17 @@ def resample(x, fs_in: float, fs_out: float) -> np.ndarray:
     up, down = frac.numerator, frac.denominator
     if up == down:
         return x
-    max_rate = max(up, down)
-    # Kaiser design at the upsampled rate; frequencies relative to its Nyquist (1.0).
+    return scipy.signal.resample_poly(x, up, down, axis=-1, window=_resample_taps(max(up, down)))
+
+
+@functools.lru_cache(maxsize=32)
+def _resample_taps(max_rate: int) -> np.ndarray:
+    """Kaiser low-pass of :func:`resample` at the upsampled rate; frequencies relative to its Nyquist (1.0)."""
     numtaps, beta = scipy.signal.kaiserord(RESAMPLE_ATTENUATION_DB, RESAMPLE_TRANSITION / max_rate)
     numtaps += 1 - numtaps % 2  # odd length: symmetric type-I FIR with an integer delay
     h = scipy.signal.firwin(numtaps, 1.0 / max_rate, window=("kaiser", beta))
-    return scipy.signal.resample_poly(x, up, down, axis=-1, window=h)
+    h.setflags(write=False)
+    return h
 
 
 def noise_floor(n: int, rms_level: float, rng: np.random.Generator, color: str = "white") -> np.ndarray:
