@@ -88,6 +88,8 @@ COLUMN_DOCS = {
     "seed": "simulator seed: reproduces the sample with `acbb simulate --seed`",
     "snr_db": "realised signal-to-noise ratio [dB] (null: no noise)",
     "noise_rms_m_s2": "absolute noise floor added after the SNR noise [m/s^2] (null: none)",
+    "shaft_am": "depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
+    "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
     "slip_std": "relative std of the ball-pass period",
     "defect_angle_deg": "defect angle [deg]",
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
@@ -303,6 +305,9 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         path_label = json.dumps([[m.frequency_hz, m.damping_ratio, m.weight] for m in modes])
     # Drawn after everything else so that grids without a noise floor keep their earlier random streams.
     floor = None if grid.noise.rms_m_s2 is None else float(grid.noise.rms_m_s2.draw(rng.random()))
+    itf = grid.interference
+    shaft_am, line_am = (float(itf.shaft_am.draw(rng.random())), float(itf.line_am.draw(rng.random()))) \
+        if itf.enabled else (0.0, 0.0)
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
@@ -310,7 +315,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         excitation=grid.defect.excitation, cap=grid.defect.cap, coupling=grid.defect.coupling,
         defect_angle_deg=float(grid.defect.angle_deg.draw(u[1])), model=grid.model,
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
-        noise_color=grid.noise.color, noise_rms_m_s2=floor, slip_std=float(grid.variation.slip_std.draw(u[3])),
+        noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, line_hz=itf.line_hz,
+        line_am=line_am, slip_std=float(grid.variation.slip_std.draw(u[3])),
         transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,

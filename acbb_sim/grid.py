@@ -40,6 +40,11 @@ Schema (``schema_version: 1``); defaults in brackets::
       snr_db: null                    #   null (no noise), fixed, or [low, high] uniform per sample [null]
       rms_m_s2: null                  #   absolute noise floor [m/s^2]: null, fixed or [low, high] [null]
       color: white                    #   white | pink [white]
+    interference:
+      shaft_am: 0.0                   #   1x (and up to 0.5x that at 2x) shaft-rate AM depth of the bearing
+                                      #   signal, fixed or [low, high], 0..0.6 [0]
+      line_hz: 60                     #   mains frequency [Hz] [60]
+      line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -97,6 +102,7 @@ __all__ = [
     "GridAxes",
     "DefectOptions",
     "NoiseOptions",
+    "InterferenceOptions",
     "TransferPathOptions",
     "VariationOptions",
     "SplitOptions",
@@ -199,6 +205,17 @@ class NoiseOptions:
 
 
 @dataclass(frozen=True)
+class InterferenceOptions:
+    shaft_am: Range = Range(0.0, 0.0)
+    line_hz: float = 60.0
+    line_am: Range = Range(0.0, 0.0)
+
+    @property
+    def enabled(self) -> bool:
+        return self.shaft_am.high > 0 or self.line_am.high > 0
+
+
+@dataclass(frozen=True)
 class TransferPathOptions:
     enabled: bool = False
     n_modes: tuple[int, int] = DEFAULT_N_MODES
@@ -254,6 +271,7 @@ class GridConfig:
     description: str = ""
     defect: DefectOptions = field(default_factory=DefectOptions)
     noise: NoiseOptions = field(default_factory=NoiseOptions)
+    interference: InterferenceOptions = field(default_factory=InterferenceOptions)
     transfer_path: TransferPathOptions = field(default_factory=TransferPathOptions)
     variation: VariationOptions = field(default_factory=VariationOptions)
     splits: SplitOptions = field(default_factory=SplitOptions)
@@ -288,6 +306,8 @@ class GridConfig:
             "noise": {"snr_db": None if self.noise.snr_db is None else self.noise.snr_db.to_plain(),
                       "color": self.noise.color,
                       "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain()},
+            "interference": {"shaft_am": self.interference.shaft_am.to_plain(), "line_hz": self.interference.line_hz,
+                             "line_am": self.interference.line_am.to_plain()},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -356,7 +376,8 @@ def _check_keys(d: dict, key: str, required: tuple[str, ...], optional: tuple[st
             _fail(_join(key, k), "required key is missing")
 
 
-def _real(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None) -> float:
+def _real(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None,
+          le: float | None = None) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float):
         _fail(key, f"must be a number, got {_describe(v)}")
     if not math.isfinite(v):
@@ -367,6 +388,8 @@ def _real(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: 
         _fail(key, f"must be >= {ge:g}, got {v:g}")
     if lt is not None and not v < lt:
         _fail(key, f"must be < {lt:g}, got {v:g}")
+    if le is not None and not v <= le:
+        _fail(key, f"must be <= {le:g}, got {v:g}")
     return float(v)
 
 
@@ -407,19 +430,20 @@ def _list(v, key: str, item, *, unique: bool = True) -> tuple:
     return out
 
 
-def _range(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None) -> Range:
+def _range(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None,
+           le: float | None = None) -> Range:
     """A fixed number or a ``[low, high]`` pair with ``low <= high``."""
     if isinstance(v, list):
         if len(v) != 2:
             _fail(key, f"must be a number or a pair [low, high], got a list of {len(v)}")
-        lo = _real(v[0], f"{key}[0]", gt=gt, ge=ge, lt=lt)
-        hi = _real(v[1], f"{key}[1]", gt=gt, ge=ge, lt=lt)
+        lo = _real(v[0], f"{key}[0]", gt=gt, ge=ge, lt=lt, le=le)
+        hi = _real(v[1], f"{key}[1]", gt=gt, ge=ge, lt=lt, le=le)
         if lo > hi:
             _fail(key, f"must satisfy low <= high, got [{lo:g}, {hi:g}]")
         return Range(lo, hi)
     if isinstance(v, bool) or not isinstance(v, int | float):
         _fail(key, f"must be a number or a pair [low, high], got {_describe(v)}")
-    x = _real(v, key, gt=gt, ge=ge, lt=lt)
+    x = _real(v, key, gt=gt, ge=ge, lt=lt, le=le)
     return Range(x, x)
 
 
@@ -484,6 +508,20 @@ def _noise(d, key="noise") -> NoiseOptions:
         snr_db=None if snr is None else _range(snr, f"{key}.snr_db"),
         rms_m_s2=None if rms_ is None else _range(rms_, f"{key}.rms_m_s2", ge=0.0),
         color=_choice(d["color"], f"{key}.color", NOISE_COLORS) if "color" in d else "white",
+    )
+
+
+def _interference(d, key="interference") -> InterferenceOptions:
+    from .simulate import MAX_AM_DEPTH
+
+    d = _mapping(d, key)
+    _check_keys(d, key, (), ("shaft_am", "line_hz", "line_am"))
+    base = InterferenceOptions()
+    return InterferenceOptions(
+        shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH) if "shaft_am" in d
+        else base.shaft_am,
+        line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
+        line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
     )
 
 
@@ -580,7 +618,8 @@ def _bearing(v, base_dir: Path | None, key="bearing") -> tuple[Bearing, str]:
 
 _TOP_REQUIRED = ("schema_version", "dataset_id", "seed", "bearing", "model", "signal", "grid",
                  "samples_per_condition")
-_TOP_OPTIONAL = ("description", "shard_size", "defect", "noise", "transfer_path", "variation", "splits", "solver")
+_TOP_OPTIONAL = ("description", "shard_size", "defect", "noise", "interference", "transfer_path", "variation",
+                 "splits", "solver")
 
 
 def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
@@ -629,6 +668,7 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
         description=description,
         defect=_defect(d["defect"]) if "defect" in d else DefectOptions(),
         noise=_noise(d["noise"]) if "noise" in d else NoiseOptions(),
+        interference=_interference(d["interference"]) if "interference" in d else InterferenceOptions(),
         transfer_path=_transfer_path(d["transfer_path"], signal) if "transfer_path" in d
         else _transfer_path({}, signal),
         variation=_variation(d["variation"], min(axes.speed_rpm)) if "variation" in d else VariationOptions(),

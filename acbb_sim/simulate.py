@@ -27,7 +27,8 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "slip_std", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
+    "snr_db", "noise_rms_m_s2", "shaft_am", "line_am", "slip_std", "defect_angle_deg", "bpfo_hz", "bpfi_hz",
+    "bsf_hz", "ftf_hz", "shaft_hz",
     "status", "acbb_sim_version",
 )
 
@@ -35,6 +36,7 @@ ROW_COLUMNS = (
 # decimation to fs (dynamics module docstring), with k >= MIN_OVERSAMPLE and the interval <= MAX_RECORD_DT, which
 # is also the largest RK4 step: the ring-on-contacts resonance (~5-8 kHz) needs omega dt <~ 0.25.
 MIN_OVERSAMPLE = 4
+MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am: 1 - m - m/2 > 0
 MAX_RECORD_DT = 5e-6  # [s]
 
 
@@ -64,6 +66,9 @@ class SimulationConfig:
     snr_db: float | None = None
     noise_color: str = "white"
     noise_rms_m_s2: float | None = None  # absolute noise floor (sensor + background), added after the SNR noise
+    shaft_am: float = 0.0  # depth of the 1x shaft-rate amplitude modulation of the bearing signal (2x: up to half)
+    line_hz: float = 60.0  # mains frequency [Hz]
+    line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
     slip_std: float = 0.0
     transfer_modes: tuple[Mode, ...] | None = ()  # () none; None: random modes drawn from the seed
     seed: int = 0
@@ -106,6 +111,12 @@ class SimulationConfig:
             bad("snr_db", f"must be a finite number, got {self.snr_db!r}")
         if self.noise_rms_m_s2 is not None and not (math.isfinite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
             bad("noise_rms_m_s2", f"must be a finite number >= 0, got {self.noise_rms_m_s2!r}")
+        for name in ("shaft_am", "line_am"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0 <= v <= MAX_AM_DEPTH):
+                bad(name, f"must be a modulation depth in [0, {MAX_AM_DEPTH}] (the envelope stays > 0), got {v!r}")
+        if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
+            bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
 
     def defect(self) -> DefectSpec:
         loc = "none" if self.fault == "healthy" else self.fault
@@ -146,12 +157,17 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         if modes:
             both = transfer_path(both, fs_int, modes)
         both = resample(both, fs_int, cfg.fs_hz)[:, :n_out]
+        t = np.arange(both.shape[1]) / cfg.fs_hz
+        if cfg.shaft_am:
+            both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
+        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
         for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
             a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
             if cfg.noise_rms_m_s2:
                 # An absolute floor: unlike an SNR it keeps amplitude information, so a healthy bearing's tiny
                 # vibration drowns in it while a fault's impacts stand out (reference §5 item 5).
-                a = a + noise_floor(len(a), cfg.noise_rms_m_s2, rng, cfg.noise_color)
+                floor = noise_floor(len(a), cfg.noise_rms_m_s2, rng, cfg.noise_color)
+                a = a + (floor if line is None else floor * line)
             signals[name] = a.astype(np.float32)
     if cfg.model == "original":
         freqs = kinematic_frequencies(cfg.bearing, cfg.speed_rpm)
@@ -175,6 +191,8 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "seed": int(cfg.seed),
         "snr_db": None if cfg.snr_db is None else float(cfg.snr_db),
         "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
+        "shaft_am": float(cfg.shaft_am),
+        "line_am": float(cfg.line_am),
         "slip_std": float(cfg.slip_std),
         "defect_angle_deg": float(cfg.defect_angle_deg),
         "bpfo_hz": float(freqs["bpfo"]),
@@ -185,6 +203,21 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "status": STATUS_NAMES[traj.status],
         "acbb_sim_version": __version__,
     }
+
+
+def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:
+    """Amplitude-modulation envelope ``1 + m1 cos(2 pi f0 t + p1) + m2 cos(4 pi f0 t + p2)``, shape (n,).
+
+    m1 = ``depth``, m2 = ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from ``rng``). Used for the
+    load modulation of the bearing signal by shaft unbalance and misalignment (f0 = shaft rate, 1x and 2x) and for
+    the modulation of the background by the motor's electromagnetic forces (f0 = 2 x mains), which put lines at
+    these frequencies into every envelope spectrum whatever the fault (reference §5 item 5; Randall & Antoni,
+    MSSP 25 (2011) 485, Sec. 2). Positive for depth <= 2/3 (``MAX_AM_DEPTH``).
+    """
+    u = rng.random(4)
+    m2 = depth * u[0] / 2
+    return (1.0 + depth * np.cos(2 * np.pi * f0 * t + 2 * np.pi * u[1])
+            + m2 * np.cos(4 * np.pi * f0 * t + 2 * np.pi * u[2]))
 
 
 def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> list[dict]:

@@ -24,7 +24,7 @@ BASE = {
 }
 
 
-@pytest.mark.parametrize("name", ["quick", "qin2020", "cwru"])
+@pytest.mark.parametrize("name", ["quick", "qin2020", "cwru", "qin2020_diagnosis", "qin2020_size"])
 def test_shipped_grids_validate(name):
     g = load_grid(DATASETS / f"{name}.yaml")
     assert g.dataset_id == name
@@ -136,6 +136,10 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
     ("id:section-type", _set("noise", [1]), "noise: must be a mapping"),
     ("id:excitation", _set("defect", {"excitation": "square"}), "defect.excitation: must be one of spline"),
     ("id:solver", _set("solver", {"race_control": "inner"}), "solver.race_control: must be one of outer, equal"),
+    ("id:shaft-am", _set("interference", {"shaft_am": [0, 0.9]}), "interference.shaft_am[1]: must be <= 0.6, got 0.9"),
+    ("id:line-am", _set("interference", {"line_am": -0.1}), "interference.line_am: must be >= 0, got -0.1"),
+    ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
+    ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
 
 
