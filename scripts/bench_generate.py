@@ -74,6 +74,19 @@ def _run(grid: Path, out: Path, n_jobs: int, backend: str) -> dict:
             "digest": _digest(out), "stdout": stdout.strip()}
 
 
+
+def machine_speed_s() -> float:
+    """Seconds for a fixed pure-Python loop (30 M iterations): a yardstick for this machine's speed right now.
+
+    The shared 2-core machines this project runs on vary by tens of percent from hour to hour; this figure, printed
+    with every benchmark, lets two runs be compared (about 1.9 s when the machine is quiet).
+    """
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(30_000_000):
+        s += i * i
+    return time.perf_counter() - t0
+
 _WARM = """
 import sys
 from acbb_sim.generate import make_plan, sample_config
@@ -104,7 +117,8 @@ def main(argv=None) -> int:
     n = plan.n_samples
     print(f"grid {grid.dataset_id}: {len(plan.conditions)} conditions, {n} samples of {grid.signal.duration_s:g} s "
           f"at {grid.signal.fs_hz:g} Hz, {len(plan.shards)} shards")
-    print(f"machine: {default_n_jobs()} usable cores, load average before {os.getloadavg()[0]:.2f}")
+    print(f"machine: {default_n_jobs()} usable cores, load average before {os.getloadavg()[0]:.2f}, yardstick "
+          f"(30 M-step Python loop) {machine_speed_s():.2f} s")
     # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, ~20 s): the timed runs
     # then see what a user's second and later runs see. Each timed run is still a fresh process.
     t0 = time.perf_counter()

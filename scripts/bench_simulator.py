@@ -117,6 +117,19 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref), ref_sps=t_ref / t_ivp)
 
 
+
+def machine_speed_s() -> float:
+    """Seconds for a fixed pure-Python loop (30 M iterations): a yardstick for this machine's speed right now.
+
+    The shared 2-core machines this project runs on vary by tens of percent from hour to hour; this figure, printed
+    with every benchmark, lets two runs be compared (about 1.9 s when the machine is quiet).
+    """
+    t0 = time.perf_counter()
+    s = 0
+    for i in range(30_000_000):
+        s += i * i
+    return time.perf_counter() - t0
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--t-fast", type=float, default=0.1, help="signal length timed on the fast path [s]")
@@ -125,7 +138,8 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     t_fast, t_ivp = (0.01, 0.002) if args.quick else (args.t_fast, args.t_ivp)
 
-    print(f"numba threads: {numba.get_num_threads()}; machine has {os.cpu_count()} cores")
+    print(f"numba threads: {numba.get_num_threads()}; machine has {os.cpu_count()} cores; yardstick (30 M-step "
+          f"Python loop): {machine_speed_s():.2f} s")
     print(f"bearing qin2020, loads axial/radial {LOADS[0]:.0f}/{LOADS[1]:.0f} N, fs {FS:.0f} Hz, "
           f"T_fast {t_fast} s (median of 3), T_ivp {t_ivp} s (1 run); errors vs fine-step RK4 reference")
     bearing = get_preset("qin2020")

@@ -11,7 +11,7 @@ from acbb_sim.dynamics import build_setup, integrate, integrate_batch, solve_ivp
 from acbb_sim.quasi_static import solve_quasi_static
 from acbb_sim.sensor import resample
 from acbb_sim.simulate import SimulationConfig, simulate
-from acbb_sim.spectra import amplitude_spectrum, rms, spectral_peak, squared_envelope_spectrum
+from acbb_sim.spectra import amplitude_spectrum, kurtosis, rms, spectral_peak, squared_envelope_spectrum
 
 FS = 51200.0
 
@@ -150,7 +150,8 @@ def test_trends_with_defect_length_and_speed(qin):
     ys = {L: _row(qin, 10000, L) for L in (0.1, 0.3, 0.5)}
     r = [rms(ys[L]) for L in (0.1, 0.3, 0.5)]
     assert r[0] < r[1] < r[2]
-    # Kurtosis does NOT grow with L here (11.97 at 0.1 mm vs 11.40 at 0.5 mm, no noise): not asserted, reported.
+    # Kurtosis: without any background the capped drop makes self-similar impacts (drop ~ L^2, same impulse shape),
+    # so kurtosis is scale-free and stays flat (11.97 at 0.1 mm vs 11.40 at 0.5 mm): see the next test.
     fast = _row(qin, 30000, 0.5)
     # duration of the low-frequency (quasi-static) dip that the defect causes: low-pass below the ring resonance
     from scipy.signal import butter, sosfiltfilt
@@ -165,6 +166,27 @@ def test_trends_with_defect_length_and_speed(qin):
     sos30 = butter(4, 12000, fs=FS, output="sos")
     assert _impulse_duration(sosfiltfilt(sos30, fast), FS, 0.5) < _impulse_duration(sosfiltfilt(sos30, ys[0.5]),
                                                                                      FS, 0.5)
+
+
+@pytest.mark.parametrize("rpm", [10000, 20000, 30000])
+def test_kurtosis_grows_with_defect_length_over_a_background(qin, rpm):
+    # "The impulsive feature is more obvious as the fault size increases" (Qin 2020, Sec. 5): kurtosis measures the
+    # impacts against the rest of the signal. Over a fixed sensor/background floor (2 m/s^2 rms, white) it grows
+    # from the 0.1 mm to the 0.3 mm defect at every speed; beyond that the impacts dominate and it saturates at the
+    # noise-free value (it then falls a little as the longer transit widens the impulse).
+    def k(L):
+        vals = []
+        for seed in (1, 2):
+            cfg = SimulationConfig(bearing=qin, speed_rpm=rpm, radial_load_n=500, axial_load_n=500, fault="outer_race",
+                                   defect_length_mm=L, duration_s=0.05, fs_hz=FS, seed=seed, noise_rms_m_s2=2.0)
+            vals.append(kurtosis(np.asarray(simulate(cfg)["accel_y_m_s2"], float)))
+        return float(np.mean(vals))
+
+    k1, k3, k5 = k(0.1), k(0.3), k(0.5)
+    assert k1 < k3
+    assert k5 > 0.9 * k3  # saturated, not collapsing
+    clean = [kurtosis(_row(qin, rpm, L, seed=1)) for L in (0.1, 0.5)]  # no noise, no structural path
+    assert abs(clean[1] - clean[0]) < 0.15 * clean[0]  # scale-free without a background
 
 
 # --- solver -------------------------------------------------------------------------------------------------
