@@ -651,24 +651,26 @@ def _clear(out: Path) -> None:
 def estimate(plan: Plan, n_jobs: int) -> dict:
     """Rough CPU and wall time [s] and disk size [bytes] of a plan on ``n_jobs`` workers.
 
-    Time per sample: 0.01 s + 2 us per recorded step (``k fs_hz duration_s`` of them) + 4 ms per shaft
-    revolution (quasi-static solve and defect windows), plus 2.5 s per distinct (speed, loads) and worker
-    for the quasi-static force table; fitted on one core at 1.8-30 krpm (qin2020, skf6205). Disk: 4 bytes per
-    signal value (noisy float32 barely compresses) + 400 bytes of labels per row.
+    Time per sample: 5 ms + 2.2 us per recorded step (``k fs_hz duration_s`` of them, defect windows included on
+    average) + 0.2 ms per shaft revolution, plus 0.15 s per distinct (speed, loads) for the quasi-static force
+    table (per worker process with loky; once with threads); fitted on one core of a quiet 2-core machine at
+    1.8-30 krpm (qin2020, skf6205). Disk: 4 bytes per signal value (noisy float32 barely compresses) + 400 bytes of
+    labels per row.
     """
     grid = plan.grid
     spc = grid.samples_per_condition
     dur = grid.signal.duration_s
     steps = grid.signal.internal_rate_hz * dur
-    cpu = sum(spc * (0.01 + 2e-6 * steps + 0.004 * c.speed_rpm / 60.0 * dur) for c in plan.conditions)
+    cpu = sum(spc * (0.005 + 2.2e-6 * steps + 2e-4 * c.speed_rpm / 60.0 * dur) for c in plan.conditions)
     if grid.variation.speed_jitter_rpm > 0:
         tables = plan.n_samples  # every sample has its own speed
     else:
         per_op = Counter((c.speed_rpm, c.radial_load_n, c.axial_load_n) for c in plan.conditions)
-        tables = sum(min(n_jobs, max(1, math.ceil(n * spc / CHUNK_SAMPLES))) for n in per_op.values())
-    cpu += 2.5 * tables
+        workers = n_jobs if resolve_backend("auto", n_jobs) == "loky" else 1
+        tables = sum(min(workers, max(1, math.ceil(n * spc / CHUNK_SAMPLES))) for n in per_op.values())
+    cpu += 0.15 * tables
     nbytes = plan.n_samples * (4 * grid.signal.n_samples * len(grid.signal.channels) + 400)
-    return {"cpu_s": cpu, "wall_s": cpu / max(1, n_jobs) + 3.0, "disk_bytes": nbytes}
+    return {"cpu_s": cpu, "wall_s": cpu / max(1, n_jobs) + 2.0, "disk_bytes": nbytes}
 
 
 def _fmt_bytes(n: float) -> str:

@@ -9,12 +9,18 @@
 #   through the speed. Axial load 0 (a deep-groove bearing on a motor shaft, no axial preload).
 # - a flat-bottomed (rectangular) depth profile for the EDM pits; width = the smallest diameter.
 # - noise at 0-20 dB SNR (the measured fault-to-background power ratios of the CWRU files are about 8-19 dB), plus
-#   an absolute floor of 0.5-5 m/s^2 (the healthy CWRU record is 0.69 m/s^2 rms; our simulated faults are
+#   an absolute floor of 0.5-20 m/s^2 (the healthy CWRU record is 0.69 m/s^2 rms; our simulated faults are
 #   9-200 m/s^2): the floor drowns a healthy bearing's tiny varying-compliance vibration, which alone, scaled to
-#   an SNR, would look like an outer-race fault.
+#   an SNR, would look like an outer-race fault, and at its upper end it buries the weaker simulated faults as far
+#   as the weak CWRU recordings are buried (a floor of at most 5 m/s^2 gave 44 % sim-to-real accuracy, up to 20: 66 %).
+# - interference in every class: amplitude modulation of the bearing signal at 1x and 2x the shaft rate (unbalance,
+#   misalignment) and of the floor at 2x and 4x the 60 Hz mains (the healthy CWRU record has lines at 120 and
+#   240 Hz, which a model trained without them took for an outer-race fault).
 # - a random structural path of 1-3 modes at 1.5-5.5 kHz (the CWRU housing resonances sit near 2.5-4 kHz).
+# - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
 #
-# 5 speeds x (healthy + 3 faults x 3 sizes) = 50 conditions x 40 samples = 2000 samples of 0.2 s.
+# 5 speeds x (healthy + 3 faults x 3 sizes) = 50 conditions x 30 samples = 1500 samples of 1 s (about 6 minutes on
+# two cores).
 schema_version: 1
 dataset_id: cwru
 seed: 6205
@@ -26,14 +32,14 @@ bearing: skf6205
 model: high_speed
 signal:
   fs_hz: 12000
-  duration_s: 0.2            # 2400 samples; 12-13 revolutions
+  duration_s: 1.0            # 12 000 samples; 29-30 revolutions
 grid:
   speed_rpm: [1730, 1747, 1764, 1780, 1797]   # the CWRU speed range 1730-1797 rpm (motor loads 3-0 hp)
   radial_load_n: [300]
   axial_load_n: [0]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.178, 0.356, 0.533]
-samples_per_condition: 40
+samples_per_condition: 30
 shard_size: 500
 defect:
   width_mm: 0.178
@@ -42,13 +48,18 @@ defect:
   angle_deg: 90              # outer-race defect at 6 o'clock in the load zone (the CWRU "centred" position)
 noise:
   snr_db: [0, 20]
-  rms_m_s2: [0.5, 5.0]
+  rms_m_s2: [0.5, 20.0]
   color: white
+interference:
+  shaft_am: [0.0, 0.6]
+  line_hz: 60
+  line_am: [0.0, 0.6]
 transfer_path:
   enabled: true
   n_modes: [1, 3]
   frequency_hz: [1500, 5500]
 variation:
   slip_std: [0.0, 0.02]
+  speed_jitter_rpm: 8
 splits:
   fractions: {train: 0.5, validation: 0.25, test: 0.25}
