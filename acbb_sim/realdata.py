@@ -271,7 +271,8 @@ def parse_real_spec(spec: str, fs_hz: float | None = 12000.0) -> list[Recording]
     if kind == "cwru" and target:
         return load_cwru(target, fs_hz=fs_hz)
     if kind == "manifest" and target:
-        return load_manifest(target)
+        recs = load_manifest(target)
+        return [r.resampled(fs_hz) for r in recs] if fs_hz else recs
     raise RealDataError(f"--real: expected cwru:DIR or manifest:FILE.csv, got {spec!r}")
 
 

@@ -3,6 +3,7 @@
 
 import csv
 import json
+import math
 import os
 from pathlib import Path
 
@@ -124,7 +125,8 @@ def test_benchmark_on_cwru48k_manifest_subset(tiny_model, tmp_path):
                  "--out", str(out)]) == 0
     per = _check_report(json.loads((out / "metrics.json").read_text()), out, 4)
     assert [per[n]["label"] for n in keep] == ["healthy", "outer_race", "inner_race", "ball"]
-    assert per["48k_Drive_End_IR014_0_174"]["n_windows"] == 63788 // 512  # the tiny model's 512-sample windows
+    # resampled to the tiny model's training rate (12 kHz: 63 788 -> 15 947 samples), then 512-sample windows
+    assert per["48k_Drive_End_IR014_0_174"]["n_windows"] == math.ceil(63788 / 4) // 512
     assert per["48k_Drive_End_B007_0_122"]["size_true_mm"] == 0.178 and per["normal_0_97"]["size_true_mm"] is None
 
 
@@ -147,3 +149,10 @@ def test_benchmark_on_cwru48k_manifest(tiny_model, tmp_path, monkeypatch):
 def test_benchmark_bad_input(tiny_model, tmp_path, capsys):
     assert main(["benchmark", "--model", str(tiny_model), "--real", "s3:x", "--out", str(tmp_path / "r")]) != 0
     assert "cwru:DIR or manifest" in capsys.readouterr().err
+
+
+def test_checkpoint_records_the_training_rate(tiny_model):
+    # acbb benchmark resamples every real recording to this rate (window length, band and orders depend on it)
+    import torch
+
+    assert torch.load(tiny_model, weights_only=True)["train_fs_hz"] == 12000.0

@@ -61,9 +61,10 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``."""
     model, ckpt = load_checkpoint(model_path)
     labels = list(ckpt["labels"])
-    if ckpt["representation"] == "raw" and fs_hz is None:
-        fs_hz = 12000.0
-    recs = parse_real_spec(real_spec, fs_hz=fs_hz or 12000.0)
+    # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
+    # fixed number of samples and the envelope band a fraction of fs, so another rate would be another input.
+    fs_hz = fs_hz or ckpt.get("train_fs_hz") or 12000.0
+    recs = parse_real_spec(real_spec, fs_hz=fs_hz)
     prepared = [(_inputs(r, ckpt), r) for r in recs]
     prepared = [(p, r) for p, r in prepared if len(p[0])]
     if not prepared:

@@ -248,6 +248,9 @@ def train(cfg: TrainConfig) -> dict:
         "normalisation": {"window": "z-score per window and channel (mean 0, std 1)",
                           "size_mean_mm": size_mean, "size_std_mm": size_std},
         "dataset_id": info["dataset_id"],
+        # the rate the model was trained at: `acbb benchmark` resamples real recordings to it, because window length
+        # (samples), the envelope band (fractions of fs) and the order resolution all depend on it
+        "train_fs_hz": (info.get("grid") or {}).get("signal", {}).get("fs_hz"),
         "schema_version": info["format_version"],  # dataset format version (acbb_sim.generate)
         "best_epoch": best_epoch,
     }) | {"model_state": best_state}
