@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Sim-to-real on CWRU: generate from datasets/cwru.yaml, train on the synthetic data only, benchmark on the real
 # 12 kHz drive-end recordings (plus the 48 kHz healthy file decimated to 12 kHz). No real recording is used for
-# training, early stopping or model selection; AdaBN (second report) re-estimates batch-norm statistics on the
-# unlabelled real windows.
+# training or early stopping; AdaBN (second report) re-estimates batch-norm statistics on the unlabelled real
+# windows. The realism choices in datasets/cwru.yaml were each kept only if this 12 kHz number improved, so it is
+# an optimistic estimate; the third report, the same model on the CWRU 48 kHz manifest set, was used for no choice.
 #
 #   bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata/cwru] [OUT=out/sim_to_real_cwru] [INPUT=envelope_order]
 set -euo pipefail
@@ -14,10 +15,19 @@ generate-dataset --grid datasets/cwru.yaml --out "$OUT/dataset"
 acbb train --data "$OUT/dataset" --out "$OUT/run-$INPUT" --input "$INPUT" --set "envelope_band=[0.15, 0.45]"
 acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "cwru:$REAL" --out "$OUT/report-$INPUT"
 acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "cwru:$REAL" --out "$OUT/report-$INPUT-adabn" --adabn
+# A second real set, never used for any choice: the CWRU 48 kHz recordings through the manifest path (read at the
+# model's 12 kHz training rate), with outer-race defects at 3, 6 and 12 o'clock.
+MANIFEST=datasets/real/cwru48k_manifest.csv
+if [ -d "$(dirname "$MANIFEST")/../../../shared/realdata/cwru/48k_DE" ]; then
+  acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "manifest:$MANIFEST" --out "$OUT/report-$INPUT-48k"
+fi
 python - "$OUT" "$INPUT" <<'PY'
 import json, sys
 out, inp = sys.argv[1], sys.argv[2]
-for name in (f"report-{inp}", f"report-{inp}-adabn"):
+import os
+for name in (f"report-{inp}", f"report-{inp}-adabn", f"report-{inp}-48k"):
+    if not os.path.exists(f"{out}/{name}/metrics.json"):
+        continue
     m = json.load(open(f"{out}/{name}/metrics.json"))
     rec = ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items())
     print(f"{name}: accuracy {m['accuracy']:.4f}, macro-F1 {m['macro_f1']:.4f} ({m['n_windows']} windows, "
