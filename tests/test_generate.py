@@ -243,7 +243,8 @@ def test_dask_backend_is_bit_identical(reference, tmp_path, monkeypatch):
     assert snapshot(tmp_path / "ds") == snapshot(out)
 
 
-def test_interrupted_run_resumes_to_identical_dataset(reference, tmp_path, monkeypatch):
+@pytest.mark.parametrize("n_jobs", [1, 2])  # 2: the threads backend, interrupted while worker threads run
+def test_interrupted_run_resumes_to_identical_dataset(reference, tmp_path, monkeypatch, n_jobs):
     out, _ = reference
     real = gen._write_shard
     calls = []
@@ -256,7 +257,7 @@ def test_interrupted_run_resumes_to_identical_dataset(reference, tmp_path, monke
 
     monkeypatch.setattr(gen, "_write_shard", interrupt_after_two)
     with pytest.raises(KeyboardInterrupt):
-        generate(tiny(), tmp_path / "ds", n_jobs=1, progress=False)
+        generate(tiny(), tmp_path / "ds", n_jobs=n_jobs, progress=False)
     info = json.loads((tmp_path / "ds" / "dataset_info.json").read_text())
     assert info["state"] == "running"
     assert sorted(p.name for p in (tmp_path / "ds" / "data").glob("*.parquet")) == sorted(calls)
