@@ -92,6 +92,7 @@ class SimulationSetup:
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
     force_table : (n1, n2, 2) float64  high-speed ball force (F1, F2) [N] on the (A1, A2) grid
+    force_poly : (n1 n2 16,) float64  ``_force_poly(force_table)``, the kernel's per-cell interpolation coefficients
     alpha_table : (n_alpha,) float64  alpha_i(psi) over one revolution for ``qin2020_as_printed`` [rad]
     dt_coarse : float  [s];  settle_time : float  [s] (dropped from the output)
     model : str;  windows : (n_w, 2) defect windows [s] (for plots and tests)
@@ -105,6 +106,7 @@ class SimulationSetup:
     cage_psi: np.ndarray
     defect_tables: np.ndarray
     force_table: np.ndarray
+    force_poly: np.ndarray
     alpha_table: np.ndarray
     dt_coarse: float
     settle_time: float
@@ -418,7 +420,7 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
     goff = _offsets(grids)
     coff = _offsets([s.cage_t for s in setups])
     dflat = [s.defect_tables.ravel() for s in setups]
-    fflat = [_force_poly(s.force_table) for s in setups]
+    fflat = [s.force_poly for s in setups]
     doff, foff, aoff = _offsets(dflat), _offsets(fflat), _offsets([s.alpha_table for s in setups])
     nrec = [int(r.sum()) for r in recs]
     roff = np.zeros(len(setups) + 1, dtype=np.int64)
@@ -450,7 +452,6 @@ def integrate(setup: SimulationSetup) -> Trajectory:
 # Building a setup
 
 _TABLE_CACHE: dict = {}
-_POLY_CACHE: dict = {}
 
 
 def _force_poly(table: np.ndarray) -> np.ndarray:
@@ -461,16 +462,12 @@ def _force_poly(table: np.ndarray) -> np.ndarray:
     for F1, then for F2, then the same for the row difference F[i+1] - F[i]. The kernel evaluates them by Horner
     and interpolates linearly in A1. Catmull-Rom (C1) along A2, the direction each ball sweeps as the ring and the
     balls move, keeps the interpolated force free of kinks at cell edges. Cells j = 0 and j >= n2 - 2 and row
-    n1 - 1 are zero (the kernel clamps to 1 <= j <= n2 - 3, i <= n1 - 2). Cached by table identity.
+    n1 - 1 are zero (the kernel clamps to 1 <= j <= n2 - 3, i <= n1 - 2).
 
     Returns
     -------
     (n1 n2 16,) float64
     """
-    key = id(table)
-    hit = _POLY_CACHE.get(key)
-    if hit is not None and hit[0] is table:
-        return hit[1]
     n1, n2, _ = table.shape
     out = np.zeros((n1, n2, 4, 4))
     if n1 >= 2 and n2 >= 4:
@@ -479,11 +476,7 @@ def _force_poly(table: np.ndarray) -> np.ndarray:
         coef = np.stack([p0, 0.5 * (p1 - pm), pm - 2.5 * p0 + 2.0 * p1 - 0.5 * p2,
                          0.5 * (-pm + 3.0 * p0 - 3.0 * p1 + p2)], axis=-1)  # (n1-1, n2-3, 4 series, 4 coeffs)
         out[:-1, 1:-2] = coef
-    flat = out.ravel()
-    if len(_POLY_CACHE) > 64:
-        _POLY_CACHE.clear()
-    _POLY_CACHE[key] = (table, flat)
-    return flat
+    return out.ravel()
 
 
 def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_width: float = 20e-6):
@@ -496,6 +489,9 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
 
     The box is centred on the quasi-static operating point: A1 in A10 + delta_a +- half_width, A2 in
     A20 +- (delta_r + half_width) (reference §3.5(a) used 0.5 um spacing over a similar box).
+
+    Returns (table (n, n, 2) [N], its ``_force_poly``, A1 start [m], A1 step [m], A2 start [m], A2 step [m]),
+    cached per bearing and operating point.
     """
     a10, a20 = qs.groove_separation
     key = (bearing, round(qs.speed_rpm, 6), qs.race_control, qs.gyro_sign, round(qs.axial_displacement, 12),
@@ -508,7 +504,7 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
     F1, F2, _ = ball_force_table(bearing, qs.speed_rpm, a1, a2, race_control=qs.race_control,
                                  gyro_sign=qs.gyro_sign)
     table = np.stack([F1, F2], axis=-1)
-    result = (table, a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0])
+    result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0])
     if len(_TABLE_CACHE) > 64:
         _TABLE_CACHE.clear()
     _TABLE_CACHE[key] = result
@@ -710,9 +706,10 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
 
     # Force tables / aux.
     if model == "high_speed":
-        ftab, t1min, t1d, t2min, t2d = _force_table(bearing, qs)
+        ftab, fpoly, t1min, t1d, t2min, t2d = _force_table(bearing, qs)
     else:
         ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
+        fpoly = _force_poly(ftab)
     p[I_T1MIN], p[I_T1D], p[I_T2MIN], p[I_T2D] = t1min, t1d, t2min, t2d
     p[I_N1], p[I_N2] = ftab.shape[0], ftab.shape[1]
     if model == "qin2020_as_printed":
@@ -753,7 +750,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         knots = cage_t[1:-1] if len(cage_t) > 2 else ()
         grid, record, edge = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps, knots)
     return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
-                           defect_tables=tables, force_table=np.ascontiguousarray(ftab), alpha_table=atab,
+                           defect_tables=tables, force_table=np.ascontiguousarray(ftab), force_poly=fpoly,
+                           alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,
                            windows=np.array(windows).reshape(-1, 2))
 
