@@ -25,6 +25,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script is run
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -73,19 +75,6 @@ def _run(grid: Path, out: Path, n_jobs: int, backend: str) -> dict:
     return {"wall_s": wall, "cpu_s": cpu, "parent_rss": parent_peak, "worker_rss": worker_peak, "n_workers": n_workers,
             "digest": _digest(out), "stdout": stdout.strip()}
 
-
-
-def machine_speed_s() -> float:
-    """Seconds for a fixed pure-Python loop (30 M iterations): a yardstick for this machine's speed right now.
-
-    The shared 2-core machines this project runs on vary by tens of percent from hour to hour; this figure, printed
-    with every benchmark, lets two runs be compared (about 1.9 s when the machine is quiet).
-    """
-    t0 = time.perf_counter()
-    s = 0
-    for i in range(30_000_000):
-        s += i * i
-    return time.perf_counter() - t0
 
 _WARM = """
 import sys

@@ -45,6 +45,7 @@ import time
 
 import numba
 import numpy as np
+from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script is run
 
 from acbb_sim.bearing import get_preset
 from acbb_sim.defects import DefectSpec
@@ -116,19 +117,6 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 ratio_span=(t_ivp_wall / ivp_span) / (statistics.median(times) / fast_span),
                 fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref), ref_sps=t_ref / t_ivp)
 
-
-
-def machine_speed_s() -> float:
-    """Seconds for a fixed pure-Python loop (30 M iterations): a yardstick for this machine's speed right now.
-
-    The shared 2-core machines this project runs on vary by tens of percent from hour to hour; this figure, printed
-    with every benchmark, lets two runs be compared (about 1.9 s when the machine is quiet).
-    """
-    t0 = time.perf_counter()
-    s = 0
-    for i in range(30_000_000):
-        s += i * i
-    return time.perf_counter() - t0
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
