@@ -14,9 +14,14 @@ Models (``MODELS``):
         m y'' + c y' + sum_k F2k sin(psi_k) = W_y
         m z'' + c z' + sum_k F1k            = W_z
 
-    F is a table of the quasi-static ball force over (A1, A2) at the running speed, interpolated linearly in A1
-    and with a C1 Catmull-Rom cubic in A2 (bilinear interpolation of a correction to the static law left a
-    ripple of ~0.6 m/s^2 rms in a healthy 30 krpm signal).
+    F comes from two approximations of the quasi-static ball force at the running speed. Near the operating
+    point, where every ball outside a defect is, a polynomial fit (``_force_fit``: u = K_i^(2/3) delta_i,
+    sin(alpha_i), cos(alpha_i) in A1, A2; F = u^1.5 (sin, cos)) that matches the ball equilibrium to 1e-6 of the
+    largest force or is not used. Elsewhere, a table over (A1, A2) interpolated linearly in A1 and with a C1
+    Catmull-Rom cubic in A2 (bilinear interpolation of a correction to the static law left a ripple of
+    ~0.6 m/s^2 rms in a healthy 30 krpm signal). The 97 x 97 table alone puts 1.2-1.6 % of rms error into a
+    30 krpm, 0.1 mm defect signal (against the same simulation with a 769 x 769 table); with the fit it is
+    3e-5 (tests/test_dynamics.py::test_force_fit_converged_signal).
 ``original``
     The same ring model with the static Hertz law only (no centrifugal or gyroscopic effect): the paper's
     "original model", and the omega -> 0 limit of ``high_speed``.
@@ -74,8 +79,14 @@ _DIVERGENCE_LIMIT = 1e-3  # [m] a ring displacement of 1 mm means the integratio
 # Indices into the per-simulation parameter vector.
 (I_M, I_C, I_WX, I_WY, I_WZ, I_A10, I_A20, I_BD, I_K, I_Z, I_MODEL, I_DKIND, I_PHOFF, I_PHRATE, I_THD,
  I_BALL, I_SPIN, I_SPIN0, I_COUPLE, I_T1MIN, I_T1D, I_T2MIN, I_T2D, I_CR, I_FC, I_X0, I_Y0, I_Z0, I_VX0,
- I_VY0, I_VZ0, I_NTAB, I_N1, I_N2) = range(34)
-N_PARAMS = 34
+ I_VY0, I_VZ0, I_NTAB, I_N1, I_N2, I_FIT, I_FC1, I_FH1, I_FC2, I_FH2, I_FOFF) = range(40)
+N_PARAMS = 40
+# Degrees (+1) of the polynomial force fit in A1 and A2 (``_force_fit``); fixed, so the kernel's Horner is unrolled.
+FIT_N1, FIT_N2 = 4, 12
+_FIT_NC = 3 * FIT_N2  # coefficients per A1 power: u, sin(alpha_i), cos(alpha_i), each a polynomial in A2
+# LLVM may reassociate sums and contract a*b+c into FMAs in the kernel, which lets it vectorise the loops over
+# balls; no flag that assumes finite values ('nnan', 'ninf'), so the non-finite checks stay.
+_FASTMATH = {"reassoc", "contract"}
 
 
 @dataclass(frozen=True)
@@ -92,7 +103,9 @@ class SimulationSetup:
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
     force_table : (n1, n2, 2) float64  high-speed ball force (F1, F2) [N] on the (A1, A2) grid
-    force_poly : (n1 n2 16,) float64  ``_force_poly(force_table)``, the kernel's per-cell interpolation coefficients
+    force_poly : (n1 n2 16 [+ FIT_N1 3 FIT_N2],) float64  ``_force_poly(force_table)``, the kernel's per-cell
+        interpolation coefficients, followed by the coefficients of ``_force_fit`` where the fit is used
+        (``params[I_FIT]``; they start at ``params[I_FOFF]``)
     alpha_table : (n_alpha,) float64  alpha_i(psi) over one revolution for ``qin2020_as_printed`` [rad]
     dt_coarse : float  [s];  settle_time : float  [s] (dropped from the output)
     model : str;  windows : (n_w, 2) defect windows [s] (for plots and tests)
@@ -122,7 +135,7 @@ class SimulationSetup:
 # Compiled kernel. One definition of the right-hand side; ``ReferenceRHS`` is an independent NumPy
 # transcription used by the tests and by solve_ivp.
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _cage_angle(t, ct, cp, ptr):
     n = ct.shape[0]
     while ptr < n - 2 and t > ct[ptr + 1]:
@@ -131,7 +144,7 @@ def _cage_angle(t, ct, cp, ptr):
     return cp[ptr] + w * (cp[ptr + 1] - cp[ptr]), ptr
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _interp_table(tab, pos):
     # linear interpolation of tab at fractional index pos in [0, n-1]
     n = tab.shape[0]
@@ -144,7 +157,7 @@ def _interp_table(tab, pos):
     return tab[i] * (1.0 - w) + tab[i + 1] * w
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _kinematics(t, p, ct, cp, ptr, dtab, ck, sk, cb, sb, hb):
     """Ball positions and defect drops at time t: cos/sin(psi_k) into cb, sb and h_k into hb; returns ptr.
 
@@ -203,9 +216,64 @@ def _kinematics(t, p, ct, cp, ptr, dtab, ck, sk, cb, sb, hb):
     return ptr
 
 
-@numba.njit(cache=True, inline="always")
-def _forces(s, p, fpoly, atab, cb, sb, hb, out):
-    """State s = (x, y, z, vx, vy, vz) [m, m/s]; writes (vx, vy, vz, ax, ay, az) into out (ring EOM)."""
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _h12(c, o, t):
+    # Horner, degree 11, coefficients c[o:o+12] (unrolled: FIT_N2 = 12)
+    return c[o] + t * (c[o + 1] + t * (c[o + 2] + t * (c[o + 3] + t * (c[o + 4] + t * (c[o + 5] + t * (
+        c[o + 6] + t * (c[o + 7] + t * (c[o + 8] + t * (c[o + 9] + t * (c[o + 10] + t * c[o + 11]))))))))))
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _table_ball(fpoly, p, a1, a2):
+    """(F1, F2) [N] of one ball from the interpolated force table at (A1, A2) [m] (``_force_poly``)."""
+    n1, n2 = int(p[I_N1]), int(p[I_N2])
+    u = min(max((a1 - p[I_T1MIN]) / p[I_T1D], 0.0), n1 - 1.000001)
+    v = min(max((a2 - p[I_T2MIN]) / p[I_T2D], 1.0), n2 - 2.000001)
+    i = int(u)
+    j = int(v)
+    wu = u - i
+    q = v - j
+    # Cell (i, j): Catmull-Rom cubics in q along A2 for row i (F1, F2) and for the row difference i+1 - i (F1, F2),
+    # 4 coefficients each (``_force_poly``); linear along A1.
+    b = (i * n2 + j) * 16
+    f1 = fpoly[b] + q * (fpoly[b + 1] + q * (fpoly[b + 2] + q * fpoly[b + 3]))
+    f2 = fpoly[b + 4] + q * (fpoly[b + 5] + q * (fpoly[b + 6] + q * fpoly[b + 7]))
+    d1 = fpoly[b + 8] + q * (fpoly[b + 9] + q * (fpoly[b + 10] + q * fpoly[b + 11]))
+    d2 = fpoly[b + 12] + q * (fpoly[b + 13] + q * (fpoly[b + 14] + q * fpoly[b + 15]))
+    return f1 + wu * d1, f2 + wu * d2
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _fit_collapse(fpoly, fo, t1, cf):
+    # the fit's coefficients at scaled A1 = t1: cf[m] = sum_i c[i, m] t1^i, a polynomial in t2 per quantity
+    for m in range(_FIT_NC):
+        cf[m] = fpoly[fo + m] + t1 * (fpoly[fo + _FIT_NC + m] + t1 * (
+            fpoly[fo + 2 * _FIT_NC + m] + t1 * fpoly[fo + 3 * _FIT_NC + m]))
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _fit_ball(fpoly, p, a1, a2, cf):
+    """(F1, F2, inside) of one ball from the polynomial force fit (``_force_fit``); inside False off its box.
+
+    cf : (_FIT_NC,) scratch (overwritten)
+    """
+    t1 = (a1 - p[I_FC1]) * p[I_FH1]
+    t2 = (a2 - p[I_FC2]) * p[I_FH2]
+    if not (abs(t1) <= 1.0 and abs(t2) <= 1.0):
+        return 0.0, 0.0, False
+    _fit_collapse(fpoly, int(p[I_FOFF]), t1, cf)
+    uu = _h12(cf, 0, t2)
+    q = uu * math.sqrt(max(uu, 0.0))
+    return q * _h12(cf, FIT_N2, t2), q * _h12(cf, 2 * FIT_N2, t2), True
+
+
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
+    """State s = (x, y, z, vx, vy, vz) [m, m/s]; writes (vx, vy, vz, ax, ay, az) into out (ring EOM).
+
+    cf, cf2 : (_FIT_NC,) scratch for the force fit's coefficients collapsed at the stage's A1 and at a defect ball's
+    a2s : (z,) scratch: A2 of every ball [m]
+    """
     zb = int(p[I_Z])
     model = int(p[I_MODEL])
     two_pi = 2.0 * math.pi
@@ -229,7 +297,6 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, out):
     else:
         a1 = p[I_A10] + z
         a20 = p[I_A20]
-        n1, n2 = int(p[I_N1]), int(p[I_N2])
         if model == 1:
             for k in range(zb):
                 a2 = a20 + x * cb[k] + y * sb[k]
@@ -241,38 +308,56 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, out):
                     fy += f * a2 * sb[k]
                     fz += f * a1
         else:
-            # High-speed ball force from the quasi-static table. Not gated on rho > 0: with alpha_i != alpha_o the
-            # ball centre is off the line of centres, and at speed the inner contact stays loaded below |A| = BD.
-            t1min, t2min = p[I_T1MIN], p[I_T2MIN]
-            inv1, inv2 = 1.0 / p[I_T1D], 1.0 / p[I_T2D]
-            u_hi, v_hi = n1 - 1.000001, n2 - 2.000001
-            u0 = min(max((a1 - t1min) * inv1, 0.0), u_hi)  # A1 is the same for every ball outside a defect
-            for k in range(zb):
-                a2 = a20 + x * cb[k] + y * sb[k]
-                if hb[k] != 0.0:
-                    amag = math.sqrt(a1 * a1 + a2 * a2)
-                    scale = (amag - hb[k]) / amag  # A' = A - h A/|A|
-                    u = min(max((a1 * scale - t1min) * inv1, 0.0), u_hi)
-                    v = (a2 * scale - t2min) * inv2
-                else:
-                    u = u0
-                    v = (a2 - t2min) * inv2
-                v = min(max(v, 1.0), v_hi)
-                i = int(u)
-                j = int(v)
-                wu = u - i
-                q = v - j
-                # Cell (i, j): Catmull-Rom cubics in q along A2 for row i (F1, F2) and for the row difference
-                # i+1 - i (F1, F2), 4 coefficients each (``_force_poly``); linear along A1.
-                b = (i * n2 + j) * 16
-                f1 = fpoly[b] + q * (fpoly[b + 1] + q * (fpoly[b + 2] + q * fpoly[b + 3]))
-                f2 = fpoly[b + 4] + q * (fpoly[b + 5] + q * (fpoly[b + 6] + q * fpoly[b + 7]))
-                d1 = fpoly[b + 8] + q * (fpoly[b + 9] + q * (fpoly[b + 10] + q * fpoly[b + 11]))
-                d2 = fpoly[b + 12] + q * (fpoly[b + 13] + q * (fpoly[b + 14] + q * fpoly[b + 15]))
-                f2 += wu * d2
-                fx += f2 * cb[k]
-                fy += f2 * sb[k]
-                fz += f1 + wu * d1
+            # High-speed ball force (reference §3.5(a)). Not gated on rho > 0: with alpha_i != alpha_o the ball centre
+            # is off the line of centres, and at speed the inner contact stays loaded below |A| = BD. A ball whose
+            # (A1, A2) lies in the box of the polynomial fit (``_force_fit``) takes the fit, any other the table.
+            # Balls outside a defect share A1, so the fit is first collapsed to a polynomial in A2 (cf) and then
+            # evaluated for all of them in one branch-free loop (SIMD); the rest are redone one by one below.
+            all_rest = True
+            n_rest = 1.0
+            if p[I_FIT] > 0.5:
+                t1 = (a1 - p[I_FC1]) * p[I_FH1]
+                if abs(t1) <= 1.0:
+                    all_rest = False
+                    _fit_collapse(fpoly, int(p[I_FOFF]), t1, cf)
+                    for k in range(zb):
+                        a2s[k] = a20 + x * cb[k] + y * sb[k]
+                    c2, ih2 = p[I_FC2], p[I_FH2]
+                    n_rest = 0.0
+                    for k in range(zb):  # branch-free: the compiler vectorises it
+                        t2 = (a2s[k] - c2) * ih2
+                        bad = (hb[k] != 0.0) | (abs(t2) > 1.0)
+                        t2 = min(max(t2, -1.0), 1.0)
+                        uu = _h12(cf, 0, t2)
+                        q = uu * math.sqrt(max(uu, 0.0))
+                        q = 0.0 if bad else q
+                        f2 = q * _h12(cf, 2 * FIT_N2, t2)
+                        fx += f2 * cb[k]
+                        fy += f2 * sb[k]
+                        fz += q * _h12(cf, FIT_N2, t2)
+                        n_rest += 1.0 if bad else 0.0
+            if n_rest > 0.0:  # the balls the loop above left out (in a defect or off the fit's box), or all of them
+                for k in range(zb):
+                    if all_rest:
+                        a2 = a20 + x * cb[k] + y * sb[k]
+                    else:
+                        a2 = a2s[k]
+                        if not (hb[k] != 0.0 or abs((a2 - p[I_FC2]) * p[I_FH2]) > 1.0):
+                            continue
+                    b1, b2 = a1, a2
+                    if hb[k] != 0.0:
+                        amag = math.sqrt(a1 * a1 + a2 * a2)
+                        scale = (amag - hb[k]) / amag  # A' = A - h A/|A|
+                        b1, b2 = a1 * scale, a2 * scale
+                    inside = False
+                    f1, f2 = 0.0, 0.0
+                    if p[I_FIT] > 0.5:
+                        f1, f2, inside = _fit_ball(fpoly, p, b1, b2, cf2)
+                    if not inside:
+                        f1, f2 = _table_ball(fpoly, p, b1, b2)
+                    fx += f2 * cb[k]
+                    fy += f2 * sb[k]
+                    fz += f1
     m, c = p[I_M], p[I_C]
     out[0] = s[3]
     out[1] = s[4]
@@ -286,26 +371,32 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, out):
         out[5] = (p[I_WZ] - c * s[5] - fz) / m
 
 
-@numba.njit(cache=True)
-def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
+@numba.njit(cache=True, fastmath=_FASTMATH, _nrt=False)
+def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out, work):
     """Classical RK4 over the step boundaries in ``grid``; stores the state where ``flags`` bit 0 is set.
 
     flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge
+    work : (_work_size(z),) float64 scratch, allocated by the caller: compiled without numba's reference counting
+        (``_nrt=False``), the loop makes no allocation and no reference-count update (each inlined call used to
+        increment and decrement the counts of its array arguments, 1.2-1.5x of the run time)
     """
-    s = np.empty(6)
+    zb = int(p[I_Z])
+    s = work[0:6]
+    k1 = work[6:12]
+    k2 = work[12:18]
+    k3 = work[18:24]
+    k4 = work[24:30]
+    tmp = work[30:36]
+    cf, cf2 = work[36:36 + _FIT_NC], work[36 + _FIT_NC:36 + 2 * _FIT_NC]
+    o = 36 + 2 * _FIT_NC
+    ca, sa, ha = work[o:o + zb], work[o + zb:o + 2 * zb], work[o + 2 * zb:o + 3 * zb]
+    cm, sm, hm = work[o + 3 * zb:o + 4 * zb], work[o + 4 * zb:o + 5 * zb], work[o + 5 * zb:o + 6 * zb]
+    ck, sk, a2s = work[o + 6 * zb:o + 7 * zb], work[o + 7 * zb:o + 8 * zb], work[o + 8 * zb:o + 9 * zb]
+    for k in range(zb):
+        ck[k] = math.cos(k * (2.0 * math.pi / zb))
+        sk[k] = math.sin(k * (2.0 * math.pi / zb))
     s[0], s[1], s[2] = p[I_X0], p[I_Y0], p[I_Z0]
     s[3], s[4], s[5] = p[I_VX0], p[I_VY0], p[I_VZ0]
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    tmp = np.empty(6)
-    zb = int(p[I_Z])
-    # ball kinematics at the start (a), the middle (m) and the end (e) of a step
-    ca, sa, ha = np.empty(zb), np.empty(zb), np.empty(zb)
-    cm, sm, hm = np.empty(zb), np.empty(zb), np.empty(zb)
-    ck = np.cos(np.arange(zb) * (2.0 * math.pi / zb))
-    sk = np.sin(np.arange(zb) * (2.0 * math.pi / zb))
     ptr = 0
     # Step boundaries sit on defect entries and exits (flag bit 1), where a profile without the cap jumps. There the
     # first stage is evaluated just inside the step (t + eps h) and the last just before its end (t + h - eps h), so
@@ -323,14 +414,14 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
         h = grid[n + 1] - t
         if not have_start:
             ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
-        _forces(s, p, fpoly, atab, ca, sa, ha, k1)
+        _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
         ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, ck, sk, cm, sm, hm)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k1[q]
-        _forces(tmp, p, fpoly, atab, cm, sm, hm, k2)
+        _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k2)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k2[q]
-        _forces(tmp, p, fpoly, atab, cm, sm, hm, k3)
+        _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k3)
         have_start = (flags[n + 1] & 2) == 0
         if have_start:
             ptr = _kinematics(grid[n + 1], p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
@@ -338,7 +429,7 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
             ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
         for q in range(6):
             tmp[q] = s[q] + h * k3[q]
-        _forces(tmp, p, fpoly, atab, ca, sa, ha, k4)
+        _forces(tmp, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k4)
         for q in range(6):
             s[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
         if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])
@@ -353,6 +444,11 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out):
     return STATUS_OK
 
 
+@numba.njit(cache=True, inline="always")
+def _work_size(zb):
+    return 36 + 2 * _FIT_NC + 9 * zb
+
+
 @numba.njit(cache=True, parallel=True, nogil=True)
 def _integrate_many(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
                     status):
@@ -361,7 +457,8 @@ def _integrate_many(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, f
         dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
         status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
                                    cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
-                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]])
+                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]],
+                                   np.empty(_work_size(int(P[b, I_Z]))))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -373,7 +470,8 @@ def _integrate_serial(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs,
         dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
         status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
                                    cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
-                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]])
+                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]],
+                                   np.empty(_work_size(int(P[b, I_Z]))))
 
 
 def _offsets(arrays):
@@ -490,8 +588,8 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
     The box is centred on the quasi-static operating point: A1 in A10 + delta_a +- half_width, A2 in
     A20 +- (delta_r + half_width) (reference §3.5(a) used 0.5 um spacing over a similar box).
 
-    Returns (table (n, n, 2) [N], its ``_force_poly``, A1 start [m], A1 step [m], A2 start [m], A2 step [m]),
-    cached per bearing and operating point.
+    Returns (table (n, n, 2) [N], its ``_force_poly``, A1 start [m], A1 step [m], A2 start [m], A2 step [m],
+    ``_force_fit`` or None), cached per bearing and operating point.
     """
     a10, a20 = qs.groove_separation
     key = (bearing, round(qs.speed_rpm, 6), qs.race_control, qs.gyro_sign, round(qs.axial_displacement, 12),
@@ -504,11 +602,79 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
     F1, F2, _ = ball_force_table(bearing, qs.speed_rpm, a1, a2, race_control=qs.race_control,
                                  gyro_sign=qs.gyro_sign)
     table = np.stack([F1, F2], axis=-1)
-    result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0])
+    result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0], _force_fit(bearing, qs))
     if len(_TABLE_CACHE) > 64:
         _TABLE_CACHE.clear()
     _TABLE_CACHE[key] = result
     return result
+
+
+FIT_TOL = 1e-6  # largest fit error accepted, relative to the largest ball force in the box
+FIT_MARGINS = (2e-6, 1e-6, 0.5e-6)  # [m] box half-widths beyond the operating point tried, widest first
+
+
+def _force_fit(bearing: Bearing, qs: QuasiStaticSolution):
+    """A polynomial fit of the quasi-static ball force over a small box around the operating point.
+
+    Inside the box it replaces the table for speed and accuracy: the kernel evaluates it for all balls at once
+    (SIMD), and it is about 100 times closer to the ball-equilibrium solution than the table's interpolant
+    (1e-7 against 1e-5 of the largest force on the Table 1 bearing).
+
+    What is fitted are the smooth parts of F = Q_i (sin a_i, cos a_i), Q_i = K_i delta_i^1.5 (Hertz, reference
+    §3.5(a) with outer-raceway control, lambda_i = 0): u = K_i^(2/3) delta_i, sin(a_i) and cos(a_i), each a
+    tensor polynomial of degree FIT_N1 - 1 in A1 and FIT_N2 - 1 in A2 (least squares on 2 FIT_N1 x 2 FIT_N2
+    Chebyshev points of ``ball_equilibrium``); F = u sqrt(max(u, 0)) (sin, cos). The box is A1 = A10 + delta_a
+    +- w, A2 = A20 +- (|delta_r| + w), with w the widest of FIT_MARGINS whose fit passes the check: at 256 random
+    points and the corners the error in F1 and F2 must be below FIT_TOL times the largest force. Where no margin
+    passes (contact loss inside the box, e.g. a radial load far above the axial one, or equal raceway control,
+    whose gyroscopic term is not of this form) there is no fit and the table serves alone.
+
+    Returns
+    -------
+    None, or (coef (FIT_N1 * 3 * FIT_N2,) in powers of the scaled t1, t2 in [-1, 1], laid out
+    [i (A1 power)][u, sin, cos][j (A2 power)], c1 [m], 1/h1 [1/m], c2 [m], 1/h2 [1/m], max relative error)
+    """
+    from numpy.polynomial import chebyshev as cheb
+
+    from .quasi_static import ball_equilibrium
+
+    k23 = bearing_hertz_constants(bearing).k_inner ** (2.0 / 3.0)
+    a10, a20 = qs.groove_separation
+    kw = dict(race_control=qs.race_control, gyro_sign=qs.gyro_sign)
+    c1, c2 = a10 + qs.axial_displacement, a20
+    centre = ball_equilibrium(bearing, np.array([c1]), np.array([c2]), qs.speed_rpm, **kw)
+    if centre.status[0] != 0:
+        return None
+    # the change of basis Chebyshev -> powers, one matrix per axis: column n holds T_n in powers
+    to_pow = [np.array([np.pad(cheb.cheb2poly(np.eye(n)[i]), (0, n - i - 1)) for i in range(n)]).T
+              for n in (FIT_N1, FIT_N2)]
+    rng = np.random.default_rng(12345)
+    t_chk = np.concatenate([rng.uniform(-1, 1, (256, 2)), [[-1, -1], [-1, 1], [1, -1], [1, 1]]])
+    for w in FIT_MARGINS:
+        h1, h2 = w, abs(qs.radial_displacement) + w
+        x1 = np.cos(np.pi * (np.arange(2 * FIT_N1) + 0.5) / (2 * FIT_N1))
+        x2 = np.cos(np.pi * (np.arange(2 * FIT_N2) + 0.5) / (2 * FIT_N2))
+        X1, X2 = np.meshgrid(x1, x2, indexing="ij")
+        guess = (np.full(X1.shape, centre.X1[0]), np.full(X1.shape, centre.X2[0]))
+        s = ball_equilibrium(bearing, c1 + h1 * X1, c2 + h2 * X2, qs.speed_rpm, X0=guess, **kw)
+        if np.any(s.status != 0):
+            continue
+        V = cheb.chebvander2d(X1.ravel(), X2.ravel(), [FIT_N1 - 1, FIT_N2 - 1])
+        ys = np.stack([k23 * s.delta_i.ravel(), np.sin(s.alpha_i).ravel(), np.cos(s.alpha_i).ravel()], axis=1)
+        co = np.linalg.lstsq(V, ys, rcond=None)[0].reshape(FIT_N1, FIT_N2, 3)
+        guess = (np.full(len(t_chk), centre.X1[0]), np.full(len(t_chk), centre.X2[0]))
+        chk = ball_equilibrium(bearing, c1 + h1 * t_chk[:, 0], c2 + h2 * t_chk[:, 1], qs.speed_rpm, X0=guess, **kw)
+        if np.any(chk.status != 0):
+            continue
+        u, sa, ca = (cheb.chebval2d(t_chk[:, 0], t_chk[:, 1], co[..., m]) for m in range(3))
+        q = u * np.sqrt(np.maximum(u, 0.0))
+        err = max(np.abs(q * sa - chk.F1).max(), np.abs(q * ca - chk.F2).max())
+        scale = max(np.abs(chk.F1).max(), np.abs(chk.F2).max())
+        if not err <= FIT_TOL * scale:
+            continue
+        power = np.einsum("ai,ijm,bj->amb", to_pow[0], co, to_pow[1])  # (FIT_N1, 3, FIT_N2)
+        return (np.ascontiguousarray(power).ravel(), c1, 1.0 / h1, c2, 1.0 / h2, err / scale)
+    return None
 
 
 def _cage_knots(omega_c: float, t_end: float, psi0: float, slip_std: float, n_balls: int, rng):
@@ -607,7 +773,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                 duration: float, dt_coarse: float, settle_time: float | None = None, dt_fine: float | None = None,
                 steps_per_transit: int = 40, slip_std: float = 0.0, cage_angle0: float = 0.0,
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
-                substeps: int = 1, n_table: int = 257) -> SimulationSetup:
+                substeps: int = 1, n_table: int = 257, use_fit: bool = True) -> SimulationSetup:
     """Assemble the arrays of one simulation.
 
     Parameters
@@ -627,6 +793,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     cage_angle0 : float  cage angle at t = 0 [rad]
     uniform_dt : float, optional  fixed-step RK4 everywhere (the paper's scheme); must divide dt_coarse
     rng : Generator  draws the spline peaks and the slip
+    use_fit : bool  ``high_speed``: evaluate the ball force from ``_force_fit`` inside its box (default) or
+        from the table everywhere
 
     Returns
     -------
@@ -705,11 +873,16 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     p[I_COUPLE] = 1.0 if defect.coupling else 0.0
 
     # Force tables / aux.
+    fit = None
     if model == "high_speed":
-        ftab, fpoly, t1min, t1d, t2min, t2d = _force_table(bearing, qs)
+        ftab, fpoly, t1min, t1d, t2min, t2d, fit = _force_table(bearing, qs)
     else:
         ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
         fpoly = _force_poly(ftab)
+    if fit is not None and use_fit:  # the fit's coefficients follow the table's in the kernel's one array
+        p[I_FIT], p[I_FOFF] = 1.0, len(fpoly)
+        p[I_FC1], p[I_FH1], p[I_FC2], p[I_FH2] = fit[1:5]
+        fpoly = np.concatenate([fpoly, fit[0]])
     p[I_T1MIN], p[I_T1D], p[I_T2MIN], p[I_T2D] = t1min, t1d, t2min, t2d
     p[I_N1], p[I_N2] = ftab.shape[0], ftab.shape[1]
     if model == "qin2020_as_printed":
@@ -791,6 +964,17 @@ class ReferenceRHS:
             self.g1 = p[I_T1MIN] + p[I_T1D] * np.arange(n1)
             self.g2 = p[I_T2MIN] + p[I_T2D] * np.arange(n2)
         self.alpha_axis = np.linspace(0, 2 * np.pi, len(setup.alpha_table))
+        self.fit = None
+        if self.model == 0 and p[I_FIT] > 0.5:
+            fo = int(p[I_FOFF])
+            self.fit = setup.force_poly[fo:fo + FIT_N1 * _FIT_NC].reshape(FIT_N1, 3, FIT_N2)
+
+    def _fit(self, t1, t2):
+        """The force fit at scaled (t1, t2) in [-1, 1]: (n, 2) [N] (``_force_fit``)."""
+        u, sa, ca = np.einsum("ni,imj,nj->mn", t1[:, None] ** np.arange(FIT_N1), self.fit,
+                              t2[:, None] ** np.arange(FIT_N2))
+        q = u * np.sqrt(np.maximum(u, 0.0))
+        return np.stack([q * sa, q * ca], axis=-1)
 
     def _table(self, pts):
         """Linear in A1, Catmull-Rom cubic in A2 (as the kernel): (n, 2) corrections [N]."""
@@ -842,9 +1026,18 @@ class ReferenceRHS:
         F1, F2 = F * A1 / A, F * A2 / A
         if self.model == 0:  # high-speed ball-force table (not gated on rho > 0)
             sc = (A - h) / A
-            pts = np.stack([np.clip(A1 * sc, self.g1[0], self.g1[-1]), np.clip(A2 * sc, self.g2[0], self.g2[-1])],
-                           axis=-1)
-            dF = self._table(pts)
+            b1, b2 = A1 * sc, A2 * sc
+            inside = np.zeros(z, bool)
+            if self.fit is not None:  # inside the fit's box the fit, elsewhere the table (as the kernel)
+                t1, t2 = (b1 - p[I_FC1]) * p[I_FH1], (b2 - p[I_FC2]) * p[I_FH2]
+                inside = (np.abs(t1) <= 1.0) & (np.abs(t2) <= 1.0)
+            dF = np.empty((z, 2))
+            if np.any(inside):
+                dF[inside] = self._fit(t1[inside], t2[inside])
+            if not np.all(inside):
+                out = ~inside
+                dF[out] = self._table(np.stack([np.clip(b1[out], self.g1[0], self.g1[-1]),
+                                                np.clip(b2[out], self.g2[0], self.g2[-1])], axis=-1))
             F1, F2 = F1 + dF[:, 0], F2 + dF[:, 1]
         fx, fy, fz = np.sum(F2 * cp), np.sum(F2 * sp), np.sum(F1)
         return np.array([vx, vy, vz, (p[I_WX] - c * vx - fx) / m, (p[I_WY] - c * vy - fy) / m,

@@ -308,8 +308,9 @@ def test_kernel_rhs_matches_reference_rhs(qin, qs30):
 
     for d in (_outer(0.5e-3, "rectangular"), DefectSpec("inner_race", 0.3e-3, 0.1e-3, 0.1e-3),
               DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)):
-        for model in ("high_speed", "original", "qin2020_as_printed"):
-            s = _setup(qin, qs30, d, duration=0.001, model=model, settle_time=1 / (4 * FS))
+        for model, use_fit in (("high_speed", True), ("high_speed", False), ("original", True),
+                               ("qin2020_as_printed", True)):
+            s = _setup(qin, qs30, d, duration=0.001, model=model, settle_time=1 / (4 * FS), use_fit=use_fit)
             tr = integrate(s)
             rhs = ReferenceRHS(s)
             y = np.array(s.params[25:31])  # I_X0 .. I_VZ0
@@ -322,3 +323,73 @@ def test_kernel_rhs_matches_reference_rhs(qin, qs30):
                 k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
                 y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
             assert_allclose(y[:3], tr.state[-1, :3], rtol=1e-9, atol=1e-15)
+
+
+# --- the polynomial force fit -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("rpm", [1797, 10000, 30000])
+def test_force_fit_matches_ball_equilibrium(qin, rpm):
+    # At points of its box it never saw (neither fitted nor checked), the fit gives the quasi-static ball force
+    # to 1e-6 of the largest force; the 97 x 97 table, for comparison, is good to ~1e-5 there.
+    from acbb_sim.dynamics import FIT_N1, FIT_N2, _force_fit
+    from acbb_sim.quasi_static import ball_equilibrium
+
+    qs = solve_quasi_static(qin, rpm, 500, 500)
+    fit = _force_fit(qin, qs)
+    assert fit is not None
+    coef, c1, ih1, c2, ih2, err = fit
+    assert err < 1e-6
+    rng = np.random.default_rng(99)
+    t1, t2 = rng.uniform(-1, 1, 300), rng.uniform(-1, 1, 300)
+    ref = ball_equilibrium(qin, c1 + t1 / ih1, c2 + t2 / ih2, rpm)
+    assert np.all(ref.status == 0)
+    c = coef.reshape(FIT_N1, 3, FIT_N2)
+    u, sa, ca = np.einsum("ni,imj,nj->mn", t1[:, None] ** np.arange(FIT_N1), c, t2[:, None] ** np.arange(FIT_N2))
+    q = u * np.sqrt(np.maximum(u, 0))
+    scale = np.abs(ref.F2).max()
+    assert np.abs(q * sa - ref.F1).max() < 1.5e-6 * scale
+    assert np.abs(q * ca - ref.F2).max() < 1.5e-6 * scale
+    # the box covers the ring's whole radial excursion plus a margin
+    assert 1 / ih2 > abs(qs.radial_displacement)
+
+
+def test_force_fit_refused_where_contact_is_lost(qin):
+    # Radial load four times the axial one at 10 krpm: the unloaded balls lose inner contact inside the box,
+    # where no polynomial is accurate; no fit, and the simulation uses the table alone.
+    from acbb_sim.dynamics import I_FIT, _force_fit
+
+    qs = solve_quasi_static(qin, 10000, 200, 2000)
+    assert _force_fit(qin, qs) is None
+    s = _setup(qin, qs, _outer(0.3e-3), duration=0.002)
+    assert s.params[I_FIT] == 0.0
+    assert integrate(s).status == 0
+
+
+def test_force_fit_converged_signal(qin, qs30, monkeypatch):
+    # The 97 x 97 table's interpolation error is visible in a 30 krpm, 0.1 mm outer-race signal (about 1 % rms);
+    # the fit removes it. Reference: the same simulation with the table alone at 385 x 385.
+    import functools
+
+    from acbb_sim import dynamics
+
+    d = _outer(0.1e-3)
+    fit = integrate(_setup(qin, qs30, d)).accel[:, 1]
+    table97 = integrate(_setup(qin, qs30, d, use_fit=False)).accel[:, 1]
+    monkeypatch.setattr(dynamics, "_force_table", functools.partial(dynamics._force_table, n=385))
+    table385 = integrate(_setup(qin, qs30, d, use_fit=False)).accel[:, 1]
+    ref = table385 - table385.mean()
+    e_fit = _rel_rms(fit - fit.mean(), ref)
+    e_97 = _rel_rms(table97 - table97.mean(), ref)
+    assert e_fit < 5e-4
+    assert e_97 > 10 * e_fit
+
+
+def test_healthy_all_balls_loaded_has_no_varying_compliance_line(qin, qs10):
+    # With every ball loaded (500 N axial preload), sum_k F(psi_c + 2 pi k / z) of a smooth F is constant to
+    # exponential accuracy in z = 19: no varying-compliance vibration to speak of. The 97 x 97 table's cell-wise
+    # cubics put a ripple of ~1e-3 m/s^2 there, four orders of magnitude above what the fit leaves.
+    healthy = DefectSpec("none", 0, 0, 0)
+    fit = integrate(_setup(qin, qs10, healthy, duration=0.02)).accel[:, 1]
+    table = integrate(_setup(qin, qs10, healthy, duration=0.02, use_fit=False)).accel[:, 1]
+    assert np.std(fit) < 1e-6
+    assert np.std(table) > 1e4 * np.std(fit)

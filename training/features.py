@@ -23,12 +23,16 @@ __all__ = ["REPRESENTATIONS", "zscore", "order_axis", "envelope_order", "represe
 REPRESENTATIONS = ("raw", "envelope_order")
 
 
-def zscore(x: np.ndarray, eps: float = 1e-8) -> np.ndarray:
-    """Zero mean, unit standard deviation over the last axis, so absolute amplitude cannot leak labels."""
+def zscore(x: np.ndarray) -> np.ndarray:
+    """Zero mean, unit standard deviation over the last axis, so absolute amplitude cannot leak labels.
+
+    Scale-free down to any amplitude (a healthy simulated bearing under axial preload vibrates at ~1e-11 m/s^2,
+    far below any absolute epsilon); a constant window becomes zeros.
+    """
     x = np.asarray(x, dtype=np.float64)
     mu = x.mean(axis=-1, keepdims=True)
     sd = x.std(axis=-1, keepdims=True)
-    return (x - mu) / (sd + eps)
+    return np.divide(x - mu, sd, out=np.zeros_like(x), where=sd > 0)
 
 
 def order_axis(max_order: float, n_orders: int) -> np.ndarray:
