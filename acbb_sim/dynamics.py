@@ -74,6 +74,10 @@ _MODEL_CODE = {"high_speed": 0, "original": 1, "qin2020_as_printed": 2}
 _DEFECT_CODE = {"none": 0, "outer_race": 1, "inner_race": 2, "ball": 3}
 STATUS_OK, STATUS_NON_FINITE, STATUS_DIVERGED = 0, 2, 3
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_NON_FINITE: "non_finite", STATUS_DIVERGED: "diverged"}
+# Fine RK4 steps per defect transit: 20 (reference §3.5(c): >= 20). With a step boundary on the defect's centre
+# line, 10-80 steps give the same error against a fine-step reference (5e-5 at 10 krpm, 1e-5 at 30 krpm, the coarse
+# steps' floor) for capped profiles; the uncapped spline of the paper needs more (1.6e-4 at 20, 7e-4 at 10).
+DEFAULT_STEPS_PER_TRANSIT = 20
 _DIVERGENCE_LIMIT = 1e-3  # [m] a ring displacement of 1 mm means the integration has blown up
 
 # Indices into the per-simulation parameter vector.
@@ -771,7 +775,7 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=()):
 
 def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str = "high_speed",
                 duration: float, dt_coarse: float, settle_time: float | None = None, dt_fine: float | None = None,
-                steps_per_transit: int = 40, slip_std: float = 0.0, cage_angle0: float = 0.0,
+                steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
                 substeps: int = 1, n_table: int = 257, use_fit: bool = True) -> SimulationSetup:
     """Assemble the arrays of one simulation.
@@ -857,8 +861,10 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         off = (2 * math.pi * np.arange(z) / z + p[I_PHOFF])[:, None]
         tha = cage_psi[:n_seg] + off + p[I_PHRATE] * ta
         thb = cage_psi[:n_seg] + slope * (tb - ta) + off + p[I_PHRATE] * tb
-        windows = _windows_linear(np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel(),
-                                  tha.ravel(), thb.ravel(), thd, 2 * math.pi)
+        seg_a, seg_b = np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel()
+        windows = _windows_linear(seg_a, seg_b, tha.ravel(), thb.ravel(), thd, 2 * math.pi)
+        halves = [_windows_linear(seg_a, seg_b, tha.ravel() - c, thb.ravel() - c, thd / 2, 2 * math.pi)
+                  for c in (0.0, thd / 2)]
     elif kind == "ball":
         thd = defect.length / (D / 2)
         ro = contact_radii(D, dm, alpha_mean, bearing.outer_groove_radius, "outer")
@@ -870,6 +876,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         p[I_SPIN0] = defect.angle + thd / 2
         transit = thd / spin if spin > 0 else math.inf
         windows = _windows_linear(0.0, t_end, p[I_SPIN0], p[I_SPIN0] + spin * t_end, thd, math.pi)
+        halves = [_windows_linear(0.0, t_end, p[I_SPIN0] - c, p[I_SPIN0] + spin * t_end - c, thd / 2, math.pi)
+                  for c in (0.0, thd / 2)]
     p[I_COUPLE] = 1.0 if defect.coupling else 0.0
 
     # Force tables / aux.
@@ -921,7 +929,11 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
             dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) \
                 else dt_coarse
         knots = cage_t[1:-1] if len(cage_t) > 2 else ()
-        grid, record, edge = _time_grid(t_end, dt_coarse, windows, dt_fine, substeps, knots)
+        # Each window is filled as two halves, so a step boundary sits on the defect's centre line: the geometric
+        # cap min(s, L - s)^2 / (2 R) has a kink there, and a step across it costs RK4 its order (error ~ dt_fine^2:
+        # 0.1-1 % at 10-20 steps per transit whenever the step count came out odd, e.g. under cage slip).
+        split = np.concatenate(halves) if len(windows) else windows
+        grid, record, edge = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots)
     return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
                            defect_tables=tables, force_table=np.ascontiguousarray(ftab), force_poly=fpoly,
                            alpha_table=atab,

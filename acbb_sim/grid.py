@@ -59,7 +59,7 @@ Schema (``schema_version: 1``); defaults in brackets::
     solver:
       race_control: outer             #   outer | equal [outer]
       gyro_sign: harris               #   harris | absolute [harris]
-      steps_per_transit: 40           #   integer >= 4 [40]
+      steps_per_transit: 20           #   integer >= 4 [20]
       settle_s: 0.002                 #   >= 0 [0.002]
 
 A range ``[low, high]`` is drawn uniformly per sample from the sample's own stream; a single number is a
@@ -81,7 +81,7 @@ import yaml
 from . import __version__
 from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from .defects import CAP_MODES, EXCITATIONS
-from .dynamics import MODELS
+from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS
 from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from .sensor import NOISE_COLORS
 from .simulate import FAULTS
@@ -250,7 +250,7 @@ class SplitOptions:
 class SolverOptions:
     race_control: str = "outer"
     gyro_sign: str = "harris"
-    steps_per_transit: int = 40
+    steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT
     settle_s: float = 0.002
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from . import __version__
 from .bearing import Bearing
 from .defects import CAP_MODES, EXCITATIONS, DefectSpec
-from .dynamics import MODELS, STATUS_NAMES, build_setup, integrate_batch
+from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS, STATUS_NAMES, build_setup, integrate_batch
 from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, transfer_path
@@ -75,7 +75,7 @@ class SimulationConfig:
     race_control: str = "outer"
     gyro_sign: str = "harris"
     coupling: bool = False
-    steps_per_transit: int = 40
+    steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT
     settle_s: float = 0.002
     extra: dict = field(default_factory=dict, compare=False)
 

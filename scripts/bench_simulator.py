@@ -7,7 +7,7 @@ outer-race defects (spline excitation, 0.1 mm deep, centred at 90 deg, the load 
 30 000 rpm, in one process:
 
 * **fast s/s** -- wall seconds per simulated signal-second of the fast path, ``integrate`` on the setup
-  ``acbb simulate`` uses (RK4, ``steps_per_transit=40``, ``substeps=1``, coarse step 1/(4 fs)), median of
+  ``acbb simulate`` uses (RK4, ``steps_per_transit=20``, ``substeps=1``, coarse step 1/(4 fs)), median of
   3 runs of ``--t-fast`` seconds of signal. numba is warmed up (a tiny ``integrate``) before any timing.
 * **solve_ivp s/s** -- the same for ``solve_ivp_reference`` (scipy ``solve_ivp``, RK45, rtol 1e-6,
   atol 1e-12, ``max_step`` = defect transit time), one run of ``--t-ivp`` seconds (it is slow).
@@ -49,7 +49,14 @@ from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script 
 
 from acbb_sim.bearing import get_preset
 from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import STATUS_NAMES, build_setup, integrate, integrate_batch, solve_ivp_reference
+from acbb_sim.dynamics import (
+    DEFAULT_STEPS_PER_TRANSIT,
+    STATUS_NAMES,
+    build_setup,
+    integrate,
+    integrate_batch,
+    solve_ivp_reference,
+)
 from acbb_sim.quasi_static import solve_quasi_static
 from acbb_sim.sensor import resample
 
@@ -63,7 +70,7 @@ SEED = 1
 def _setup(bearing, qs, defect, duration: float, fine: bool):
     """The fast-path setup (``fine=False``) or the fine-step reference (``fine=True``)."""
     return build_setup(bearing, qs, defect, duration=duration, dt_coarse=1 / (4 * FS), settle_time=100 / FS,
-                       steps_per_transit=320 if fine else 40, substeps=32 if fine else 1,
+                       steps_per_transit=320 if fine else DEFAULT_STEPS_PER_TRANSIT, substeps=32 if fine else 1,
                        rng=np.random.default_rng(SEED))
 
 

@@ -393,3 +393,14 @@ def test_healthy_all_balls_loaded_has_no_varying_compliance_line(qin, qs10):
     table = integrate(_setup(qin, qs10, healthy, duration=0.02, use_fit=False)).accel[:, 1]
     assert np.std(fit) < 1e-6
     assert np.std(table) > 1e4 * np.std(fit)
+
+
+@pytest.mark.parametrize("spt", [11, 20])
+def test_cage_slip_and_odd_step_counts_keep_the_coarse_error_floor(qin, qs10, spt):
+    # The capped drop min(s, L - s)^2 / (2 R) has a kink on the defect's centre line. Without a step boundary there,
+    # an odd number of fine steps (which cage slip produces) put a step across it: 8e-3 rms error at 11 steps,
+    # 1.6e-3 at 20 under 1 % slip. With the boundary the error is the coarse steps' 5e-5 floor.
+    d = DefectSpec("outer_race", 0.3e-3, 0.1e-3, 0.1e-3, excitation="rectangular", angle=math.pi / 2)
+    fast = integrate(_setup(qin, qs10, d, duration=0.01, steps_per_transit=spt, slip_std=0.01)).accel[:, 1]
+    ref = integrate(_setup(qin, qs10, d, duration=0.01, steps_per_transit=320, substeps=32, slip_std=0.01)).accel[:, 1]
+    assert _rel_rms(fast, ref) < 2e-4
