@@ -7,13 +7,16 @@ outer-race defects (spline excitation, 0.1 mm deep, centred at 90 deg, the load 
 30 000 rpm, in one process:
 
 * **fast s/s** -- wall seconds per simulated signal-second of the fast path, ``integrate`` on the setup
-  ``acbb simulate`` uses (RK4, ``steps_per_transit=20``, ``substeps=1``, coarse step 1/(4 fs)), median of
-  3 runs of ``--t-fast`` seconds of signal. numba is warmed up (a tiny ``integrate``) before any timing.
+  ``acbb simulate`` uses (RK4, ``steps_per_transit=20``, ``substeps=1``, coarse step 1/(4 fs)), on
+  ``--t-fast`` seconds of signal. numba is warmed up (a tiny ``integrate``) before any timing.
 * **solve_ivp s/s** -- the same for ``solve_ivp_reference`` (scipy ``solve_ivp``, RK45, rtol 1e-6,
-  atol 1e-12, ``max_step`` = defect transit time), one run of ``--t-ivp`` seconds (it is slow).
+  atol 1e-12, ``max_step`` = defect transit time), on ``--t-ivp`` seconds (it is slow).
+* Three rounds per case, each timing the fast path, the batch and solve_ivp one after the other, so that a
+  round's ratio compares runs made within seconds of each other (this machine's speed drifts by tens of
+  percent within minutes). The table gives medians over the rounds and the range of the ratio.
 * **ratio** -- solve_ivp s/s divided by fast s/s. Every run also integrates 100/fs (1.95 ms) of settling
   before the recorded signal; that is a larger share of the short solve_ivp window, so the summary also
-  gives the minimum ratio per *integrated* second (settling included), the like-for-like comparison.
+  gives the minimum (median) ratio per *integrated* second (settling included), the like-for-like comparison.
 * **fast err / ivp err** -- relative RMS error ``rms(y - y_ref) / rms(y_ref)`` of the y acceleration,
   resampled to fs = 51.2 kHz, against a fine-step RK4 reference (``steps_per_transit=320``,
   ``substeps=32``), all three computed on the ``--t-ivp`` window, over the common length, skipping 50
@@ -102,27 +105,34 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
     integrate(_setup(bearing, qs, defect, 20 / FS, fine=False))  # numba warm-up
 
     fast = _setup(bearing, qs, defect, t_fast, fine=False)
-    times = [_timed(integrate, fast)[1] for _ in range(n_rep)]
-    fast_sps = statistics.median(times) / t_fast
-    fast_span = fast.settle_time + t_fast  # integrated span, settling included
-    # Batch of 2 x threads simulations on numba's threads: wall seconds per signal-second per simulation.
-    n_batch = 2 * numba.get_num_threads()
-    batch_sps = _timed(integrate_batch, [fast] * n_batch)[1] / (n_batch * t_fast)
-
     fast_w = _setup(bearing, qs, defect, t_ivp, fine=False)
+    n_batch = 2 * numba.get_num_threads()
+    # Rounds interleave the fast path, the batch and solve_ivp, so that each round's ratio compares runs made in the
+    # same few seconds (this machine's speed drifts by tens of percent within minutes); medians over the rounds.
+    fast_t, batch_t, ivp_t = [], [], []
+    for _ in range(n_rep):
+        fast_t.append(_timed(integrate, fast)[1])
+        # a batch of 2 x threads simulations on numba's threads: wall seconds per signal-second per simulation
+        batch_t.append(_timed(integrate_batch, [fast] * n_batch)[1] / n_batch)
+        ivp_traj, t = _timed(solve_ivp_reference, fast_w, 1e-6, transit)
+        ivp_t.append(t)
+    ratios = [(i / t_ivp) / (f / t_fast) for f, i in zip(fast_t, ivp_t, strict=True)]
+    ratios_b = [(i / t_ivp) / (b / t_fast) for b, i in zip(batch_t, ivp_t, strict=True)]
+    fast_span = fast.settle_time + t_fast  # integrated span, settling included
+    ivp_span = fast_w.settle_time + t_ivp
+    ratios_span = [(i / ivp_span) / (f / fast_span) for f, i in zip(fast_t, ivp_t, strict=True)]
+
     ref_w = _setup(bearing, qs, defect, t_ivp, fine=True)
     y_fast = _signal(integrate(fast_w))
     ref_traj, t_ref = _timed(integrate, ref_w)
     y_ref = _signal(ref_traj)
-    ivp_traj, t_ivp_wall = _timed(solve_ivp_reference, fast_w, 1e-6, transit)
     y_ivp = _signal(ivp_traj)
-
-    ivp_span = fast_w.settle_time + t_ivp
-    return dict(case=f"L={length * 1e3:.1f}mm {rpm:.0f}rpm", transit=transit, fast_sps=fast_sps,
-                batch_sps=batch_sps, ratio_batch=(t_ivp_wall / t_ivp) / batch_sps,
-                ivp_sps=t_ivp_wall / t_ivp, ratio=(t_ivp_wall / t_ivp) / fast_sps,
-                ratio_span=(t_ivp_wall / ivp_span) / (statistics.median(times) / fast_span),
-                fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref), ref_sps=t_ref / t_ivp)
+    med = statistics.median
+    return dict(case=f"L={length * 1e3:.1f}mm {rpm:.0f}rpm", transit=transit, fast_sps=med(fast_t) / t_fast,
+                batch_sps=med(batch_t) / t_fast, ivp_sps=med(ivp_t) / t_ivp, ratio=med(ratios),
+                ratio_lo=min(ratios), ratio_hi=max(ratios), ratio_batch=med(ratios_b), ratio_batch_lo=min(ratios_b),
+                ratio_span=med(ratios_span), fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref),
+                ref_sps=t_ref / t_ivp)
 
 
 def main(argv=None) -> None:
@@ -136,7 +146,8 @@ def main(argv=None) -> None:
     print(f"numba threads: {numba.get_num_threads()}; machine has {os.cpu_count()} cores; yardstick (30 M-step "
           f"Python loop): {machine_speed_s():.2f} s")
     print(f"bearing qin2020, loads axial/radial {LOADS[0]:.0f}/{LOADS[1]:.0f} N, fs {FS:.0f} Hz, "
-          f"T_fast {t_fast} s (median of 3), T_ivp {t_ivp} s (1 run); errors vs fine-step RK4 reference")
+          f"T_fast {t_fast} s, T_ivp {t_ivp} s, 3 interleaved rounds (medians; ratio range in brackets); errors vs "
+          f"fine-step RK4 reference")
     bearing = get_preset("qin2020")
     t0 = time.perf_counter()
     integrate(_setup(bearing, solve_quasi_static(bearing, 10000.0, *LOADS),
@@ -144,7 +155,7 @@ def main(argv=None) -> None:
     print(f"numba compile + first call: {time.perf_counter() - t0:.1f} s")
 
     head = (f"{'case':<20}{'transit[us]':>12}{'fast s/s':>11}{'batch s/s':>11}{'ivp s/s':>11}{'ratio':>9}"
-            f"{'ratio(b)':>9}"
+            f"{'[min-max]':>12}{'ratio(b)':>9}{'[min]':>7}"
             f"{'fast err':>11}{'ivp err':>11}{'ref s/s':>11}")
     print(head)
     print("-" * len(head))
@@ -152,8 +163,10 @@ def main(argv=None) -> None:
     for rpm, length in CASES:
         r = run_case(bearing, rpm, length, t_fast, t_ivp)
         rows.append(r)
+        span = f"[{r['ratio_lo']:.0f}-{r['ratio_hi']:.0f}]"
+        span_b = f"[{r['ratio_batch_lo']:.0f}]"
         print(f"{r['case']:<20}{r['transit'] * 1e6:>12.2f}{r['fast_sps']:>11.3f}{r['batch_sps']:>11.3f}"
-              f"{r['ivp_sps']:>11.1f}{r['ratio']:>9.0f}{r['ratio_batch']:>9.0f}"
+              f"{r['ivp_sps']:>11.1f}{r['ratio']:>9.0f}{span:>12}{r['ratio_batch']:>9.0f}{span_b:>7}"
               f"{r['fast_err']:>11.2e}{r['ivp_err']:>11.2e}{r['ref_sps']:>11.2f}", flush=True)
     worst = max(rows, key=lambda r: r["fast_err"])
     slow = min(rows, key=lambda r: r["ratio"])
