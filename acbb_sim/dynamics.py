@@ -656,6 +656,11 @@ def _force_fit(bearing: Bearing, qs: QuasiStaticSolution):
     t_chk = np.concatenate([rng.uniform(-1, 1, (256, 2)), [[-1, -1], [-1, 1], [1, -1], [1, 1]]])
     for w in FIT_MARGINS:
         h1, h2 = w, abs(qs.radial_displacement) + w
+        # Contact lost at the box's low-A2 corners: F is not smooth inside, no polynomial will pass; cheap to see.
+        corners = ball_equilibrium(bearing, c1 + h1 * np.array([-1.0, 1.0]), np.full(2, c2 - h2), qs.speed_rpm,
+                                   X0=(np.full(2, centre.X1[0]), np.full(2, centre.X2[0])), **kw)
+        if np.any(corners.status != 0) or np.any(corners.delta_i <= 0):
+            continue
         x1 = np.cos(np.pi * (np.arange(2 * FIT_N1) + 0.5) / (2 * FIT_N1))
         x2 = np.cos(np.pi * (np.arange(2 * FIT_N2) + 0.5) / (2 * FIT_N2))
         X1, X2 = np.meshgrid(x1, x2, indexing="ij")

@@ -11,6 +11,11 @@ Each configuration runs `acbb generate` in a fresh subprocess (cold caches, as a
 temporary folder; memory is the peak resident set size of the process tree sampled every 0.1 s with psutil
 (without psutil: the parent's peak from getrusage, no per-worker figure). The datasets of all runs must be
 byte-identical; the script says whether they are.
+
+Last, a probe of the machine: the compiled integration of 48 of the grid's samples, alone (no Python, the GIL
+released), on one thread and split over two. Its scaling is the ceiling for the generator's; on the 2-core
+development machine it was 1.5x while a pure arithmetic loop scaled 1.9x (the two cores slow each other down on
+this kernel's memory traffic or clock).
 """
 
 from __future__ import annotations
@@ -87,6 +92,37 @@ simulate_batch([sample_config(grid, plan.conditions, 0)[0]], parallel=False)
 """
 
 
+_PROBE = """
+import sys, threading, time
+from acbb_sim.dynamics import integrate_batch
+from acbb_sim.generate import make_plan, sample_config
+from acbb_sim.grid import load_grid
+from acbb_sim.simulate import _prepare
+grid = load_grid(sys.argv[1])
+plan = make_plan(grid)
+n = min(plan.n_samples, 48) // 2 * 2
+setups = [_prepare(sample_config(grid, plan.conditions, i * plan.n_samples // n)[0])[1] for i in range(n)]
+integrate_batch(setups[:1], parallel=False)
+def timed(parts):
+    threads = [threading.Thread(target=integrate_batch, args=(p,), kwargs={"parallel": False}) for p in parts]
+    t0 = time.perf_counter()
+    for t in threads: t.start()
+    for t in threads: t.join()
+    return time.perf_counter() - t0
+one = min(timed([setups]) for _ in range(2))
+two = min(timed([setups[: n // 2], setups[n // 2:]]) for _ in range(2))
+print(f"{n} {one:.3f} {two:.3f}")
+"""
+
+
+def _kernel_scaling(grid: str) -> str:
+    """The integration alone (no Python, no GIL) on 1 and on 2 threads: how far this machine lets the kernel scale."""
+    out = subprocess.run([sys.executable, "-c", _PROBE, grid], cwd=ROOT, check=True, capture_output=True, text=True)
+    n, one, two = out.stdout.split()
+    return (f"integration alone (GIL released), {n} of the grid's samples: 1 thread {float(one):.2f} s, 2 threads "
+            f"{float(two):.2f} s, scaling {float(one) / float(two):.2f}x")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", default=str(ROOT / "datasets" / "quick.yaml"))
@@ -137,6 +173,7 @@ def main(argv=None) -> int:
         print(f"{j:>6} {b:>8} {r['wall_s']:>7.1f} {rate:>10.0f} {first['wall_s'] / r['wall_s']:>7.2f}x "
               f"{r['cpu_s']:>7.1f} {est:>10.0f} {est / est_first:>7.2f}x {r['parent_rss'] / 1e6:>10.0f} "
               f"{worker / 1e6:>14.0f}")
+    print(_kernel_scaling(args.grid))
     same = len({r["digest"] for r in results.values()}) == 1
     print(f"datasets byte-identical across runs: {'yes' if same else 'NO'}")
     return 0 if same else 1

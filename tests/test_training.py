@@ -183,6 +183,17 @@ def test_represent_is_gain_invariant(rep):
     np.testing.assert_allclose(a, b, atol=1e-4)
 
 
+@pytest.mark.parametrize("rep", ["raw", "envelope_order"])
+def test_amplitude_channel_carries_the_level_only(rep):
+    x = np.random.default_rng(0).standard_normal((3, 1, 2048))
+    a = represent(x, rep, [51200.0] * 3, [10000.0] * 3, amplitude=True)
+    b = represent(250.0 * x + 3.0, rep, [51200.0] * 3, [10000.0] * 3, amplitude=True)
+    assert a.shape[1] == 2
+    np.testing.assert_allclose(a[:, 0], b[:, 0], atol=1e-4)  # the signal channel stays scale-free
+    np.testing.assert_allclose(b[:, 1] - a[:, 1], np.log10(250.0), atol=1e-5)  # the level channel moves by log10(g)
+    np.testing.assert_allclose(a[:, 1], np.broadcast_to(np.log10(x.std(axis=-1)), a[:, 1].shape), atol=1e-5)
+
+
 @pytest.mark.parametrize(("rep", "length"), [("raw", 2048), ("envelope_order", 512), ("raw", 512)])
 def test_model_shapes(rep, length):
     model = WDCNN(MODEL_PRESETS[rep]).eval()
@@ -263,6 +274,17 @@ def test_envelope_order_run_with_augmentation(fixture_dataset, tmp_path):
     assert m["representation"] == "envelope_order" and 0 <= m["test_accuracy"] <= 1
     _, ckpt = load_checkpoint(tmp_path / "model.pt")
     assert ckpt["window"]["representation"] == "envelope_order"
+
+
+def test_amplitude_input_run_and_checkpoint(fixture_dataset, tmp_path):
+    from training.evaluate import window_spec
+
+    m = train(load_config(None, {**TINY, "data": str(fixture_dataset), "out": str(tmp_path), "baseline": False,
+                                 "amplitude_input": True}))
+    assert 0 <= m["test_accuracy"] <= 1
+    model, ckpt = load_checkpoint(tmp_path / "model.pt")
+    assert ckpt["window"]["amplitude"] is True and ckpt["model_config"]["in_channels"] == 2
+    assert window_spec(ckpt).amplitude
 
 
 # --- errors -----------------------------------------------------------------------------------------------------

@@ -60,6 +60,7 @@ class WindowSpec:
     max_order: float = 32.0  # envelope_order: covers 3 x BPFI (~10.8 orders) of the Table 1 bearing
     n_orders: int = 512  # envelope_order: 1/16 order per bin
     envelope_band: tuple[float, float] | None = None  # envelope_order: band-pass before demodulation [x fs]
+    amplitude: bool = False  # one more input channel per signal channel: log10 of the window's RMS (``represent``)
 
     def __post_init__(self):
         if self.representation not in REPRESENTATIONS:
@@ -281,7 +282,7 @@ class ShardWindows(IterableDataset):
         if not xs:
             return None
         x = represent(np.concatenate(xs), spec.representation, np.asarray(fs), np.asarray(speed),
-                      spec.max_order, spec.n_orders, spec.envelope_band)  # (W, C, L)
+                      spec.max_order, spec.n_orders, spec.envelope_band, spec.amplitude)  # (W, C or 2C, L)
         return (torch.from_numpy(x), torch.tensor(labels, dtype=torch.int64),
                 torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
 

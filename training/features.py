@@ -75,19 +75,36 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     return zscore(out).astype(np.float32)
 
 
+def log_rms(windows: np.ndarray) -> np.ndarray:
+    """log10 of each window's RMS about its mean, in decades of the input unit (m/s^2): ``(B, C, n) -> (B, C)``."""
+    sd = np.asarray(windows, dtype=np.float64).std(axis=-1)
+    return np.log10(np.maximum(sd, 1e-12))
+
+
 def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_order: float = 32.0,
-              n_orders: int = 512, envelope_band: tuple[float, float] | None = None) -> np.ndarray:
-    """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored."""
+              n_orders: int = 512, envelope_band: tuple[float, float] | None = None,
+              amplitude: bool = False) -> np.ndarray:
+    """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored.
+
+    With ``amplitude``, C more channels follow, each constant at ``log_rms`` of its signal channel: the absolute
+    level, which z-scoring removes, for models that may use it (the defect size of a simulated dataset with a
+    known sensor floor). Off by default: on real recordings of unknown gain the level is not a fault signature.
+    """
     if representation not in REPRESENTATIONS:
         raise ValueError(f"representation: must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
     w = zscore(windows)  # (B, C, n)
-    if representation == "raw":
-        return w.astype(np.float32)
     B, C, n = w.shape
-    fs = np.repeat(np.asarray(fs_hz, dtype=float), C)  # (B * C,)
-    sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
-    spec = envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band)  # (B * C, L)
-    return spec.reshape(B, C, n_orders)
+    if representation == "raw":
+        x = w.astype(np.float32)
+    else:
+        fs = np.repeat(np.asarray(fs_hz, dtype=float), C)  # (B * C,)
+        sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
+        spec = envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band)  # (B * C, L)
+        x = spec.reshape(B, C, n_orders)
+    if amplitude:
+        level = np.broadcast_to(log_rms(windows)[:, :, None], x.shape).astype(np.float32)
+        x = np.concatenate([x, level], axis=1)  # (B, 2C, L)
+    return x
 
 
 FEATURE_NAMES = ("rms_m_s2", "kurtosis", "crest_factor", "ses_bpfo", "ses_bpfi", "ses_2bsf")

@@ -43,6 +43,9 @@ class TrainConfig:
     n_orders: int = 512
     # envelope_order: demodulation band as fractions of fs, e.g. [0.15, 0.45]; null = the whole band
     envelope_band: tuple[float, float] | None = None
+    # one more input channel per signal channel holding log10(window RMS): lets the model see the absolute level
+    # (defect size on a dataset with a known sensor floor); off for sim-to-real, where the sensor gain is unknown
+    amplitude_input: bool = False
     epochs: int = 30
     batch_size: int = 64
     lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
@@ -168,7 +171,8 @@ def train(cfg: TrainConfig) -> dict:
     info = read_dataset_info(cfg.data)
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                   max_order=cfg.max_order, n_orders=cfg.n_orders,
-                  envelope_band=tuple(cfg.envelope_band) if cfg.envelope_band else None)
+                  envelope_band=tuple(cfg.envelope_band) if cfg.envelope_band else None,
+                  amplitude=cfg.amplitude_input)
     train_spec, eval_spec = WindowSpec(hop=cfg.train_hop, **window), WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, "train", train_spec)}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}
@@ -187,7 +191,8 @@ def train(cfg: TrainConfig) -> dict:
                          f"(batch_size = {cfg.batch_size})")
 
     # Model and optimiser: AdamW, linear warm-up then cosine decay over every step of every epoch.
-    model_cfg = dataclasses.replace(MODEL_PRESETS[cfg.representation], in_channels=len(cfg.channels),
+    n_in = len(cfg.channels) * (2 if cfg.amplitude_input else 1)
+    model_cfg = dataclasses.replace(MODEL_PRESETS[cfg.representation], in_channels=n_in,
                                     n_classes=len(LABELS), **{k: tuple(v) if isinstance(v, list) else v
                                                               for k, v in cfg.model.items()})
     model = WDCNN(model_cfg).to(device)

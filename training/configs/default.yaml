@@ -11,6 +11,7 @@ patience: 6
 balance_classes: true
 noise_std: 0.0
 gain: 0.0
+amplitude_input: false     # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
 max_shift: 0
 seed: 0
 model: {}                  # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
