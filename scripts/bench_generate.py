@@ -13,9 +13,8 @@ temporary folder; memory is the peak resident set size of the process tree sampl
 byte-identical; the script says whether they are.
 
 Last, a probe of the machine: the compiled integration of 48 of the grid's samples, alone (no Python, the GIL
-released), on one thread and split over two. Its scaling is the ceiling for the generator's; on the 2-core
-development machine it was 1.5x while a pure arithmetic loop scaled 1.9x (the two cores slow each other down on
-this kernel's memory traffic or clock).
+released), on one thread and split over two. Its scaling is the ceiling for the generator's (on the 2-core
+development machine: 1.5x to 1.96x from one run to the next; a pure arithmetic loop, 1.9x).
 """
 
 from __future__ import annotations
