@@ -143,7 +143,7 @@ def main(argv=None) -> int:
           f"at {grid.signal.fs_hz:g} Hz, {len(plan.shards)} shards")
     print(f"machine: {default_n_jobs()} usable cores, load average before {os.getloadavg()[0]:.2f}, yardstick "
           f"(30 M-step Python loop) {machine_speed_s():.2f} s")
-    # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, ~20 s): the timed runs
+    # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, 20-50 s): the timed runs
     # then see what a user's second and later runs see. Each timed run is still a fresh process.
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", _WARM, args.grid], cwd=ROOT, check=True)
