@@ -46,6 +46,7 @@ Failures are values: a non-finite or diverging state ends that simulation with a
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 
 import numba
@@ -554,6 +555,14 @@ def integrate(setup: SimulationSetup) -> Trajectory:
 # Building a setup
 
 _TABLE_CACHE: dict = {}
+# Striped locks: two threads that need the same operating point compute it once (the other waits for the cache)
+# instead of twice under the GIL; a fixed pool, so the lock set does not grow with the number of operating points.
+_KEY_LOCKS = tuple(threading.Lock() for _ in range(32))
+
+
+def key_lock(key) -> threading.Lock:
+    """The lock of a cache key (also used by ``simulate``'s quasi-static cache); never held while taking another."""
+    return _KEY_LOCKS[hash(key) % len(_KEY_LOCKS)]
 
 
 def _force_poly(table: np.ndarray) -> np.ndarray:
@@ -600,17 +609,20 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
            round(qs.radial_displacement, 12), n, half_width)
     if key in _TABLE_CACHE:
         return _TABLE_CACHE[key]
-    a1 = np.linspace(a10 + qs.axial_displacement - half_width, a10 + qs.axial_displacement + half_width, n)
-    w2 = abs(qs.radial_displacement) + half_width
-    a2 = np.linspace(a20 - w2, a20 + w2, n)
-    F1, F2, _ = ball_force_table(bearing, qs.speed_rpm, a1, a2, race_control=qs.race_control,
-                                 gyro_sign=qs.gyro_sign)
-    table = np.stack([F1, F2], axis=-1)
-    result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0], _force_fit(bearing, qs))
-    if len(_TABLE_CACHE) > 64:
-        _TABLE_CACHE.clear()
-    _TABLE_CACHE[key] = result
-    return result
+    with key_lock(key):
+        if key in _TABLE_CACHE:  # another thread computed it while this one waited
+            return _TABLE_CACHE[key]
+        a1 = np.linspace(a10 + qs.axial_displacement - half_width, a10 + qs.axial_displacement + half_width, n)
+        w2 = abs(qs.radial_displacement) + half_width
+        a2 = np.linspace(a20 - w2, a20 + w2, n)
+        F1, F2, _ = ball_force_table(bearing, qs.speed_rpm, a1, a2, race_control=qs.race_control,
+                                     gyro_sign=qs.gyro_sign)
+        table = np.stack([F1, F2], axis=-1)
+        result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0], _force_fit(bearing, qs))
+        if len(_TABLE_CACHE) > 64:
+            _TABLE_CACHE.clear()
+        _TABLE_CACHE[key] = result
+        return result
 
 
 FIT_TOL = 1e-6  # largest fit error accepted, relative to the largest ball force in the box

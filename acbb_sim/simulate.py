@@ -16,7 +16,7 @@ import numpy as np
 from . import __version__
 from .bearing import Bearing
 from .defects import CAP_MODES, EXCITATIONS, DefectSpec
-from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS, STATUS_NAMES, build_setup, integrate_batch
+from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS, STATUS_NAMES, build_setup, integrate_batch, key_lock
 from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, transfer_path
@@ -127,11 +127,17 @@ class SimulationConfig:
 
 
 @functools.lru_cache(maxsize=256)
-def _quasi_static(bearing: Bearing, speed_rpm: float, axial_load_n: float, radial_load_n: float, race_control: str,
-                  gyro_sign: str):
-    """Quasi-static state, cached per operating point (a dataset simulates many samples of one condition)."""
+def _quasi_static_cached(bearing: Bearing, speed_rpm: float, axial_load_n: float, radial_load_n: float,
+                         race_control: str, gyro_sign: str):
     return solve_quasi_static(bearing, speed_rpm, axial_load_n, radial_load_n, race_control=race_control,
                               gyro_sign=gyro_sign)
+
+
+def _quasi_static(*key):
+    """Quasi-static state, cached per operating point (a dataset simulates many samples of one condition); under
+    the key's lock, so that threads needing the same point solve it once."""
+    with key_lock(key):
+        return _quasi_static_cached(*key)
 
 
 def _prepare(cfg: SimulationConfig):
