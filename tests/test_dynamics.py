@@ -404,3 +404,23 @@ def test_cage_slip_and_odd_step_counts_keep_the_coarse_error_floor(qin, qs10, sp
     fast = integrate(_setup(qin, qs10, d, duration=0.01, steps_per_transit=spt, slip_std=0.01)).accel[:, 1]
     ref = integrate(_setup(qin, qs10, d, duration=0.01, steps_per_transit=320, substeps=32, slip_std=0.01)).accel[:, 1]
     assert _rel_rms(fast, ref) < 2e-4
+
+
+def test_varying_compliance_force_from_the_ball_equilibrium(qin):
+    # Independent of the fit and the table: the exact ball equilibrium of 19 balls at the quasi-static ring position,
+    # summed, as the cage turns through one ball spacing. All balls loaded (500 N axial): constant to 1e-9 N; radial
+    # load alone (balls leave the load zone): a real varying-compliance force of ~16 N peak to peak.
+    from acbb_sim.quasi_static import ball_equilibrium
+
+    def ptp(axial, radial):
+        qs = solve_quasi_static(qin, 10000, axial, radial)
+        a10, a20 = qs.groove_separation
+        z = qin.n_balls
+        psi = np.linspace(0, 2 * np.pi / z, 21)[:-1, None] + 2 * np.pi * np.arange(z) / z
+        s = ball_equilibrium(qin, np.full(psi.shape, a10 + qs.axial_displacement),
+                             a20 + qs.radial_displacement * np.sin(psi), 10000)
+        assert np.all(s.status == 0)
+        return np.ptp((s.F2 * np.sin(psi)).sum(axis=1))
+
+    assert ptp(500, 500) < 1e-6
+    assert ptp(0, 500) > 1.0
