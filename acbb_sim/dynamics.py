@@ -229,11 +229,14 @@ def _h12(c, o, t):
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
-def _table_ball(fpoly, p, a1, a2):
-    """(F1, F2) [N] of one ball from the interpolated force table at (A1, A2) [m] (``_force_poly``)."""
+def _table_ball(fpoly, p, a1, a2, inv1, inv2):
+    """(F1, F2) [N] of one ball from the interpolated force table at (A1, A2) [m] (``_force_poly``).
+
+    inv1, inv2 : 1 / (table steps in A1, A2) [1/m], computed once per force evaluation by the caller
+    """
     n1, n2 = int(p[I_N1]), int(p[I_N2])
-    u = min(max((a1 - p[I_T1MIN]) / p[I_T1D], 0.0), n1 - 1.000001)
-    v = min(max((a2 - p[I_T2MIN]) / p[I_T2D], 1.0), n2 - 2.000001)
+    u = min(max((a1 - p[I_T1MIN]) * inv1, 0.0), n1 - 1.000001)
+    v = min(max((a2 - p[I_T2MIN]) * inv2, 1.0), n2 - 2.000001)
     i = int(u)
     j = int(v)
     wu = u - i
@@ -342,6 +345,7 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
                         fz += q * _h12(cf, FIT_N2, t2)
                         n_rest += 1.0 if bad else 0.0
             if n_rest > 0.0:  # the balls the loop above left out (in a defect or off the fit's box), or all of them
+                inv1, inv2 = 1.0 / p[I_T1D], 1.0 / p[I_T2D]
                 for k in range(zb):
                     if all_rest:
                         a2 = a20 + x * cb[k] + y * sb[k]
@@ -359,7 +363,7 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
                     if p[I_FIT] > 0.5:
                         f1, f2, inside = _fit_ball(fpoly, p, b1, b2, cf2)
                     if not inside:
-                        f1, f2 = _table_ball(fpoly, p, b1, b2)
+                        f1, f2 = _table_ball(fpoly, p, b1, b2, inv1, inv2)
                     fx += f2 * cb[k]
                     fy += f2 * sb[k]
                     fz += f1
@@ -454,16 +458,22 @@ def _work_size(zb):
     return 36 + 2 * _FIT_NC + 9 * zb
 
 
+@numba.njit(cache=True, inline="always")
+def _integrate_member(b, P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff):
+    # simulation b of a packed batch: its slices of the concatenated arrays, and its own zeroed scratch
+    ntab = int(P[b, I_NTAB])
+    dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
+    return _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]], cts[coff[b]:coff[b + 1]],
+                          cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]], atabs[aoff[b]:aoff[b + 1]],
+                          rec_out[roff[b]:roff[b + 1]], np.empty(_work_size(int(P[b, I_Z]))))
+
+
 @numba.njit(cache=True, parallel=True, nogil=True)
 def _integrate_many(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff,
                     status):
     for b in numba.prange(P.shape[0]):
-        ntab = int(P[b, I_NTAB])
-        dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
-        status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
-                                   cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
-                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]],
-                                   np.empty(_work_size(int(P[b, I_Z]))))
+        status[b] = _integrate_member(b, P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff,
+                                      rec_out, roff)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -471,12 +481,8 @@ def _integrate_serial(P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs,
                       status):
     # ``_integrate_many`` in one thread, without the GIL: for callers that are parallel themselves (threads).
     for b in range(P.shape[0]):
-        ntab = int(P[b, I_NTAB])
-        dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
-        status[b] = _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]],
-                                   cts[coff[b]:coff[b + 1]], cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]],
-                                   atabs[aoff[b]:aoff[b + 1]], rec_out[roff[b]:roff[b + 1]],
-                                   np.empty(_work_size(int(P[b, I_Z]))))
+        status[b] = _integrate_member(b, P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff,
+                                      rec_out, roff)
 
 
 def _offsets(arrays):
@@ -666,6 +672,10 @@ def _force_fit(bearing: Bearing, qs: QuasiStaticSolution):
               for n in (FIT_N1, FIT_N2)]
     rng = np.random.default_rng(12345)
     t_chk = np.concatenate([rng.uniform(-1, 1, (256, 2)), [[-1, -1], [-1, 1], [1, -1], [1, 1]]])
+    x1 = np.cos(np.pi * (np.arange(2 * FIT_N1) + 0.5) / (2 * FIT_N1))  # Chebyshev points, twice the degree
+    x2 = np.cos(np.pi * (np.arange(2 * FIT_N2) + 0.5) / (2 * FIT_N2))
+    X1, X2 = np.meshgrid(x1, x2, indexing="ij")
+    V = cheb.chebvander2d(X1.ravel(), X2.ravel(), [FIT_N1 - 1, FIT_N2 - 1])
     for w in FIT_MARGINS:
         h1, h2 = w, abs(qs.radial_displacement) + w
         # Contact lost at the box's low-A2 corners: F is not smooth inside, no polynomial will pass; cheap to see.
@@ -673,14 +683,10 @@ def _force_fit(bearing: Bearing, qs: QuasiStaticSolution):
                                    X0=(np.full(2, centre.X1[0]), np.full(2, centre.X2[0])), **kw)
         if np.any(corners.status != 0) or np.any(corners.delta_i <= 0):
             continue
-        x1 = np.cos(np.pi * (np.arange(2 * FIT_N1) + 0.5) / (2 * FIT_N1))
-        x2 = np.cos(np.pi * (np.arange(2 * FIT_N2) + 0.5) / (2 * FIT_N2))
-        X1, X2 = np.meshgrid(x1, x2, indexing="ij")
         guess = (np.full(X1.shape, centre.X1[0]), np.full(X1.shape, centre.X2[0]))
         s = ball_equilibrium(bearing, c1 + h1 * X1, c2 + h2 * X2, qs.speed_rpm, X0=guess, **kw)
         if np.any(s.status != 0):
             continue
-        V = cheb.chebvander2d(X1.ravel(), X2.ravel(), [FIT_N1 - 1, FIT_N2 - 1])
         ys = np.stack([k23 * s.delta_i.ravel(), np.sin(s.alpha_i).ravel(), np.cos(s.alpha_i).ravel()], axis=1)
         co = np.linalg.lstsq(V, ys, rcond=None)[0].reshape(FIT_N1, FIT_N2, 3)
         guess = (np.full(len(t_chk), centre.X1[0]), np.full(len(t_chk), centre.X2[0]))
