@@ -1,7 +1,7 @@
 # The README's main job: a small, balanced-enough four-class dataset that finishes in about a minute on two
 # cores.  generate-dataset --grid datasets/quick.yaml --out out/quick
 #
-# 2 speeds x 2 radial loads x (healthy + 3 faults x 2 defect lengths) = 28 conditions x 12 samples = 336 samples
+# 2 speeds x 2 radial loads x (healthy + 3 faults x 2 defect lengths) = 28 conditions x 64 samples = 1792 samples
 # of 0.1 s at 51.2 kHz (two channels), with per-sample noise, slip and a random structural transfer path.
 schema_version: 1
 dataset_id: quick
@@ -21,8 +21,8 @@ grid:
   axial_load_n: [500]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.3, 0.5]
-samples_per_condition: 12
-shard_size: 32
+samples_per_condition: 64
+shard_size: 64
 noise:
   snr_db: [0, 20]          # uniform per sample
   color: white
