@@ -42,9 +42,13 @@ Schema (``schema_version: 1``); defaults in brackets::
       color: white                    #   white | pink [white]
     interference:
       shaft_am: 0.0                   #   1x (and up to 0.5x that at 2x) shaft-rate AM depth of the bearing
-                                      #   signal, fixed or [low, high], 0..0.6 [0]
+                                      #   signal, fixed or [low, high], 0..0.6 [0]; with shaft_power 0..1
+      shaft_power: null               #   null: that cosine law; a number or [low, high] in (0, 32]: a
+                                      #   once-per-revolution raised-cosine pulse of that power [null]
       line_hz: 60                     #   mains frequency [Hz] [60]
       line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
+      line_am2: null                  #   independent 4x mains depth, fixed or [low, high]; null: up to half
+                                      #   of line_am [null]; line_am + line_am2 <= 0.95
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -207,12 +211,14 @@ class NoiseOptions:
 @dataclass(frozen=True)
 class InterferenceOptions:
     shaft_am: Range = Range(0.0, 0.0)
+    shaft_power: Range | None = None  # None: the 1x + 2x cosine law; else the raised-cosine pulse's power
     line_hz: float = 60.0
     line_am: Range = Range(0.0, 0.0)
+    line_am2: Range | None = None  # None: the 4x mains depth is line_am u / 2; else drawn from this range
 
     @property
     def enabled(self) -> bool:
-        return self.shaft_am.high > 0 or self.line_am.high > 0
+        return self.shaft_am.high > 0 or self.line_am.high > 0 or self.line_am2 is not None
 
 
 @dataclass(frozen=True)
@@ -306,8 +312,12 @@ class GridConfig:
             "noise": {"snr_db": None if self.noise.snr_db is None else self.noise.snr_db.to_plain(),
                       "color": self.noise.color,
                       "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain()},
-            "interference": {"shaft_am": self.interference.shaft_am.to_plain(), "line_hz": self.interference.line_hz,
-                             "line_am": self.interference.line_am.to_plain()},
+            "interference": {"shaft_am": self.interference.shaft_am.to_plain(),
+                             "shaft_power": None if self.interference.shaft_power is None
+                             else self.interference.shaft_power.to_plain(), "line_hz": self.interference.line_hz,
+                             "line_am": self.interference.line_am.to_plain(),
+                             "line_am2": None if self.interference.line_am2 is None
+                             else self.interference.line_am2.to_plain()},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -512,17 +522,26 @@ def _noise(d, key="noise") -> NoiseOptions:
 
 
 def _interference(d, key="interference") -> InterferenceOptions:
-    from .simulate import MAX_AM_DEPTH
+    from .simulate import MAX_AM_DEPTH, MAX_LINE_SUM, MAX_SHAFT_POWER
 
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("shaft_am", "line_hz", "line_am"))
+    _check_keys(d, key, (), ("shaft_am", "shaft_power", "line_hz", "line_am", "line_am2"))
     base = InterferenceOptions()
-    return InterferenceOptions(
-        shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH) if "shaft_am" in d
-        else base.shaft_am,
+    power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
+        if d.get("shaft_power") is not None else None
+    out = InterferenceOptions(
+        shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH if power is None else 1.0)
+        if "shaft_am" in d else base.shaft_am,
+        shaft_power=power,
         line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
         line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
+        line_am2=_range(d["line_am2"], f"{key}.line_am2", ge=0.0, le=MAX_AM_DEPTH)
+        if d.get("line_am2") is not None else None,
     )
+    if out.line_am2 is not None and out.line_am.high + out.line_am2.high > MAX_LINE_SUM + 1e-12:
+        _fail(f"{key}.line_am2", f"line_am + line_am2 must stay <= {MAX_LINE_SUM} (the envelope stays > 0), got "
+                                 f"{out.line_am.high:g} + {out.line_am2.high:g}")
+    return out
 
 
 def _transfer_path(d, signal: SignalSpec, key="transfer_path") -> TransferPathOptions:

@@ -27,8 +27,8 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "shaft_am", "line_am", "slip_std", "defect_angle_deg", "bpfo_hz", "bpfi_hz",
-    "bsf_hz", "ftf_hz", "shaft_hz",
+    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "line_am", "line_am2", "slip_std", "defect_angle_deg", "bpfo_hz",
+    "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
     "status", "acbb_sim_version",
 )
 
@@ -36,7 +36,9 @@ ROW_COLUMNS = (
 # decimation to fs (dynamics module docstring), with k >= MIN_OVERSAMPLE and the interval <= MAX_RECORD_DT, which
 # is also the largest RK4 step: the ring-on-contacts resonance (~5-8 kHz) needs omega dt <~ 0.25.
 MIN_OVERSAMPLE = 4
-MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am: 1 - m - m/2 > 0
+MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
+MAX_LINE_SUM = 0.95  # largest line_am + line_am2 (an independent 4x mains depth): 1 - m1 - m2 > 0
+MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (a pulse ~1/6 of a revolution wide)
 MAX_RECORD_DT = 5e-6  # [s]
 
 
@@ -67,8 +69,10 @@ class SimulationConfig:
     noise_color: str = "white"
     noise_rms_m_s2: float | None = None  # absolute noise floor (sensor + background), added after the SNR noise
     shaft_am: float = 0.0  # depth of the 1x shaft-rate amplitude modulation of the bearing signal (2x: up to half)
+    shaft_power: float = 0.0  # > 0: shaft AM as a raised-cosine pulse of this power (depth up to 1); 0: 1x + 2x cosine
     line_hz: float = 60.0  # mains frequency [Hz]
     line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
+    line_am2: float | None = None  # depth of its 4x mains component; None: line_am u / 2, u ~ U(0, 1)
     slip_std: float = 0.0
     transfer_modes: tuple[Mode, ...] | None = ()  # () none; None: random modes drawn from the seed
     seed: int = 0
@@ -111,10 +115,17 @@ class SimulationConfig:
             bad("snr_db", f"must be a finite number, got {self.snr_db!r}")
         if self.noise_rms_m_s2 is not None and not (math.isfinite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
             bad("noise_rms_m_s2", f"must be a finite number >= 0, got {self.noise_rms_m_s2!r}")
+        if not (isinstance(self.shaft_power, int | float) and 0 <= self.shaft_power <= MAX_SHAFT_POWER):
+            bad("shaft_power", f"must be a number in [0, {MAX_SHAFT_POWER}] (0: the cosine law), got {self.shaft_power!r}")
         for name in ("shaft_am", "line_am"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and 0 <= v <= MAX_AM_DEPTH):
-                bad(name, f"must be a modulation depth in [0, {MAX_AM_DEPTH}] (the envelope stays > 0), got {v!r}")
+            top = 1.0 if name == "shaft_am" and self.shaft_power > 0 else MAX_AM_DEPTH
+            if not (isinstance(v, int | float) and 0 <= v <= top):
+                bad(name, f"must be a modulation depth in [0, {top:g}] (the envelope stays >= 0), got {v!r}")
+        if self.line_am2 is not None and not (isinstance(self.line_am2, int | float) and self.line_am2 >= 0
+                                              and self.line_am + self.line_am2 <= MAX_LINE_SUM + 1e-12):
+            bad("line_am2", f"must be a depth >= 0 with line_am + line_am2 <= {MAX_LINE_SUM} (the envelope stays > 0), "
+                            f"got {self.line_am2!r} with line_am {self.line_am!r}")
         if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
             bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
 
@@ -164,9 +175,12 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
             both = transfer_path(both, fs_int, modes)
         both = resample(both, fs_int, cfg.fs_hz)[:, :n_out]
         t = np.arange(both.shape[1]) / cfg.fs_hz
-        if cfg.shaft_am:
+        if cfg.shaft_am and cfg.shaft_power > 0:
+            both = both * _pulse_modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, cfg.shaft_power, rng)
+        elif cfg.shaft_am:
             both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
-        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
+        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng, cfg.line_am2) \
+            if cfg.line_am or cfg.line_am2 else None
         for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
             a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
             if cfg.noise_rms_m_s2:
@@ -198,7 +212,9 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "snr_db": None if cfg.snr_db is None else float(cfg.snr_db),
         "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
         "shaft_am": float(cfg.shaft_am),
+        "shaft_power": float(cfg.shaft_power),
         "line_am": float(cfg.line_am),
+        "line_am2": None if cfg.line_am2 is None else float(cfg.line_am2),
         "slip_std": float(cfg.slip_std),
         "defect_angle_deg": float(cfg.defect_angle_deg),
         "bpfo_hz": float(freqs["bpfo"]),
@@ -211,19 +227,38 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
     }
 
 
-def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:
+def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator,
+                depth2: float | None = None) -> np.ndarray:
     """Amplitude-modulation envelope ``1 + m1 cos(2 pi f0 t + p1) + m2 cos(4 pi f0 t + p2)``, shape (n,).
 
-    m1 = ``depth``, m2 = ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from ``rng``). Used for the
+    m1 = ``depth``, m2 = ``depth2`` or, when None, ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from
+    ``rng`` either way). Used for the
     load modulation of the bearing signal by shaft unbalance and misalignment (f0 = shaft rate, 1x and 2x) and for
     the modulation of the background by the motor's electromagnetic forces (f0 = 2 x mains), which put lines at
     these frequencies into every envelope spectrum whatever the fault (reference §5 item 5; Randall & Antoni,
     MSSP 25 (2011) 485, Sec. 2). Positive for depth <= 2/3 (``MAX_AM_DEPTH``).
     """
     u = rng.random(4)
-    m2 = depth * u[0] / 2
+    m2 = depth * u[0] / 2 if depth2 is None else depth2
     return (1.0 + depth * np.cos(2 * np.pi * f0 * t + 2 * np.pi * u[1])
             + m2 * np.cos(4 * np.pi * f0 * t + 2 * np.pi * u[2]))
+
+
+def _pulse_modulation(t: np.ndarray, f0: float, depth: float, power: float, rng: np.random.Generator) -> np.ndarray:
+    """Once-per-revolution load modulation ``1 - d + d c ((1 + cos(2 pi f0 t + p)) / 2)^q``, shape (n,), mean 1.
+
+    d = ``depth`` in [0, 1], q = ``power`` > 0, phase p uniform (one draw from ``rng``); c = 1 / mean of the pulse
+    over a period, ``sqrt(pi) Gamma(q + 1) / Gamma(q + 1/2)`` (the Wallis integral). A rotating load (unbalance,
+    misalignment) that is comparable to the static load swings the contact load on a stationary outer-race
+    defect, or on a ball in the load zone, through a once-per-revolution cycle; the impacts grow and fade with it
+    (Randall & Antoni, MSSP 25 (2011) 485, Sec. 2.1). With d near 1 and q large they exist over part of each
+    revolution only, which puts 1x sidebands beside every fault line and 1x harmonics in the envelope spectrum,
+    as the CWRU OR021@6 records show. q = 1 and d = 1 give the cosine law of depth 1; q -> 0 no modulation.
+    """
+    phase = 2 * np.pi * rng.random()
+    c = math.exp(0.5 * math.log(math.pi) + math.lgamma(power + 1.0) - math.lgamma(power + 0.5))
+    pulse = (0.5 * (1.0 + np.cos(2 * np.pi * f0 * t + phase))) ** power
+    return 1.0 - depth + depth * c * pulse
 
 
 def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> list[dict]:

@@ -156,3 +156,61 @@ def test_checkpoint_records_the_training_rate(tiny_model):
     import torch
 
     assert torch.load(tiny_model, weights_only=True)["train_fs_hz"] == 12000.0
+
+
+def _manifest(tmp_path, n=6000):
+    rng = np.random.default_rng(0)
+    rows = []
+    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
+        np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{'' if label == 'healthy' else 0.356}")
+    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
+                                    + "\n".join(rows) + "\n")
+    return f"manifest:{tmp_path / 'm.csv'}"
+
+
+def test_ensemble_averages_member_probabilities(tiny_model, tmp_path):
+    import torch
+
+    from acbb_sim.realdata import parse_real_spec
+    from training.benchmark import _inputs, benchmark
+    from training.evaluate import load_checkpoint
+
+    real = _manifest(tmp_path)
+    ckpt = torch.load(tiny_model, weights_only=True)
+    gen = torch.Generator().manual_seed(1)
+    ckpt["model_state"] = {k: v + 0.5 * torch.randn(v.shape, generator=gen) if v.is_floating_point() else v
+                           for k, v in ckpt["model_state"].items()}  # another member: other weights, same inputs
+    other = tmp_path / "other.pt"
+    torch.save(ckpt, other)
+    m = benchmark([tiny_model, other], real, tmp_path / "ens")
+    assert m["n_members"] == 2
+    # by hand: the mean of the two members' softmax, window by window
+    models = [load_checkpoint(p)[0] for p in (tiny_model, other)]
+    truth, pred = [], []
+    labels = list(ckpt["labels"])
+    with torch.no_grad():
+        for rec in parse_real_spec(real, fs_hz=12000.0):
+            x = torch.from_numpy(_inputs(rec, ckpt)[0])
+            prob = sum(torch.softmax(mod(x)[0], -1) for mod in models) / 2
+            pred += prob.argmax(-1).tolist()
+            truth += [labels.index(rec.label)] * len(x)
+    cm = np.zeros((4, 4), int)
+    np.add.at(cm, (truth, pred), 1)
+    assert m["confusion_matrix"] == cm.tolist()
+    single = benchmark(tiny_model, real, tmp_path / "one")
+    twice = benchmark([tiny_model, tiny_model], real, tmp_path / "twice")
+    assert twice["confusion_matrix"] == single["confusion_matrix"] and single["n_members"] == 1
+
+
+def test_ensemble_members_must_match(tiny_model, tmp_path, capsys):
+    import torch
+
+    ckpt = torch.load(tiny_model, weights_only=True)
+    ckpt["window"] = dict(ckpt["window"], window_length=1024)
+    odd = tmp_path / "odd.pt"
+    torch.save(ckpt, odd)
+    assert main(["benchmark", "--model", str(tiny_model), str(odd), "--real", _manifest(tmp_path),
+                 "--out", str(tmp_path / "r")]) != 0
+    err = capsys.readouterr().err
+    assert "differs from" in err and "'window'" in err and not (tmp_path / "r").exists()

@@ -138,6 +138,10 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
     ("id:solver", _set("solver", {"race_control": "inner"}), "solver.race_control: must be one of outer, equal"),
     ("id:shaft-am", _set("interference", {"shaft_am": [0, 0.9]}), "interference.shaft_am[1]: must be <= 0.6, got 0.9"),
     ("id:line-am", _set("interference", {"line_am": -0.1}), "interference.line_am: must be >= 0, got -0.1"),
+    ("id:shaft-power", _set("interference", {"shaft_am": 0.5, "shaft_power": [0, 4]}),
+     "interference.shaft_power[0]: must be > 0, got 0"),
+    ("id:shaft-am-pulse", _set("interference", {"shaft_am": [0, 1.5], "shaft_power": 4}),
+     "interference.shaft_am[1]: must be <= 1, got 1.5"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]

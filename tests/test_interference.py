@@ -61,3 +61,45 @@ def test_modulation_depth_validated(skf):
         _cfg(skf, shaft_am=0.8)
     with pytest.raises(ValueError, match="line_hz: must be a frequency > 0"):
         _cfg(skf, line_hz=-50.0)
+
+
+def test_pulse_modulation_mean_one_and_bounds():
+    from acbb_sim.simulate import _pulse_modulation
+
+    f0, n = 30.0, 120000  # 300 whole periods at 12 kHz
+    t = np.arange(n) / FS
+    for depth, power in [(1.0, 0.5), (1.0, 8.0), (0.3, 3.0), (0.9, 32.0)]:
+        m = _pulse_modulation(t, f0, depth, power, np.random.default_rng(1))
+        assert m.mean() == pytest.approx(1.0, rel=1e-6)  # the Wallis normalisation
+        # the minimum 1 - d is reached between samples: 0.016 rad apart, q = 0.5 is ~|theta - pi| / 2 there
+        assert m.min() >= 1.0 - depth - 1e-12 and m.min() == pytest.approx(1.0 - depth, abs=5e-3)
+    # q = 1, d = 1 is the cosine law of depth 1: 1 + cos
+    m = _pulse_modulation(t, f0, 1.0, 1.0, np.random.default_rng(1))
+    spec = np.abs(np.fft.rfft(m - 1.0)) / (n / 2)
+    assert spec[300] == pytest.approx(1.0, rel=1e-6) and spec[600] < 1e-9
+
+
+def test_pulse_shaft_modulation_puts_shaft_sidebands_on_the_outer_race_line(skf):
+    kw = dict(fault="outer_race", defect_length_mm=0.356, defect_depth_mm=0.279, excitation="rectangular")
+    cos = simulate(_cfg(skf, shaft_am=0.4, **kw))
+    pulse = simulate(_cfg(skf, shaft_am=1.0, shaft_power=6.0, **kw))
+    f, s0 = _ses(cos)
+    _, s1 = _ses(pulse)
+    fr, bpfo = 1797.0 / 60.0, cos["bpfo_hz"]
+    # A pulse is rich in shaft harmonics (3x: 119 against 17 under the cosine law) and its second sidebands stand
+    # as high as the fault line (132 and 173 against 216 here; the cosine law: 44 and 54 against 621).
+    assert _line_ratio(f, s1, 3 * fr) > 5 * _line_ratio(f, s0, 3 * fr)
+    carrier = _line_ratio(f, s1, bpfo)
+    assert carrier > 20
+    for line in (bpfo - 2 * fr, bpfo + 2 * fr):
+        assert _line_ratio(f, s1, line) > 0.4 * carrier, line
+        assert _line_ratio(f, s0, line) < 0.15 * _line_ratio(f, s0, bpfo), line
+    assert pulse["shaft_power"] == 6.0 and cos["shaft_power"] == 0.0
+
+
+def test_pulse_modulation_validated(skf):
+    _cfg(skf, shaft_am=1.0, shaft_power=2.0)  # depth up to 1 with the pulse law
+    with pytest.raises(ValueError, match=r"shaft_am: must be a modulation depth in \[0, 1\]"):
+        _cfg(skf, shaft_am=1.2, shaft_power=2.0)
+    with pytest.raises(ValueError, match=r"shaft_power: must be a number in \[0, 32"):
+        _cfg(skf, shaft_am=0.5, shaft_power=-1.0)

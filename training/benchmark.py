@@ -55,11 +55,35 @@ def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> N
     model.eval()
 
 
+def _load_members(model_path) -> tuple[list, dict]:
+    """One checkpoint, or several trained alike (an ensemble): their models and the first one's checkpoint.
+
+    Members must agree on everything that shapes an input or an output (labels, representation, window, size
+    normalisation); only the weights may differ (e.g. training seeds).
+    """
+    paths = [model_path] if isinstance(model_path, str | Path) else list(model_path)
+    if not paths:
+        raise ValueError("model: at least one checkpoint is needed")
+    loaded = [load_checkpoint(p) for p in paths]
+    ckpt = loaded[0][1]
+    for p, (_, other) in zip(paths[1:], loaded[1:], strict=True):
+        for key in ("labels", "representation", "window", "normalisation", "train_fs_hz"):
+            if other.get(key) != ckpt.get(key):
+                raise ValueError(f"model: {p} differs from {paths[0]} in {key!r}: an ensemble's members must be "
+                                 f"trained alike (only the seed may differ)")
+    return [m for m, _ in loaded], ckpt
+
+
 @torch.no_grad()
 def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch_size: int = 256,
               fs_hz: float | None = None) -> dict:
-    """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``."""
-    model, ckpt = load_checkpoint(model_path)
+    """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``.
+
+    ``model_path`` may be a list of checkpoints trained alike (different seeds): the ensemble's class
+    probabilities and size predictions are the means of its members' (Lakshminarayanan et al., "Simple and
+    scalable predictive uncertainty estimation using deep ensembles", NeurIPS 2017).
+    """
+    models, ckpt = _load_members(model_path)
     labels = list(ckpt["labels"])
     # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
     # fixed number of samples and the envelope band a fraction of fs, so another rate would be another input.
@@ -70,17 +94,21 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     if not prepared:
         raise ValueError("no recording is long enough for one window")
     if adabn:
-        adapt_batchnorm(model, [p[0] for p, _ in prepared], batch_size)
+        for model in models:
+            adapt_batchnorm(model, [p[0] for p, _ in prepared], batch_size)
     norm = ckpt["normalisation"]
     y_true, y_pred, s_true, s_pred, y_base, per_rec = [], [], [], [], [], []
     for (x, raw), rec in prepared:
-        logits, size = [], []
-        for i in range(0, len(x), batch_size):
-            lg, sz = model(torch.from_numpy(x[i:i + batch_size]))
-            logits.append(lg.numpy())
-            size.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
-        pred = np.concatenate(logits).argmax(-1)
-        size = np.concatenate(size)
+        prob, size = 0.0, 0.0
+        for model in models:
+            p_m, s_m = [], []
+            for i in range(0, len(x), batch_size):
+                lg, sz = model(torch.from_numpy(x[i:i + batch_size]))
+                p_m.append(torch.softmax(lg, -1).numpy())
+                s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
+            prob = prob + np.concatenate(p_m) / len(models)  # (B, n_classes)
+            size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
+        pred = prob.argmax(-1)
         truth = labels.index(rec.label)
         base = [labels.index(envelope_diagnosis(w, rec.fs_hz, rec.frequencies_hz)[0]) for w in raw]
         y_true += [truth] * len(pred)
@@ -105,7 +133,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     b = report(y_true, y_base, None, None, labels, prefix="baseline")
     counts = np.bincount(y_true, minlength=len(labels))
     metrics = {
-        "model": str(model_path), "real": real_spec, "adabn": adabn, "representation": ckpt["representation"],
+        "model": str(model_path) if isinstance(model_path, str | Path) else [str(p) for p in model_path],
+        "n_members": len(models), "real": real_spec, "adabn": adabn, "representation": ckpt["representation"],
         "dataset_id": ckpt.get("dataset_id"),
         "n_recordings": len(prepared), "n_windows": int(len(y_true)),
         "accuracy": m["real_accuracy"], "macro_f1": m["real_macro_f1"],
@@ -173,7 +202,8 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
 
 def _summary(m: dict) -> str:
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
-             f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}), trained on synthetic "
+             f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}"
+             f"{', ensemble of ' + str(m['n_members']) if m.get('n_members', 1) > 1 else ''}), trained on synthetic "
              f"dataset `{m['dataset_id']}` only. {m['n_recordings']} recordings, {m['n_windows']} windows.", "",
              "| | accuracy | macro-F1 |", "|---|---|---|",
              f"| model | {m['accuracy']:.3f} | {m['macro_f1']:.3f} |",

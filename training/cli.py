@@ -40,7 +40,8 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_evaluate)
 
     p = subparsers.add_parser("benchmark", help="evaluate a synthetic-trained model on real recordings")
-    p.add_argument("--model", required=True, help="checkpoint, e.g. RUN/model.pt")
+    p.add_argument("--model", required=True, nargs="+",
+                   help="checkpoint, e.g. RUN/model.pt; several trained alike (seeds) are averaged as an ensemble")
     p.add_argument("--real", required=True, help="cwru:DIR or manifest:FILE.csv")
     p.add_argument("--out", required=True, help="report folder (metrics.json, PNGs, summary.md)")
     p.add_argument("--adabn", action="store_true",
@@ -79,7 +80,8 @@ def _cmd_evaluate(args) -> int:
 def _cmd_benchmark(args) -> int:
     from .benchmark import benchmark
 
-    m = benchmark(args.model, args.real, args.out, adabn=args.adabn)
+    model = args.model[0] if len(args.model) == 1 else args.model
+    m = benchmark(model, args.real, args.out, adabn=args.adabn)
     print(f"wrote {args.out}/metrics.json, summary.md, PNGs: accuracy {m['accuracy']:.4f}, macro-F1 "
           f"{m['macro_f1']:.4f}; envelope baseline accuracy {m['baseline_envelope_accuracy']:.4f}; "
           f"per-class recall " + ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items()))
