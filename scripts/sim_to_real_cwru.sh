@@ -5,27 +5,39 @@
 # windows. The realism choices in datasets/cwru.yaml were each kept only if this 12 kHz number improved, so it is
 # an optimistic estimate; the third report, the same model on the CWRU 48 kHz manifest set, was used for no choice.
 #
-#   bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata/cwru] [OUT=out/sim_to_real_cwru] [INPUT=envelope_order]
+#   [SEEDS="0 1 2"] bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata/cwru] [OUT=out/sim_to_real_cwru] \
+#       [INPUT=envelope_order]
+#
+# Headline: report-INPUT, the ensemble of the seeds' models; report-INPUT-seedS are the members alone.
 set -euo pipefail
 REAL=${1:-../shared/realdata/cwru}
 OUT=${2:-out/sim_to_real_cwru}
 INPUT=${3:-envelope_order}
 [ -d "$REAL" ] || { echo "real CWRU data not found at $REAL" >&2; exit 2; }
+SEEDS=${SEEDS:-0 1 2}
 generate-dataset --grid datasets/cwru.yaml --out "$OUT/dataset"
-acbb train --data "$OUT/dataset" --out "$OUT/run-$INPUT" --input "$INPUT" --set "envelope_band=[0.15, 0.45]"
-acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "cwru:$REAL" --out "$OUT/report-$INPUT"
-acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "cwru:$REAL" --out "$OUT/report-$INPUT-adabn" --adabn
+# One model per training seed (the sim-to-real number moves by several points from seed to seed), each benchmarked
+# alone, then their ensemble (mean class probabilities): the headline.
+MODELS=()
+for s in $SEEDS; do
+  acbb train --data "$OUT/dataset" --out "$OUT/run-$INPUT-seed$s" --input "$INPUT" --set "envelope_band=[0.15, 0.45]" \
+    --set seed=$s
+  acbb benchmark --model "$OUT/run-$INPUT-seed$s/model.pt" --real "cwru:$REAL" --out "$OUT/report-$INPUT-seed$s"
+  MODELS+=("$OUT/run-$INPUT-seed$s/model.pt")
+done
+acbb benchmark --model "${MODELS[@]}" --real "cwru:$REAL" --out "$OUT/report-$INPUT"
+acbb benchmark --model "${MODELS[@]}" --real "cwru:$REAL" --out "$OUT/report-$INPUT-adabn" --adabn
 # A second real set, never used for any choice: the CWRU 48 kHz recordings through the manifest path (read at the
 # model's 12 kHz training rate), with outer-race defects at 3, 6 and 12 o'clock.
 MANIFEST=datasets/real/cwru48k_manifest.csv
 if [ -d "$(dirname "$MANIFEST")/../../../shared/realdata/cwru/48k_DE" ]; then
-  acbb benchmark --model "$OUT/run-$INPUT/model.pt" --real "manifest:$MANIFEST" --out "$OUT/report-$INPUT-48k"
+  acbb benchmark --model "${MODELS[@]}" --real "manifest:$MANIFEST" --out "$OUT/report-$INPUT-48k"
 fi
-python - "$OUT" "$INPUT" <<'PY'
+python - "$OUT" "$INPUT" $SEEDS <<'PY'
 import json, sys
-out, inp = sys.argv[1], sys.argv[2]
+out, inp, seeds = sys.argv[1], sys.argv[2], sys.argv[3:]
 import os
-for name in (f"report-{inp}", f"report-{inp}-adabn", f"report-{inp}-48k"):
+for name in [f"report-{inp}-seed{s}" for s in seeds] + [f"report-{inp}", f"report-{inp}-adabn", f"report-{inp}-48k"]:
     if not os.path.exists(f"{out}/{name}/metrics.json"):
         continue
     m = json.load(open(f"{out}/{name}/metrics.json"))

@@ -183,6 +183,25 @@ def test_represent_is_gain_invariant(rep):
     np.testing.assert_allclose(a, b, atol=1e-4)
 
 
+def test_log_envelope_compresses_lines_and_stays_scale_free():
+    """log1p(SES / median): the same peak, gain-invariant, and a weak second line no longer vanishes beside a
+    strong one (in the z-scored linear spectrum its peak is 0.12 of the strong line's; in log 0.52)."""
+    fs, rpm, n = 51200.0, 10000.0, 4096
+    t = np.arange(n) / fs
+    fr = rpm / 60
+    rng = np.random.default_rng(0)
+    env = 1 + 0.5 * np.cos(2 * np.pi * 3.5 * fr * t) + 0.07 * np.cos(2 * np.pi * 11.0 * fr * t)
+    x = env * np.sin(2 * np.pi * 6000 * t) + 0.05 * rng.standard_normal(n)
+    orders = np.linspace(32 / 512, 32, 512)
+    lin = envelope_order(x[None], fs, rpm)[0]
+    log = envelope_order(x[None], fs, rpm, log=True)[0]
+    np.testing.assert_allclose(log, envelope_order(40.0 * x[None], fs, rpm, log=True)[0], atol=1e-4)
+    assert abs(orders[np.argmax(log)] - 3.5) <= 0.25 and abs(orders[np.argmax(lin)] - 3.5) <= 0.25
+    near = np.abs(orders - 11.0) <= 0.25
+    weak_lin, weak_log = lin[near].max() / lin.max(), log[near].max() / log.max()
+    assert weak_log > 3 * weak_lin and weak_log > 0.3, (weak_lin, weak_log)
+
+
 @pytest.mark.parametrize("rep", ["raw", "envelope_order"])
 def test_amplitude_channel_carries_the_level_only(rep):
     x = np.random.default_rng(0).standard_normal((3, 1, 2048))

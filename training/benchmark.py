@@ -38,7 +38,8 @@ def _inputs(rec: Recording, ckpt: dict) -> tuple[np.ndarray, np.ndarray]:
     win = ckpt["window"]
     band = tuple(win["envelope_band"]) if win.get("envelope_band") else None
     return represent(x, ckpt["representation"], np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm),
-                     win.get("max_order", 32.0), win.get("n_orders", 512), band, bool(win.get("amplitude", False))), w
+                     win.get("max_order", 32.0), win.get("n_orders", 512), band, bool(win.get("amplitude", False)),
+                     bool(win.get("envelope_log", False))), w
 
 
 @torch.no_grad()

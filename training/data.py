@@ -61,6 +61,7 @@ class WindowSpec:
     n_orders: int = 512  # envelope_order: 1/16 order per bin
     envelope_band: tuple[float, float] | None = None  # envelope_order: band-pass before demodulation [x fs]
     amplitude: bool = False  # one more input channel per signal channel: log10 of the window's RMS (``represent``)
+    envelope_log: bool = False  # envelope_order: log1p(SES / median) before the z-score (``envelope_order``)
 
     def __post_init__(self):
         if self.representation not in REPRESENTATIONS:
@@ -282,7 +283,8 @@ class ShardWindows(IterableDataset):
         if not xs:
             return None
         x = represent(np.concatenate(xs), spec.representation, np.asarray(fs), np.asarray(speed),
-                      spec.max_order, spec.n_orders, spec.envelope_band, spec.amplitude)  # (W, C or 2C, L)
+                      spec.max_order, spec.n_orders, spec.envelope_band, spec.amplitude,
+                      spec.envelope_log)  # (W, C or 2C, L)
         return (torch.from_numpy(x), torch.tensor(labels, dtype=torch.int64),
                 torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
 

@@ -41,7 +41,7 @@ def order_axis(max_order: float, n_orders: int) -> np.ndarray:
 
 
 def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_order: float = 32.0,
-                   n_orders: int = 512, band: tuple[float, float] | None = None) -> np.ndarray:
+                   n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False) -> np.ndarray:
     """Squared-envelope spectrum on a shaft-order axis, z-scored.
 
     Parameters
@@ -56,6 +56,9 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
         Extent and number of bins of the order axis. Orders above a window's Nyquist order read 0.
     band : (lo, hi) fractions of fs, optional
         Band-pass before demodulation (the resonance band where impacts live, Randall & Antoni 2011); None: none.
+    log : bool
+        Compress each spectrum to ``log1p(SES / median(SES))`` before the z-score: lines count by how far they
+        stand above the window's own floor, not by their share of the window's power (scale-free either way).
 
     Returns
     -------
@@ -72,6 +75,9 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
         freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
         for k, j in enumerate(idx):
             out[j] = np.interp(orders, freqs / (speed_rpm[j] / 60.0), ses[k], right=0.0)
+    if log:
+        med = np.median(out, axis=-1, keepdims=True)
+        out = np.log1p(np.divide(out, med, out=np.zeros_like(out), where=med > 0))
     return zscore(out).astype(np.float32)
 
 
@@ -83,7 +89,7 @@ def log_rms(windows: np.ndarray) -> np.ndarray:
 
 def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_order: float = 32.0,
               n_orders: int = 512, envelope_band: tuple[float, float] | None = None,
-              amplitude: bool = False) -> np.ndarray:
+              amplitude: bool = False, envelope_log: bool = False) -> np.ndarray:
     """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored.
 
     With ``amplitude``, C more channels follow, each constant at ``log_rms`` of its signal channel: the absolute
@@ -99,7 +105,8 @@ def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_or
     else:
         fs = np.repeat(np.asarray(fs_hz, dtype=float), C)  # (B * C,)
         sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
-        spec = envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band)  # (B * C, L)
+        spec = envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band,
+                              envelope_log)  # (B * C, L)
         x = spec.reshape(B, C, n_orders)
     if amplitude:
         level = np.broadcast_to(log_rms(windows)[:, :, None], x.shape).astype(np.float32)

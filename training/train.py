@@ -46,6 +46,7 @@ class TrainConfig:
     # one more input channel per signal channel holding log10(window RMS): lets the model see the absolute level
     # (defect size on a dataset with a known sensor floor); off for sim-to-real, where the sensor gain is unknown
     amplitude_input: bool = False
+    envelope_log: bool = False  # envelope_order: log-compressed spectrum (training.features.envelope_order)
     epochs: int = 30
     batch_size: int = 64
     lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
@@ -172,7 +173,7 @@ def train(cfg: TrainConfig) -> dict:
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                   max_order=cfg.max_order, n_orders=cfg.n_orders,
                   envelope_band=tuple(cfg.envelope_band) if cfg.envelope_band else None,
-                  amplitude=cfg.amplitude_input)
+                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log)
     train_spec, eval_spec = WindowSpec(hop=cfg.train_hop, **window), WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, "train", train_spec)}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}

@@ -12,6 +12,7 @@ balance_classes: true
 noise_std: 0.0
 gain: 0.0
 amplitude_input: false     # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
+envelope_log: false        # envelope_order: log1p(SES / median) before the z-score
 max_shift: 0
 seed: 0
 model: {}                  # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
