@@ -13,9 +13,13 @@
 #   9-200 m/s^2): the floor drowns a healthy bearing's tiny varying-compliance vibration, which alone, scaled to
 #   an SNR, would look like an outer-race fault, and at its upper end it buries the weaker simulated faults as far
 #   as the weak CWRU recordings are buried (a floor of at most 5 m/s^2 gave 44 % sim-to-real accuracy, up to 20: 66 %).
-# - interference in every class: amplitude modulation of the bearing signal at 1x and 2x the shaft rate (unbalance,
-#   misalignment) and of the floor at 2x and 4x the 60 Hz mains (the healthy CWRU record has lines at 120 and
-#   240 Hz, which a model trained without them took for an outer-race fault).
+# - interference in every class: amplitude modulation of the bearing signal once per revolution (a rotating load:
+#   unbalance, misalignment) and of the floor at 2x and 4x the 60 Hz mains (the healthy CWRU record has lines at 120
+#   and 240 Hz, which a model trained without them took for an outer-race fault). The shaft modulation is a
+#   raised-cosine pulse of power 0.5-8 and depth 0-1 (shaft_power): the CWRU OR021@6 and B021 records carry 1x
+#   harmonics and 1x sidebands as strong as their fault lines, which the 1x/2x cosine law of depth <= 0.6 never
+#   made, so a model read them as inner-race faults. Over three training seeds each: 58.8 % mean sim-to-real
+#   accuracy with the cosine law, 70.5 % with the pulse (ensemble of the three: 72.0 %).
 # - a random structural path of 1-3 modes at 1.5-5.5 kHz (the CWRU housing resonances sit near 2.5-4 kHz).
 # - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
 #
@@ -51,7 +55,8 @@ noise:
   rms_m_s2: [0.5, 20.0]
   color: white
 interference:
-  shaft_am: [0.0, 0.6]
+  shaft_am: [0.0, 1.0]
+  shaft_power: [0.5, 8.0]
   line_hz: 60
   line_am: [0.0, 0.6]
 transfer_path:
