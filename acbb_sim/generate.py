@@ -90,6 +90,7 @@ COLUMN_DOCS = {
     "noise_rms_m_s2": "absolute noise floor added after the SNR noise [m/s^2] (null: none)",
     "shaft_am": "depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
     "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
+    "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
     "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
     "line_am2": "depth of its 4x mains component [-] (null: line_am u / 2, u uniform)",
     "slip_std": "relative std of the ball-pass period",
@@ -313,6 +314,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     # Drawn last, and only where configured, so that earlier grids keep their random streams.
     shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
     line_am2 = None if itf.line_am2 is None else float(itf.line_am2.draw(rng.random()))
+    random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
@@ -322,7 +324,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
         noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, shaft_power=shaft_power,
         line_hz=itf.line_hz,
-        line_am=line_am, line_am2=line_am2, slip_std=float(grid.variation.slip_std.draw(u[3])),
+        line_am=line_am, line_am2=line_am2, random_am=random_am, random_am_hz=itf.random_am_hz, slip_std=float(grid.variation.slip_std.draw(u[3])),
         transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,

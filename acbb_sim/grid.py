@@ -45,6 +45,9 @@ Schema (``schema_version: 1``); defaults in brackets::
                                       #   signal, fixed or [low, high], 0..0.6 [0]; with shaft_power 0..1
       shaft_power: null               #   null: that cosine law; a number or [low, high] in (0, 32]: a
                                       #   once-per-revolution raised-cosine pulse of that power [null]
+      random_am: null                 #   log-amplitude std of a slow random AM of the bearing signal, fixed or
+                                      #   [low, high] in [0, 1.5]; null: none [null]
+      random_am_hz: 60                #   its bandwidth [Hz], < fs_hz / 2 [60]
       line_hz: 60                     #   mains frequency [Hz] [60]
       line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
       line_am2: null                  #   independent 4x mains depth, fixed or [low, high]; null: up to half
@@ -212,13 +215,16 @@ class NoiseOptions:
 class InterferenceOptions:
     shaft_am: Range = Range(0.0, 0.0)
     shaft_power: Range | None = None  # None: the 1x + 2x cosine law; else the raised-cosine pulse's power
+    random_am: Range | None = None  # None: none; else the log-amplitude std of a slow random AM
+    random_am_hz: float = 60.0
     line_hz: float = 60.0
     line_am: Range = Range(0.0, 0.0)
     line_am2: Range | None = None  # None: the 4x mains depth is line_am u / 2; else drawn from this range
 
     @property
     def enabled(self) -> bool:
-        return self.shaft_am.high > 0 or self.line_am.high > 0 or self.line_am2 is not None
+        return (self.shaft_am.high > 0 or self.line_am.high > 0 or self.line_am2 is not None
+                or self.random_am is not None)
 
 
 @dataclass(frozen=True)
@@ -315,6 +321,9 @@ class GridConfig:
             "interference": {"shaft_am": self.interference.shaft_am.to_plain(),
                              "shaft_power": None if self.interference.shaft_power is None
                              else self.interference.shaft_power.to_plain(), "line_hz": self.interference.line_hz,
+                             "random_am": None if self.interference.random_am is None
+                             else self.interference.random_am.to_plain(),
+                             "random_am_hz": self.interference.random_am_hz,
                              "line_am": self.interference.line_am.to_plain(),
                              "line_am2": None if self.interference.line_am2 is None
                              else self.interference.line_am2.to_plain()},
@@ -521,11 +530,11 @@ def _noise(d, key="noise") -> NoiseOptions:
     )
 
 
-def _interference(d, key="interference") -> InterferenceOptions:
-    from .simulate import MAX_AM_DEPTH, MAX_LINE_SUM, MAX_SHAFT_POWER
+def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOptions:
+    from .simulate import MAX_AM_DEPTH, MAX_LINE_SUM, MAX_RANDOM_AM, MAX_SHAFT_POWER
 
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("shaft_am", "shaft_power", "line_hz", "line_am", "line_am2"))
+    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am", "line_am2"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -533,6 +542,10 @@ def _interference(d, key="interference") -> InterferenceOptions:
         shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH if power is None else 1.0)
         if "shaft_am" in d else base.shaft_am,
         shaft_power=power,
+        random_am=_range(d["random_am"], f"{key}.random_am", ge=0.0, le=MAX_RANDOM_AM)
+        if d.get("random_am") is not None else None,
+        random_am_hz=_real(d["random_am_hz"], f"{key}.random_am_hz", gt=0.0, lt=signal.fs_hz / 2)
+        if "random_am_hz" in d else base.random_am_hz,
         line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
         line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
         line_am2=_range(d["line_am2"], f"{key}.line_am2", ge=0.0, le=MAX_AM_DEPTH)
@@ -687,7 +700,7 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
         description=description,
         defect=_defect(d["defect"]) if "defect" in d else DefectOptions(),
         noise=_noise(d["noise"]) if "noise" in d else NoiseOptions(),
-        interference=_interference(d["interference"]) if "interference" in d else InterferenceOptions(),
+        interference=_interference(d["interference"], signal) if "interference" in d else InterferenceOptions(),
         transfer_path=_transfer_path(d["transfer_path"], signal) if "transfer_path" in d
         else _transfer_path({}, signal),
         variation=_variation(d["variation"], min(axes.speed_rpm)) if "variation" in d else VariationOptions(),

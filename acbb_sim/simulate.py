@@ -27,7 +27,8 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "line_am", "line_am2", "slip_std", "defect_angle_deg", "bpfo_hz",
+    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "line_am2",
+    "slip_std", "defect_angle_deg", "bpfo_hz",
     "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
     "status", "acbb_sim_version",
 )
@@ -38,6 +39,7 @@ ROW_COLUMNS = (
 MIN_OVERSAMPLE = 4
 MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
 MAX_LINE_SUM = 0.95  # largest line_am + line_am2 (an independent 4x mains depth): 1 - m1 - m2 > 0
+MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (a pulse ~1/6 of a revolution wide)
 MAX_RECORD_DT = 5e-6  # [s]
 
@@ -70,6 +72,8 @@ class SimulationConfig:
     noise_rms_m_s2: float | None = None  # absolute noise floor (sensor + background), added after the SNR noise
     shaft_am: float = 0.0  # depth of the 1x shaft-rate amplitude modulation of the bearing signal (2x: up to half)
     shaft_power: float = 0.0  # > 0: shaft AM as a raised-cosine pulse of this power (depth up to 1); 0: 1x + 2x cosine
+    random_am: float = 0.0  # std of the log of a slow random amplitude modulation of the bearing signal [-]
+    random_am_hz: float = 60.0  # its bandwidth [Hz]
     line_hz: float = 60.0  # mains frequency [Hz]
     line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
     line_am2: float | None = None  # depth of its 4x mains component; None: line_am u / 2, u ~ U(0, 1)
@@ -126,6 +130,10 @@ class SimulationConfig:
                                               and self.line_am + self.line_am2 <= MAX_LINE_SUM + 1e-12):
             bad("line_am2", f"must be a depth >= 0 with line_am + line_am2 <= {MAX_LINE_SUM} (the envelope stays > 0), "
                             f"got {self.line_am2!r} with line_am {self.line_am!r}")
+        if not (isinstance(self.random_am, int | float) and 0 <= self.random_am <= MAX_RANDOM_AM):
+            bad("random_am", f"must be a log-amplitude std in [0, {MAX_RANDOM_AM}], got {self.random_am!r}")
+        if not (isinstance(self.random_am_hz, int | float) and 0 < self.random_am_hz < self.fs_hz / 2):
+            bad("random_am_hz", f"must be a bandwidth in (0, fs_hz / 2) [Hz], got {self.random_am_hz!r}")
         if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
             bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
 
@@ -179,6 +187,8 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
             both = both * _pulse_modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, cfg.shaft_power, rng)
         elif cfg.shaft_am:
             both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
+        if cfg.random_am:
+            both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am, rng)
         line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng, cfg.line_am2) \
             if cfg.line_am or cfg.line_am2 else None
         for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
@@ -213,6 +223,7 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
         "shaft_am": float(cfg.shaft_am),
         "shaft_power": float(cfg.shaft_power),
+        "random_am": float(cfg.random_am),
         "line_am": float(cfg.line_am),
         "line_am2": None if cfg.line_am2 is None else float(cfg.line_am2),
         "slip_std": float(cfg.slip_std),
@@ -259,6 +270,25 @@ def _pulse_modulation(t: np.ndarray, f0: float, depth: float, power: float, rng:
     c = math.exp(0.5 * math.log(math.pi) + math.lgamma(power + 1.0) - math.lgamma(power + 0.5))
     pulse = (0.5 * (1.0 + np.cos(2 * np.pi * f0 * t + phase))) ** power
     return 1.0 - depth + depth * c * pulse
+
+
+def _random_modulation(n: int, fs_hz: float, band_hz: float, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """Slow random amplitude modulation ``exp(sigma g - sigma^2 / 2)``, shape (n,), mean 1 in expectation.
+
+    g is Gaussian noise band-limited to ``band_hz`` (an ideal low-pass in the frequency domain) and scaled to unit
+    variance; log-normal, so the envelope stays positive at any ``sigma``. A load, speed or lubrication state that
+    wanders from one revolution to the next makes the impacts of a real defect swell and fade irregularly
+    (Antoni & Randall, "Differential diagnosis of gear and bearing faults", J. Vib. Acoust. 124 (2002) 165: the
+    bearing signal is cyclostationary, not periodic); in the envelope spectrum this is a hump at low frequency
+    in every fault class, not the ball fault's cage line only.
+    """
+    spec = np.fft.rfft(rng.standard_normal(n))
+    spec[np.fft.rfftfreq(n, 1.0 / fs_hz) > band_hz] = 0.0
+    spec[0] = 0.0
+    g = np.fft.irfft(spec, n)
+    sd = g.std()
+    g = g / sd if sd > 0 else g
+    return np.exp(sigma * g - 0.5 * sigma**2)
 
 
 def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> list[dict]:

@@ -103,3 +103,28 @@ def test_pulse_modulation_validated(skf):
         _cfg(skf, shaft_am=1.2, shaft_power=2.0)
     with pytest.raises(ValueError, match=r"shaft_power: must be a number in \[0, 32"):
         _cfg(skf, shaft_am=0.5, shaft_power=-1.0)
+
+
+def test_random_modulation_is_slow_positive_and_mean_one():
+    from acbb_sim.simulate import _random_modulation
+
+    n, fs = 2**17, 12000.0
+    m = _random_modulation(n, fs, 60.0, 0.8, np.random.default_rng(2))
+    assert m.min() > 0 and m.mean() == pytest.approx(1.0, abs=0.1)
+    assert np.log(m).std() == pytest.approx(0.8, rel=1e-6)  # sigma is the log-amplitude std
+    p = np.abs(np.fft.rfft(np.log(m))) ** 2
+    f = np.fft.rfftfreq(n, 1 / fs)
+    assert p[f > 60.0].sum() < 1e-20 * p.sum()  # nothing above the bandwidth
+
+
+def test_random_modulation_puts_a_low_order_hump_into_every_fault(skf):
+    kw = dict(fault="inner_race", defect_length_mm=0.356, defect_depth_mm=0.279, excitation="rectangular")
+    plain = simulate(_cfg(skf, **kw))
+    wandering = simulate(_cfg(skf, random_am=0.8, random_am_hz=30.0, **kw))
+    f, s0 = _ses(plain)
+    _, s1 = _ses(wandering)
+    low = (f > 3) & (f < 25)  # below the 1x line (30 Hz): between the lines of a periodic signal
+    assert np.median(s1[low]) > 10 * np.median(s0[low])
+    assert _line_ratio(f, s1, plain["bpfi_hz"]) > 20 and wandering["random_am"] == 0.8
+    with pytest.raises(ValueError, match="random_am_hz: must be a bandwidth"):
+        _cfg(skf, random_am=0.5, random_am_hz=7000.0)
