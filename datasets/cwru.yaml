@@ -4,9 +4,12 @@
 # the inner race and a ball, and the healthy bearing.
 #
 # Modelling choices (CWRU does not publish the bearing load):
-# - radial load 300 N: about the weight of the rotor share carried by the drive-end bearing plus the coupling
-#   misalignment force; the motor load (0-3 hp torque) does not load the bearing radially, so it enters only
-#   through the speed. Axial load 0 (a deep-groove bearing on a motor shaft, no axial preload).
+# - radial load 200 or 600 N around the ~300 N weight of the rotor share carried by the drive-end bearing plus the
+#   coupling misalignment force, which nobody measured: the load sets how many balls carry load and so how deeply
+#   the load zone modulates inner-race and ball impacts. The motor load (0-3 hp torque) does not load the bearing
+#   radially; it enters only through the speed. Axial load 0 (a deep-groove bearing on a motor shaft, no preload).
+#   Against a fixed 300 N (same sample count): ensemble of three seeds 72.0 % -> 74.1 % accuracy, macro-F1
+#   0.545 -> 0.662 (seed means 70.5 % / 69.6 %: within the seed spread).
 # - a flat-bottomed (rectangular) depth profile for the EDM pits; width = the smallest diameter.
 # - noise at 0-20 dB SNR (the measured fault-to-background power ratios of the CWRU files are about 8-19 dB), plus
 #   an absolute floor of 0.5-20 m/s^2 (the healthy CWRU record is 0.69 m/s^2 rms; our simulated faults are
@@ -23,13 +26,13 @@
 # - a random structural path of 1-3 modes at 1.5-5.5 kHz (the CWRU housing resonances sit near 2.5-4 kHz).
 # - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
 #
-# 5 speeds x (healthy + 3 faults x 3 sizes) = 50 conditions x 30 samples = 1500 samples of 1 s (about 6 minutes on
-# two cores).
+# 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 15 samples = 1500 samples of 1 s
+# (about 4 minutes on two cores).
 schema_version: 1
 dataset_id: cwru
 seed: 6205
 description: >-
-  SKF 6205 (CWRU drive end) at 1730-1797 rpm, 300 N radial load, 12 kHz, healthy and
+  SKF 6205 (CWRU drive end) at 1730-1797 rpm, 200 and 600 N radial load, 12 kHz, healthy and
   0.178 / 0.356 / 0.533 mm outer-race, inner-race and ball defects (the CWRU EDM sizes), with noise and a
   random transfer path.
 bearing: skf6205
@@ -39,11 +42,11 @@ signal:
   duration_s: 1.0            # 12 000 samples; 29-30 revolutions
 grid:
   speed_rpm: [1730, 1747, 1764, 1780, 1797]   # the CWRU speed range 1730-1797 rpm (motor loads 3-0 hp)
-  radial_load_n: [300]
+  radial_load_n: [200, 600]
   axial_load_n: [0]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.178, 0.356, 0.533]
-samples_per_condition: 30
+samples_per_condition: 15
 shard_size: 500
 defect:
   width_mm: 0.178
