@@ -323,9 +323,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         defect_angle_deg=float(grid.defect.angle_deg.draw(u[1])), model=grid.model,
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
         noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, shaft_power=shaft_power,
-        line_hz=itf.line_hz,
-        line_am=line_am, line_am2=line_am2, random_am=random_am, random_am_hz=itf.random_am_hz, slip_std=float(grid.variation.slip_std.draw(u[3])),
-        transfer_modes=modes,
+        random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am,
+        line_am2=line_am2, slip_std=float(grid.variation.slip_std.draw(u[3])), transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,
         settle_s=grid.solver.settle_s)

@@ -27,10 +27,8 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "line_am2",
-    "slip_std", "defect_angle_deg", "bpfo_hz",
-    "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
-    "status", "acbb_sim_version",
+    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "line_am2", "slip_std",
+    "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
 )
 
 # The simulated sensor averages the ring acceleration over intervals of 1/(k fs) before the anti-aliased
@@ -40,7 +38,7 @@ MIN_OVERSAMPLE = 4
 MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
 MAX_LINE_SUM = 0.95  # largest line_am + line_am2 (an independent 4x mains depth): 1 - m1 - m2 > 0
 MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
-MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (a pulse ~1/6 of a revolution wide)
+MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_RECORD_DT = 5e-6  # [s]
 
 
@@ -120,7 +118,8 @@ class SimulationConfig:
         if self.noise_rms_m_s2 is not None and not (math.isfinite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
             bad("noise_rms_m_s2", f"must be a finite number >= 0, got {self.noise_rms_m_s2!r}")
         if not (isinstance(self.shaft_power, int | float) and 0 <= self.shaft_power <= MAX_SHAFT_POWER):
-            bad("shaft_power", f"must be a number in [0, {MAX_SHAFT_POWER}] (0: the cosine law), got {self.shaft_power!r}")
+            bad("shaft_power", f"must be a number in [0, {MAX_SHAFT_POWER}] (0: the cosine law), "
+                               f"got {self.shaft_power!r}")
         for name in ("shaft_am", "line_am"):
             v = getattr(self, name)
             top = 1.0 if name == "shaft_am" and self.shaft_power > 0 else MAX_AM_DEPTH
@@ -243,11 +242,11 @@ def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator
     """Amplitude-modulation envelope ``1 + m1 cos(2 pi f0 t + p1) + m2 cos(4 pi f0 t + p2)``, shape (n,).
 
     m1 = ``depth``, m2 = ``depth2`` or, when None, ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from
-    ``rng`` either way). Used for the
-    load modulation of the bearing signal by shaft unbalance and misalignment (f0 = shaft rate, 1x and 2x) and for
-    the modulation of the background by the motor's electromagnetic forces (f0 = 2 x mains), which put lines at
-    these frequencies into every envelope spectrum whatever the fault (reference §5 item 5; Randall & Antoni,
-    MSSP 25 (2011) 485, Sec. 2). Positive for depth <= 2/3 (``MAX_AM_DEPTH``).
+    ``rng`` either way). Used for the load modulation of the bearing signal by shaft unbalance and misalignment
+    (f0 = shaft rate, 1x and 2x) and for the modulation of the background by the motor's electromagnetic forces
+    (f0 = 2 x mains), which put lines at these frequencies into every envelope spectrum whatever the fault
+    (reference §5 item 5; Randall & Antoni, MSSP 25 (2011) 485, Sec. 2). Positive for m1 + m2 < 1
+    (``MAX_AM_DEPTH``, ``MAX_LINE_SUM``).
     """
     u = rng.random(4)
     m2 = depth * u[0] / 2 if depth2 is None else depth2
