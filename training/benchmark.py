@@ -154,7 +154,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     plot_confusion(np.array(metrics["confusion_matrix"]), labels, out / "confusion_matrix.png",
-                   title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}: "
+                   title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
+                         f"{f', ensemble of {len(models)}' if len(models) > 1 else ''}: "
                          f"accuracy {metrics['accuracy']:.3f}")
     _envelope_figures([r for _, r in prepared], out)
     (out / "summary.md").write_text(_summary(metrics))
