@@ -1012,7 +1012,7 @@ class ReferenceRHS:
         return np.stack([q * sa, q * ca], axis=-1)
 
     def _table(self, pts):
-        """Linear in A1, Catmull-Rom cubic in A2 (as the kernel): (n, 2) corrections [N]."""
+        """The force table at pts (n, 2) [m], linear in A1 and Catmull-Rom cubic in A2 (as the kernel): (n, 2) [N]."""
         ft = self.setup.force_table
         u = np.clip((pts[:, 0] - self.g1[0]) / (self.g1[1] - self.g1[0]), 0.0, ft.shape[0] - 1.000001)
         v = np.clip((pts[:, 1] - self.g2[0]) / (self.g2[1] - self.g2[0]), 1.0, ft.shape[1] - 2.000001)

@@ -92,7 +92,6 @@ COLUMN_DOCS = {
     "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
     "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
-    "line_am2": "depth of its 4x mains component [-] (null: line_am u / 2, u uniform)",
     "slip_std": "relative std of the ball-pass period",
     "defect_angle_deg": "defect angle [deg]",
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
@@ -313,7 +312,6 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         if itf.enabled else (0.0, 0.0)
     # Drawn last, and only where configured, so that earlier grids keep their random streams.
     shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
-    line_am2 = None if itf.line_am2 is None else float(itf.line_am2.draw(rng.random()))
     random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
@@ -324,7 +322,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
         noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, shaft_power=shaft_power,
         random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am,
-        line_am2=line_am2, slip_std=float(grid.variation.slip_std.draw(u[3])), transfer_modes=modes,
+        slip_std=float(grid.variation.slip_std.draw(u[3])), transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,
         settle_s=grid.solver.settle_s)

@@ -50,8 +50,6 @@ Schema (``schema_version: 1``); defaults in brackets::
       random_am_hz: 60                #   its bandwidth [Hz], < fs_hz / 2 [60]
       line_hz: 60                     #   mains frequency [Hz] [60]
       line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
-      line_am2: null                  #   independent 4x mains depth, fixed or [low, high]; null: up to half
-                                      #   of line_am [null]; line_am + line_am2 <= 0.95
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -219,12 +217,10 @@ class InterferenceOptions:
     random_am_hz: float = 60.0
     line_hz: float = 60.0
     line_am: Range = Range(0.0, 0.0)
-    line_am2: Range | None = None  # None: the 4x mains depth is line_am u / 2; else drawn from this range
 
     @property
     def enabled(self) -> bool:
-        return (self.shaft_am.high > 0 or self.line_am.high > 0 or self.line_am2 is not None
-                or self.random_am is not None)
+        return self.shaft_am.high > 0 or self.line_am.high > 0 or self.random_am is not None
 
 
 @dataclass(frozen=True)
@@ -324,9 +320,7 @@ class GridConfig:
                              "random_am": None if self.interference.random_am is None
                              else self.interference.random_am.to_plain(),
                              "random_am_hz": self.interference.random_am_hz,
-                             "line_am": self.interference.line_am.to_plain(),
-                             "line_am2": None if self.interference.line_am2 is None
-                             else self.interference.line_am2.to_plain()},
+                             "line_am": self.interference.line_am.to_plain()},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -531,10 +525,10 @@ def _noise(d, key="noise") -> NoiseOptions:
 
 
 def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOptions:
-    from .simulate import MAX_AM_DEPTH, MAX_LINE_SUM, MAX_RANDOM_AM, MAX_SHAFT_POWER
+    from .simulate import MAX_AM_DEPTH, MAX_RANDOM_AM, MAX_SHAFT_POWER
 
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am", "line_am2"))
+    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -548,12 +542,7 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         if "random_am_hz" in d else base.random_am_hz,
         line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
         line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
-        line_am2=_range(d["line_am2"], f"{key}.line_am2", ge=0.0, le=MAX_AM_DEPTH)
-        if d.get("line_am2") is not None else None,
     )
-    if out.line_am2 is not None and out.line_am.high + out.line_am2.high > MAX_LINE_SUM + 1e-12:
-        _fail(f"{key}.line_am2", f"line_am + line_am2 must stay <= {MAX_LINE_SUM} (the envelope stays > 0), got "
-                                 f"{out.line_am.high:g} + {out.line_am2.high:g}")
     return out
 
 

@@ -27,7 +27,7 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "line_am2", "slip_std",
+    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "slip_std",
     "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
 )
 
@@ -36,7 +36,6 @@ ROW_COLUMNS = (
 # is also the largest RK4 step: the ring-on-contacts resonance (~5-8 kHz) needs omega dt <~ 0.25.
 MIN_OVERSAMPLE = 4
 MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
-MAX_LINE_SUM = 0.95  # largest line_am + line_am2 (an independent 4x mains depth): 1 - m1 - m2 > 0
 MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_RECORD_DT = 5e-6  # [s]
@@ -74,7 +73,6 @@ class SimulationConfig:
     random_am_hz: float = 60.0  # its bandwidth [Hz]
     line_hz: float = 60.0  # mains frequency [Hz]
     line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
-    line_am2: float | None = None  # depth of its 4x mains component; None: line_am u / 2, u ~ U(0, 1)
     slip_std: float = 0.0
     transfer_modes: tuple[Mode, ...] | None = ()  # () none; None: random modes drawn from the seed
     seed: int = 0
@@ -125,10 +123,6 @@ class SimulationConfig:
             top = 1.0 if name == "shaft_am" and self.shaft_power > 0 else MAX_AM_DEPTH
             if not (isinstance(v, int | float) and 0 <= v <= top):
                 bad(name, f"must be a modulation depth in [0, {top:g}] (the envelope stays >= 0), got {v!r}")
-        if self.line_am2 is not None and not (isinstance(self.line_am2, int | float) and self.line_am2 >= 0
-                                              and self.line_am + self.line_am2 <= MAX_LINE_SUM + 1e-12):
-            bad("line_am2", f"must be a depth >= 0 with line_am + line_am2 <= {MAX_LINE_SUM} (the envelope stays > 0), "
-                            f"got {self.line_am2!r} with line_am {self.line_am!r}")
         if not (isinstance(self.random_am, int | float) and 0 <= self.random_am <= MAX_RANDOM_AM):
             bad("random_am", f"must be a log-amplitude std in [0, {MAX_RANDOM_AM}], got {self.random_am!r}")
         if not (isinstance(self.random_am_hz, int | float) and 0 < self.random_am_hz < self.fs_hz / 2):
@@ -188,8 +182,7 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
             both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
         if cfg.random_am:
             both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am, rng)
-        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng, cfg.line_am2) \
-            if cfg.line_am or cfg.line_am2 else None
+        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
         for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
             a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
             if cfg.noise_rms_m_s2:
@@ -224,7 +217,6 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "shaft_power": float(cfg.shaft_power),
         "random_am": float(cfg.random_am),
         "line_am": float(cfg.line_am),
-        "line_am2": None if cfg.line_am2 is None else float(cfg.line_am2),
         "slip_std": float(cfg.slip_std),
         "defect_angle_deg": float(cfg.defect_angle_deg),
         "bpfo_hz": float(freqs["bpfo"]),
@@ -237,19 +229,17 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
     }
 
 
-def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator,
-                depth2: float | None = None) -> np.ndarray:
+def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:
     """Amplitude-modulation envelope ``1 + m1 cos(2 pi f0 t + p1) + m2 cos(4 pi f0 t + p2)``, shape (n,).
 
-    m1 = ``depth``, m2 = ``depth2`` or, when None, ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from
-    ``rng`` either way). Used for the load modulation of the bearing signal by shaft unbalance and misalignment
-    (f0 = shaft rate, 1x and 2x) and for the modulation of the background by the motor's electromagnetic forces
-    (f0 = 2 x mains), which put lines at these frequencies into every envelope spectrum whatever the fault
-    (reference §5 item 5; Randall & Antoni, MSSP 25 (2011) 485, Sec. 2). Positive for m1 + m2 < 1
-    (``MAX_AM_DEPTH``, ``MAX_LINE_SUM``).
+    m1 = ``depth``, m2 = ``depth`` u / 2 with u ~ U(0, 1), phases uniform (4 draws from ``rng``). Used for the
+    load modulation of the bearing signal by shaft unbalance and misalignment (f0 = shaft rate, 1x and 2x) and for
+    the modulation of the background by the motor's electromagnetic forces (f0 = 2 x mains), which put lines at
+    these frequencies into every envelope spectrum whatever the fault (reference §5 item 5; Randall & Antoni,
+    MSSP 25 (2011) 485, Sec. 2). Positive for depth <= 2/3 (``MAX_AM_DEPTH``).
     """
     u = rng.random(4)
-    m2 = depth * u[0] / 2 if depth2 is None else depth2
+    m2 = depth * u[0] / 2
     return (1.0 + depth * np.cos(2 * np.pi * f0 * t + 2 * np.pi * u[1])
             + m2 * np.cos(4 * np.pi * f0 * t + 2 * np.pi * u[2]))
 

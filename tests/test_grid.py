@@ -194,24 +194,24 @@ def test_bad_flags(tmp_path, capsys, argv, match):
     assert not out.exists()
 
 
-def test_pulse_shaft_and_line_options_resolve_and_reach_the_samples():
+def test_pulse_shaft_and_random_am_options_resolve_and_reach_the_samples():
     from acbb_sim.generate import make_plan, sample_config
 
     d = copy.deepcopy(BASE)
-    d["interference"] = {"shaft_am": [0.2, 1.0], "shaft_power": [0.5, 8], "line_am": [0, 0.5], "line_am2": [0, 0.4]}
+    d["interference"] = {"shaft_am": [0.2, 1.0], "shaft_power": [0.5, 8], "random_am": [0, 0.8]}
     g = grid_from_dict(d)
-    assert g.interference.shaft_power == Range(0.5, 8.0) and g.interference.line_am2 == Range(0.0, 0.4)
+    assert g.interference.shaft_power == Range(0.5, 8.0) and g.interference.random_am == Range(0.0, 0.8)
     itf = g.to_dict()["interference"]  # the resolved grid in dataset_info.json, and so the fingerprint, hold them
-    assert itf["shaft_power"] == [0.5, 8.0] and itf["line_am2"] == [0.0, 0.4]
+    assert itf["shaft_power"] == [0.5, 8.0] and itf["random_am"] == [0.0, 0.8]
     d["interference"]["shaft_power"] = [0.5, 4]
     assert grid_from_dict(d).fingerprint() != g.fingerprint()  # a rerun with another power is another dataset
     plan = make_plan(g)
     cfgs = [sample_config(g, plan.conditions, i)[0] for i in range(plan.n_samples)]
-    assert all(0.5 <= c.shaft_power <= 8 and 0.2 <= c.shaft_am <= 1 and 0 <= c.line_am2 <= 0.4 for c in cfgs)
+    assert all(0.5 <= c.shaft_power <= 8 and 0.2 <= c.shaft_am <= 1 and 0 <= c.random_am <= 0.8 for c in cfgs)
     assert len({c.shaft_power for c in cfgs}) == len(cfgs)  # drawn per sample
     # Without the new keys a grid keeps the cosine law and its earlier random stream.
     plain = grid_from_dict(copy.deepcopy(BASE))
     c0 = sample_config(plain, make_plan(plain).conditions, 0)[0]
-    assert c0.shaft_power == 0.0 and c0.line_am2 is None
-    with pytest.raises(GridError, match=r"interference.line_am2: line_am \+ line_am2 must stay <= 0.95"):
-        grid_from_dict(copy.deepcopy(BASE) | {"interference": {"line_am": 0.6, "line_am2": 0.5}})
+    assert c0.shaft_power == 0.0 and c0.random_am == 0.0
+    with pytest.raises(GridError, match=r"interference.random_am_hz: must be < 6000"):
+        grid_from_dict(copy.deepcopy(BASE) | {"interference": {"random_am": 0.5, "random_am_hz": 7000}})

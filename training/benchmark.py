@@ -22,24 +22,18 @@ import torch
 
 from acbb_sim.realdata import Recording, cut_windows, envelope_diagnosis, parse_real_spec
 
-from .evaluate import load_checkpoint, plot_confusion, report
-from .features import represent
+from .evaluate import load_checkpoint, plot_confusion, report, window_spec
 
 __all__ = ["benchmark", "adapt_batchnorm"]
 
 
 def _inputs(rec: Recording, ckpt: dict) -> tuple[np.ndarray, np.ndarray]:
     """Windows of one recording -> (model input (B, C, L), raw windows (B, n))."""
-    n = int(ckpt["window"]["window_length"])
-    w = cut_windows(rec.signal, n)  # (B, n)
-    channels = list(ckpt["window"]["channels"])
-    x = np.repeat(w[:, None, :], len(channels), axis=1)  # a single measured channel feeds every input channel
+    spec = window_spec(ckpt)
+    w = cut_windows(rec.signal, spec.window_length)  # (B, n)
+    x = np.repeat(w[:, None, :], len(spec.channels), axis=1)  # a single measured channel feeds every input channel
     b = len(w)
-    win = ckpt["window"]
-    band = tuple(win["envelope_band"]) if win.get("envelope_band") else None
-    return represent(x, ckpt["representation"], np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm),
-                     win.get("max_order", 32.0), win.get("n_orders", 512), band, bool(win.get("amplitude", False)),
-                     bool(win.get("envelope_log", False))), w
+    return spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm)), w
 
 
 @torch.no_grad()

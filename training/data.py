@@ -79,6 +79,12 @@ class WindowSpec:
     def step(self) -> int:
         return self.hop or self.window_length
 
+    def inputs(self, windows: np.ndarray, fs_hz, speed_rpm) -> np.ndarray:
+        """Windows ``(B, C, n)`` [m/s^2] at ``fs_hz``, ``speed_rpm`` (each ``(B,)``) -> model input ``(B, C or 2C, L)``
+        float32 (``features.represent`` with this spec's representation options)."""
+        return represent(windows, self.representation, fs_hz, speed_rpm, self.max_order, self.n_orders,
+                         self.envelope_band, self.amplitude, self.envelope_log)
+
     @property
     def input_length(self) -> int:
         return self.window_length if self.representation == "raw" else self.n_orders
@@ -282,9 +288,7 @@ class ShardWindows(IterableDataset):
             speed += [meta["speed_rpm"]] * k
         if not xs:
             return None
-        x = represent(np.concatenate(xs), spec.representation, np.asarray(fs), np.asarray(speed),
-                      spec.max_order, spec.n_orders, spec.envelope_band, spec.amplitude,
-                      spec.envelope_log)  # (W, C or 2C, L)
+        x = spec.inputs(np.concatenate(xs), np.asarray(fs), np.asarray(speed))  # (W, C or 2C, L)
         return (torch.from_numpy(x), torch.tensor(labels, dtype=torch.int64),
                 torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
 
