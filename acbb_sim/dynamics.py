@@ -107,6 +107,8 @@ class SimulationSetup:
     cage_t, cage_psi : (n_knots,) piecewise-linear cage angle psi_c(t) [s], [rad] (slip jitter)
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
+    ball_gate : (n_gate,) float64  share of the ball defect's drop at each of its race contacts, indexed by the spin
+        half-turn ``n = floor(theta / pi)`` (``_ball_gate``); empty: the full drop at every contact
     force_table : (n1, n2, 2) float64  high-speed ball force (F1, F2) [N] on the (A1, A2) grid
     force_poly : (n1 n2 16 [+ FIT_N1 3 FIT_N2],) float64  ``_force_poly(force_table)``, the kernel's per-cell
         interpolation coefficients, followed by the coefficients of ``_force_fit`` where the fit is used
@@ -123,6 +125,7 @@ class SimulationSetup:
     cage_t: np.ndarray
     cage_psi: np.ndarray
     defect_tables: np.ndarray
+    ball_gate: np.ndarray
     force_table: np.ndarray
     force_poly: np.ndarray
     alpha_table: np.ndarray
@@ -163,7 +166,7 @@ def _interp_table(tab, pos):
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
-def _kinematics(t, p, ct, cp, ptr, dtab, ck, sk, cb, sb, hb):
+def _kinematics(t, p, ct, cp, ptr, dtab, gate, ck, sk, cb, sb, hb):
     """Ball positions and defect drops at time t: cos/sin(psi_k) into cb, sb and h_k into hb; returns ptr.
 
     They depend on t only, so an RK4 step needs them three times (start, middle, end), not four.
@@ -204,7 +207,10 @@ def _kinematics(t, p, ct, cp, ptr, dtab, ck, sk, cb, sb, hb):
         ph = th - math.pi * n_half
         if ph < thd:
             row = int(n_half - 2.0 * math.floor(n_half / 2.0))  # 0: outer race, 1: inner race
-            hb[int(p[I_BALL])] = _interp_table(dtab[row], ph / thd * (ntab - 1))
+            g = 1.0  # the defect's share of this contact (spin-axis wander, ``_ball_gate``); none: every contact
+            if gate.shape[0] > 0:
+                g = gate[min(max(int(n_half), 0), gate.shape[0] - 1)]
+            hb[int(p[I_BALL])] = g * _interp_table(dtab[row], ph / thd * (ntab - 1))
     if p[I_COUPLE] > 0.5:  # the paper's doubtful coupling term, Eq. (16) second line
         hi, ii = 0.0, -1
         for k in range(zb):
@@ -381,7 +387,7 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
 
 
 @numba.njit(cache=True, fastmath=_FASTMATH, _nrt=False)
-def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out, work):
+def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, work):
     """Classical RK4 over the step boundaries in ``grid``; stores the state where ``flags`` bit 0 is set.
 
     flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge
@@ -422,9 +428,9 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out, work):
         t = grid[n]
         h = grid[n + 1] - t
         if not have_start:
-            ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
+            ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
         _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
-        ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, ck, sk, cm, sm, hm)
+        ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, gate, ck, sk, cm, sm, hm)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k1[q]
         _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k2)
@@ -433,9 +439,9 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, fpoly, atab, rec_out, work):
         _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k3)
         have_start = (flags[n + 1] & 2) == 0
         if have_start:
-            ptr = _kinematics(grid[n + 1], p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
+            ptr = _kinematics(grid[n + 1], p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
         else:
-            ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, ck, sk, ca, sa, ha)
+            ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
         for q in range(6):
             tmp[q] = s[q] + h * k3[q]
         _forces(tmp, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k4)
@@ -463,8 +469,9 @@ def _integrate_member(b, P, grids, goff, flags, cts, cps, coff, dtabs, doff, fta
     # simulation b of a packed batch: its slices of the concatenated arrays, and its own zeroed scratch
     ntab = int(P[b, I_NTAB])
     dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
+    gate = dtabs[doff[b] + 2 * ntab:doff[b + 1]]  # the ball gate follows the defect tables (may be empty)
     return _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]], cts[coff[b]:coff[b + 1]],
-                          cps[coff[b]:coff[b + 1]], dt, ftabs[foff[b]:foff[b + 1]], atabs[aoff[b]:aoff[b + 1]],
+                          cps[coff[b]:coff[b + 1]], dt, gate, ftabs[foff[b]:foff[b + 1]], atabs[aoff[b]:aoff[b + 1]],
                           rec_out[roff[b]:roff[b + 1]], np.empty(_work_size(int(P[b, I_Z]))))
 
 
@@ -528,7 +535,7 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
     flags = [s.record.astype(np.int8) | (s.edge.astype(np.int8) << 1) for s in setups]
     goff = _offsets(grids)
     coff = _offsets([s.cage_t for s in setups])
-    dflat = [s.defect_tables.ravel() for s in setups]
+    dflat = [np.concatenate([s.defect_tables.ravel(), s.ball_gate]) for s in setups]
     fflat = [s.force_poly for s in setups]
     doff, foff, aoff = _offsets(dflat), _offsets(fflat), _offsets([s.alpha_table for s in setups])
     nrec = [int(r.sum()) for r in recs]
@@ -800,7 +807,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                 duration: float, dt_coarse: float, settle_time: float | None = None, dt_fine: float | None = None,
                 steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
-                substeps: int = 1, n_table: int = 257, use_fit: bool = True) -> SimulationSetup:
+                substeps: int = 1, n_table: int = 257, use_fit: bool = True, ball_track_fraction: float = 1.0,
+                ball_track_memory: float = 2.0) -> SimulationSetup:
     """Assemble the arrays of one simulation.
 
     Parameters
@@ -822,6 +830,9 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     rng : Generator  draws the spline peaks and the slip
     use_fit : bool  ``high_speed``: evaluate the ball force from ``_force_fit`` inside its box (default) or
         from the table everywhere
+    ball_track_fraction, ball_track_memory : float  ball defect only: the share of its race contacts at which the
+        defect lies in the rolling track, in (0, 1], and the memory of its wander [contacts] (``_ball_gate``);
+        1 (default): every contact, as in the paper, and no draw from ``rng``
 
     Returns
     -------
@@ -902,6 +913,10 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         halves = [_windows_linear(0.0, t_end, p[I_SPIN0] - c, p[I_SPIN0] + spin * t_end - c, thd / 2, math.pi)
                   for c in (0.0, thd / 2)]
     p[I_COUPLE] = 1.0 if defect.coupling else 0.0
+    gate = np.zeros(0)
+    if kind == "ball" and ball_track_fraction < 1.0:
+        n_gate = int(math.floor((p[I_SPIN0] + spin * t_end) / math.pi)) + 2
+        gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, rng)
 
     # Force tables / aux.
     fit = None
@@ -958,10 +973,33 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         split = np.concatenate(halves) if len(windows) else windows
         grid, record, edge = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots)
     return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
-                           defect_tables=tables, force_table=np.ascontiguousarray(ftab), force_poly=fpoly,
-                           alpha_table=atab,
+                           defect_tables=tables, ball_gate=gate, force_table=np.ascontiguousarray(ftab),
+                           force_poly=fpoly, alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,
                            windows=np.array(windows).reshape(-1, 2))
+
+
+def _ball_gate(n: int, fraction: float, memory: float, rng: np.random.Generator) -> np.ndarray:
+    """On/off share of a ball defect's drop at each of its ``n`` successive race contacts: (n,) float64 of 0 and 1.
+
+    A ball defect strikes the races only while it lies on the ball's rolling track, the great circle normal to
+    the spin axis; the axis wanders from one revolution to the next, so the impacts come and go (Randall & Antoni,
+    MSSP 25 (2011) 485, Sec. 2.1: ball faults "may not contact at every revolution"; reference §5 item 3). The
+    defect's offset from the track, in units of its own spread, is a stationary Gaussian AR(1) sequence over the
+    contacts, ``l_n = r l_(n-1) + sqrt(1 - r^2) e_n`` with ``r = exp(-1 / memory)``; the defect meets the race
+    while ``|l_n| < c``, ``c = sqrt(2) erfinv(fraction)``, so on average ``fraction`` of the contacts (memory
+    [contacts] > 0, fraction in (0, 1)). Draws n + 1 normals from ``rng``.
+    """
+    from scipy.special import erfinv
+
+    r = math.exp(-1.0 / memory)
+    e = rng.standard_normal(n + 1)
+    lam = np.empty(n)
+    lam[0] = e[0]
+    q = math.sqrt(1.0 - r * r)
+    for i in range(1, n):
+        lam[i] = r * lam[i - 1] + q * e[i]
+    return (np.abs(lam) < math.sqrt(2.0) * float(erfinv(fraction))).astype(np.float64)
 
 
 def _static_cage_ratio(bearing: Bearing) -> float:
@@ -1036,8 +1074,9 @@ class ReferenceRHS:
             th = p[I_SPIN0] + p[I_SPIN] * t
             ph = np.mod(th, np.pi)
             if ph < p[I_THD]:
-                row = int(np.floor(th / np.pi)) % 2
-                h[int(p[I_BALL])] = np.interp(ph / p[I_THD], self.s_axis, setup.defect_tables[row])
+                n_half = int(np.floor(th / np.pi))
+                g = setup.ball_gate[min(max(n_half, 0), len(setup.ball_gate) - 1)] if len(setup.ball_gate) else 1.0
+                h[int(p[I_BALL])] = g * np.interp(ph / p[I_THD], self.s_axis, setup.defect_tables[n_half % 2])
         if p[I_COUPLE] > 0.5 and h.max() > 0:
             i = int(np.argmax(h))
             hk = h[i] * np.cos(2 * np.pi * (i - np.arange(z)) / z)

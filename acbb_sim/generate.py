@@ -93,6 +93,7 @@ COLUMN_DOCS = {
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
     "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
     "slip_std": "relative std of the ball-pass period",
+    "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all)",
     "defect_angle_deg": "defect angle [deg]",
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
     "bpfi_hz": "ball-pass frequency, inner race [Hz]",
@@ -313,6 +314,9 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     # Drawn last, and only where configured, so that earlier grids keep their random streams.
     shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
     random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
+    var = grid.variation
+    track, memory = (1.0, 2.0) if var.ball_track_fraction is None else \
+        (float(var.ball_track_fraction.draw(rng.random())), float(var.ball_track_memory.draw(rng.random())))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
@@ -322,7 +326,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
         noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, shaft_power=shaft_power,
         random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am,
-        slip_std=float(grid.variation.slip_std.draw(u[3])), transfer_modes=modes,
+        slip_std=float(grid.variation.slip_std.draw(u[3])), ball_track_fraction=track, ball_track_memory=memory,
+        transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,
         settle_s=grid.solver.settle_s)

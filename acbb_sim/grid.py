@@ -57,6 +57,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       damping_ratio: [0.02, 0.08]     #   uniform range, 0 < low <= high < 1 [0.02, 0.08]
     variation:
       slip_std: 0.0                   #   relative ball-pass period jitter, fixed or [low, high] [0]
+      ball_track_fraction: null       #   ball faults: share of race contacts that meet the defect as the spin
+                                      #   axis wanders, fixed or [low, high] in (0, 1]; null: every contact
+      ball_track_memory: 2.0          #   correlation of that wander [contacts], fixed or [low, high] [2]
       speed_jitter_rpm: 0.0           #   half-width of a uniform speed offset per sample [0]
     splits:
       fractions: {train: 0.8, validation: 0.1, test: 0.1}   # > 0 each, sum 1
@@ -89,7 +92,7 @@ from .defects import CAP_MODES, EXCITATIONS
 from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS
 from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from .sensor import NOISE_COLORS
-from .simulate import FAULTS
+from .simulate import FAULTS, MAX_TRACK_MEMORY
 
 try:  # the simulator's recording rate is k * fs_hz, k >= 4
     from .simulate import oversample_factor as _oversample_factor
@@ -242,6 +245,8 @@ class TransferPathOptions:
 class VariationOptions:
     slip_std: Range = Range(0.0, 0.0)
     speed_jitter_rpm: float = 0.0
+    ball_track_fraction: Range | None = None  # None: a ball defect meets the races at every contact
+    ball_track_memory: Range = Range(2.0, 2.0)
 
 
 @dataclass(frozen=True)
@@ -325,7 +330,10 @@ class GridConfig:
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
             "variation": {"slip_std": self.variation.slip_std.to_plain(),
-                          "speed_jitter_rpm": self.variation.speed_jitter_rpm},
+                          "speed_jitter_rpm": self.variation.speed_jitter_rpm,
+                          "ball_track_fraction": None if self.variation.ball_track_fraction is None
+                          else self.variation.ball_track_fraction.to_plain(),
+                          "ball_track_memory": self.variation.ball_track_memory.to_plain()},
             "splits": {"fractions": dict(self.splits.fractions), "group_by": list(self.splits.group_by)},
             "solver": asdict(self.solver),
         }
@@ -573,14 +581,18 @@ def _transfer_path(d, signal: SignalSpec, key="transfer_path") -> TransferPathOp
 
 def _variation(d, min_speed: float, key="variation") -> VariationOptions:
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("slip_std", "speed_jitter_rpm"))
+    _check_keys(d, key, (), ("slip_std", "speed_jitter_rpm", "ball_track_fraction", "ball_track_memory"))
     slip = _range(d["slip_std"], f"{key}.slip_std", ge=0, lt=0.5) if "slip_std" in d else Range(0.0, 0.0)
     jitter = 0.0
     if "speed_jitter_rpm" in d:
         jitter = _real(d["speed_jitter_rpm"], f"{key}.speed_jitter_rpm", ge=0)
         if jitter >= min_speed:
             _fail(f"{key}.speed_jitter_rpm", f"must be < the smallest grid.speed_rpm ({min_speed:g}), got {jitter:g}")
-    return VariationOptions(slip, jitter)
+    track = _range(d["ball_track_fraction"], f"{key}.ball_track_fraction", gt=0, le=1) \
+        if d.get("ball_track_fraction") is not None else None
+    memory = _range(d["ball_track_memory"], f"{key}.ball_track_memory", gt=0, le=MAX_TRACK_MEMORY) \
+        if "ball_track_memory" in d else VariationOptions.ball_track_memory
+    return VariationOptions(slip, jitter, track, memory)
 
 
 def _splits(d, key="splits") -> SplitOptions:

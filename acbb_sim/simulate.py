@@ -28,7 +28,8 @@ ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
     "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "slip_std",
-    "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
+    "ball_track_fraction", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status",
+    "acbb_sim_version",
 )
 
 # The simulated sensor averages the ring acceleration over intervals of 1/(k fs) before the anti-aliased
@@ -39,6 +40,7 @@ MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m
 MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_RECORD_DT = 5e-6  # [s]
+MAX_TRACK_MEMORY = 1000.0  # largest ball_track_memory [contacts]
 
 
 def oversample_factor(fs_hz: float) -> int:
@@ -74,6 +76,8 @@ class SimulationConfig:
     line_hz: float = 60.0  # mains frequency [Hz]
     line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
     slip_std: float = 0.0
+    ball_track_fraction: float = 1.0  # ball fault: share of race contacts that meet the defect (spin-axis wander)
+    ball_track_memory: float = 2.0  # its correlation length [contacts]
     transfer_modes: tuple[Mode, ...] | None = ()  # () none; None: random modes drawn from the seed
     seed: int = 0
     race_control: str = "outer"
@@ -127,6 +131,11 @@ class SimulationConfig:
             bad("random_am", f"must be a log-amplitude std in [0, {MAX_RANDOM_AM}], got {self.random_am!r}")
         if not (isinstance(self.random_am_hz, int | float) and 0 < self.random_am_hz < self.fs_hz / 2):
             bad("random_am_hz", f"must be a bandwidth in (0, fs_hz / 2) [Hz], got {self.random_am_hz!r}")
+        if not (isinstance(self.ball_track_fraction, int | float) and 0 < self.ball_track_fraction <= 1):
+            bad("ball_track_fraction", f"must be a share of contacts in (0, 1], got {self.ball_track_fraction!r}")
+        if not (isinstance(self.ball_track_memory, int | float) and 0 < self.ball_track_memory <= MAX_TRACK_MEMORY):
+            bad("ball_track_memory", f"must be a number of contacts in (0, {MAX_TRACK_MEMORY:g}], "
+                                     f"got {self.ball_track_memory!r}")
         if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
             bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
 
@@ -160,7 +169,8 @@ def _prepare(cfg: SimulationConfig):
     settle = math.ceil(cfg.settle_s * cfg.fs_hz) / cfg.fs_hz  # whole output periods: t = 0 on a sample
     setup = build_setup(cfg.bearing, qs, cfg.defect(), model=cfg.model, duration=cfg.duration_s, dt_coarse=dt_rec,
                         settle_time=settle, steps_per_transit=cfg.steps_per_transit, slip_std=cfg.slip_std,
-                        cage_angle0=float(rng.uniform(0, 2 * math.pi)), rng=rng)
+                        cage_angle0=float(rng.uniform(0, 2 * math.pi)), rng=rng,
+                        ball_track_fraction=cfg.ball_track_fraction, ball_track_memory=cfg.ball_track_memory)
     return qs, setup, rng
 
 
@@ -218,6 +228,7 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "random_am": float(cfg.random_am),
         "line_am": float(cfg.line_am),
         "slip_std": float(cfg.slip_std),
+        "ball_track_fraction": float(cfg.ball_track_fraction if cfg.fault == "ball" else 1.0),
         "defect_angle_deg": float(cfg.defect_angle_deg),
         "bpfo_hz": float(freqs["bpfo"]),
         "bpfi_hz": float(freqs["bpfi"]),

@@ -12,6 +12,9 @@ References
    windows", Max-Planck-Institut fuer Gravitationsphysik, 2002 (linear-spectrum scaling by S1 = sum(w)).
 .. [3] Y. Qin, X. Li, H. Cao, X. Chen, "A fault dynamic model of high-speed angular contact ball
    bearings", Mechanism and Machine Theory 143 (2020) 103627 (Tables 6-7: RMSE, MAE, SD).
+.. [4] P. Borghesani, P. Pennacchi, R. B. Randall, N. Sawalhi, R. Ricci, "Application of cepstrum pre-whitening
+   for the diagnosis of bearing faults under variable speed conditions", Mechanical Systems and Signal
+   Processing 36 (2013) 370-384 (eq. 7: ``x_cpw = IFFT(X / |X|)``).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import scipy.stats
 
 __all__ = [
     "amplitude_spectrum",
+    "prewhiten",
     "squared_envelope_spectrum",
     "spectral_peak",
     "harmonic_energy",
@@ -88,6 +92,42 @@ def amplitude_spectrum(x, fs: float, window="hann") -> tuple[np.ndarray, np.ndar
     else:
         spec[..., 1:] *= 2.0
     return scipy.fft.rfftfreq(n, d=1.0 / fs), spec
+
+
+def prewhiten(x, window="hann") -> np.ndarray:
+    """Cepstrum pre-whitening: every Fourier coefficient set to unit magnitude, its phase kept.
+
+    ``x_cpw = irfft(X / |X|)`` with ``X = rfft(w x)`` (Borghesani et al. 2013 [4]_, eq. 7: the real cepstrum set
+    to zero at all quefrencies but zero). It removes at once the discrete lines (shaft harmonics, mains) and the
+    spectral colour (transfer-path resonances, coloured noise), and keeps the timing of the impulses in the
+    phase, so the squared envelope of the result shows the bearing-fault periodicity whatever the structure it
+    passed through. Zero bins stay zero.
+
+    The taper ``w`` matters on short windows: the leakage skirt of a strong line that falls between bins
+    decays only as 1/(bin distance) without one, and whitening raises every bin of that skirt to unit
+    magnitude, so a single off-bin tone turns into an edge transient that swamps the impulses.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., n)
+        Signal [any unit]. Processed along the last axis.
+    window : str, tuple or None, optional
+        Taper passed to :func:`scipy.signal.get_window` (periodic form) before the transform; ``None``: none.
+        Default ``"hann"``.
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+        The whitened signal [dimensionless]: a flat amplitude spectrum of unit magnitude per bin.
+    """
+    x = _as_signal(x)
+    n = x.shape[-1]
+    if window is not None:
+        x = x * scipy.signal.get_window(window, n, fftbins=True)
+    spec = scipy.fft.rfft(x, axis=-1)
+    mag = np.abs(spec)
+    unit = np.divide(spec, mag, out=np.zeros_like(spec), where=mag > 0)
+    return scipy.fft.irfft(unit, n=n, axis=-1)
 
 
 def squared_envelope_spectrum(

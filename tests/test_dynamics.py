@@ -325,6 +325,62 @@ def test_kernel_rhs_matches_reference_rhs(qin, qs30):
             assert_allclose(y[:3], tr.state[-1, :3], rtol=1e-9, atol=1e-15)
 
 
+def test_ball_gate_share_and_memory():
+    from acbb_sim.dynamics import _ball_gate
+
+    def mean_run(g):  # mean length of the runs of contacts that meet the defect
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], g, [0]])))
+        return float(np.mean(edges[1::2] - edges[::2]))
+
+    rng = np.random.default_rng(0)
+    short, long = _ball_gate(200_000, 0.4, 0.5, rng), _ball_gate(200_000, 0.4, 10.0, rng)
+    assert set(np.unique(short)) == {0.0, 1.0}
+    assert abs(short.mean() - 0.4) < 0.01 and abs(long.mean() - 0.4) < 0.03
+    assert abs(mean_run(short) - 1 / (1 - 0.4)) < 0.1  # nearly independent contacts: geometric runs
+    assert mean_run(long) > 1.8 * mean_run(short)  # a slower wander: longer runs of impacts and of silences
+
+
+def test_ball_gate_limits_in_the_kernel(qin, qs10):
+    # A gate of ones is the ungated ball defect, bit for bit; a gate of zeros is the healthy bearing on the same
+    # step grid; a 0/1 gate gives the ungated response up to the first skipped contact and differs after it.
+    from dataclasses import replace
+
+    from acbb_sim.dynamics import I_SPIN, I_SPIN0
+
+    d = DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)
+    s = _setup(qin, qs10, d, duration=0.01, ball_track_fraction=0.5, ball_track_memory=0.5)
+    n = len(s.ball_gate)
+    assert n >= 10 and 0 < s.ball_gate.sum() < n
+    full = integrate(replace(s, ball_gate=np.zeros(0))).accel
+    assert np.array_equal(integrate(replace(s, ball_gate=np.ones(n))).accel, full)
+    healthy = _setup(qin, qs10, DefectSpec("none", 0.0, 0.0, 0.0), duration=0.01)
+    off = integrate(replace(s, ball_gate=np.zeros(n))).accel
+    assert np.array_equal(off, integrate(replace(healthy, grid=s.grid, record=s.record, edge=s.edge)).accel)
+    assert not np.allclose(full, off)
+    gated = integrate(s)
+    # The first contact the gate skips starts spin half-turn k (theta = SPIN0 + SPIN t from t = 0, settling
+    # included); the gate is indexed from the half-turn the run starts in.
+    first = int(np.floor(s.params[I_SPIN0] / np.pi))
+    k = first + int(np.flatnonzero(s.ball_gate[first:] == 0)[0])
+    t_skip = (k * np.pi - s.params[I_SPIN0]) / s.params[I_SPIN] - s.settle_time
+    before = gated.t < t_skip - 1e-5
+    assert before.sum() > 10
+    assert np.array_equal(gated.accel[before], full[before])
+    assert not np.allclose(gated.accel, full)
+    # The independent NumPy right-hand side applies the same gate: one RK4 replica over the whole run.
+    from acbb_sim.dynamics import ReferenceRHS
+
+    rhs, y, g = ReferenceRHS(s), np.array(s.params[25:31]), s.grid
+    for n in range(len(g) - 1):
+        t, h = g[n], g[n + 1] - g[n]
+        k1 = rhs(t + 1e-7 * h, y)
+        k2 = rhs(t + h / 2, y + h / 2 * k1)
+        k3 = rhs(t + h / 2, y + h / 2 * k2)
+        k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert_allclose(y[:3], gated.state[-1, :3], rtol=1e-9, atol=1e-15)
+
+
 # --- the polynomial force fit -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("rpm", [1797, 10000, 30000])

@@ -142,6 +142,12 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
      "interference.shaft_power[0]: must be > 0, got 0"),
     ("id:shaft-am-pulse", _set("interference", {"shaft_am": [0, 1.5], "shaft_power": 4}),
      "interference.shaft_am[1]: must be <= 1, got 1.5"),
+    ("id:ball-track", _set("variation", {"ball_track_fraction": [0, 0.5]}),
+     "variation.ball_track_fraction[0]: must be > 0, got 0"),
+    ("id:ball-track-high", _set("variation", {"ball_track_fraction": 1.5}),
+     "variation.ball_track_fraction: must be <= 1, got 1.5"),
+    ("id:ball-track-memory", _set("variation", {"ball_track_fraction": 0.5, "ball_track_memory": -1}),
+     "variation.ball_track_memory: must be > 0, got -1"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
@@ -215,3 +221,25 @@ def test_pulse_shaft_and_random_am_options_resolve_and_reach_the_samples():
     assert c0.shaft_power == 0.0 and c0.random_am == 0.0
     with pytest.raises(GridError, match=r"interference.random_am_hz: must be < 6000"):
         grid_from_dict(copy.deepcopy(BASE) | {"interference": {"random_am": 0.5, "random_am_hz": 7000}})
+
+
+def test_ball_track_options_resolve_and_reach_the_samples():
+    from acbb_sim.generate import make_plan, sample_config
+
+    d = copy.deepcopy(BASE)
+    d["grid"]["fault"] = ["healthy", "ball"]
+    d["variation"] = {"ball_track_fraction": [0.3, 0.6], "ball_track_memory": [1, 4]}
+    g = grid_from_dict(d)
+    assert g.variation.ball_track_fraction == Range(0.3, 0.6) and g.variation.ball_track_memory == Range(1.0, 4.0)
+    var = g.to_dict()["variation"]
+    assert var["ball_track_fraction"] == [0.3, 0.6] and var["ball_track_memory"] == [1.0, 4.0]
+    d["variation"]["ball_track_fraction"] = 0.5
+    assert grid_from_dict(d).fingerprint() != g.fingerprint()
+    plan = make_plan(g)
+    cfgs = [sample_config(g, plan.conditions, i)[0] for i in range(plan.n_samples)]
+    assert all(0.3 <= c.ball_track_fraction <= 0.6 and 1 <= c.ball_track_memory <= 4 for c in cfgs)
+    assert len({c.ball_track_fraction for c in cfgs}) == len(cfgs)
+    # Without the keys: every contact, and the earlier random stream (same draws as before the option existed).
+    plain = grid_from_dict(copy.deepcopy(BASE))
+    c0 = sample_config(plain, make_plan(plain).conditions, 0)[0]
+    assert c0.ball_track_fraction == 1.0 and plain.to_dict()["variation"]["ball_track_fraction"] is None

@@ -8,6 +8,7 @@ from acbb_sim.spectra import (
     crest_factor,
     harmonic_energy,
     kurtosis,
+    prewhiten,
     rms,
     spectral_peak,
     squared_envelope_spectrum,
@@ -148,3 +149,36 @@ def test_crest_factor_and_rms_of_sine():
     assert_allclose(rms(x), np.sqrt(2.0), rtol=1e-12)
     assert_allclose(crest_factor(x), np.sqrt(2.0), rtol=1e-12)
     assert_allclose(crest_factor(np.stack([x, 3 * x])), [np.sqrt(2.0)] * 2, rtol=1e-12)
+
+
+def _modulated_noise_beside_two_tones(fs=12000.0, n=8192, rate=105.0, seed=0):
+    """A bearing-like cyclostationary signal: white noise pulsed at ``rate`` [Hz] (a raised cosine to the 8th
+    power), beside two unit tones 60 Hz apart and off the bin grid (their beat: 60 Hz)."""
+    t = np.arange(n) / fs
+    pulses = (0.5 * (1 + np.cos(2 * np.pi * rate * t))) ** 8
+    noise = 0.1 * pulses * np.random.default_rng(seed).standard_normal(n)
+    return noise + np.sin(2 * np.pi * 2900 * t) + np.sin(2 * np.pi * 2960 * t)
+
+
+def test_prewhiten_flat_spectrum_same_length_and_phase():
+    x = np.random.default_rng(1).standard_normal((2, 1001))
+    for window, tapered in ((None, x), ("hann", x * np.hanning(1002)[:-1])):
+        w = prewhiten(x, window=window)
+        assert w.shape == x.shape
+        assert_allclose(np.abs(np.fft.rfft(w, axis=-1)), 1.0, rtol=1e-9)
+        assert_allclose(np.angle(np.fft.rfft(w, axis=-1)[:, 1:-1]),
+                        np.angle(np.fft.rfft(tapered, axis=-1)[:, 1:-1]), atol=1e-9)
+    assert_allclose(prewhiten(np.zeros(16)), 0.0)  # zero bins stay zero, no NaN
+
+
+def test_prewhiten_exposes_impacts_under_discrete_tones():
+    """In the band of a pulsed noise 20 dB under it, two tones beat at their 60 Hz spacing and hide the 105 Hz
+    pulse rate; after cepstrum pre-whitening (tapered) the tones weigh a few bins each and the pulse rate leads."""
+    fs, band = 12000.0, (2500.0, 3500.0)
+    x = _modulated_noise_beside_two_tones(fs)
+    f, plain = squared_envelope_spectrum(x, fs, band=band)
+    _, white = squared_envelope_spectrum(prewhiten(x), fs, band=band)
+    lo = (f > 20) & (f < 400)
+    assert abs(f[lo][np.argmax(plain[lo])] - 60.0) < 2.0
+    assert abs(f[lo][np.argmax(white[lo])] - 105.0) < 2.0
+    assert white[lo].max() > 5 * np.median(white[lo])

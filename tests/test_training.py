@@ -202,6 +202,27 @@ def test_log_envelope_compresses_lines_and_stays_scale_free():
     assert weak_log > 3 * weak_lin and weak_log > 0.3, (weak_lin, weak_log)
 
 
+def test_whitened_views_stack_plain_first_and_count_channels():
+    x = np.random.default_rng(0).standard_normal((3, 2, 2048))
+    fs, rpm = [12000.0] * 3, [1797.0] * 3
+    off = represent(x, "envelope_order", fs, rpm, envelope_band=(0.15, 0.45))
+    on = represent(x, "envelope_order", fs, rpm, envelope_band=(0.15, 0.45), envelope_whiten="whitened")
+    both = represent(x, "envelope_order", fs, rpm, envelope_band=(0.15, 0.45), envelope_whiten="both",
+                     amplitude=True)
+    assert both.shape == (3, 6, 512)
+    np.testing.assert_allclose(both[:, :2], off, atol=1e-6)
+    np.testing.assert_allclose(both[:, 2:4], on, atol=1e-6)
+    assert not np.allclose(on, off, atol=1e-2)
+    for mode, n in (("none", 2), ("whitened", 2), ("both", 4)):
+        spec = WindowSpec(representation="envelope_order", channels=("accel_y_m_s2", "accel_x_m_s2"),
+                          envelope_whiten=mode)
+        assert spec.input_channels == n == spec.inputs(x, fs, rpm).shape[1]
+    with pytest.raises(ValueError, match="envelope_whiten"):
+        represent(x, "envelope_order", fs, rpm, envelope_whiten="yes")
+    with pytest.raises(ValueError, match="envelope_whiten"):
+        WindowSpec(representation="envelope_order", envelope_whiten=True)
+
+
 @pytest.mark.parametrize("rep", ["raw", "envelope_order"])
 def test_amplitude_channel_carries_the_level_only(rep):
     x = np.random.default_rng(0).standard_normal((3, 1, 2048))

@@ -25,7 +25,7 @@ from torch.utils.data import IterableDataset, get_worker_info
 
 from acbb_sim.simulate import FAULTS
 
-from .features import REPRESENTATIONS, represent
+from .features import REPRESENTATIONS, WHITEN_MODES, represent
 
 __all__ = ["LABELS", "SPLITS", "DatasetError", "WindowSpec", "Augment", "SplitSummary", "read_dataset_info",
            "split_files", "scan_split", "window_starts", "iter_rows", "ShardWindows"]
@@ -62,6 +62,7 @@ class WindowSpec:
     envelope_band: tuple[float, float] | None = None  # envelope_order: band-pass before demodulation [x fs]
     amplitude: bool = False  # one more input channel per signal channel: log10 of the window's RMS (``represent``)
     envelope_log: bool = False  # envelope_order: log1p(SES / median) before the z-score (``envelope_order``)
+    envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (``represent``)
 
     def __post_init__(self):
         if self.representation not in REPRESENTATIONS:
@@ -71,6 +72,9 @@ class WindowSpec:
             raise ValueError(f"window_length: must be >= 16, got {self.window_length}")
         if self.hop is not None and self.hop < 1:
             raise ValueError(f"hop: must be >= 1 or null, got {self.hop}")
+        if self.envelope_whiten not in WHITEN_MODES:
+            raise ValueError(f"envelope_whiten: must be one of {', '.join(WHITEN_MODES)}, "
+                             f"got {self.envelope_whiten!r}")
         bad = [c for c in self.channels if not c.startswith("accel_")]
         if not self.channels or bad:
             raise ValueError(f"channels: must be a non-empty list of accel_* columns, got {list(self.channels)}")
@@ -83,7 +87,14 @@ class WindowSpec:
         """Windows ``(B, C, n)`` [m/s^2] at ``fs_hz``, ``speed_rpm`` (each ``(B,)``) -> model input ``(B, C or 2C, L)``
         float32 (``features.represent`` with this spec's representation options)."""
         return represent(windows, self.representation, fs_hz, speed_rpm, self.max_order, self.n_orders,
-                         self.envelope_band, self.amplitude, self.envelope_log)
+                         self.envelope_band, self.amplitude, self.envelope_log, self.envelope_whiten)
+
+    @property
+    def input_channels(self) -> int:
+        """Model input channels: one per signal channel and view (``envelope_whiten="both"``: two), plus one per
+        signal channel with ``amplitude``."""
+        views = 2 if self.representation == "envelope_order" and self.envelope_whiten == "both" else 1
+        return len(self.channels) * (views + (1 if self.amplitude else 0))
 
     @property
     def input_length(self) -> int:

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from acbb_sim.spectra import crest_factor, harmonic_energy, kurtosis, rms, squared_envelope_spectrum
+from acbb_sim.spectra import crest_factor, harmonic_energy, kurtosis, prewhiten, rms, squared_envelope_spectrum
 
-__all__ = ["REPRESENTATIONS", "zscore", "order_axis", "envelope_order", "represent", "FEATURE_NAMES",
+__all__ = ["REPRESENTATIONS", "WHITEN_MODES", "zscore", "order_axis", "envelope_order", "represent", "FEATURE_NAMES",
            "classical_features"]
 
 REPRESENTATIONS = ("raw", "envelope_order")
+WHITEN_MODES = ("none", "whitened", "both")  # not on/off: YAML reads those as booleans
 
 
 def zscore(x: np.ndarray) -> np.ndarray:
@@ -41,7 +42,8 @@ def order_axis(max_order: float, n_orders: int) -> np.ndarray:
 
 
 def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_order: float = 32.0,
-                   n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False) -> np.ndarray:
+                   n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False,
+                   whiten: bool = False) -> np.ndarray:
     """Squared-envelope spectrum on a shaft-order axis, z-scored.
 
     Parameters
@@ -59,6 +61,9 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     log : bool
         Compress each spectrum to ``log1p(SES / median(SES))`` before the z-score: lines count by how far they
         stand above the window's own floor, not by their share of the window's power (scale-free either way).
+    whiten : bool
+        Cepstrum pre-whitening (``acbb_sim.spectra.prewhiten``, Borghesani et al. 2013) of each window before the
+        band-pass: the envelope then sees impulse timing, not the transfer path's resonances or discrete lines.
 
     Returns
     -------
@@ -67,6 +72,8 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
     fs_hz = np.broadcast_to(np.asarray(fs_hz, dtype=np.float64), x.shape[:1])
     speed_rpm = np.broadcast_to(np.asarray(speed_rpm, dtype=np.float64), x.shape[:1])
+    if whiten:
+        x = prewhiten(x)
     orders = order_axis(max_order, n_orders)
     out = np.empty((x.shape[0], n_orders))
     for fs in np.unique(fs_hz):  # one SES call per sample rate, batched over its windows
@@ -89,8 +96,12 @@ def log_rms(windows: np.ndarray) -> np.ndarray:
 
 def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_order: float = 32.0,
               n_orders: int = 512, envelope_band: tuple[float, float] | None = None,
-              amplitude: bool = False, envelope_log: bool = False) -> np.ndarray:
+              amplitude: bool = False, envelope_log: bool = False, envelope_whiten: str = "none") -> np.ndarray:
     """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored.
+
+    ``envelope_whiten`` (``envelope_order`` only): ``"none"``, ``"whitened"`` (cepstrum pre-whitening before the
+    envelope, ``envelope_order(whiten=True)``) or ``"both"``: the plain and the whitened spectrum of each signal
+    channel, ``(B, 2C, L)``, plain first.
 
     With ``amplitude``, C more channels follow, each constant at ``log_rms`` of its signal channel: the absolute
     level, which z-scoring removes, for models that may use it (the defect size of a simulated dataset with a
@@ -98,6 +109,8 @@ def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_or
     """
     if representation not in REPRESENTATIONS:
         raise ValueError(f"representation: must be one of {', '.join(REPRESENTATIONS)}, got {representation!r}")
+    if envelope_whiten not in WHITEN_MODES:
+        raise ValueError(f"envelope_whiten: must be one of {', '.join(WHITEN_MODES)}, got {envelope_whiten!r}")
     w = zscore(windows)  # (B, C, n)
     B, C, n = w.shape
     if representation == "raw":
@@ -105,12 +118,12 @@ def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_or
     else:
         fs = np.repeat(np.asarray(fs_hz, dtype=float), C)  # (B * C,)
         sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
-        spec = envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band,
-                              envelope_log)  # (B * C, L)
-        x = spec.reshape(B, C, n_orders)
+        views = {"none": (False,), "whitened": (True,), "both": (False, True)}[envelope_whiten]
+        x = np.concatenate([envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band,
+                                           envelope_log, wh).reshape(B, C, n_orders) for wh in views], axis=1)
     if amplitude:
-        level = np.broadcast_to(log_rms(windows)[:, :, None], x.shape).astype(np.float32)
-        x = np.concatenate([x, level], axis=1)  # (B, 2C, L)
+        level = np.broadcast_to(log_rms(windows)[:, :, None], (B, C, x.shape[-1])).astype(np.float32)
+        x = np.concatenate([x, level], axis=1)  # (B, 2C or 3C, L)
     return x
 
 

@@ -47,6 +47,7 @@ class TrainConfig:
     # (defect size on a dataset with a known sensor floor); off for sim-to-real, where the sensor gain is unknown
     amplitude_input: bool = False
     envelope_log: bool = False  # envelope_order: log-compressed spectrum (training.features.envelope_order)
+    envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (represent)
     epochs: int = 30
     batch_size: int = 64
     lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
@@ -173,7 +174,7 @@ def train(cfg: TrainConfig) -> dict:
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                   max_order=cfg.max_order, n_orders=cfg.n_orders,
                   envelope_band=tuple(cfg.envelope_band) if cfg.envelope_band else None,
-                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log)
+                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.envelope_whiten)
     train_spec, eval_spec = WindowSpec(hop=cfg.train_hop, **window), WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, "train", train_spec)}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}
@@ -192,8 +193,7 @@ def train(cfg: TrainConfig) -> dict:
                          f"(batch_size = {cfg.batch_size})")
 
     # Model and optimiser: AdamW, linear warm-up then cosine decay over every step of every epoch.
-    n_in = len(cfg.channels) * (2 if cfg.amplitude_input else 1)
-    model_cfg = dataclasses.replace(MODEL_PRESETS[cfg.representation], in_channels=n_in,
+    model_cfg = dataclasses.replace(MODEL_PRESETS[cfg.representation], in_channels=eval_spec.input_channels,
                                     n_classes=len(LABELS), **{k: tuple(v) if isinstance(v, list) else v
                                                               for k, v in cfg.model.items()})
     model = WDCNN(model_cfg).to(device)
