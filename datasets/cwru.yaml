@@ -24,6 +24,11 @@
 #   made, so a model read them as inner-race faults. Over three training seeds each: 58.8 % mean sim-to-real
 #   accuracy with the cosine law, 70.5 % with the pulse (ensemble of the three: 72.0 %).
 # - a random structural path of 1-3 modes at 1.5-5.5 kHz (the CWRU housing resonances sit near 2.5-4 kHz).
+# - ball faults strike the races at only 20-100 % of their contacts, in runs (variation.ball_track_fraction,
+#   ball_track_memory 0.5-4 contacts): the defect drifts on and off the rolling track as the spin axis wanders
+#   (reference §5 item 3). Without it every contact struck and the simulated ball fault was a clean 2xBSF comb that
+#   the CWRU ball records (weak lines, a broad low-order hump) do not show. Over ten training seeds each: mean
+#   sim-to-real accuracy 68.7 % -> 71.3 %, ensemble of the ten 75.6 % / macro-F1 0.801 (without: see the README).
 # - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
 #
 # 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 15 samples = 1500 samples of 1 s
@@ -69,5 +74,7 @@ transfer_path:
 variation:
   slip_std: [0.0, 0.02]
   speed_jitter_rpm: 8
+  ball_track_fraction: [0.2, 1.0]
+  ball_track_memory: [0.5, 4.0]
 splits:
   fractions: {train: 0.5, validation: 0.25, test: 0.25}

@@ -5,7 +5,7 @@
 # windows. The realism choices in datasets/cwru.yaml were each kept only if this 12 kHz number improved, so it is
 # an optimistic estimate; the third report, the same model on the CWRU 48 kHz manifest set, was used for no choice.
 #
-#   [SEEDS="0 1 2 3 4"] bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata/cwru] [OUT=out/sim_to_real_cwru] \
+#   [SEEDS="0 1 2 3 4 5 6 7 8 9"] bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata/cwru] [OUT=out/sim_to_real_cwru] \
 #       [INPUT=envelope_order]
 #
 # Headline: report-INPUT, the ensemble of the seeds' models; report-INPUT-seedS are the members alone.
@@ -14,7 +14,7 @@ REAL=${1:-../shared/realdata/cwru}
 OUT=${2:-out/sim_to_real_cwru}
 INPUT=${3:-envelope_order}
 [ -d "$REAL" ] || { echo "real CWRU data not found at $REAL" >&2; exit 2; }
-SEEDS=${SEEDS:-0 1 2 3 4}
+SEEDS=${SEEDS:-0 1 2 3 4 5 6 7 8 9}
 generate-dataset --grid datasets/cwru.yaml --out "$OUT/dataset"
 # One model per training seed (the sim-to-real number moves by several points from seed to seed), each benchmarked
 # alone, then their ensemble (mean class probabilities): the headline.
