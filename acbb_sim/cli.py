@@ -177,6 +177,10 @@ def _register_simulate(sub) -> None:
     p.add_argument("--snr-db", type=float, default=None)
     p.add_argument("--slip-std", type=_nonneg("--slip-std"), default=0.0,
                    help="relative std of each ball-pass period, e.g. 0.01-0.02")
+    p.add_argument("--ball-track-fraction", type=float, default=1.0,
+                   help="ball fault: share of race contacts that meet the defect as the spin axis wanders, (0, 1]")
+    p.add_argument("--ball-track-memory", type=float, default=2.0,
+                   help="ball fault: correlation of that wander [contacts]")
     p.add_argument("--random-transfer-path", action="store_true",
                    help="pass through 1-3 random structural modes (2-15 kHz, 2-8 %% damping)")
     p.add_argument("--race-control", choices=["outer", "equal"], default="outer")
@@ -198,6 +202,7 @@ def _cmd_simulate(args) -> int:
         defect_width_mm=args.defect_width_mm, defect_depth_mm=args.defect_depth_mm,
         defect_angle_deg=args.defect_angle_deg, excitation=args.excitation, cap=args.cap, coupling=args.coupling,
         model=args.model, duration_s=args.duration_s, fs_hz=args.fs_hz, snr_db=args.snr_db, slip_std=args.slip_std,
+        ball_track_fraction=args.ball_track_fraction, ball_track_memory=args.ball_track_memory,
         transfer_modes=None if args.random_transfer_path else (), seed=args.seed, race_control=args.race_control,
         gyro_sign=args.gyro_sign)
     row = simulate(cfg)

@@ -31,6 +31,8 @@ def test_simulate_writes_row_and_plot(tmp_path, capsys):
     (["--fault", "outer_race"], "defect_length_mm"),
     (["--fault", "healthy", "--out", "x.csv"], "parquet"),
     (["--fault", "healthy", "--fs-hz", "-5"], "fs-hz"),
+    (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-fraction", "0"], "ball_track_fraction"),
+    (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-memory", "-1"], "ball_track_memory"),
 ])
 def test_simulate_bad_input(tmp_path, capsys, extra, match):
     argv = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n",
@@ -40,3 +42,12 @@ def test_simulate_bad_input(tmp_path, capsys, extra, match):
     err = capsys.readouterr().err
     assert match in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "a.parquet").exists()
+
+
+def test_simulate_ball_track_fraction_reaches_the_row(tmp_path):
+    out = tmp_path / "b.parquet"
+    rc = main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300", "--axial-load-n",
+               "0", "--fault", "ball", "--defect-length-mm", "0.356", "--duration-s", "0.05", "--fs-hz", "12000",
+               "--ball-track-fraction", "0.4", "--ball-track-memory", "3", "--out", str(out)])
+    assert rc == 0
+    assert pq.read_table(out).to_pylist()[0]["ball_track_fraction"] == pytest.approx(0.4)
