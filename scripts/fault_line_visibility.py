@@ -10,7 +10,8 @@ triangle that ends at the bandwidth, so the score's floor, the median over all b
 one fixed threshold would call noise a fault there). Thresholds come from noise only, never from a recording.
 Per recording the script prints the share of windows that show their label
 in the best band and in the default band (0.15-0.45 fs), and, per class, how many windows show their label in no
-band at all: there a diagnosis by fault lines, whatever its band, can be right only by chance.
+band at all: there a diagnosis that reads fault lines alone, whatever its band, is right only by chance (a
+trained model may still use other cues, such as sidebands or the shape of the low-order spectrum).
 
 Labels are used only to report; nothing is fitted or chosen here (the real data stays a test set).
 
@@ -90,8 +91,8 @@ def main(argv=None) -> int:
     print("\nwindows that show their label in no band (healthy: a fault line clears the threshold):")
     for label, (n, d) in per_class.items():
         print(f"  {label:10s} {d:5d} of {n:5d} ({d / n:.1%})")
-    print(f"  all        {dark:5d} of {total:5d} ({dark / total:.1%}): a diagnosis by fault lines gets at most "
-          f"{1 - dark / total:.1%} of the windows right, even with the best band chosen per window after the fact")
+    print(f"  all        {dark:5d} of {total:5d} ({dark / total:.1%}): there a diagnosis that reads fault lines "
+          f"alone, in any of these bands, is right only by chance (a model may still use other cues)")
     return 0
 
 
