@@ -214,3 +214,21 @@ def test_ensemble_members_must_match(tiny_model, tmp_path, capsys):
                  "--out", str(tmp_path / "r")]) != 0
     err = capsys.readouterr().err
     assert "differs from" in err and "'window'" in err and not (tmp_path / "r").exists()
+
+
+def test_ensemble_accepts_a_checkpoint_from_before_a_window_field(tiny_model, tmp_path):
+    # A checkpoint written before WindowSpec.envelope_whiten existed lacks the key; it means the default.
+    import torch
+
+    from training.benchmark import benchmark
+
+    ckpt = torch.load(tiny_model, weights_only=True)
+    ckpt["window"] = {k: v for k, v in ckpt["window"].items() if k != "envelope_whiten"}
+    old = tmp_path / "old.pt"
+    torch.save(ckpt, old)
+    real = _manifest(tmp_path)
+    assert benchmark([tiny_model, old], real, tmp_path / "r")["n_members"] == 2
+    ckpt["window"]["envelope_whiten"] = "whitened"
+    torch.save(ckpt, old)
+    with pytest.raises(ValueError, match="differs from"):
+        benchmark([tiny_model, old], real, tmp_path / "r2")

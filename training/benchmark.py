@@ -63,7 +63,9 @@ def _load_members(model_path) -> tuple[list, dict]:
     ckpt = loaded[0][1]
     for p, (_, other) in zip(paths[1:], loaded[1:], strict=True):
         for key in ("labels", "representation", "window", "normalisation", "train_fs_hz"):
-            if other.get(key) != ckpt.get(key):
+            # windows as specs: a checkpoint written before a WindowSpec field existed holds that field's default
+            same = window_spec(other) == window_spec(ckpt) if key == "window" else other.get(key) == ckpt.get(key)
+            if not same:
                 raise ValueError(f"model: {p} differs from {paths[0]} in {key!r}: an ensemble's members must be "
                                  f"trained alike (only the seed may differ)")
     return [m for m, _ in loaded], ckpt
