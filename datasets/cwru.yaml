@@ -27,8 +27,9 @@
 # - ball faults strike the races at only 20-100 % of their contacts, in runs (variation.ball_track_fraction,
 #   ball_track_memory 0.5-4 contacts): the defect drifts on and off the rolling track as the spin axis wanders
 #   (reference §5 item 3). Without it every contact struck and the simulated ball fault was a clean 2xBSF comb that
-#   the CWRU ball records (weak lines, a broad low-order hump) do not show. Over ten training seeds each: mean
-#   sim-to-real accuracy 68.7 % -> 71.3 %, ensemble of the ten 75.6 % / macro-F1 0.801 (without: see the README).
+#   the CWRU ball records (weak lines, a broad low-order hump) do not show. Over ten training seeds each (plain
+#   envelope spectrum): mean sim-to-real accuracy 70.0 % -> 71.3 %, ensemble of the ten 75.4 % / macro-F1 0.691 ->
+#   75.6 % / 0.801.
 # - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
 #
 # 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 15 samples = 1500 samples of 1 s
