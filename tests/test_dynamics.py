@@ -302,27 +302,30 @@ def test_reference_table_interpolation(qin, qs30):
     assert_allclose(r2._table(pts), exact, rtol=1e-9)
 
 
-def test_kernel_rhs_matches_reference_rhs(qin, qs30):
-    # One RK4 step of the compiled kernel against one RK4 step built from the independent NumPy RHS.
+def _reference_rk4(s):
+    """The kernel's RK4 over the setup's step grid, built from the independent NumPy RHS: final state (6,)."""
     from acbb_sim.dynamics import ReferenceRHS
 
+    rhs, y, g = ReferenceRHS(s), np.array(s.params[25:31]), s.grid  # params[25:31]: I_X0 .. I_VZ0
+    for n in range(len(g) - 1):
+        t, h = g[n], g[n + 1] - g[n]
+        k1 = rhs(t + 1e-7 * h, y)  # the kernel's one-sided stage times at the step ends
+        k2 = rhs(t + h / 2, y + h / 2 * k1)
+        k3 = rhs(t + h / 2, y + h / 2 * k2)
+        k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y
+
+
+def test_kernel_rhs_matches_reference_rhs(qin, qs30):
+    # One RK4 step of the compiled kernel against one RK4 step built from the independent NumPy RHS.
     for d in (_outer(0.5e-3, "rectangular"), DefectSpec("inner_race", 0.3e-3, 0.1e-3, 0.1e-3),
               DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)):
         for model, use_fit in (("high_speed", True), ("high_speed", False), ("original", True),
                                ("qin2020_as_printed", True)):
             s = _setup(qin, qs30, d, duration=0.001, model=model, settle_time=1 / (4 * FS), use_fit=use_fit)
             tr = integrate(s)
-            rhs = ReferenceRHS(s)
-            y = np.array(s.params[25:31])  # I_X0 .. I_VZ0
-            g = s.grid
-            for n in range(len(g) - 1):
-                t, h = g[n], g[n + 1] - g[n]
-                k1 = rhs(t + 1e-7 * h, y)  # the kernel's one-sided stage times at the step ends
-                k2 = rhs(t + h / 2, y + h / 2 * k1)
-                k3 = rhs(t + h / 2, y + h / 2 * k2)
-                k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
-                y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            assert_allclose(y[:3], tr.state[-1, :3], rtol=1e-9, atol=1e-15)
+            assert_allclose(_reference_rk4(s)[:3], tr.state[-1, :3], rtol=1e-9, atol=1e-15)
 
 
 def test_ball_gate_share_and_memory():
@@ -368,17 +371,8 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     assert np.array_equal(gated.accel[before], full[before])
     assert not np.allclose(gated.accel, full)
     # The independent NumPy right-hand side applies the same gate: one RK4 replica over the whole run.
-    from acbb_sim.dynamics import ReferenceRHS
 
-    rhs, y, g = ReferenceRHS(s), np.array(s.params[25:31]), s.grid
-    for n in range(len(g) - 1):
-        t, h = g[n], g[n + 1] - g[n]
-        k1 = rhs(t + 1e-7 * h, y)
-        k2 = rhs(t + h / 2, y + h / 2 * k1)
-        k3 = rhs(t + h / 2, y + h / 2 * k2)
-        k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    assert_allclose(y[:3], gated.state[-1, :3], rtol=1e-9, atol=1e-15)
+    assert_allclose(_reference_rk4(s)[:3], gated.state[-1, :3], rtol=1e-9, atol=1e-15)
 
 
 def test_ball_track_fraction_scales_impact_energy_and_blurs_the_2bsf_line():
