@@ -32,26 +32,24 @@ BANDS = ((0.01, 0.10), (0.10, 0.20), (0.20, 0.30), (0.30, 0.40), (0.40, 0.49), (
 VARIANTS = tuple((lo, hi, white) for white in (False, True) for lo, hi in BANDS)
 
 
-def _scores(windows: np.ndarray, fs_hz: float, freqs: dict, variant) -> list[dict]:
-    lo, hi, white = variant
-    x = prewhiten(windows) if white else windows
-    return [envelope_diagnosis(w, fs_hz, freqs, band=(lo * fs_hz, hi * fs_hz))[1] for w in x]
+def _scores(windows: np.ndarray, fs_hz: float, freqs: dict) -> dict:
+    """variant -> the per-window fault scores; the windows are pre-whitened once for all bands."""
+    views = {False: windows, True: prewhiten(windows)}
+    return {(lo, hi, white): [envelope_diagnosis(w, fs_hz, freqs, band=(lo * fs_hz, hi * fs_hz))[1]
+                              for w in views[white]] for lo, hi, white in VARIANTS}
 
 
 def noise_thresholds(fs_hz: float, freqs: dict, length: int, n_windows: int = 1000, seed: int = 0) -> dict:
     """variant -> twice the 99.9th percentile of the largest fault score of white-noise windows."""
     x = np.random.default_rng(seed).standard_normal((n_windows, length))
-    return {v: 2.0 * float(np.quantile([max(s.values()) for s in _scores(x, fs_hz, freqs, v)], 0.999))
-            for v in VARIANTS}
+    return {v: 2.0 * float(np.quantile([max(s.values()) for s in scores], 0.999))
+            for v, scores in _scores(x, fs_hz, freqs).items()}
 
 
 def shows_label(windows: np.ndarray, fs_hz: float, freqs: dict, label: str, thresholds: dict) -> dict:
     """variant (lo, hi, whitened) -> boolean (n_windows,): ``label`` scores highest and clears the threshold."""
-    out = {}
-    for v in VARIANTS:
-        out[v] = np.array([max(s, key=s.get) == label and s[label] >= thresholds[v]
-                           for s in _scores(windows, fs_hz, freqs, v)])
-    return out
+    return {v: np.array([max(s, key=s.get) == label and s[label] >= thresholds[v] for s in scores])
+            for v, scores in _scores(windows, fs_hz, freqs).items()}
 
 
 def main(argv=None) -> int:
