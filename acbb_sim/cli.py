@@ -175,6 +175,10 @@ def _register_simulate(sub) -> None:
     p.add_argument("--duration-s", type=_nonneg("--duration-s"), required=True)
     p.add_argument("--fs-hz", type=_nonneg("--fs-hz"), required=True)
     p.add_argument("--snr-db", type=float, default=None)
+    p.add_argument("--noise-rms", type=_nonneg("--noise-rms"), default=None,
+                   help="absolute noise floor added after the SNR noise [m/s^2]")
+    p.add_argument("--noise-structural", type=float, default=0.0,
+                   help="share of that floor's power that is machine background through the transfer path, [0, 1]")
     p.add_argument("--slip-std", type=_nonneg("--slip-std"), default=0.0,
                    help="relative std of each ball-pass period, e.g. 0.01-0.02")
     p.add_argument("--ball-track-fraction", type=float, default=1.0,
@@ -201,7 +205,8 @@ def _cmd_simulate(args) -> int:
         axial_load_n=args.axial_load_n, fault=args.fault, defect_length_mm=args.defect_length_mm,
         defect_width_mm=args.defect_width_mm, defect_depth_mm=args.defect_depth_mm,
         defect_angle_deg=args.defect_angle_deg, excitation=args.excitation, cap=args.cap, coupling=args.coupling,
-        model=args.model, duration_s=args.duration_s, fs_hz=args.fs_hz, snr_db=args.snr_db, slip_std=args.slip_std,
+        model=args.model, duration_s=args.duration_s, fs_hz=args.fs_hz, snr_db=args.snr_db,
+        noise_rms_m_s2=args.noise_rms, noise_structural=args.noise_structural, slip_std=args.slip_std,
         ball_track_fraction=args.ball_track_fraction, ball_track_memory=args.ball_track_memory,
         transfer_modes=None if args.random_transfer_path else (), seed=args.seed, race_control=args.race_control,
         gyro_sign=args.gyro_sign)

@@ -88,6 +88,7 @@ COLUMN_DOCS = {
     "seed": "simulator seed: reproduces the sample with `acbb simulate --seed`",
     "snr_db": "realised signal-to-noise ratio [dB] (null: no noise)",
     "noise_rms_m_s2": "absolute noise floor added after the SNR noise [m/s^2] (null: none)",
+    "noise_structural": "share of the floor's power that is background through the structural path [-] (0: none)",
     "shaft_am": "depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
     "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
@@ -315,6 +316,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
     random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
     var = grid.variation
+    structural = 0.0 if grid.noise.structural is None else float(grid.noise.structural.draw(rng.random()))
     track, memory = (1.0, 2.0) if var.ball_track_fraction is None else \
         (float(var.ball_track_fraction.draw(rng.random())), float(var.ball_track_memory.draw(rng.random())))
     config = SimulationConfig(
@@ -324,7 +326,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         excitation=grid.defect.excitation, cap=grid.defect.cap, coupling=grid.defect.coupling,
         defect_angle_deg=float(grid.defect.angle_deg.draw(u[1])), model=grid.model,
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
-        noise_color=grid.noise.color, noise_rms_m_s2=floor, shaft_am=shaft_am, shaft_power=shaft_power,
+        noise_color=grid.noise.color, noise_rms_m_s2=floor,
+        noise_structural=structural if floor else 0.0, shaft_am=shaft_am, shaft_power=shaft_power,
         random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am,
         slip_std=float(grid.variation.slip_std.draw(u[3])), ball_track_fraction=track, ball_track_memory=memory,
         transfer_modes=modes,

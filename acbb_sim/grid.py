@@ -40,6 +40,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       snr_db: null                    #   null (no noise), fixed, or [low, high] uniform per sample [null]
       rms_m_s2: null                  #   absolute noise floor [m/s^2]: null, fixed or [low, high] [null]
       color: white                    #   white | pink [white]
+      structural: null                #   share of the floor's power that is machine background reaching the
+                                      #   sensor through the transfer path, fixed or [low, high] in [0, 1];
+                                      #   needs rms_m_s2; null: none [null]
     interference:
       shaft_am: 0.0                   #   1x (and up to 0.5x that at 2x) shaft-rate AM depth of the bearing
                                       #   signal, fixed or [low, high], 0..0.6 [0]; with shaft_power 0..1
@@ -210,6 +213,7 @@ class NoiseOptions:
     snr_db: Range | None = None  # None: no noise
     color: str = "white"
     rms_m_s2: Range | None = None  # absolute noise floor; None: none
+    structural: Range | None = None  # share of the floor's power through the structural path; None: none
 
 
 @dataclass(frozen=True)
@@ -318,7 +322,10 @@ class GridConfig:
                        "coupling": self.defect.coupling, "angle_deg": self.defect.angle_deg.to_plain()},
             "noise": {"snr_db": None if self.noise.snr_db is None else self.noise.snr_db.to_plain(),
                       "color": self.noise.color,
-                      "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain()},
+                      "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain(),
+                      # only when set: grids without it keep their fingerprint
+                      **({} if self.noise.structural is None
+                         else {"structural": self.noise.structural.to_plain()})},
             "interference": {"shaft_am": self.interference.shaft_am.to_plain(),
                              "shaft_power": None if self.interference.shaft_power is None
                              else self.interference.shaft_power.to_plain(), "line_hz": self.interference.line_hz,
@@ -522,10 +529,14 @@ def _defect(d, key="defect") -> DefectOptions:
 
 def _noise(d, key="noise") -> NoiseOptions:
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("snr_db", "color", "rms_m_s2"))
+    _check_keys(d, key, (), ("snr_db", "color", "rms_m_s2", "structural"))
     snr = d.get("snr_db")
     rms_ = d.get("rms_m_s2")
+    structural = d.get("structural")
+    if structural is not None and rms_ is None:
+        raise GridError(f"{key}.structural: needs {key}.rms_m_s2 (it shares out the floor's power)")
     return NoiseOptions(
+        structural=None if structural is None else _range(structural, f"{key}.structural", ge=0.0, le=1.0),
         snr_db=None if snr is None else _range(snr, f"{key}.snr_db"),
         rms_m_s2=None if rms_ is None else _range(rms_, f"{key}.rms_m_s2", ge=0.0),
         color=_choice(d["color"], f"{key}.color", NOISE_COLORS) if "color" in d else "white",

@@ -32,6 +32,7 @@ import scipy.signal
 
 __all__ = [
     "noise_floor",
+    "structural_floor",
     "Mode",
     "mode_sos",
     "transfer_path",
@@ -394,3 +395,43 @@ def noise_floor(n: int, rms_level: float, rng: np.random.Generator, color: str =
         raise ValueError(f"rms_level: must be a finite number >= 0, got {rms_level!r}")
     shaped = add_noise(np.ones(n), 0.0, rng, color) - 1.0  # unit-power signal at 0 dB: unit-power noise
     return shaped / np.sqrt(np.mean(shaped**2)) * rms_level
+
+
+def structural_floor(n: int, rms_level: float, share: float, modes, fs: float, rng: np.random.Generator,
+                     color: str = "white") -> np.ndarray:
+    """A noise floor of which a share of the power is background vibration that reaches the sensor through the
+    structural path, shape (n,).
+
+    ``floor = rms_level (sqrt(s) g_path + sqrt(1 - s) g_sensor) / rms(...)``, s = ``share``: ``g_sensor`` is the
+    sensor's own noise (:func:`noise_floor`, white or pink, unit rms); ``g_path`` is white Gaussian machine
+    background (motor, fan, coupling) filtered by the same modes as the bearing signal (:func:`transfer_path`),
+    scaled to unit rms. Lightly damped modes turn white background into narrow-band noise around the resonances,
+    and the squared envelope of narrow-band Gaussian noise has a spectrum that is the autocorrelation of its
+    power spectrum (Randall, "Vibration-based Condition Monitoring", Wiley 2011, Sec. 3.6): a hump of half-width
+    about ``2 zeta f_n`` at low frequency in every envelope spectrum, whatever the fault. The measured CWRU records
+    carry it (the healthy one too), a white floor does not.
+
+    The path starts from rest ``ceil(8 / (2 pi zeta_min f_min) fs)`` samples (eight time constants of the
+    slowest mode) before the first kept sample, so the kept part is stationary.
+
+    Parameters
+    ----------
+    n : int  samples;  rms_level : float  [m/s^2], the floor's exact rms;  share : float in [0, 1];
+    modes : sequence of Mode (empty: the path part is white);  fs : float  [Hz];  rng : Generator;
+    color : one of NOISE_COLORS (the sensor part)
+
+    Returns
+    -------
+    (n,) float64 noise with rms exactly ``rms_level``.
+    """
+    if not (0.0 <= share <= 1.0):
+        raise ValueError(f"share: must be in [0, 1], got {share!r}")
+    sensor = noise_floor(n, 1.0, rng, color)
+    modes = tuple(modes)
+    pad = 0
+    if modes:
+        pad = math.ceil(8.0 / min(2.0 * math.pi * m.damping_ratio * m.frequency_hz for m in modes) * fs)
+    path = transfer_path(rng.standard_normal(n + pad), fs, modes)[pad:]
+    path = path / np.sqrt(np.mean(path**2))
+    mixed = math.sqrt(share) * path + math.sqrt(1.0 - share) * sensor
+    return mixed / np.sqrt(np.mean(mixed**2)) * rms_level

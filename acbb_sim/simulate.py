@@ -19,7 +19,7 @@ from .defects import CAP_MODES, EXCITATIONS, DefectSpec
 from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS, STATUS_NAMES, build_setup, integrate_batch, key_lock
 from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
-from .sensor import Mode, add_noise, noise_floor, random_modes, resample, transfer_path
+from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
 __all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "write_rows"]
 
@@ -27,7 +27,7 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "shaft_am", "shaft_power", "random_am", "line_am", "slip_std",
+    "snr_db", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power", "random_am", "line_am", "slip_std",
     "ball_track_fraction", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status",
     "acbb_sim_version",
 )
@@ -69,6 +69,7 @@ class SimulationConfig:
     snr_db: float | None = None
     noise_color: str = "white"
     noise_rms_m_s2: float | None = None  # absolute noise floor (sensor + background), added after the SNR noise
+    noise_structural: float = 0.0  # share of the floor's power that is background through the structural path
     shaft_am: float = 0.0  # depth of the 1x shaft-rate amplitude modulation of the bearing signal (2x: up to half)
     shaft_power: float = 0.0  # > 0: shaft AM as a raised-cosine pulse of this power (depth up to 1); 0: 1x + 2x cosine
     random_am: float = 0.0  # std of the log of a slow random amplitude modulation of the bearing signal [-]
@@ -119,6 +120,8 @@ class SimulationConfig:
             bad("snr_db", f"must be a finite number, got {self.snr_db!r}")
         if self.noise_rms_m_s2 is not None and not (math.isfinite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
             bad("noise_rms_m_s2", f"must be a finite number >= 0, got {self.noise_rms_m_s2!r}")
+        if not (isinstance(self.noise_structural, int | float) and 0 <= self.noise_structural <= 1):
+            bad("noise_structural", f"must be a share of the floor's power in [0, 1], got {self.noise_structural!r}")
         if not (isinstance(self.shaft_power, int | float) and 0 <= self.shaft_power <= MAX_SHAFT_POWER):
             bad("shaft_power", f"must be a number in [0, {MAX_SHAFT_POWER}] (0: the cosine law), "
                                f"got {self.shaft_power!r}")
@@ -198,7 +201,11 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
             if cfg.noise_rms_m_s2:
                 # An absolute floor: unlike an SNR it keeps amplitude information, so a healthy bearing's tiny
                 # vibration drowns in it while a fault's impacts stand out (reference §5 item 5).
-                floor = noise_floor(len(a), cfg.noise_rms_m_s2, rng, cfg.noise_color)
+                if cfg.noise_structural:
+                    floor = structural_floor(len(a), cfg.noise_rms_m_s2, cfg.noise_structural, modes, cfg.fs_hz,
+                                             rng, cfg.noise_color)
+                else:
+                    floor = noise_floor(len(a), cfg.noise_rms_m_s2, rng, cfg.noise_color)
                 a = a + (floor if line is None else floor * line)
             signals[name] = a.astype(np.float32)
     if cfg.model == "original":
@@ -223,6 +230,7 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "seed": int(cfg.seed),
         "snr_db": None if cfg.snr_db is None else float(cfg.snr_db),
         "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
+        "noise_structural": float(cfg.noise_structural if cfg.noise_rms_m_s2 else 0.0),
         "shaft_am": float(cfg.shaft_am),
         "shaft_power": float(cfg.shaft_power),
         "random_am": float(cfg.random_am),

@@ -148,6 +148,10 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
      "variation.ball_track_fraction: must be <= 1, got 1.5"),
     ("id:ball-track-memory", _set("variation", {"ball_track_fraction": 0.5, "ball_track_memory": -1}),
      "variation.ball_track_memory: must be > 0, got -1"),
+    ("id:structural-no-floor", _set("noise", {"structural": 0.5}),
+     "noise.structural: needs noise.rms_m_s2"),
+    ("id:structural-high", _set("noise", {"rms_m_s2": 1.0, "structural": [0.2, 1.5]}),
+     "noise.structural[1]: must be <= 1, got 1.5"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
@@ -243,3 +247,27 @@ def test_ball_track_options_resolve_and_reach_the_samples():
     plain = grid_from_dict(copy.deepcopy(BASE))
     c0 = sample_config(plain, make_plan(plain).conditions, 0)[0]
     assert c0.ball_track_fraction == 1.0 and plain.to_dict()["variation"]["ball_track_fraction"] is None
+
+
+def test_structural_noise_option_resolves_and_reaches_the_samples():
+    from acbb_sim.generate import make_plan, sample_config
+    from acbb_sim.simulate import SimulationConfig
+
+    d = copy.deepcopy(BASE)
+    d["noise"] = {"rms_m_s2": [0.5, 2.0], "structural": [0.2, 0.9]}
+    g = grid_from_dict(d)
+    assert g.noise.structural == Range(0.2, 0.9) and g.to_dict()["noise"]["structural"] == [0.2, 0.9]
+    plan = make_plan(g)
+    cfgs = [sample_config(g, plan.conditions, i)[0] for i in range(plan.n_samples)]
+    assert all(0.2 <= c.noise_structural <= 0.9 for c in cfgs)
+    assert len({c.noise_structural for c in cfgs}) == len(cfgs)
+    # Without the key: no structural share, the earlier random stream and the earlier fingerprint's fields.
+    d["noise"] = {"rms_m_s2": [0.5, 2.0]}
+    plain = grid_from_dict(d)
+    assert "structural" not in plain.to_dict()["noise"] and plain.fingerprint() != g.fingerprint()
+    c_plain = [sample_config(plain, plan.conditions, i)[0] for i in range(plan.n_samples)]
+    assert all(c.noise_structural == 0.0 for c in c_plain)
+    assert [c.noise_rms_m_s2 for c in c_plain] == [c.noise_rms_m_s2 for c in cfgs]
+    with pytest.raises(ValueError, match=r"noise_structural: must be a share"):
+        SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0,
+                         noise_structural=1.2)

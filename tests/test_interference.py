@@ -128,3 +128,24 @@ def test_random_modulation_puts_a_low_order_hump_into_every_fault(skf):
     assert _line_ratio(f, s1, plain["bpfi_hz"]) > 20 and wandering["random_am"] == 0.8
     with pytest.raises(ValueError, match="random_am_hz: must be a bandwidth"):
         _cfg(skf, random_am=0.5, random_am_hz=7000.0)
+
+
+def test_structural_floor_puts_a_hump_into_a_healthy_envelope_and_zero_keeps_the_stream(skf):
+    from acbb_sim.sensor import Mode
+
+    modes = (Mode(3200.0, 0.03),)
+    plain = simulate(_cfg(skf, noise_rms_m_s2=5.0, transfer_modes=modes))
+    zero = simulate(_cfg(skf, noise_rms_m_s2=5.0, transfer_modes=modes, noise_structural=0.0))
+    assert np.array_equal(plain["accel_y_m_s2"], zero["accel_y_m_s2"]) and plain["noise_structural"] == 0.0
+    full = simulate(_cfg(skf, noise_rms_m_s2=5.0, transfer_modes=modes, noise_structural=1.0))
+    assert full["noise_structural"] == 1.0
+    assert np.sqrt(np.mean(np.asarray(full["accel_y_m_s2"], float) ** 2)) == pytest.approx(5.0, rel=0.02)
+
+    def hump(row):  # median SES at 0.5-2.5 orders over 12-20 orders
+        f, s = _ses(row)
+        fr = 1797.0 / 60.0
+        return np.median(s[(f > 0.5 * fr) & (f < 2.5 * fr)]) / np.median(s[(f > 12 * fr) & (f < 20 * fr)])
+
+    assert hump(plain) < 1.4 and hump(full) > 2.5  # magnitude spectrum: sqrt of the power ratio (~15 here)
+    # no floor, no share: the label says what the signal holds
+    assert simulate(_cfg(skf, noise_rms_m_s2=None, noise_structural=0.7))["noise_structural"] == 0.0

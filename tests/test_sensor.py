@@ -249,3 +249,50 @@ def test_noise_floor_level_and_reproducibility():
     assert np.sqrt(np.mean(p**2)) == pytest.approx(0.7, rel=1e-9)
     with pytest.raises(ValueError, match="rms_level"):
         noise_floor(10, -1.0, np.random.default_rng(0))
+
+
+def test_structural_floor_rms_spectrum_follows_the_path_and_envelope_hump():
+    """Share 1: the floor's power spectrum is the path's |H(f)|^2 (Welch vs the analytic section); its squared
+    envelope has the low-frequency hump of narrow-band noise; share 0 is the flat sensor noise."""
+    from acbb_sim.sensor import structural_floor
+
+    fs, n = 12000.0, 240000
+    mode = Mode(3000.0, 0.03)
+    a = structural_floor(n, 2.5, 1.0, (mode,), fs, np.random.default_rng(1))
+    assert np.sqrt(np.mean(a**2)) == pytest.approx(2.5, rel=1e-9)
+    assert np.array_equal(a, structural_floor(n, 2.5, 1.0, (mode,), fs, np.random.default_rng(1)))
+    f, p = scipy.signal.welch(a, fs, nperseg=4096)
+    _, h = scipy.signal.sosfreqz(mode_sos(mode, fs), worN=f, fs=fs)
+    band = (f > 200) & (f < 5800)
+    expected = np.abs(h[band]) ** 2
+    ratio = p[band] / expected
+    assert np.std(np.log(ratio)) < 0.25  # Welch scatter of a 4096-point estimate, the shape itself is exact
+    assert f[np.argmax(p)] == pytest.approx(3000.0, abs=20.0)
+
+    def envelope_hump(x):  # squared-envelope spectrum, 15-75 Hz over 350-600 Hz, of the 1.8-5.4 kHz band
+        sos = scipy.signal.butter(4, [1800, 5400], "bandpass", fs=fs, output="sos")
+        e = np.abs(scipy.signal.hilbert(scipy.signal.sosfiltfilt(sos, x))) ** 2
+        fe, pe = scipy.signal.welch(e - e.mean(), fs, nperseg=8192)
+        return np.median(pe[(fe > 15) & (fe < 75)]) / np.median(pe[(fe > 350) & (fe < 600)])
+
+    # Gaussian noise: the squared envelope's spectrum is the autocorrelation of the band's power spectrum
+    # (Randall 2011, Sec. 3.6); predicted here from the analytic |H|^2 of the section and the band filter.
+    fg = np.arange(0.0, fs / 2, 0.5)
+    _, hp = scipy.signal.sosfreqz(mode_sos(mode, fs), worN=fg, fs=fs)
+    _, hb = scipy.signal.sosfreqz(scipy.signal.butter(4, [1800, 5400], "bandpass", fs=fs, output="sos"),
+                                  worN=fg, fs=fs)
+    pb = np.abs(hp) ** 2 * np.abs(hb) ** 4  # sosfiltfilt: the band filter twice
+
+    def predicted(lo, hi):
+        return np.median([np.sum(pb[: len(pb) - k] * pb[k:]) for k in range(2 * lo, 2 * hi, 3)])
+
+    expected_hump = predicted(15, 75) / predicted(350, 600)
+    assert expected_hump > 5.0  # a real hump, not a flat spectrum
+    assert envelope_hump(a) == pytest.approx(expected_hump, rel=0.3)
+    white = structural_floor(n, 2.5, 0.0, (mode,), fs, np.random.default_rng(1))
+    assert np.sqrt(np.mean(white**2)) == pytest.approx(2.5, rel=1e-9)
+    assert 0.7 < envelope_hump(white) < 1.4
+    half = structural_floor(n, 2.5, 0.5, (mode,), fs, np.random.default_rng(1))
+    assert envelope_hump(white) < envelope_hump(half) < envelope_hump(a)
+    with pytest.raises(ValueError, match="share"):
+        structural_floor(10, 1.0, 1.5, (mode,), fs, np.random.default_rng(0))

@@ -33,6 +33,7 @@ def test_simulate_writes_row_and_plot(tmp_path, capsys):
     (["--fault", "healthy", "--fs-hz", "-5"], "fs-hz"),
     (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-fraction", "0"], "ball_track_fraction"),
     (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-memory", "-1"], "ball_track_memory"),
+    (["--fault", "healthy", "--noise-rms", "1", "--noise-structural", "2"], "noise_structural"),
 ])
 def test_simulate_bad_input(tmp_path, capsys, extra, match):
     argv = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n",
@@ -51,3 +52,14 @@ def test_simulate_ball_track_fraction_reaches_the_row(tmp_path):
                "--ball-track-fraction", "0.4", "--ball-track-memory", "3", "--out", str(out)])
     assert rc == 0
     assert pq.read_table(out).to_pylist()[0]["ball_track_fraction"] == pytest.approx(0.4)
+
+
+def test_simulate_structural_floor_reaches_the_row(tmp_path):
+    out = tmp_path / "s.parquet"
+    rc = main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300", "--axial-load-n",
+               "0", "--fault", "healthy", "--duration-s", "0.05", "--fs-hz", "12000", "--random-transfer-path",
+               "--noise-rms", "2", "--noise-structural", "0.6", "--out", str(out)])
+    assert rc == 0
+    row = pq.read_table(out).to_pylist()[0]
+    assert row["noise_structural"] == pytest.approx(0.6) and row["noise_rms_m_s2"] == pytest.approx(2.0)
+    assert np.std(row["accel_y_m_s2"]) == pytest.approx(2.0, rel=0.05)
