@@ -25,7 +25,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from acbb_sim.realdata import cut_windows, envelope_diagnosis, parse_real_spec
+from acbb_sim.realdata import RealDataError, cut_windows, envelope_diagnosis, parse_real_spec
 from acbb_sim.spectra import prewhiten
 
 BANDS = ((0.01, 0.10), (0.10, 0.20), (0.20, 0.30), (0.30, 0.40), (0.40, 0.49), (0.15, 0.45))  # x fs
@@ -58,7 +58,10 @@ def main(argv=None) -> int:
     ap.add_argument("--fs-hz", type=float, default=12000.0, help="resample every recording to this rate first")
     ap.add_argument("--window", type=int, default=2048)
     args = ap.parse_args(argv)
-    recs = parse_real_spec(args.real, fs_hz=args.fs_hz)
+    try:
+        recs = parse_real_spec(args.real, fs_hz=args.fs_hz)
+    except RealDataError as e:
+        ap.error(str(e))  # one line and exit status 2, not a traceback
     # One set of thresholds, at the median speed (the fault frequencies move by a few percent over a set).
     ref = sorted(recs, key=lambda r: r.speed_rpm)[len(recs) // 2]
     thresholds = noise_thresholds(ref.fs_hz, ref.frequencies_hz, args.window)

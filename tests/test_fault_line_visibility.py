@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "fault_line_visibility.py"
 
@@ -31,3 +32,11 @@ def test_pulsed_noise_at_bpfo_shows_outer_race_and_white_noise_shows_nothing():
     assert len(shown) == 2 * len(mod.BANDS) and shown[(0.15, 0.45, False)].all() and shown[(0.15, 0.45, True)].all()
     assert not any(v.any() for v in mod.shows_label(noise, fs, freqs, "outer_race", thr).values())
     assert not any(v.any() for v in mod.shows_label(faulty, fs, freqs, "inner_race", thr).values())
+
+
+def test_bad_real_spec_is_one_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        _load().main(["/no/such/dir"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "expected cwru:DIR or manifest:FILE.csv" in err and "Traceback" not in err
