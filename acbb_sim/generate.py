@@ -93,6 +93,7 @@ COLUMN_DOCS = {
     "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
     "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
+    "tones": "JSON [[frequency_hz, depth], ...]: amplitude-modulation tones of the noise floor (other machinery)",
     "slip_std": "relative std of the ball-pass period",
     "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all)",
     "defect_angle_deg": "defect angle [deg]",
@@ -319,6 +320,12 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     structural = 0.0 if grid.noise.structural is None else float(grid.noise.structural.draw(rng.random()))
     track, memory = (1.0, 2.0) if var.ball_track_fraction is None else \
         (float(var.ball_track_fraction.draw(rng.random())), float(var.ball_track_memory.draw(rng.random())))
+    tones = ()
+    if itf.tone_count is not None:  # drawn last, and only where configured: earlier grids keep their streams
+        k = int(rng.integers(itf.tone_count[0], itf.tone_count[1], endpoint=True))
+        f = np.exp(rng.uniform(math.log(itf.tone_hz.low), math.log(itf.tone_hz.high), size=k))
+        depth = rng.uniform(itf.tone_am.low, itf.tone_am.high, size=k)
+        tones = tuple((float(a), float(b)) for a, b in zip(f, depth, strict=True))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
@@ -328,7 +335,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
         noise_color=grid.noise.color, noise_rms_m_s2=floor,
         noise_structural=structural if floor else 0.0, shaft_am=shaft_am, shaft_power=shaft_power,
-        random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am,
+        random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am, tones=tones,
         slip_std=float(grid.variation.slip_std.draw(u[3])), ball_track_fraction=track, ball_track_memory=memory,
         transfer_modes=modes,
         seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,

@@ -53,6 +53,10 @@ Schema (``schema_version: 1``); defaults in brackets::
       random_am_hz: 60                #   its bandwidth [Hz], < fs_hz / 2 [60]
       line_hz: 60                     #   mains frequency [Hz] [60]
       line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
+      tone_count: null                #   [low, high] AM tones of the floor per sample (other machinery: lines
+                                      #   that belong to no fault); null: none [null]
+      tone_hz: [5, 600]               #   their frequencies, log-uniform, < fs_hz / 2 [Hz] [5, 600]
+      tone_am: [0, 0.2]               #   depth of each; tone_count high x tone_am high <= 0.9 [0, 0.2]
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -224,6 +228,9 @@ class InterferenceOptions:
     random_am_hz: float = 60.0
     line_hz: float = 60.0
     line_am: Range = Range(0.0, 0.0)
+    tone_count: tuple[int, int] | None = None  # None: no tones; else how many AM tones of the floor per sample
+    tone_hz: Range = Range(5.0, 600.0)  # their frequencies, log-uniform [Hz]
+    tone_am: Range = Range(0.0, 0.2)  # the depth of each
 
     @property
     def enabled(self) -> bool:
@@ -332,7 +339,12 @@ class GridConfig:
                              "random_am": None if self.interference.random_am is None
                              else self.interference.random_am.to_plain(),
                              "random_am_hz": self.interference.random_am_hz,
-                             "line_am": self.interference.line_am.to_plain()},
+                             "line_am": self.interference.line_am.to_plain(),
+                             # only when set: grids without tones keep their fingerprint
+                             **({} if self.interference.tone_count is None else
+                                {"tone_count": list(self.interference.tone_count),
+                                 "tone_hz": self.interference.tone_hz.to_plain(),
+                                 "tone_am": self.interference.tone_am.to_plain()})},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -544,10 +556,11 @@ def _noise(d, key="noise") -> NoiseOptions:
 
 
 def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOptions:
-    from .simulate import MAX_AM_DEPTH, MAX_RANDOM_AM, MAX_SHAFT_POWER
+    from .simulate import MAX_AM_DEPTH, MAX_RANDOM_AM, MAX_SHAFT_POWER, MAX_TONES_AM
 
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am"))
+    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am",
+                             "tone_count", "tone_hz", "tone_am"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -561,23 +574,36 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         if "random_am_hz" in d else base.random_am_hz,
         line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
         line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
+        tone_count=_int_pair(d["tone_count"], f"{key}.tone_count") if d.get("tone_count") is not None else None,
+        tone_hz=_range(d["tone_hz"], f"{key}.tone_hz", gt=0.0, lt=signal.fs_hz / 2) if "tone_hz" in d
+        else base.tone_hz,
+        tone_am=_range(d["tone_am"], f"{key}.tone_am", ge=0.0) if "tone_am" in d else base.tone_am,
     )
+    if out.tone_count is not None and out.tone_count[1] * out.tone_am.high > MAX_TONES_AM:
+        _fail(f"{key}.tone_am", f"at most {out.tone_count[1]} tones of depth up to {out.tone_am.high:g} may sum past "
+                                f"{MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower tone_am or tone_count")
+    if any(k in d for k in ("tone_hz", "tone_am")) and out.tone_count is None:
+        _fail(f"{key}.tone_count", "required with tone_hz / tone_am (how many tones per sample)")
     return out
+
+
+def _int_pair(v, key: str) -> tuple[int, int]:
+    """An inclusive integer range ``[low, high]``, ``0 <= low <= high`` (a single integer n: ``[n, n]``)."""
+    if isinstance(v, int) and not isinstance(v, bool):
+        v = [v, v]
+    if not isinstance(v, list) or len(v) != 2:
+        _fail(key, f"must be a pair of integers [low, high], got {_describe(v)}")
+    lo, hi = _int(v[0], f"{key}[0]", ge=0), _int(v[1], f"{key}[1]", ge=0)
+    if lo > hi:
+        _fail(key, f"must satisfy low <= high, got [{lo}, {hi}]")
+    return lo, hi
 
 
 def _transfer_path(d, signal: SignalSpec, key="transfer_path") -> TransferPathOptions:
     d = _mapping(d, key)
     _check_keys(d, key, (), ("enabled", "n_modes", "frequency_hz", "damping_ratio"))
     base = TransferPathOptions()
-    n_modes = base.n_modes
-    if "n_modes" in d:
-        v = d["n_modes"]
-        if not isinstance(v, list) or len(v) != 2:
-            _fail(f"{key}.n_modes", f"must be a pair of integers [low, high], got {_describe(v)}")
-        lo, hi = _int(v[0], f"{key}.n_modes[0]", ge=0), _int(v[1], f"{key}.n_modes[1]", ge=0)
-        if lo > hi:
-            _fail(f"{key}.n_modes", f"must satisfy low <= high, got [{lo}, {hi}]")
-        n_modes = (lo, hi)
+    n_modes = _int_pair(d["n_modes"], f"{key}.n_modes") if "n_modes" in d else base.n_modes
     freq = _pair(d["frequency_hz"], f"{key}.frequency_hz", gt=0) if "frequency_hz" in d else base.frequency_hz
     nyquist = signal.internal_rate_hz / 2  # the path is applied at the simulator's internal rate
     if freq.high >= nyquist:

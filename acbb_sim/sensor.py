@@ -411,7 +411,8 @@ def structural_floor(n: int, rms_level: float, share: float, modes, fs: float, r
     about ``2 zeta f_n`` at low frequency in every envelope spectrum, whatever the fault. The measured CWRU records
     carry it (the healthy one too), a white floor does not.
 
-    The path starts from rest ``ceil(8 / (2 pi zeta_min f_min) fs)`` samples (eight time constants of the
+    Modes at or above ``fs / 2`` are left out (their resonance lies beyond the output band). The path starts
+    from rest ``ceil(8 / (2 pi zeta_min f_min) fs)`` samples (eight time constants of the
     slowest mode) before the first kept sample, so the kept part is stationary.
 
     Parameters
@@ -427,7 +428,9 @@ def structural_floor(n: int, rms_level: float, share: float, modes, fs: float, r
     if not (0.0 <= share <= 1.0):
         raise ValueError(f"share: must be in [0, 1], got {share!r}")
     sensor = noise_floor(n, 1.0, rng, color)
-    modes = tuple(modes)
+    # Modes at or above the output Nyquist frequency: the anti-aliasing filter has removed their band, and below
+    # it their transmissibility is ~1 (the path part is white there).
+    modes = tuple(m for m in modes if m.frequency_hz < fs / 2)
     pad = 0
     if modes:
         pad = math.ceil(8.0 / min(2.0 * math.pi * m.damping_ratio * m.frequency_hz for m in modes) * fs)

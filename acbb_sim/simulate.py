@@ -8,6 +8,7 @@ frequencies of the quasi-static solution that was used.
 from __future__ import annotations
 
 import functools
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -27,9 +28,9 @@ FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
     "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power", "random_am", "line_am", "slip_std",
-    "ball_track_fraction", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status",
-    "acbb_sim_version",
+    "snr_db", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power", "random_am", "line_am", "tones",
+    "slip_std", "ball_track_fraction", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
+    "status", "acbb_sim_version",
 )
 
 # The simulated sensor averages the ring acceleration over intervals of 1/(k fs) before the anti-aliased
@@ -41,6 +42,7 @@ MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spa
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_RECORD_DT = 5e-6  # [s]
 MAX_TRACK_MEMORY = 1000.0  # largest ball_track_memory [contacts]
+MAX_TONES_AM = 0.9  # largest sum of the tone depths: 1 - sum > 0
 
 
 def oversample_factor(fs_hz: float) -> int:
@@ -76,6 +78,7 @@ class SimulationConfig:
     random_am_hz: float = 60.0  # its bandwidth [Hz]
     line_hz: float = 60.0  # mains frequency [Hz]
     line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
+    tones: tuple[tuple[float, float], ...] = ()  # (frequency_hz, depth) AM tones of the floor: other machinery
     slip_std: float = 0.0
     ball_track_fraction: float = 1.0  # ball fault: share of race contacts that meet the defect (spin-axis wander)
     ball_track_memory: float = 2.0  # its correlation length [contacts]
@@ -139,6 +142,15 @@ class SimulationConfig:
         if not (isinstance(self.ball_track_memory, int | float) and 0 < self.ball_track_memory <= MAX_TRACK_MEMORY):
             bad("ball_track_memory", f"must be a number of contacts in (0, {MAX_TRACK_MEMORY:g}], "
                                      f"got {self.ball_track_memory!r}")
+        try:
+            tones = tuple((float(f), float(d)) for f, d in self.tones)
+        except (TypeError, ValueError):
+            bad("tones", f"must be (frequency_hz, depth) pairs, got {self.tones!r}")
+        if any(not (0 < f < self.fs_hz / 2) or not (d >= 0) for f, d in tones) \
+                or sum(d for _, d in tones) > MAX_TONES_AM:
+            bad("tones", f"need frequencies in (0, fs_hz / 2) and depths >= 0 summing to <= {MAX_TONES_AM:g} "
+                         f"(the envelope stays > 0), got {self.tones!r}")
+        object.__setattr__(self, "tones", tones)
         if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
             bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
 
@@ -196,6 +208,9 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         if cfg.random_am:
             both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am, rng)
         line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
+        if cfg.tones:
+            tones = _tone_modulation(t, cfg.tones, rng)
+            line = tones if line is None else line * tones
         for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
             a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
             if cfg.noise_rms_m_s2:
@@ -235,6 +250,7 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "shaft_power": float(cfg.shaft_power),
         "random_am": float(cfg.random_am),
         "line_am": float(cfg.line_am),
+        "tones": json.dumps([[round(f, 6), round(d, 6)] for f, d in cfg.tones]),
         "slip_std": float(cfg.slip_std),
         "ball_track_fraction": float(cfg.ball_track_fraction if cfg.fault == "ball" else 1.0),
         "defect_angle_deg": float(cfg.defect_angle_deg),
@@ -261,6 +277,21 @@ def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator
     m2 = depth * u[0] / 2
     return (1.0 + depth * np.cos(2 * np.pi * f0 * t + 2 * np.pi * u[1])
             + m2 * np.cos(4 * np.pi * f0 * t + 2 * np.pi * u[2]))
+
+
+def _tone_modulation(t: np.ndarray, tones, rng: np.random.Generator) -> np.ndarray:
+    """Amplitude modulation of the background by other machinery, ``1 + sum_k d_k cos(2 pi f_k t + p_k)``, (n,).
+
+    ``tones`` are (f_k [Hz], d_k) pairs, phases uniform (one draw per tone from ``rng``). A test rig's other rotating
+    parts (motor fan and rotor bars, coupling, dynamometer, encoder) and the mains put discrete lines into every
+    envelope spectrum that belong to no bearing fault (Randall & Antoni, MSSP 25 (2011) 485, Sec. 2; the healthy
+    CWRU record has lines at 45, 60, 75, 120, 240 and 360 Hz). Positive while sum d_k < 1 (``MAX_TONES_AM``).
+    """
+    phases = 2 * np.pi * rng.random(len(tones))
+    out = np.ones_like(t)
+    for (f, d), p in zip(tones, phases, strict=True):
+        out += d * np.cos(2 * np.pi * f * t + p)
+    return out
 
 
 def _pulse_modulation(t: np.ndarray, f0: float, depth: float, power: float, rng: np.random.Generator) -> np.ndarray:

@@ -152,6 +152,13 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
      "noise.structural: needs noise.rms_m_s2"),
     ("id:structural-high", _set("noise", {"rms_m_s2": 1.0, "structural": [0.2, 1.5]}),
      "noise.structural[1]: must be <= 1, got 1.5"),
+    ("id:tone-sum", _set("interference", {"tone_count": [0, 5], "tone_am": [0, 0.3]}),
+     "interference.tone_am: at most 5 tones of depth up to 0.3 may sum past 0.9"),
+    ("id:tone-hz", _set("interference", {"tone_count": 2, "tone_hz": [5, 7000]}),
+     "interference.tone_hz[1]: must be < 6000, got 7000"),
+    ("id:tone-count", _set("interference", {"tone_am": [0, 0.1]}), "interference.tone_count: required with"),
+    ("id:tone-count-order", _set("interference", {"tone_count": [3, 1]}),
+     "interference.tone_count: must satisfy low <= high, got [3, 1]"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
@@ -271,3 +278,31 @@ def test_structural_noise_option_resolves_and_reaches_the_samples():
     with pytest.raises(ValueError, match=r"noise_structural: must be a share"):
         SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0,
                          noise_structural=1.2)
+
+
+def test_tone_options_resolve_and_reach_the_samples():
+    from acbb_sim.generate import make_plan, sample_config
+    from acbb_sim.simulate import SimulationConfig
+
+    d = copy.deepcopy(BASE)
+    d["samples_per_condition"] = 10
+    d["noise"] = {"rms_m_s2": 1.0}
+    d["interference"] = {"tone_count": [1, 3], "tone_hz": [10, 500], "tone_am": [0.05, 0.2]}
+    g = grid_from_dict(d)
+    assert g.interference.tone_count == (1, 3) and g.to_dict()["interference"]["tone_hz"] == [10.0, 500.0]
+    plan = make_plan(g)
+    cfgs = [sample_config(g, plan.conditions, i)[0] for i in range(plan.n_samples)]
+    assert all(1 <= len(c.tones) <= 3 for c in cfgs) and {len(c.tones) for c in cfgs} == {1, 2, 3}
+    assert all(10 <= f <= 500 and 0.05 <= a <= 0.2 for c in cfgs for f, a in c.tones)
+    # Without the keys: no tones, the earlier stream and fingerprint fields.
+    d.pop("interference")
+    plain = grid_from_dict(d)
+    assert "tone_count" not in plain.to_dict()["interference"]
+    assert all(sample_config(plain, plan.conditions, i)[0].tones == () for i in range(plan.n_samples))
+    assert [sample_config(plain, plan.conditions, i)[0].noise_rms_m_s2 for i in range(4)] == \
+        [c.noise_rms_m_s2 for c in cfgs[:4]]
+    with pytest.raises(ValueError, match=r"tones: need frequencies in \(0, fs_hz / 2\)"):
+        SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, fs_hz=12000,
+                         tones=((100.0, 0.5), (200.0, 0.5)))
+    with pytest.raises(ValueError, match=r"tones: must be \(frequency_hz, depth\) pairs"):
+        SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, tones=(5.0,))

@@ -296,3 +296,15 @@ def test_structural_floor_rms_spectrum_follows_the_path_and_envelope_hump():
     assert envelope_hump(white) < envelope_hump(half) < envelope_hump(a)
     with pytest.raises(ValueError, match="share"):
         structural_floor(10, 1.0, 1.5, (mode,), fs, np.random.default_rng(0))
+
+
+def test_structural_floor_leaves_out_modes_beyond_the_output_band():
+    from acbb_sim.sensor import structural_floor
+
+    fs = 12000.0
+    a = structural_floor(50000, 1.0, 1.0, (Mode(3000.0, 0.03), Mode(9000.0, 0.03)), fs, np.random.default_rng(2))
+    b = structural_floor(50000, 1.0, 1.0, (Mode(3000.0, 0.03),), fs, np.random.default_rng(2))
+    assert np.array_equal(a, b)
+    white = structural_floor(50000, 1.0, 1.0, (Mode(9000.0, 0.03),), fs, np.random.default_rng(2))
+    f, p = scipy.signal.welch(white, fs, nperseg=1024)
+    assert np.max(p[1:-1]) / np.median(p[1:-1]) < 2.0  # flat: nothing left to ring
