@@ -112,7 +112,8 @@ COLUMN_DOCS = {
                      "JSON [[frequency_hz, damping_ratio, weight], ...]",
 }
 
-_STRING_COLUMNS = {"fault", "excitation", "bearing", "model", "status", "acbb_sim_version", "split", "transfer_path"}
+_STRING_COLUMNS = {"fault", "excitation", "bearing", "model", "status", "acbb_sim_version", "split", "transfer_path",
+                   "tones"}
 _INT_COLUMNS = {"seed", "sample_id", "condition_id"}
 
 

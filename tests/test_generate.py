@@ -149,6 +149,26 @@ def test_every_row_column_has_a_type_and_a_description():
                                                            "channels": ["accel_y_m_s2"]})).names
 
 
+def test_every_row_column_of_a_simulated_row_fits_the_shard_schema():
+    """A row with every optional realism feature switched on converts to the shard schema (a column typed as a
+    number but filled with text fails only when a shard is written)."""
+    import pyarrow as pa
+
+    g = tiny(noise={"snr_db": [0, 20], "rms_m_s2": [0.5, 2.0], "structural": [0.2, 1.0]},
+             interference={"shaft_am": [0, 1], "shaft_power": [0.5, 8], "line_am": [0, 0.6], "random_am": [0, 0.5],
+                           "tone_count": [2, 2], "tone_hz": [5, 600], "tone_am": [0, 0.2]},
+             variation={"ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]})
+    plan = make_plan(g)
+    i = next(i for i in range(plan.n_samples) if sample_config(g, plan.conditions, i)[1]["condition_id"] >= 0
+             and plan.conditions[sample_config(g, plan.conditions, i)[1]["condition_id"]].fault == "ball")
+    cfg, labels = sample_config(g, plan.conditions, i)
+    row = simulate(cfg) | labels
+    assert row["status"] == "ok" and len(json.loads(row["tones"])) == 2 and 0.2 <= row["noise_structural"] <= 1
+    schema = shard_schema(g)
+    table = pa.Table.from_pylist([{c: row.get(c) for c in schema.names}], schema=schema)
+    assert table.num_rows == 1
+
+
 # ----------------------------------------------------------------------------------------------
 # End to end
 
