@@ -327,6 +327,9 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         f = np.exp(rng.uniform(math.log(itf.tone_hz.low), math.log(itf.tone_hz.high), size=k))
         depth = rng.uniform(itf.tone_am.low, itf.tone_am.high, size=k)
         tones = tuple((float(a), float(b)) for a, b in zip(f, depth, strict=True))
+    if itf.line_harmonics:  # after the random tones, and only where configured
+        depth = rng.uniform(itf.line_harmonic_am.low, itf.line_harmonic_am.high, size=len(itf.line_harmonics))
+        tones += tuple((float(h * itf.line_hz), float(b)) for h, b in zip(itf.line_harmonics, depth, strict=True))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,

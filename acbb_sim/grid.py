@@ -57,6 +57,9 @@ Schema (``schema_version: 1``); defaults in brackets::
                                       #   that belong to no fault); null: none [null]
       tone_hz: [5, 600]               #   their frequencies, log-uniform, < fs_hz / 2 [Hz] [5, 600]
       tone_am: [0, 0.2]               #   depth of each; tone_count high x tone_am high <= 0.9 [0, 0.2]
+      line_harmonics: null            #   multiples of line_hz that modulate the floor too, e.g. [1, 3, 6]
+                                      #   (the motor's electrical lines); null: none [null]
+      line_harmonic_am: [0, 0.2]      #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -231,6 +234,8 @@ class InterferenceOptions:
     tone_count: tuple[int, int] | None = None  # None: no tones; else how many AM tones of the floor per sample
     tone_hz: Range = Range(5.0, 600.0)  # their frequencies, log-uniform [Hz]
     tone_am: Range = Range(0.0, 0.2)  # the depth of each
+    line_harmonics: tuple[int, ...] = ()  # multiples of line_hz that modulate the floor as tones too
+    line_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
 
     @property
     def enabled(self) -> bool:
@@ -344,7 +349,10 @@ class GridConfig:
                              **({} if self.interference.tone_count is None else
                                 {"tone_count": list(self.interference.tone_count),
                                  "tone_hz": self.interference.tone_hz.to_plain(),
-                                 "tone_am": self.interference.tone_am.to_plain()})},
+                                 "tone_am": self.interference.tone_am.to_plain()}),
+                             **({} if not self.interference.line_harmonics else
+                                {"line_harmonics": list(self.interference.line_harmonics),
+                                 "line_harmonic_am": self.interference.line_harmonic_am.to_plain()})},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -560,7 +568,7 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
 
     d = _mapping(d, key)
     _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am",
-                             "tone_count", "tone_hz", "tone_am"))
+                             "tone_count", "tone_hz", "tone_am", "line_harmonics", "line_harmonic_am"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -579,9 +587,25 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         else base.tone_hz,
         tone_am=_range(d["tone_am"], f"{key}.tone_am", ge=0.0) if "tone_am" in d else base.tone_am,
     )
-    if out.tone_count is not None and out.tone_count[1] * out.tone_am.high > MAX_TONES_AM:
-        _fail(f"{key}.tone_am", f"at most {out.tone_count[1]} tones of depth up to {out.tone_am.high:g} may sum past "
-                                f"{MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower tone_am or tone_count")
+    harmonics = ()
+    if d.get("line_harmonics") is not None:
+        v = d["line_harmonics"]
+        if not isinstance(v, list) or not v:
+            _fail(f"{key}.line_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
+        harmonics = tuple(_int(h, f"{key}.line_harmonics[{i}]", ge=1) for i, h in enumerate(v))
+        top = max(harmonics) * out.line_hz
+        if top >= signal.fs_hz / 2:
+            _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {top:g} Hz must be < fs_hz / 2")
+    elif "line_harmonic_am" in d:
+        _fail(f"{key}.line_harmonics", "required with line_harmonic_am (which multiples of line_hz)")
+    h_am = _range(d["line_harmonic_am"], f"{key}.line_harmonic_am", ge=0.0) if "line_harmonic_am" in d \
+        else out.line_harmonic_am
+    out = replace(out, line_harmonics=harmonics, line_harmonic_am=h_am)
+    worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) + len(harmonics) * h_am.high
+    if worst > MAX_TONES_AM:
+        _fail(f"{key}.tone_am" if not harmonics else f"{key}.line_harmonic_am",
+              f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high = "
+              f"{worst:g}) may sum past {MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower them")
     if any(k in d for k in ("tone_hz", "tone_am")) and out.tone_count is None:
         _fail(f"{key}.tone_count", "required with tone_hz / tone_am (how many tones per sample)")
     return out

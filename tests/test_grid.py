@@ -153,12 +153,22 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
     ("id:structural-high", _set("noise", {"rms_m_s2": 1.0, "structural": [0.2, 1.5]}),
      "noise.structural[1]: must be <= 1, got 1.5"),
     ("id:tone-sum", _set("interference", {"tone_count": [0, 5], "tone_am": [0, 0.3]}),
-     "interference.tone_am: at most 5 tones of depth up to 0.3 may sum past 0.9"),
+     "interference.tone_am: the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am "
+     "high = 1.5) may sum past 0.9"),
     ("id:tone-hz", _set("interference", {"tone_count": 2, "tone_hz": [5, 7000]}),
      "interference.tone_hz[1]: must be < 6000, got 7000"),
     ("id:tone-count", _set("interference", {"tone_am": [0, 0.1]}), "interference.tone_count: required with"),
     ("id:tone-count-order", _set("interference", {"tone_count": [3, 1]}),
      "interference.tone_count: must satisfy low <= high, got [3, 1]"),
+    ("id:line-harmonics-sum", _set("interference", {"tone_count": [0, 3], "tone_am": [0, 0.2],
+                                                     "line_harmonics": [1, 3, 6], "line_harmonic_am": [0, 0.2]}),
+     "interference.line_harmonic_am: the tone depths"),
+    ("id:line-harmonics-nyquist", _set("interference", {"line_harmonics": [1, 200]}),
+     "interference.line_harmonics: 200 x line_hz = 12000 Hz must be < fs_hz / 2"),
+    ("id:line-harmonics-int", _set("interference", {"line_harmonics": [0.5]}),
+     "interference.line_harmonics[0]: must be an integer"),
+    ("id:line-harmonic-am-alone", _set("interference", {"line_harmonic_am": [0, 0.1]}),
+     "interference.line_harmonics: required with line_harmonic_am"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
@@ -306,3 +316,18 @@ def test_tone_options_resolve_and_reach_the_samples():
                          tones=((100.0, 0.5), (200.0, 0.5)))
     with pytest.raises(ValueError, match=r"tones: must be \(frequency_hz, depth\) pairs"):
         SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, tones=(5.0,))
+
+
+def test_line_harmonics_become_tones_at_multiples_of_the_mains():
+    from acbb_sim.generate import make_plan, sample_config
+
+    d = copy.deepcopy(BASE)
+    d["noise"] = {"rms_m_s2": 1.0}
+    d["interference"] = {"line_hz": 50, "line_harmonics": [1, 3, 6], "line_harmonic_am": [0.05, 0.15]}
+    g = grid_from_dict(d)
+    assert g.interference.line_harmonics == (1, 3, 6)
+    assert g.to_dict()["interference"]["line_harmonics"] == [1, 3, 6]
+    plan = make_plan(g)
+    for i in range(plan.n_samples):
+        tones = sample_config(g, plan.conditions, i)[0].tones
+        assert [f for f, _ in tones] == [50.0, 150.0, 300.0] and all(0.05 <= a <= 0.15 for _, a in tones)
