@@ -31,9 +31,9 @@
 #   envelope spectrum): mean sim-to-real accuracy 70.0 % -> 71.3 %, ensemble of the ten 75.4 % / macro-F1 0.691 ->
 #   75.6 % / 0.801.
 # - 1 s per sample (five 2048-sample windows) and a speed jitter of +-8 rpm around each grid speed.
-# - not used, each measured and not kept (README, "Known limitations"): noise.structural (background through the structural
-#   path), interference.tone_count (random floor tones), interference.line_harmonics (1x, 3x, 6x mains), a slow
-#   random AM of the bearing signal, and 4096- or 8192-sample training windows.
+# - not used, each measured and not kept (README, "Known limitations"): noise.structural (background through the
+#   structural path), interference.tone_count (random floor tones), interference.line_harmonics (1x, 3x, 6x mains),
+#   a slow random AM of the bearing signal, and 4096- or 8192-sample training windows.
 #
 # 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 15 samples = 1500 samples of 1 s
 # (about 4 minutes on two cores).
