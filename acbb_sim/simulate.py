@@ -250,7 +250,8 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "shaft_power": float(cfg.shaft_power),
         "random_am": float(cfg.random_am),
         "line_am": float(cfg.line_am),
-        "tones": json.dumps([[round(f, 6), round(d, 6)] for f, d in cfg.tones]),
+        # the tones modulate the floor: without one the signal holds none
+        "tones": json.dumps([[round(f, 6), round(d, 6)] for f, d in cfg.tones] if cfg.noise_rms_m_s2 else []),
         "slip_std": float(cfg.slip_std),
         "ball_track_fraction": float(cfg.ball_track_fraction if cfg.fault == "ball" else 1.0),
         "defect_angle_deg": float(cfg.defect_angle_deg),

@@ -160,3 +160,4 @@ def test_tones_put_their_lines_into_the_envelope_of_a_healthy_floor(skf):
         assert _line_ratio(f, s1, f0) > 10 * _line_ratio(f, s0, f0) and _line_ratio(f, s1, f0) > 50
     assert toned["tones"] == "[[45.0, 0.4], [333.0, 0.4]]" and plain["tones"] == "[]"
     assert np.array_equal(plain["accel_y_m_s2"], simulate(_cfg(skf, tones=()))["accel_y_m_s2"])
+    assert simulate(_cfg(skf, noise_rms_m_s2=None, tones=((45.0, 0.4),)))["tones"] == "[]"
