@@ -554,7 +554,7 @@ def _noise(d, key="noise") -> NoiseOptions:
     rms_ = d.get("rms_m_s2")
     structural = d.get("structural")
     if structural is not None and rms_ is None:
-        raise GridError(f"{key}.structural: needs {key}.rms_m_s2 (it shares out the floor's power)")
+        _fail(f"{key}.structural", f"needs {key}.rms_m_s2 (it shares out the floor's power)")
     return NoiseOptions(
         structural=None if structural is None else _range(structural, f"{key}.structural", ge=0.0, le=1.0),
         snr_db=None if snr is None else _range(snr, f"{key}.snr_db"),
@@ -572,6 +572,18 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
+    line_hz = _real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz
+    harmonics = ()
+    if d.get("line_harmonics") is not None:
+        v = d["line_harmonics"]
+        if not isinstance(v, list) or not v:
+            _fail(f"{key}.line_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
+        harmonics = tuple(_int(h, f"{key}.line_harmonics[{i}]", ge=1) for i, h in enumerate(v))
+        if max(harmonics) * line_hz >= signal.fs_hz / 2:
+            _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * line_hz:g} Hz must be "
+                                           f"< fs_hz / 2")
+    elif "line_harmonic_am" in d:
+        _fail(f"{key}.line_harmonics", "required with line_harmonic_am (which multiples of line_hz)")
     out = InterferenceOptions(
         shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH if power is None else 1.0)
         if "shaft_am" in d else base.shaft_am,
@@ -580,28 +592,18 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         if d.get("random_am") is not None else None,
         random_am_hz=_real(d["random_am_hz"], f"{key}.random_am_hz", gt=0.0, lt=signal.fs_hz / 2)
         if "random_am_hz" in d else base.random_am_hz,
-        line_hz=_real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz,
+        line_hz=line_hz,
         line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
         tone_count=_int_pair(d["tone_count"], f"{key}.tone_count") if d.get("tone_count") is not None else None,
         tone_hz=_range(d["tone_hz"], f"{key}.tone_hz", gt=0.0, lt=signal.fs_hz / 2) if "tone_hz" in d
         else base.tone_hz,
         tone_am=_range(d["tone_am"], f"{key}.tone_am", ge=0.0) if "tone_am" in d else base.tone_am,
+        line_harmonics=harmonics,
+        line_harmonic_am=_range(d["line_harmonic_am"], f"{key}.line_harmonic_am", ge=0.0)
+        if "line_harmonic_am" in d else base.line_harmonic_am,
     )
-    harmonics = ()
-    if d.get("line_harmonics") is not None:
-        v = d["line_harmonics"]
-        if not isinstance(v, list) or not v:
-            _fail(f"{key}.line_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
-        harmonics = tuple(_int(h, f"{key}.line_harmonics[{i}]", ge=1) for i, h in enumerate(v))
-        top = max(harmonics) * out.line_hz
-        if top >= signal.fs_hz / 2:
-            _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {top:g} Hz must be < fs_hz / 2")
-    elif "line_harmonic_am" in d:
-        _fail(f"{key}.line_harmonics", "required with line_harmonic_am (which multiples of line_hz)")
-    h_am = _range(d["line_harmonic_am"], f"{key}.line_harmonic_am", ge=0.0) if "line_harmonic_am" in d \
-        else out.line_harmonic_am
-    out = replace(out, line_harmonics=harmonics, line_harmonic_am=h_am)
-    worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) + len(harmonics) * h_am.high
+    worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) \
+        + len(harmonics) * out.line_harmonic_am.high
     if worst > MAX_TONES_AM:
         _fail(f"{key}.tone_am" if not harmonics else f"{key}.line_harmonic_am",
               f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high = "
