@@ -1,0 +1,72 @@
+"""scripts/record_fault_lines.py: which fault family a whole recording shows, against its own null."""
+
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acbb_sim.bearing import get_preset
+from acbb_sim.kinematics import kinematic_frequencies
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "record_fault_lines.py"
+CWRU = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata")) / "cwru"
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("record_fault_lines", SCRIPT)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def mod():
+    return _load()
+
+
+def _shows(mod, x, fs, rpm, freqs):
+    fund = mod.family_orders(freqs)
+    orders, ses = mod.record_ses(x, fs, rpm)
+    return mod.shown_family(mod.family_scores(orders, ses, fund), mod.null_threshold(orders, ses, fund))
+
+
+@pytest.mark.parametrize("fault, key", [("outer_race", "bpfo"), ("inner_race", "bpfi")])
+def test_pulsed_noise_shows_its_family_and_white_noise_shows_none(mod, fault, key):
+    fs, rpm, rng = 12000.0, 1797.0, np.random.default_rng(1)
+    freqs = kinematic_frequencies(get_preset("skf6205"), rpm)
+    t = np.arange(int(5 * fs)) / fs
+    carrier = rng.standard_normal(t.size)
+    pulses = (0.5 * (1 + np.cos(2 * np.pi * freqs[key] * t))) ** 16  # impacts at the fault rate
+    assert _shows(mod, pulses * carrier + 0.3 * rng.standard_normal(t.size), fs, rpm, freqs) == fault
+    assert _shows(mod, carrier, fs, rpm, freqs) == "healthy"
+
+
+def test_identify_names_kinematic_lines(mod):
+    fund = mod.family_orders(kinematic_frequencies(get_preset("skf6205"), 1797.0))
+    assert mod.identify(3.0, fund) == "3x"
+    assert mod.identify(fund["inner_race"] - 1, fund) == "BPFI-1x"
+    assert mod.identify(2 * fund["outer_race"], fund) == "2BPFO"
+    assert mod.identify(fund["ftf"], fund) == "1FTF"
+    assert mod.identify(0.7 * fund["ftf"] + 0.001, fund) == "?"
+
+
+def test_bad_arguments_are_one_usage_error(mod):
+    for argv in (["/no/such/dir"], ["--segment", "10"]):
+        with pytest.raises(SystemExit) as exc:
+            mod.main(argv)
+        assert exc.value.code == 2
+
+
+@pytest.mark.skipif(not (CWRU / "12k_DE").is_dir(), reason=f"real CWRU data not found at {CWRU}")
+def test_cwru_b021_carries_an_inner_race_comb(mod):
+    """The finding the sim-to-real note rests on: CWRU's 0.021-in ball-fault records show BPFI, not 2xBSF."""
+    from acbb_sim.realdata import _cwru_file
+
+    bearing = get_preset("skf6205")
+    for path in sorted((CWRU / "12k_DE").glob("12k_Drive_End_B021_*.mat")):
+        rec = _cwru_file(path, bearing)
+        assert _shows(mod, rec.signal, rec.fs_hz, rec.speed_rpm, rec.frequencies_hz) == "inner_race", rec.name
