@@ -35,8 +35,9 @@
 #   structural path), interference.tone_count (random floor tones), interference.line_harmonics (1x, 3x, 6x mains),
 #   a slow random AM of the bearing signal, and 4096- or 8192-sample training windows.
 #
-# 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 15 samples = 1500 samples of 1 s
-# (about 4 minutes on two cores).
+# 5 speeds x 2 radial loads x (healthy + 3 faults x 3 sizes) = 100 conditions x 60 samples = 6000 samples of 1 s
+# (about 20 minutes on two cores). Four times the 15 samples per condition of earlier versions: with 15 the
+# validation loss was lowest after 1-2 epochs and the sim-to-real number of a training seed ranged over 62-76 %.
 schema_version: 1
 dataset_id: cwru
 seed: 6205
@@ -55,7 +56,7 @@ grid:
   axial_load_n: [0]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.178, 0.356, 0.533]
-samples_per_condition: 15
+samples_per_condition: 60
 shard_size: 500
 defect:
   width_mm: 0.178

@@ -10,7 +10,9 @@
 #
 # Headline: report-INPUT, the ensemble of the seeds' models; report-INPUT-seedS are the members alone. The envelope
 # spectrum is log-compressed (envelope_log: lines count against the window's own floor): over ten seeds on the
-# ball-track grid, mean accuracy 71.3 % -> 71.9 %, ensemble 75.6 % / 0.801 -> 77.2 % / 0.818.
+# ball-track grid, mean accuracy 71.3 % -> 71.9 %, ensemble 75.6 % / 0.801 -> 77.2 % / 0.818. With the 6000 samples
+# of datasets/cwru.yaml (four times the 1500 of that run): ensemble 79.2 % / 0.814, seeds 73.3-79.6 %. About 80
+# minutes on two cores (16 to generate, about 5 per seed).
 set -euo pipefail
 REAL=${1:-../shared/realdata/cwru}
 OUT=${2:-out/sim_to_real_cwru}
