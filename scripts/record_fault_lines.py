@@ -41,7 +41,7 @@ SLIP = 0.01  # relative tolerance of a kinematic line (ball-bearing slip, Randal
 
 
 def family_orders(freqs_hz: dict) -> dict:
-    """Fault family -> its fundamental in shaft orders [-] (BPFO, BPFI, 2xBSF), plus ``shaft`` 1 and ``ftf``."""
+    """Fault family -> its fundamental in shaft orders [-] (BPFO, BPFI, 2xBSF), plus ``ftf`` (the cage)."""
     fr = freqs_hz["shaft"]
     return {"outer_race": freqs_hz["bpfo"] / fr, "inner_race": freqs_hz["bpfi"] / fr,
             "ball": 2 * freqs_hz["bsf"] / fr, "ftf": freqs_hz["ftf"] / fr}
@@ -63,7 +63,7 @@ def record_ses(x: np.ndarray, fs_hz: float, speed_rpm: float, segment: int = 163
     segment = min(segment, len(x))
     hop = segment // 2
     segs = np.stack([x[i:i + segment] for i in range(0, len(x) - segment + 1, hop)])
-    freqs, ses = squared_envelope_spectrum(segs - segs.mean(axis=-1, keepdims=True), fs_hz, band=default_band(fs_hz))
+    freqs, ses = squared_envelope_spectrum(segs, fs_hz, band=default_band(fs_hz))  # the band-pass removes DC
     return freqs / (speed_rpm / 60.0), ses.mean(axis=0)
 
 
@@ -90,7 +90,7 @@ def family_scores(orders: np.ndarray, ses: np.ndarray, fund: dict) -> dict:
 
 def identify(order: float, fund: dict) -> str:
     """Nearest kinematic identity of a line at ``order``: ``n x 1x``, ``h x FTF``, ``h x FAMILY +- m x 1x``
-    (h 1-3, m 0-3) within SLIP, simplest first; ``?`` when none fits."""
+    (h 1-3, m 0-3) within SLIP plus 0.03 orders, simplest first; ``?`` when none fits."""
     tags = {"outer_race": "BPFO", "inner_race": "BPFI", "ball": "2BSF"}
     cands = [(abs(n), f"{n}x") for n in range(1, 13) if abs(order - n) <= SLIP * n + 0.03]
     cands += [(h, f"{h}FTF") for h in range(1, 4) if abs(order - h * fund["ftf"]) <= SLIP * h * fund["ftf"] + 0.03]
@@ -129,15 +129,10 @@ def null_threshold(orders: np.ndarray, ses: np.ndarray, fund: dict, n_draws: int
     harmonics 1-2). The null so measures what lines of no known cause (mains, electrical, resonance AM) and the
     noise give a comb that is not there; a fault family must clear it in the recording's own background.
     """
-    rng = np.random.default_rng(seed)
     lines = kinematic_orders(fund)
-    scores = []
-    for _ in range(100 * n_draws):
-        f0 = rng.uniform(2.0, 7.0)
-        if np.all(np.abs(np.array([f0, 2 * f0])[:, None] - lines[None, :]) > 0.02 * lines[None, :]):
-            scores.append(np.mean([prominence_db(orders, ses, h * f0) for h in (1, 2)]))
-            if len(scores) == n_draws:
-                break
+    f0 = np.random.default_rng(seed).uniform(2.0, 7.0, 100 * n_draws)
+    clear = np.all(np.abs(np.stack([f0, 2 * f0])[:, :, None] - lines) > 0.02 * lines, axis=(0, 2))
+    scores = [np.mean([prominence_db(orders, ses, h * f) for h in (1, 2)]) for f in f0[clear][:n_draws]]
     return float(np.quantile(scores, quantile))
 
 

@@ -1,25 +1,15 @@
 """scripts/fault_line_visibility.py: a window shows its label when its fault line clears the noise threshold."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "fault_line_visibility.py"
+
+@pytest.fixture(scope="module")
+def mod(load_script):
+    return load_script("fault_line_visibility")
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("fault_line_visibility", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_pulsed_noise_at_bpfo_shows_outer_race_and_white_noise_shows_nothing():
-    mod = _load()
+def test_pulsed_noise_at_bpfo_shows_outer_race_and_white_noise_shows_nothing(mod):
     fs, n, rng = 12000.0, 2048, np.random.default_rng(0)
     freqs = {"shaft": 29.95, "bpfo": 107.36, "bpfi": 162.2, "bsf": 70.6, "ftf": 11.9}
     t = np.arange(4 * n) / fs
@@ -34,9 +24,9 @@ def test_pulsed_noise_at_bpfo_shows_outer_race_and_white_noise_shows_nothing():
     assert not any(v.any() for v in mod.shows_label(faulty, fs, freqs, "inner_race", thr).values())
 
 
-def test_bad_real_spec_is_one_usage_error(capsys):
+def test_bad_real_spec_is_one_usage_error(mod, capsys):
     with pytest.raises(SystemExit) as exc:
-        _load().main(["/no/such/dir"])
+        mod.main(["/no/such/dir"])
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert "expected cwru:DIR or manifest:FILE.csv" in err and "Traceback" not in err

@@ -1,8 +1,6 @@
 """scripts/record_fault_lines.py: which fault family a whole recording shows, against its own null."""
 
-import importlib.util
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,21 +9,12 @@ import pytest
 from acbb_sim.bearing import get_preset
 from acbb_sim.kinematics import kinematic_frequencies
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "record_fault_lines.py"
 CWRU = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata")) / "cwru"
 
 
-def _load():
-    spec = importlib.util.spec_from_file_location("record_fault_lines", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.fixture(scope="module")
-def mod():
-    return _load()
+def mod(load_script):
+    return load_script("record_fault_lines")
 
 
 def _shows(mod, x, fs, rpm, freqs):

@@ -1,23 +1,16 @@
 """The Qin et al. 2020 reproduction script on its reduced setting: its figures, summary.json and the paper's
 qualitative findings that hold in our simulator (docs/reproducing-qin2020.md lists those that do not)."""
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "reproduce_qin2020.py"
 MODELS3 = ("qin2020_as_printed", "original", "high_speed")
 
 
 @pytest.fixture(scope="module")
-def summary(tmp_path_factory):
-    spec = importlib.util.spec_from_file_location("reproduce_qin2020", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses resolve annotations through sys.modules
-    spec.loader.exec_module(mod)
+def summary(tmp_path_factory, load_script):
+    mod = load_script("reproduce_qin2020")
     out = tmp_path_factory.mktemp("qin2020")
     mod.main(["--out", str(out), "--quick"])
     data = json.loads((out / "summary.json").read_text())
