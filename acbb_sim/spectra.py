@@ -15,6 +15,9 @@ References
 .. [4] P. Borghesani, P. Pennacchi, R. B. Randall, N. Sawalhi, R. Ricci, "Application of cepstrum pre-whitening
    for the diagnosis of bearing faults under variable speed conditions", Mechanical Systems and Signal
    Processing 36 (2013) 370-384 (eq. 7: ``x_cpw = IFFT(X / |X|)``).
+.. [5] J. Antoni, "Fast computation of the kurtogram for the detection of transient faults", Mechanical
+   Systems and Signal Processing 21 (2007) 108-124 (the 1/3-binary band tree; SK of a complex envelope
+   ``<|c|^4> / <|c|^2>^2 - 2``).
 """
 
 from __future__ import annotations
@@ -34,6 +37,8 @@ __all__ = [
     "rms",
     "kurtosis",
     "crest_factor",
+    "kurtogram",
+    "kurtogram_band",
 ]
 
 
@@ -375,3 +380,177 @@ def crest_factor(x) -> np.ndarray:
     """
     x = _as_signal(x)
     return np.max(np.abs(x), axis=-1) / rms(x)
+
+
+_SK_TIE = 1e-9  # [-] spectral-kurtosis values closer than this to the best one count as tied
+
+
+def _kurtogram_tree(max_level: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The 1/3-binary band tree of Antoni 2007 [5]_, as fractions of the Nyquist band.
+
+    Returns ``(level, i, n_b)``, each shape (n_bands,): band ``i`` of the ``n_b`` equal bands of its level spans
+    ``[i, i + 1] * (fs / 2) / n_b``; ``level = log2(n_b)``. Ordered by increasing level, then frequency.
+    """
+    n_per_level = [1]
+    for k in range(1, max_level + 1):
+        if k >= 2:
+            n_per_level.append(3 * 2 ** (k - 2))  # 1/3 level k - 1 + log2(3) between levels k - 1 and k
+        n_per_level.append(2**k)
+    n_b = np.repeat(n_per_level, n_per_level)
+    i = np.concatenate([np.arange(m) for m in n_per_level])
+    return np.log2(n_b), i, n_b
+
+
+def kurtogram(x, fs_hz: float, max_level: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Spectral kurtosis of the complex envelope in every band of Antoni's fast-kurtogram tree.
+
+    The band tree is that of Antoni 2007 [5]_ ("1/3-binary" tree): level 0 is ``[0, fs/2]``; level ``k``
+    splits it into ``2^k`` equal bands; between levels ``k - 1`` and ``k`` (``k >= 2``) sits the 1/3 level
+    ``k - 1 + log2(3)`` of ``3 * 2^(k - 2)`` equal bands (width ``fs / (3 * 2^(k - 1))``), up to level
+    ``max_level``: ``2^(L+1) - 1 + 3 (2^(L-1) - 1)`` bands for ``L = max_level >= 1`` (52 for ``L = 4``).
+    The level of a band is ``log2`` of the number of bands at its level (1.585, 2.585, ... for the 1/3 levels),
+    as in Antoni's figures.
+
+    For each band the complex envelope ``c`` is the analytic signal restricted to the band: the mean is
+    removed (DC bin zeroed), the positive-frequency rfft bins ``f_lo <= f < f_hi`` (the top band also takes
+    Nyquist) are kept with the analytic-signal weights (2, and 1 at Nyquist) and inverse transformed. Its
+    spectral kurtosis is ``SK = <|c|^4> / <|c|^2>^2 - 2`` (Antoni 2007 [5]_), zero for a stationary Gaussian
+    signal, ``-1`` for a pure tone, large for repeated transients.
+
+    Departure from the paper: Antoni computes ``c`` with a decimated quasi-analytic FIR filter bank; here it
+    is an ideal (rectangular) FFT band-pass, so the bands do not overlap and do not leak. The inverse FFT of a
+    band of ``m`` bins is taken on ``L >= 2 m - 1`` points only (the band shifted to baseband, i.e. the
+    decimated envelope): ``|c|^2`` then holds its ``2 m - 1`` frequencies without aliasing, so ``<|c|^2>``
+    and ``<|c|^4>`` equal those of the full-length ``n``-point envelope exactly (Parseval), at a fraction of
+    the cost.
+
+    The FFT treats the window as one period: a strong tone off the bin grid leaks into the neighbouring bands,
+    where the jump at the window's wrap-around reads as a transient (high SK). Keep shaft harmonics out with
+    ``min_hz`` in :func:`kurtogram_band`, or pre-whiten (:func:`prewhiten`) first.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., n)
+        Signals [any unit], one window per leading index. Processed along the last axis.
+    fs_hz : float
+        Sampling rate [Hz].
+    max_level : int, optional
+        Finest dyadic level, ``0 <= max_level`` and ``2^(max_level + 1) <= n`` (so every band holds at least
+        one bin). Default 4.
+
+    Returns
+    -------
+    level : ndarray, shape (n_bands,)
+        Level of each band [-] (``log2`` of the number of bands at that level), non-decreasing.
+    f_lo_hz, f_hi_hz : ndarray, shape (n_bands,)
+        Band edges [Hz]; within a level the bands tile ``[0, fs/2]`` in increasing frequency.
+    sk : ndarray, shape (..., n_bands)
+        Spectral kurtosis [-]. NaN where the band holds no energy (an all-zero or constant window, or a band
+        whose power per bin is under ``eps`` (2.2e-16, -156 dB) times the window's mean power per bin: there
+        ``c`` is round-off and its SK meaningless). A window holding NaN or inf gets NaN in every band.
+
+    Raises
+    ------
+    ValueError
+        If ``fs_hz`` is not a positive rate or ``max_level`` is not an integer in the range above.
+    """
+    x = _as_signal(x)
+    fs = _check_fs(fs_hz)
+    n = x.shape[-1]
+    if not (isinstance(max_level, (int, np.integer)) and not isinstance(max_level, bool) and max_level >= 0):
+        raise ValueError(f"max_level: must be an integer >= 0, got {max_level!r}")
+    if 2 ** (int(max_level) + 1) > n:
+        raise ValueError(
+            f"max_level: must satisfy 2^(max_level + 1) <= n = {n} so that every band holds a bin, "
+            f"got {max_level}"
+        )
+    level, i, n_b = _kurtogram_tree(int(max_level))
+    f_lo = 0.5 * fs * i / n_b
+    f_hi = 0.5 * fs * (i + 1) / n_b
+
+    lead = x.shape[:-1]
+    spec = scipy.fft.rfft(x.reshape(-1, n), axis=-1)  # (B, n // 2 + 1)
+    # Analytic signal, positive frequencies: weight 2, DC removed, Nyquist (even n) weight 1.
+    spec *= 2.0
+    spec[:, 0] = 0.0
+    if n % 2 == 0:
+        spec[:, -1] *= 0.5
+    # Bin k (at k fs / n) belongs to band [i, i + 1) (fs / 2) / n_b if ceil(n i / (2 n_b)) <= k < ceil(...).
+    k_lo = -(-n * i // (2 * n_b))
+    k_hi = np.where(i + 1 == n_b, n // 2 + 1, -(-n * (i + 1) // (2 * n_b)))
+    energy_total = np.sum(spec.real**2 + spec.imag**2, axis=-1)
+
+    sk = np.full((spec.shape[0], level.size), np.nan)
+    for b, (k0, k1) in enumerate(zip(k_lo, k_hi, strict=True)):
+        m = k1 - k0
+        L = scipy.fft.next_fast_len(2 * m - 1)
+        c = scipy.fft.ifft(spec[:, k0:k1], n=L, axis=-1)  # (B, L): the band shifted to baseband, |c| unchanged
+        p = c.real**2 + c.imag**2  # squared envelope |c|^2
+        m2 = np.mean(p, axis=-1)
+        m4 = np.einsum("bt,bt->b", p, p) / L
+        # A band whose power per bin lies below eps times the window's mean power per bin (-156 dB) holds only
+        # round-off (e.g. the phase error of a synthetic tone) or nothing: its SK is left undefined.
+        energy_band = m2 * L**2  # Parseval: sum over the band's bins of |X_a|^2
+        full = energy_band / m > np.finfo(float).eps * energy_total / (n // 2)
+        np.divide(m4, m2 * m2, out=sk[:, b], where=full)
+        sk[full, b] -= 2.0
+    return level, f_lo, f_hi, sk.reshape(lead + (level.size,))
+
+
+def kurtogram_band(
+    x, fs_hz: float, max_level: int = 4, min_hz: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Demodulation band of largest spectral kurtosis, per window (Antoni's fast kurtogram).
+
+    The band of :func:`kurtogram` with the largest ``SK = <|c|^4> / <|c|^2>^2 - 2`` (Antoni 2007 [5]_): where
+    repeated transients (a localised bearing fault ringing a structural resonance) stand out of the noise, the
+    band to demodulate for the squared envelope spectrum (Randall & Antoni 2011 [1]_).
+    Ties (SK values within 1e-9 of the maximum, so that round-off does not decide) resolve to the first band in
+    :func:`kurtogram` order, i.e. the coarsest level, then the lowest frequency. A window where no admissible
+    band has a defined SK (all zero, constant) gets the whole band ``[0, fs/2]``.
+
+    The whole batch shares one rfft and one inverse FFT per band (52 bands at ``max_level = 4``); see
+    :func:`kurtogram` for the band tree, the envelope and how it departs from Antoni's filter bank.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., n)
+        Signals [any unit], one window per leading index, e.g. (B, n).
+    fs_hz : float
+        Sampling rate [Hz].
+    max_level : int, optional
+        Finest dyadic level of the band tree; see :func:`kurtogram`. Default 4.
+    min_hz : float or None, optional
+        Lowest admissible lower band edge [Hz]: bands with ``f_lo < min_hz`` are excluded, e.g. to keep the
+        shaft harmonics out. ``None`` (default): every band is admissible.
+
+    Returns
+    -------
+    f_lo_hz, f_hi_hz : ndarray, shape (...)
+        Edges of the chosen band [Hz], ``0 <= f_lo < f_hi <= fs/2``. Either may lie on 0 or ``fs/2``: clip them
+        before passing them to a band-pass that needs ``0 < f_lo < f_hi < fs/2``.
+
+    Raises
+    ------
+    ValueError
+        As :func:`kurtogram`, or if ``min_hz`` is negative, not finite or excludes every band.
+    """
+    level, f_lo, f_hi, sk = kurtogram(x, fs_hz, max_level)
+    if min_hz is not None:
+        min_hz = float(min_hz)
+        if not (np.isfinite(min_hz) and min_hz >= 0):
+            raise ValueError(f"min_hz: must be a finite frequency >= 0 [Hz] or None, got {min_hz}")
+        admissible = f_lo >= min_hz
+        if not admissible.any():
+            raise ValueError(
+                f"min_hz: excludes every band (highest lower edge {f_lo.max():g} Hz), got {min_hz:g} Hz"
+            )
+        sk = np.where(admissible, sk, np.nan)
+    score = np.where(np.isnan(sk), -np.inf, sk)
+    # First band within _SK_TIE of the maximum: ties (and round-off) go to the coarsest level, lowest frequency.
+    top = np.max(score, axis=-1, keepdims=True)
+    best = np.argmax(score >= top - _SK_TIE, axis=-1)
+    defined = np.isfinite(np.take_along_axis(score, best[..., None], axis=-1)[..., 0])
+    lo = np.where(defined, f_lo[best], 0.0)
+    hi = np.where(defined, f_hi[best], f_hi[0])
+    return lo, hi

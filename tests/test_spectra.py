@@ -1,5 +1,8 @@
+import warnings
+
 import numpy as np
 import pytest
+import scipy.signal
 from numpy.testing import assert_allclose
 
 from acbb_sim.spectra import (
@@ -7,6 +10,8 @@ from acbb_sim.spectra import (
     comparison_metrics,
     crest_factor,
     harmonic_energy,
+    kurtogram,
+    kurtogram_band,
     kurtosis,
     prewhiten,
     rms,
@@ -182,3 +187,133 @@ def test_prewhiten_exposes_impacts_under_discrete_tones():
     assert abs(f[lo][np.argmax(plain[lo])] - 60.0) < 2.0
     assert abs(f[lo][np.argmax(white[lo])] - 105.0) < 2.0
     assert white[lo].max() > 5 * np.median(white[lo])
+
+
+# --- kurtogram ------------------------------------------------------------------------------------
+
+
+def _impulses_through_resonance(fs, fn, n=2048, f_rep=97.0, zeta=0.03, noise=1.0, seed=0):
+    """A localised-fault signature: unit impulses every ``1 / f_rep`` [s] ring a resonance ``fn`` [Hz] of damping
+    ``zeta``, scaled to unit RMS, plus white noise of RMS ``noise`` (0 dB SNR by default)."""
+    train = np.zeros(n)
+    train[np.round(np.arange(0.0, n / fs, 1.0 / f_rep) * fs).astype(int)] = 1.0
+    th = np.arange(n) / fs
+    wn = 2 * np.pi * fn
+    h = np.exp(-zeta * wn * th) * np.sin(wn * np.sqrt(1 - zeta**2) * th)
+    x = np.convolve(train, h)[:n]
+    return x / np.std(x) + noise * np.random.default_rng(seed).standard_normal(n)
+
+
+def _sk_full_length(x, fs, f_lo, f_hi):
+    """Slow reference: SK of the n-point analytic signal (scipy.signal.hilbert) band-passed by zeroing its FFT
+    outside ``f_lo <= f < f_hi`` (``<= fs/2`` for the top band)."""
+    n = x.shape[-1]
+    xa = np.fft.fft(scipy.signal.hilbert(x - x.mean()))
+    f = np.fft.fftfreq(n, 1 / fs)
+    f[n // 2] = fs / 2 if n % 2 == 0 else f[n // 2]  # Nyquist as +fs/2
+    tol = 1e-9 * fs
+    keep = (f >= f_lo - tol) & ((f < f_hi - tol) | (abs(f_hi - fs / 2) < tol))
+    p = np.abs(np.fft.ifft(np.where(keep, xa, 0.0))) ** 2
+    return np.mean(p**2) / np.mean(p) ** 2 - 2.0
+
+
+def test_kurtogram_band_tree_for_max_level_2():
+    # Antoni 2007, Fig. 2: levels 0, 1, 1.6 (= log2 3), 2 with 1, 2, 3, 4 bands tiling [0, fs/2] = [0, 6000] Hz.
+    level, f_lo, f_hi, sk = kurtogram(np.random.default_rng(0).standard_normal((5, 256)), 12_000.0, max_level=2)
+    assert sk.shape == (5, 10)
+    assert_allclose(level, [0, 1, 1, np.log2(3), np.log2(3), np.log2(3), 2, 2, 2, 2])
+    assert_allclose(f_lo, [0, 0, 3000, 0, 2000, 4000, 0, 1500, 3000, 4500])
+    assert_allclose(f_hi, [6000, 3000, 6000, 2000, 4000, 6000, 1500, 3000, 4500, 6000])
+    # The default tree, max_level 4: 2^5 - 1 dyadic + 3 + 6 + 12 one-third-level bands.
+    assert kurtogram(np.zeros(2048), 12_000.0)[0].size == 31 + 21
+
+
+@pytest.mark.parametrize("n", [2048, 1001])
+def test_kurtogram_equals_full_length_envelope_reference(n):
+    # The baseband inverse FFT on L >= 2m - 1 points gives the same moments as the n-point envelope (Parseval).
+    x = _impulses_through_resonance(12_000.0, 3100.0, n=n)
+    level, f_lo, f_hi, sk = kurtogram(x, 12_000.0, max_level=4)
+    ref = [_sk_full_length(x, 12_000.0, lo, hi) for lo, hi in zip(f_lo, f_hi, strict=True)]
+    assert_allclose(sk, ref, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("fs, fn", [(12_000.0, 3100.0), (51_200.0, 20_000.0)])
+def test_kurtogram_band_finds_the_excited_resonance(fs, fn):
+    # 3.1 kHz rather than 3 kHz = fs/4, which is an edge of every band but the 1/3-level ones.
+    x = _impulses_through_resonance(fs, fn)
+    lo, hi = kurtogram_band(x, fs)
+    assert lo.shape == hi.shape == ()
+    assert lo < fn < hi
+    assert hi - lo < fs / 4
+    lo, hi = kurtogram_band(x, fs, min_hz=fn - 1000.0)  # bands starting below fn - 1 kHz excluded
+    assert fn - 1000.0 <= lo < fn < hi
+
+
+def test_kurtogram_of_white_noise_is_near_zero_in_every_band():
+    # Gaussian noise in a band of m bins gives an envelope of about m independent circular Gaussian samples,
+    # |c|^2 ~ Exp(1) (E|c|^2k = k!). To first order SK - 0 = mean(g) + 2 with g = |c|^4 - 4 |c|^2, and
+    # var(g) = (24 - 8 * 6 + 16 * 2) - (2 - 4)^2 = 4, so std(SK) ~ 2 / sqrt(m). Bound: 6 of them per band
+    # (416 values here; the measured spread is ~0.8 of this estimate).
+    n, fs = 16_384, 12_000.0
+    x = np.random.default_rng(3).standard_normal((8, n))
+    level, f_lo, f_hi, sk = kurtogram(x, fs)
+    m = (f_hi - f_lo) / (fs / n)  # bins per band
+    assert np.all(np.abs(sk) < 6 * 2 / np.sqrt(m))
+    assert np.abs(sk).max() < 0.6
+
+
+def test_kurtogram_band_of_batch_equals_loop_over_windows():
+    fs = 51_200.0
+    x = np.stack([_impulses_through_resonance(fs, fn, seed=s) for s, fn in enumerate([20e3, 8e3, 14e3, 3e3])])
+    x = np.concatenate([x, np.random.default_rng(9).standard_normal((2, 2048))])  # (6, 2048)
+    lo, hi = kurtogram_band(x, fs)
+    assert lo.shape == hi.shape == (6,)
+    single = np.array([kurtogram_band(row, fs) for row in x])  # (6, 2)
+    assert_allclose(lo, single[:, 0])
+    assert_allclose(hi, single[:, 1])
+    lo3, hi3 = kurtogram_band(x.reshape(2, 3, 2048), fs)  # leading axes carried through
+    assert_allclose(lo3.ravel(), lo)
+    assert_allclose(hi3.ravel(), hi)
+
+
+def test_kurtogram_band_of_zero_or_constant_window_is_the_whole_band():
+    fs = 12_000.0
+    x = np.stack([np.zeros(2048), np.full(2048, 3.0), _impulses_through_resonance(fs, 3100.0)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        lo, hi = kurtogram_band(x, fs)
+        lo_m, hi_m = kurtogram_band(x, fs, min_hz=1000.0)
+        sk = kurtogram(x, fs)[3]
+    assert_allclose(lo[:2], 0.0)
+    assert_allclose(hi[:2], fs / 2)
+    assert_allclose(lo_m[:2], 0.0)
+    assert_allclose(hi_m[:2], fs / 2)
+    assert lo[2] < 3100.0 < hi[2] < fs / 2
+    assert np.isnan(sk[:2]).all() and np.isfinite(sk[2]).all()
+
+
+def test_kurtogram_band_of_a_tone_ties_to_the_whole_band():
+    # A tone on a bin has a constant envelope: SK = 1 - 2 = -1 in each band holding it, undefined (no energy,
+    # only the round-off of the synthetic sine) elsewhere; the tie goes to level 0.
+    fs, n = 12_000.0, 2048
+    x = 1e6 * np.cos(2 * np.pi * 300 * fs / n * np.arange(n) / fs) + 5.0
+    level, f_lo, f_hi, sk = kurtogram(x, fs)
+    holds = (f_lo <= 300 * fs / n) & (300 * fs / n < f_hi)
+    assert_allclose(sk[holds], -1.0, atol=1e-9)
+    assert np.isnan(sk[~holds]).all()
+    assert_allclose(kurtogram_band(x, fs), (0.0, fs / 2))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"max_level": 10}, "max_level"),
+        ({"max_level": -1}, "max_level"),
+        ({"max_level": 2.0}, "max_level"),
+        ({"min_hz": 6000.0}, "min_hz"),
+        ({"min_hz": -1.0}, "min_hz"),
+    ],
+)
+def test_kurtogram_band_invalid_arguments_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        kurtogram_band(np.ones(1024), 12_000.0, **kwargs)
