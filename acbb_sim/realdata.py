@@ -9,8 +9,10 @@ CWRU Bearing Data Center files (Case Western Reserve University), renamed
 
 Manifest: a CSV with columns ``path`` (relative to the CSV), ``label`` (healthy / outer_race / inner_race / ball),
 ``fs_hz``, ``speed_rpm``, ``bearing`` (preset name or bearing YAML path, relative to the CSV), optional
-``signal_key`` (variable in a ``.mat``, dotted for structs, e.g. ``bearing.gs``; the column index for ``.csv``) and
-optional ``defect_size_mm``. Signal files: ``.mat``, ``.npy``, ``.csv`` (one column, or the ``signal_key`` column).
+``signal_key`` (variable in a ``.mat``, dotted for structs, e.g. ``bearing.gs``; the column index for ``.csv``),
+optional ``defect_size_mm`` and optional ``label_consistent`` (``true``/``false``, empty = true: whether the
+recording's own spectrum agrees with its label; the benchmark also scores the consistent ones on their own).
+Signal files: ``.mat``, ``.npy``, ``.csv`` (one column, or the ``signal_key`` column).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ __all__ = [
     "RealDataError",
     "G",
     "LABELS",
+    "CWRU12K_LABEL_INCONSISTENT",
     "load_cwru",
     "load_manifest",
     "parse_real_spec",
@@ -46,6 +49,10 @@ _CWRU_FAULT = {"IR": "inner_race", "OR": "outer_race", "B": "ball"}
 _CWRU_NAME = re.compile(
     r"^(?P<fs>\d+)k_Drive_End_(?P<fault>IR|OR|B)(?P<size>\d{3})(@(?P<pos>\d+))?_(?P<hp>\d)_(?P<num>\d+)$")
 _CWRU_RPM_BY_HP = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}  # realdata/README.md
+# The 12 kHz drive-end files whose own spectra contradict their label (shared realdata/README.md, scoring rule):
+# OR014@6 (files 197-200, no BPFO fundamental above the floor) and B021 (222-225, the inner-race comb). Fixed once
+# from the spectra, never from what a model gets right; the label-consistent subset is the other 29 recordings.
+CWRU12K_LABEL_INCONSISTENT = frozenset((197, 198, 199, 200, 222, 223, 224, 225))
 
 
 class RealDataError(ValueError):
@@ -60,7 +67,7 @@ class Recording:
     ----------
     name : str;  label : one of LABELS;  fs_hz : float [Hz];  speed_rpm : float [rev/min]
     bearing : Bearing;  signal : (n,) float64 acceleration [m/s^2]
-    defect_size_mm : float or None;  meta : dict (load hp, position, source path ...)
+    defect_size_mm : float or None;  meta : dict (load hp, position, source path, label_consistent ...)
     """
 
     name: str
@@ -127,6 +134,7 @@ def _cwru_file(path: Path, bearing: Bearing) -> Recording:
     if stem.startswith("normal"):
         label, size, pos, fs = "healthy", None, None, 48000.0
         hp = int(stem.split("_")[1])
+        consistent = True
     else:
         mm = _CWRU_NAME.match(stem)
         if not mm:
@@ -136,9 +144,11 @@ def _cwru_file(path: Path, bearing: Bearing) -> Recording:
         pos = mm["pos"]
         fs = float(mm["fs"]) * 1000.0
         hp = int(mm["hp"])
+        consistent = not (fs == 12000.0 and int(mm["num"]) in CWRU12K_LABEL_INCONSISTENT)
     rpm = float(np.asarray(m[rpm_keys[0]]).ravel()[0]) if rpm_keys else _CWRU_RPM_BY_HP[hp]
     return Recording(stem, label, fs, rpm, bearing, x, size,
-                     {"load_hp": hp, "position": pos, "path": str(path), "variable": de[0]})
+                     {"load_hp": hp, "position": pos, "path": str(path), "variable": de[0],
+                      "label_consistent": consistent})
 
 
 def load_cwru(folder, subsets=("12k_DE", "normal"), fs_hz: float | None = 12000.0,
@@ -151,6 +161,9 @@ def load_cwru(folder, subsets=("12k_DE", "normal"), fs_hz: float | None = 12000.
     subsets : which subfolders to read
     fs_hz : resample every recording to this rate (the 48 kHz healthy file to 12 kHz by default); None keeps rates
     exclude_positions : outer-race positions to leave out (the benchmark's four classes use OR @6 only)
+
+    ``meta["label_consistent"]`` is False for the eight 12 kHz files of ``CWRU12K_LABEL_INCONSISTENT``, True for
+    every other recording.
     """
     folder = Path(folder)
     if not folder.is_dir():
@@ -172,7 +185,7 @@ def load_cwru(folder, subsets=("12k_DE", "normal"), fs_hz: float | None = 12000.
 
 
 _MANIFEST_REQUIRED = ("path", "label", "fs_hz", "speed_rpm", "bearing")
-_MANIFEST_OPTIONAL = ("signal_key", "defect_size_mm")
+_MANIFEST_OPTIONAL = ("signal_key", "defect_size_mm", "label_consistent")
 
 
 def _positive(value: str, where: str) -> float:
@@ -183,6 +196,16 @@ def _positive(value: str, where: str) -> float:
     if not (math.isfinite(v) and v > 0):
         raise RealDataError(f"{where}: must be > 0, got {value!r}")
     return v
+
+
+def _flag(value: str | None, where: str) -> bool:
+    """``true`` / ``false`` (any case); empty or absent means true."""
+    text = (value or "").strip().lower()
+    if text in ("", "true"):
+        return True
+    if text == "false":
+        return False
+    raise RealDataError(f"{where}: must be true or false, got {value!r}")
 
 
 def _read_signal(path: Path, key: str | None, where: str) -> np.ndarray:
@@ -260,8 +283,10 @@ def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
         size = row.get("defect_size_mm")
         size = None if size in (None, "") else _positive(size, f"{where}: defect_size_mm") if label != "healthy" \
             else float(size)
+        consistent = _flag(row.get("label_consistent"), f"{where}: label_consistent")
         x = _read_signal(path, (row.get("signal_key") or "").strip() or None, where) * units_scale
-        recs.append(Recording(path.stem, label, fs, rpm, bearing, x, size, {"path": str(path), "line": i}))
+        recs.append(Recording(path.stem, label, fs, rpm, bearing, x, size,
+                              {"path": str(path), "line": i, "label_consistent": consistent}))
     return recs
 
 

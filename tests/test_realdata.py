@@ -1,3 +1,4 @@
+import csv
 import os
 import re
 from pathlib import Path
@@ -8,6 +9,7 @@ import pytest
 from acbb_sim.bearing import get_preset, load_bearing
 from acbb_sim.kinematics import kinematic_frequencies
 from acbb_sim.realdata import (
+    CWRU12K_LABEL_INCONSISTENT,
     G,
     RealDataError,
     cut_windows,
@@ -30,6 +32,20 @@ CWRU48_BEARING = REAL_SETS / "skf6205_cwru.yaml"
 CWRU48 = REPO.parent / "shared" / "realdata" / "cwru" / "48k_DE"
 needs_cwru48 = pytest.mark.skipif(
     not CWRU48.is_dir(), reason=f"real CWRU 48 kHz data not found at {CWRU48} (used by {CWRU48_MANIFEST.name})")
+# The other committed manifests, resolved the same way.
+CWRU12_DE_MANIFEST = REAL_SETS / "cwru12k_de_manifest.csv"
+CWRU12_FE_MANIFEST = REAL_SETS / "cwru12k_fe_manifest.csv"
+CWRU12 = REPO.parent / "shared" / "realdata" / "cwru" / "12k_DE"
+needs_cwru12 = pytest.mark.skipif(
+    not CWRU12.is_dir(), reason=f"real CWRU 12 kHz data not found at {CWRU12} (used by {CWRU12_DE_MANIFEST.name})")
+MFPT_MANIFEST = REAL_SETS / "mfpt_manifest.csv"
+MFPT_BEARING = REAL_SETS / "mfpt_nice.yaml"
+MFPT = REPO.parent / "shared" / "realdata" / "mfpt"
+needs_mfpt = pytest.mark.skipif(
+    not MFPT.is_dir(), reason=f"real MFPT data not found at {MFPT} (used by {MFPT_MANIFEST.name})")
+# shared/realdata/README.md, scoring rule: OR014@6 (files 197-200) and B021 (files 222-225) contradict their label.
+CWRU12_INCONSISTENT = {f"12k_Drive_End_OR014@6_{hp}_{197 + hp}" for hp in range(4)} | {
+    f"12k_Drive_End_B021_{hp}_{222 + hp}" for hp in range(4)}
 
 
 @needs_cwru
@@ -54,6 +70,16 @@ def test_cwru_quirk_file_key():
     r = next(r for r in recs if r.name == "48k_Drive_End_IR014_0_174")
     assert r.meta["variable"] == "X173_DE_time" and len(r.signal) == 63788
     assert not any(r.meta["position"] in ("3", "12") for r in recs)
+
+
+@needs_cwru
+def test_cwru_loader_flags_the_label_inconsistent_files():
+    recs = load_cwru(CWRU)
+    assert {r.name for r in recs if not r.meta["label_consistent"]} == CWRU12_INCONSISTENT
+    assert sum(r.meta["label_consistent"] for r in recs) == 29
+    assert CWRU12K_LABEL_INCONSISTENT == {197, 198, 199, 200, 222, 223, 224, 225}
+    # the subset is defined for the 12 kHz set only: the 48 kHz OR014@6 and B021 files stay consistent
+    assert all(r.meta["label_consistent"] for r in load_cwru(CWRU, subsets=("48k_DE",), fs_hz=None))
 
 
 @needs_cwru
@@ -111,6 +137,76 @@ def test_cwru48k_manifest_loads_every_recording():
     for name, r in by_name.items():
         assert r.label == cwru[name].label and r.speed_rpm == cwru[name].speed_rpm, name
         np.testing.assert_array_equal(r.signal * G, cwru[name].signal)
+
+
+@needs_cwru12
+def test_cwru12k_de_manifest_matches_the_cwru_loader():
+    recs = load_manifest(CWRU12_DE_MANIFEST)
+    # realdata/README.md: 36 files at 12 kHz (IR, B, OR@6 x 3 sizes x 4 loads) + the 48 kHz healthy file.
+    assert len(recs) == 37
+    labels = [r.label for r in recs]
+    assert (labels.count("healthy"), labels.count("inner_race"), labels.count("ball"),
+            labels.count("outer_race")) == (1, 12, 12, 12)
+    assert {r.name for r in recs if not r.meta["label_consistent"]} == CWRU12_INCONSISTENT
+    sizes = {"007": 0.178, "014": 0.356, "021": 0.533}  # 0.007 / 0.014 / 0.021 in
+    cwru = {r.name: r for r in load_cwru(CWRU12.parent, fs_hz=None)}
+    assert set(cwru) == {r.name for r in recs}
+    for r in recs:
+        c = cwru[r.name]
+        assert (r.label, r.fs_hz, r.speed_rpm, r.meta["label_consistent"]) == (
+            c.label, c.fs_hz, c.speed_rpm, c.meta["label_consistent"]), r.name
+        assert r.bearing == load_bearing(CWRU48_BEARING)
+        np.testing.assert_array_equal(r.signal * G, c.signal)
+        if r.label != "healthy":
+            assert r.defect_size_mm == sizes[re.match(r"12k_Drive_End_(IR|OR|B)(\d{3})", r.name)[2]], r.name
+    assert next(r for r in recs if r.label == "healthy").fs_hz == 48000.0
+
+
+@needs_cwru12
+def test_cwru12k_fe_manifest_is_the_de_manifest_on_the_fan_end_channel():
+    import scipy.io
+
+    with open(CWRU12_DE_MANIFEST, newline="") as fh:
+        de = list(csv.DictReader(fh))
+    with open(CWRU12_FE_MANIFEST, newline="") as fh:
+        fe = list(csv.DictReader(fh))
+    assert len(fe) == 37
+    for a, b in zip(de, fe, strict=True):  # same rows, same flags; only the channel differs
+        assert {k: v for k, v in a.items() if k != "signal_key"} == {k: v for k, v in b.items() if k != "signal_key"}
+        assert b["signal_key"] == a["signal_key"].replace("_DE_time", "_FE_time") != a["signal_key"]
+    recs = {r.name: r for r in load_manifest(CWRU12_FE_MANIFEST)}
+    assert {n for n, r in recs.items() if not r.meta["label_consistent"]} == CWRU12_INCONSISTENT
+    m = scipy.io.loadmat(CWRU12 / "12k_Drive_End_IR007_0_105.mat")
+    np.testing.assert_array_equal(recs["12k_Drive_End_IR007_0_105"].signal, m["X105_FE_time"].ravel())
+    assert not np.allclose(m["X105_FE_time"], m["X105_DE_time"])
+
+
+def test_mfpt_bearing_yaml_defect_frequencies():
+    # shared/realdata/README.md: the NICE bearing at 25 Hz shaft rate: BPFO 81.1, BPFI 118.9, BSF 63.9, FTF 10.1 Hz.
+    f = kinematic_frequencies(load_bearing(MFPT_BEARING), 1500.0)
+    assert (f["bpfo"], f["bpfi"], f["bsf"], f["ftf"]) == pytest.approx((81.1, 118.9, 63.9, 10.1), abs=0.05)
+    b = load_bearing(MFPT_BEARING)
+    assert (b.name, b.n_balls, b.contact_angle) == ("mfpt_nice", 8, 0.0)
+    assert (b.f_i, b.f_o) == pytest.approx((0.52, 0.52))
+
+
+@needs_mfpt
+def test_mfpt_manifest_loads_every_recording():
+    import scipy.io
+
+    recs = load_manifest(MFPT_MANIFEST)
+    # realdata/README.md: 7 inner-race and 7 outer-race files, 146 484 samples at 48 828 Hz, 25 Hz shaft rate.
+    assert len(recs) == 14
+    assert [r.label for r in recs].count("inner_race") == 7 and [r.label for r in recs].count("outer_race") == 7
+    for r in recs:
+        assert (r.fs_hz, r.speed_rpm, r.defect_size_mm, r.meta["label_consistent"]) == (48828.0, 1500.0, None, True)
+        assert r.signal.shape == (146484,) and np.all(np.isfinite(r.signal))
+        assert r.label == ("inner_race" if r.name.startswith("InnerRace") else "outer_race")
+    # the files' own BPFO / BPFI / BSF match the bearing YAML (their FTF, 14.84 Hz, is wrong: README)
+    m = scipy.io.loadmat(MFPT / "OuterRaceFault_vload_3.mat")
+    f = recs[0].frequencies_hz
+    for key in ("bpfo", "bpfi", "bsf"):
+        assert f[key] == pytest.approx(float(m[key.upper()].ravel()[0]), rel=1e-3), key
 
 
 @needs_cwru48
@@ -175,12 +271,28 @@ def test_manifest_npy_csv(tmp_path):
     ([], None, "no recordings"),
     (["a.npy,healthy,12000,1797,skf6205,1"], "path,label,fs_hz,speed_rpm,bearing,colour",
      r"unknown column\(s\) \['colour'\]"),
+    (["a.npy,healthy,12000,1797,skf6205,true", "a.npy,healthy,12000,1797,skf6205,maybe"],
+     "path,label,fs_hz,speed_rpm,bearing,label_consistent", r"m.csv line 3: label_consistent: must be true or false, "
+     r"got 'maybe'"),
+    (["a.npy,healthy,12000,1797,skf6205,0"], "path,label,fs_hz,speed_rpm,bearing,label_consistent",
+     r"line 2: label_consistent: must be true or false, got '0'"),
 ])
 def test_manifest_errors(tmp_path, rows, header, match):
     np.save(tmp_path / "a.npy", np.zeros(100))
     m = _write_manifest(tmp_path, rows, header or "path,label,fs_hz,speed_rpm,bearing")
     with pytest.raises(RealDataError, match=match):
         load_manifest(m)
+
+
+def test_manifest_label_consistent_column(tmp_path):
+    np.save(tmp_path / "a.npy", np.zeros(100))
+    rows = ["a.npy,healthy,12000,1797,skf6205,true", "a.npy,healthy,12000,1797,skf6205,false",
+            "a.npy,healthy,12000,1797,skf6205,", "a.npy,healthy,12000,1797,skf6205, FALSE "]
+    recs = load_manifest(_write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing,label_consistent"))
+    assert [r.meta["label_consistent"] for r in recs] == [True, False, True, False]  # empty: the default, true
+    # without the column every recording is consistent, and resampling keeps the flag
+    (r,) = load_manifest(_write_manifest(tmp_path, ["a.npy,healthy,48000,1797,skf6205"]))
+    assert r.meta["label_consistent"] is True and r.resampled(12000.0).meta["label_consistent"] is True
 
 
 @pytest.fixture
