@@ -278,6 +278,42 @@ def sample_seed(root_seed: int, sample_id: int) -> int:
     return int(state >> np.uint64(1))
 
 
+_REFERENCE_LEVELS: dict = {}
+
+
+def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: float, axial_load_n: float) -> float:
+    """RMS [m/s^2] of the grid's reference fault at one condition: the level ``noise.floor_rel`` is relative to.
+
+    The reference is a noiseless outer-race defect of the geometric mean of the grid's defect lengths (the
+    grid's width, depth, excitation, cap and angle), 8 shaft revolutions (at least 0.05 s) at the grid's ``fs_hz``,
+    seen through one mode at the geometric centre of the transfer-path frequency range (damping at its middle;
+    no path when the grid has none), seed 0. It follows the machine: at 51.2 kHz the simulated OR level of a
+    6205 grows 5.5x from 600 to 1797 rpm, at 12 kHz 2.2x (``scripts/realism_levels.py``), so a floor fixed in
+    m/s^2 buries faults at one speed and not at another. Deterministic; cached per process.
+    """
+    from .sensor import Mode
+    from .simulate import simulate
+
+    key = (grid.fingerprint(), float(speed_rpm), float(radial_load_n), float(axial_load_n))
+    if key not in _REFERENCE_LEVELS:
+        tp, d = grid.transfer_path, grid.defect
+        lengths = [v for v in grid.grid.defect_length_mm if v > 0] or [0.3]
+        modes = (Mode(math.sqrt(tp.frequency_hz.low * tp.frequency_hz.high),
+                      0.5 * (tp.damping_ratio.low + tp.damping_ratio.high)),) if tp.enabled else ()
+        cfg = SimulationConfig(
+            bearing=grid.bearing, speed_rpm=float(speed_rpm), radial_load_n=float(radial_load_n),
+            axial_load_n=float(axial_load_n), fault="outer_race",
+            defect_length_mm=float(np.exp(np.mean(np.log(lengths)))), defect_width_mm=d.width_mm,
+            defect_depth_mm=d.depth_mm, excitation=d.excitation, cap=d.cap, coupling=d.coupling,
+            defect_angle_deg=0.5 * (d.angle_deg.low + d.angle_deg.high), model=grid.model,
+            duration_s=max(0.05, 8 * 60.0 / speed_rpm), fs_hz=grid.signal.fs_hz, transfer_modes=modes, seed=0,
+            race_control=grid.solver.race_control, gyro_sign=grid.solver.gyro_sign,
+            steps_per_transit=grid.solver.steps_per_transit, settle_s=grid.solver.settle_s)
+        x = np.asarray(simulate(cfg)["accel_y_m_s2"], dtype=np.float64)
+        _REFERENCE_LEVELS[key] = float(x.std())
+    return _REFERENCE_LEVELS[key]
+
+
 def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id: int) -> tuple[SimulationConfig, dict]:
     """The simulation of one sample and the label columns the generator adds to its row.
 
@@ -311,6 +347,9 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         path_label = json.dumps([[m.frequency_hz, m.damping_ratio, m.weight] for m in modes])
     # Drawn after everything else so that grids without a noise floor keep their earlier random streams.
     floor = None if grid.noise.rms_m_s2 is None else float(grid.noise.rms_m_s2.draw(rng.random()))
+    if grid.noise.floor_rel is not None:  # the same draw, as a share of the reference fault at this condition
+        floor = float(grid.noise.floor_rel.draw(rng.random())) * reference_level_m_s2(
+            grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n)
     itf = grid.interference
     shaft_am, line_am = (float(itf.shaft_am.draw(rng.random())), float(itf.line_am.draw(rng.random()))) \
         if itf.enabled else (0.0, 0.0)
@@ -330,6 +369,9 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     if itf.line_harmonics:  # after the random tones, and only where configured
         depth = rng.uniform(itf.line_harmonic_am.low, itf.line_harmonic_am.high, size=len(itf.line_harmonics))
         tones += tuple((float(h * itf.line_hz), float(b)) for h, b in zip(itf.line_harmonics, depth, strict=True))
+    if itf.shaft_harmonics:  # after the mains harmonics, and only where configured
+        depth = rng.uniform(itf.shaft_harmonic_am.low, itf.shaft_harmonic_am.high, size=len(itf.shaft_harmonics))
+        tones += tuple((float(h * speed / 60.0), float(b)) for h, b in zip(itf.shaft_harmonics, depth, strict=True))
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
@@ -523,6 +565,9 @@ def _info(plan: Plan, summaries: dict[str, dict], state: str) -> dict:
         "notes": list(plan.notes),
         "conditions": [c.as_dict() for c in plan.conditions],
         "grid": grid.to_dict(),
+        # the training keys the grid recommends (its realism profile's and its own `training:`), which
+        # `acbb train` applies under --config and --set
+        "training": dict(grid.training),
     }
 
 

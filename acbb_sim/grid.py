@@ -29,6 +29,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       defect_length_mm: [0.1, 0.3]    #   > 0; not multiplied for healthy
     samples_per_condition: 8          # required, integer >= 1
     shard_size: 256                   # samples per Parquet shard at most [256]
+    realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,
+                                      #   variation and a recommended training band) scaled to fs, the speeds and
+                                      #   line_hz (realism_sections); keys given below override it one by one [none]
     defect:
       width_mm: 0.1                   #   >= 0 [0.1]
       depth_mm: 0.1                   #   >= 0 [0.1]
@@ -40,6 +43,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       snr_db: null                    #   null (no noise), fixed, or [low, high] uniform per sample [null]
       rms_m_s2: null                  #   absolute noise floor [m/s^2]: null, fixed or [low, high] [null]
       color: white                    #   white | pink [white]
+      floor_rel: null                 #   the floor instead as a share of the RMS of a reference fault of the grid
+                                      #   at the sample's condition (generate.reference_level_m_s2): null, fixed
+                                      #   or [low, high]; exclusive with rms_m_s2 [null]
       structural: null                #   share of the floor's power that is machine background reaching the
                                       #   sensor through the transfer path, fixed or [low, high] in [0, 1];
                                       #   needs rms_m_s2; null: none [null]
@@ -60,6 +66,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       line_harmonics: null            #   multiples of line_hz that modulate the floor too, e.g. [1, 3, 6]
                                       #   (the motor's electrical lines); null: none [null]
       line_harmonic_am: [0, 0.2]      #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
+      shaft_harmonics: null           #   multiples of the sample's shaft rate that modulate the floor (a healthy
+                                      #   machine's runout / unbalance lines in every class), e.g. [1, 2, 3, 4] [null]
+      shaft_harmonic_am: [0, 0.2]     #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -74,6 +83,8 @@ Schema (``schema_version: 1``); defaults in brackets::
     splits:
       fractions: {train: 0.8, validation: 0.1, test: 0.1}   # > 0 each, sum 1
       group_by: [speed_rpm, radial_load_n, axial_load_n, fault, defect_length_mm]
+    training:                         # recommended `acbb train` keys, written to dataset_info.json and applied
+      envelope_band: [0.15, 0.45]     #   by `acbb train` under --config / --set [{}]
     solver:
       race_control: outer             #   outer | equal [outer]
       gyro_sign: harris               #   harris | absolute [harris]
@@ -126,6 +137,8 @@ __all__ = [
     "SplitOptions",
     "SolverOptions",
     "GridConfig",
+    "REALISM_PROFILES",
+    "realism_sections",
     "load_grid",
     "grid_from_dict",
 ]
@@ -221,6 +234,9 @@ class NoiseOptions:
     color: str = "white"
     rms_m_s2: Range | None = None  # absolute noise floor; None: none
     structural: Range | None = None  # share of the floor's power through the structural path; None: none
+    # the floor as a share of the RMS of the grid's reference fault at the sample's condition
+    # (acbb_sim.generate.reference_level_m_s2); exclusive with rms_m_s2; None: none
+    floor_rel: Range | None = None
 
 
 @dataclass(frozen=True)
@@ -236,6 +252,8 @@ class InterferenceOptions:
     tone_am: Range = Range(0.0, 0.2)  # the depth of each
     line_harmonics: tuple[int, ...] = ()  # multiples of line_hz that modulate the floor as tones too
     line_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
+    shaft_harmonics: tuple[int, ...] = ()  # multiples of the sample's shaft rate that modulate the floor as tones
+    shaft_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
 
     @property
     def enabled(self) -> bool:
@@ -305,6 +323,8 @@ class GridConfig:
     variation: VariationOptions = field(default_factory=VariationOptions)
     splits: SplitOptions = field(default_factory=SplitOptions)
     solver: SolverOptions = field(default_factory=SolverOptions)
+    realism: str | None = None  # the realism profile the grid named (its sections are already expanded)
+    training: dict = field(default_factory=dict)  # recommended `acbb train` keys, copied to dataset_info.json
 
     def with_shard_size(self, shard_size: int | None) -> GridConfig:
         """A copy with ``shard_size`` replaced (``None``: unchanged), as ``--shard-size`` does."""
@@ -337,7 +357,8 @@ class GridConfig:
                       "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain(),
                       # only when set: grids without it keep their fingerprint
                       **({} if self.noise.structural is None
-                         else {"structural": self.noise.structural.to_plain()})},
+                         else {"structural": self.noise.structural.to_plain()}),
+                      **({} if self.noise.floor_rel is None else {"floor_rel": self.noise.floor_rel.to_plain()})},
             "interference": {"shaft_am": self.interference.shaft_am.to_plain(),
                              "shaft_power": None if self.interference.shaft_power is None
                              else self.interference.shaft_power.to_plain(), "line_hz": self.interference.line_hz,
@@ -352,7 +373,10 @@ class GridConfig:
                                  "tone_am": self.interference.tone_am.to_plain()}),
                              **({} if not self.interference.line_harmonics else
                                 {"line_harmonics": list(self.interference.line_harmonics),
-                                 "line_harmonic_am": self.interference.line_harmonic_am.to_plain()})},
+                                 "line_harmonic_am": self.interference.line_harmonic_am.to_plain()}),
+                             **({} if not self.interference.shaft_harmonics else
+                                {"shaft_harmonics": list(self.interference.shaft_harmonics),
+                                 "shaft_harmonic_am": self.interference.shaft_harmonic_am.to_plain()})},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -363,6 +387,9 @@ class GridConfig:
                           "ball_track_memory": self.variation.ball_track_memory.to_plain()},
             "splits": {"fractions": dict(self.splits.fractions), "group_by": list(self.splits.group_by)},
             "solver": asdict(self.solver),
+            # only when set: grids without them keep their fingerprint
+            **({} if self.realism is None else {"realism": self.realism}),
+            **({} if not self.training else {"training": dict(self.training)}),
         }
 
     def fingerprint(self) -> str:
@@ -549,13 +576,18 @@ def _defect(d, key="defect") -> DefectOptions:
 
 def _noise(d, key="noise") -> NoiseOptions:
     d = _mapping(d, key)
-    _check_keys(d, key, (), ("snr_db", "color", "rms_m_s2", "structural"))
+    _check_keys(d, key, (), ("snr_db", "color", "rms_m_s2", "floor_rel", "structural"))
     snr = d.get("snr_db")
     rms_ = d.get("rms_m_s2")
+    rel = d.get("floor_rel")
     structural = d.get("structural")
-    if structural is not None and rms_ is None:
-        _fail(f"{key}.structural", f"needs {key}.rms_m_s2 (it shares out the floor's power)")
+    if rms_ is not None and rel is not None:
+        _fail(f"{key}.floor_rel", f"give the floor either absolutely ({key}.rms_m_s2) or relative to the reference "
+                                  f"fault ({key}.floor_rel), not both")
+    if structural is not None and rms_ is None and rel is None:
+        _fail(f"{key}.structural", f"needs {key}.rms_m_s2 or {key}.floor_rel (it shares out the floor's power)")
     return NoiseOptions(
+        floor_rel=None if rel is None else _range(rel, f"{key}.floor_rel", ge=0.0),
         structural=None if structural is None else _range(structural, f"{key}.structural", ge=0.0, le=1.0),
         snr_db=None if snr is None else _range(snr, f"{key}.snr_db"),
         rms_m_s2=None if rms_ is None else _range(rms_, f"{key}.rms_m_s2", ge=0.0),
@@ -568,7 +600,8 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
 
     d = _mapping(d, key)
     _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am",
-                             "tone_count", "tone_hz", "tone_am", "line_harmonics", "line_harmonic_am"))
+                             "tone_count", "tone_hz", "tone_am", "line_harmonics", "line_harmonic_am",
+                             "shaft_harmonics", "shaft_harmonic_am"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -584,7 +617,18 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
                                            f"< fs_hz / 2")
     elif "line_harmonic_am" in d:
         _fail(f"{key}.line_harmonics", "required with line_harmonic_am (which multiples of line_hz)")
+    shaft_harmonics = ()
+    if d.get("shaft_harmonics") is not None:
+        v = d["shaft_harmonics"]
+        if not isinstance(v, list) or not v:
+            _fail(f"{key}.shaft_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
+        shaft_harmonics = tuple(_int(h, f"{key}.shaft_harmonics[{i}]", ge=1) for i, h in enumerate(v))
+    elif "shaft_harmonic_am" in d:
+        _fail(f"{key}.shaft_harmonics", "required with shaft_harmonic_am (which multiples of the shaft rate)")
     out = InterferenceOptions(
+        shaft_harmonics=shaft_harmonics,
+        shaft_harmonic_am=_range(d["shaft_harmonic_am"], f"{key}.shaft_harmonic_am", ge=0.0)
+        if "shaft_harmonic_am" in d else base.shaft_harmonic_am,
         shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH if power is None else 1.0)
         if "shaft_am" in d else base.shaft_am,
         shaft_power=power,
@@ -603,10 +647,11 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         if "line_harmonic_am" in d else base.line_harmonic_am,
     )
     worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) \
-        + len(harmonics) * out.line_harmonic_am.high
+        + len(harmonics) * out.line_harmonic_am.high + len(shaft_harmonics) * out.shaft_harmonic_am.high
     if worst > MAX_TONES_AM:
         _fail(f"{key}.tone_am" if not harmonics else f"{key}.line_harmonic_am",
-              f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high = "
+              f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high + shaft "
+              f"harmonics x shaft_harmonic_am high = "
               f"{worst:g}) may sum past {MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower them")
     if any(k in d for k in ("tone_hz", "tone_am")) and out.tone_count is None:
         _fail(f"{key}.tone_count", "required with tone_hz / tone_am (how many tones per sample)")
@@ -714,8 +759,90 @@ def _bearing(v, base_dir: Path | None, key="bearing") -> tuple[Bearing, str]:
 
 _TOP_REQUIRED = ("schema_version", "dataset_id", "seed", "bearing", "model", "signal", "grid",
                  "samples_per_condition")
-_TOP_OPTIONAL = ("description", "shard_size", "defect", "noise", "interference", "transfer_path", "variation",
-                 "splits", "solver")
+_TOP_OPTIONAL = ("description", "shard_size", "realism", "defect", "noise", "interference", "transfer_path",
+                 "variation", "splits", "solver", "training")
+
+REALISM_PROFILES = ("none", "standard")
+"""Names accepted by the grid key ``realism`` (:func:`realism_sections`)."""
+REALISM_SECTIONS = ("noise", "interference", "transfer_path", "variation", "training")
+
+
+def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
+    """The grid sections a realism profile stands for, scaled to the machine.
+
+    ``standard`` is the signal chain measured on the CWRU rig (README, "Results"), written relative to the
+    machine so that one profile is right at 600 rpm / 51.2 kHz and at 1797 rpm / 12 kHz:
+
+    - noise: 0-20 dB SNR and a white floor of 0.006-0.25 times the RMS of the grid's reference fault at each
+      condition (``noise.floor_rel``; the CWRU grid's 0.5-20 m/s^2 against its 75-88 m/s^2 reference), so the
+      floor buries the weaker faults as far at any speed and rate; it is what a healthy bearing's record is;
+    - interference: a once-per-revolution raised-cosine shaft modulation (depth 0-1, power 0.5-8) of the bearing
+      signal and a 2x / 4x ``line_hz`` modulation (depth 0-0.6) of the floor;
+    - transfer path: 1-3 damped modes at 0.125-0.458 fs (the CWRU housing modes, 1.5-5.5 kHz at 12 kHz);
+    - variation: ball-pass jitter 0-2 %, a speed offset of +-0.45 % of the slowest speed, ball faults that strike
+      at 20-100 % of their contacts in runs of 0.5-4 contacts;
+    - training: the demodulation band [0.15, 0.45] fs, inside the path's modes.
+
+    ``none`` adds nothing. Keys the grid gives itself override the profile's, key by key.
+
+    Parameters
+    ----------
+    name : one of ``REALISM_PROFILES``
+    fs_hz : float
+        Output sample rate [Hz].
+    speeds_rpm : sequence of float
+        The grid's speeds [rev/min].
+    line_hz : float
+        Mains frequency [Hz].
+
+    Returns
+    -------
+    dict
+        Section name -> mapping of grid keys (``REALISM_SECTIONS``), in the grid file's form.
+    """
+    if name not in REALISM_PROFILES:
+        _fail("realism", f"must be one of {', '.join(REALISM_PROFILES)}, got {_describe(name)}")
+    if name == "none":
+        return {}
+    return {
+        "noise": {"snr_db": [0.0, 20.0], "floor_rel": [0.006, 0.25], "color": "white"},
+        "interference": {"shaft_am": [0.0, 1.0], "shaft_power": [0.5, 8.0], "line_hz": line_hz,
+                         "line_am": [0.0, 0.6]},
+        "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
+        "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": 0.0045 * min(speeds_rpm),
+                      "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},
+        "training": {"envelope_band": [0.15, 0.45]},
+    }
+
+
+def _expand_realism(d: dict) -> dict:
+    """The grid mapping with its ``realism`` profile's sections merged under the keys the grid gives itself."""
+    name = d.get("realism")
+    if name is None:
+        return d
+    signal, axes = _mapping(d.get("signal"), "signal"), _mapping(d.get("grid"), "grid")
+    fs = _real(signal.get("fs_hz"), "signal.fs_hz", gt=0)
+    speeds = _list(axes.get("speed_rpm"), "grid.speed_rpm", lambda x, k: _real(x, k, gt=0))
+    line_hz = (d.get("interference") or {}).get("line_hz", 60.0)
+    profile = realism_sections(name, fs, speeds, _real(line_hz, "interference.line_hz", gt=0))
+    own_noise = _mapping(d.get("noise") or {}, "noise")
+    if "noise" in profile and "rms_m_s2" in own_noise:  # an absolute floor of the grid's own replaces the relative
+        profile["noise"].pop("floor_rel")
+    out = dict(d)
+    for section, keys in profile.items():
+        out[section] = {**keys, **_mapping(d.get(section) or {}, section)}
+    return out
+
+
+def _training(d, key="training") -> dict:
+    """Recommended `acbb train` keys: a mapping of names to plain values (the trainer validates them)."""
+    d = _mapping(d, key)
+    for k, v in d.items():
+        if not isinstance(k, str) or not re.match(r"^[a-z][a-z0-9_.]*$", k):
+            _fail(_join(key, str(k)), "keys must be acbb train config names (e.g. envelope_band)")
+        if isinstance(v, dict):
+            _fail(_join(key, k), f"must be a plain value or a list, got {_describe(v)}")
+    return dict(d)
 
 
 def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
@@ -741,6 +868,8 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
     if not d:
         _fail("grid file", "is empty")
     _check_keys(d, "", _TOP_REQUIRED, _TOP_OPTIONAL)
+    realism = d.get("realism")
+    d = _expand_realism(d)
     version = _int(d["schema_version"], "schema_version")
     if version != SCHEMA_VERSION:
         _fail("schema_version", f"must be {SCHEMA_VERSION}, got {version}")
@@ -770,7 +899,13 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
         variation=_variation(d["variation"], min(axes.speed_rpm)) if "variation" in d else VariationOptions(),
         splits=_splits(d["splits"]) if "splits" in d else SplitOptions(),
         solver=_solver(d["solver"]) if "solver" in d else SolverOptions(),
+        realism=realism,
+        training=_training(d["training"]) if "training" in d else {},
     )
+    top = max(cfg.interference.shaft_harmonics, default=0) * (max(axes.speed_rpm) + cfg.variation.speed_jitter_rpm) / 60
+    if top >= signal.fs_hz / 2:
+        _fail("interference.shaft_harmonics", f"{max(cfg.interference.shaft_harmonics)} x the fastest shaft rate = "
+                                              f"{top:g} Hz must be < fs_hz / 2")
     _check_with_simulator(cfg)
     return cfg
 

@@ -154,7 +154,14 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
      "noise.structural[1]: must be <= 1, got 1.5"),
     ("id:tone-sum", _set("interference", {"tone_count": [0, 5], "tone_am": [0, 0.3]}),
      "interference.tone_am: the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am "
-     "high = 1.5) may sum past 0.9"),
+     "high + shaft harmonics x shaft_harmonic_am high = 1.5) may sum past 0.9"),
+    ("id:shaft-harmonics-nyquist", _set("interference", {"shaft_harmonics": [1, 400]}),
+     "interference.shaft_harmonics: 400 x the fastest shaft rate"),
+    ("id:shaft-harmonic-am-alone", _set("interference", {"shaft_harmonic_am": [0, 0.1]}),
+     "interference.shaft_harmonics: required with shaft_harmonic_am"),
+    ("id:floor-both", _set("noise", {"rms_m_s2": 1.0, "floor_rel": [0.01, 0.1]}),
+     "noise.floor_rel: give the floor either absolutely"),
+    ("id:realism-unknown", _set("realism", "shiny"), "realism: must be one of none, standard"),
     ("id:tone-hz", _set("interference", {"tone_count": 2, "tone_hz": [5, 7000]}),
      "interference.tone_hz[1]: must be < 6000, got 7000"),
     ("id:tone-count", _set("interference", {"tone_am": [0, 0.1]}), "interference.tone_count: required with"),
@@ -331,3 +338,75 @@ def test_line_harmonics_become_tones_at_multiples_of_the_mains():
     for i in range(plan.n_samples):
         tones = sample_config(g, plan.conditions, i)[0].tones
         assert [f for f, _ in tones] == [50.0, 150.0, 300.0] and all(0.05 <= a <= 0.15 for _, a in tones)
+
+
+# --- the realism profile -------------------------------------------------------------------------------------------
+
+def _profiled(fs_hz, speeds, **sections):
+    d = copy.deepcopy(BASE)
+    d["realism"] = "standard"
+    d["signal"]["fs_hz"] = fs_hz
+    d["grid"]["speed_rpm"] = speeds
+    d.update(sections)
+    return grid_from_dict(d)
+
+
+def test_realism_profile_follows_the_machine():
+    cwru = _profiled(12000, [1730, 1797])
+    rig = _profiled(51200, [600, 1200])
+    # transfer-path modes at the same fractions of fs: 1.5-5.5 kHz at 12 kHz, 6.4-23.4 kHz at 51.2 kHz
+    assert (cwru.transfer_path.frequency_hz.low, cwru.transfer_path.frequency_hz.high) == pytest.approx((1500, 5496))
+    assert rig.transfer_path.frequency_hz.low == pytest.approx(0.125 * 51200)
+    assert rig.transfer_path.frequency_hz.high == pytest.approx(0.458 * 51200)
+    assert cwru.transfer_path.enabled and rig.transfer_path.enabled
+    # speed jitter relative to the slowest speed; the floor relative to the reference fault, not in m/s^2
+    assert cwru.variation.speed_jitter_rpm == pytest.approx(0.0045 * 1730)
+    assert rig.variation.speed_jitter_rpm == pytest.approx(0.0045 * 600)
+    assert rig.noise.rms_m_s2 is None and rig.noise.floor_rel == Range(0.006, 0.25)
+    assert rig.interference.shaft_power == Range(0.5, 8.0) and rig.variation.ball_track_fraction == Range(0.2, 1.0)
+    assert rig.training == {"envelope_band": [0.15, 0.45]}
+    assert rig.to_dict()["realism"] == "standard"
+    plain = copy.deepcopy(BASE)
+    assert grid_from_dict(plain).to_dict().get("realism") is None  # grids without it keep their fingerprint
+
+
+def test_realism_profile_keys_are_overridden_one_by_one():
+    g = _profiled(12000, [1797], transfer_path={"n_modes": [2, 2]}, noise={"rms_m_s2": [1.0, 2.0]},
+                  interference={"line_hz": 50}, training={"window_revolutions": 8})
+    assert g.transfer_path.n_modes == (2, 2)
+    assert g.transfer_path.frequency_hz == Range(1500.0, 0.458 * 12000)  # the profile's, kept
+    assert g.noise.rms_m_s2 == Range(1.0, 2.0) and g.noise.floor_rel is None  # an absolute floor replaces it
+    assert g.noise.snr_db == Range(0.0, 20.0)
+    assert g.interference.line_hz == 50.0 and g.interference.line_am == Range(0.0, 0.6)
+    assert g.training == {"envelope_band": [0.15, 0.45], "window_revolutions": 8}
+    none = copy.deepcopy(BASE)
+    none["realism"] = "none"
+    assert not grid_from_dict(none).transfer_path.enabled
+
+
+def test_mfpt_grid_states_the_machine():
+    g = load_grid(DATASETS / "mfpt.yaml")
+    assert g.bearing.n_balls == 8 and g.signal.fs_hz == 48828 and g.grid.speed_rpm == (1500,)
+    assert g.realism == "standard" and g.transfer_path.frequency_hz.high == pytest.approx(0.458 * 48828)
+
+
+def test_floor_rel_follows_the_reference_fault_and_shaft_harmonics_follow_the_speed():
+    from acbb_sim.generate import make_plan, reference_level_m_s2, sample_config
+
+    d = copy.deepcopy(BASE)
+    d["grid"]["speed_rpm"] = [600, 1797]
+    d["grid"]["fault"] = ["outer_race"]
+    d["noise"] = {"floor_rel": 0.1}
+    d["transfer_path"] = {"enabled": True, "frequency_hz": [1500, 5500]}
+    d["interference"] = {"shaft_harmonics": [1, 3], "shaft_harmonic_am": 0.05}
+    g = grid_from_dict(d)
+    plan = make_plan(g)
+    levels = []
+    for c in plan.conditions:
+        cfg, _ = sample_config(g, plan.conditions, c.condition_id * g.samples_per_condition)
+        ref = reference_level_m_s2(g, c.speed_rpm, c.radial_load_n, c.axial_load_n)
+        assert cfg.noise_rms_m_s2 == pytest.approx(0.1 * ref)
+        assert [f for f, _ in cfg.tones] == pytest.approx([cfg.speed_rpm / 60, 3 * cfg.speed_rpm / 60])
+        assert [a for _, a in cfg.tones] == [0.05, 0.05]
+        levels.append(ref)
+    assert abs(levels[1] / levels[0] - 1) > 0.05  # the level is the condition's own, not a constant

@@ -1,0 +1,44 @@
+# Template: a grid for your own machine. Copy it and change the machine: the bearing (a preset or a bearing
+# YAML file, see README "Bearing files"), the shaft speeds your machine runs at, the accelerometer's sample rate,
+# the loads, and the defect sizes you want to recognise. The signal chain (noise floor relative to the simulated
+# fault level, shaft and mains modulation, a random transfer path at fractions of fs, speed and ball-track
+# variation, and the recommended demodulation band) comes from the `standard` realism profile, scaled to the
+# fs and speeds below; any key you write under noise / interference / transfer_path / variation / training
+# overrides the profile's one by one.
+#
+# As shipped: an SKF 6205 deep-groove bearing at 600-1200 rpm on a rig sampled at 51.2 kHz. Windows are cut in
+# shaft revolutions by `acbb train` (5 by default), so 1.5 s holds 15-30 turns: three to six windows a sample.
+#
+#   generate-dataset --grid datasets/my_machine.yaml --out out/my_machine
+#   acbb train --data out/my_machine --out runs/my_machine
+#   acbb benchmark --model runs/my_machine --real manifest:my_recordings.csv --out report
+#
+# 3 speeds x 1 load x (healthy + 3 faults x 2 sizes) = 21 conditions x 20 samples = 420 samples of 1.5 s.
+schema_version: 1
+dataset_id: my_machine
+seed: 1
+description: >-
+  SKF 6205 at 600 / 900 / 1200 rpm, 300 N radial load, 51.2 kHz, healthy and 0.2 / 0.5 mm outer-race,
+  inner-race and ball defects, standard realism profile (template grid for a new machine).
+bearing: skf6205
+model: high_speed
+realism: standard
+signal:
+  fs_hz: 51200
+  duration_s: 1.5
+grid:
+  speed_rpm: [600, 900, 1200]
+  radial_load_n: [300]
+  axial_load_n: [0]
+  fault: [healthy, outer_race, inner_race, ball]
+  defect_length_mm: [0.2, 0.5]
+samples_per_condition: 20
+shard_size: 100
+defect:
+  width_mm: 0.2
+  depth_mm: 0.2
+  excitation: rectangular
+interference:
+  line_hz: 50                # mains frequency where the machine runs (50 or 60 Hz)
+splits:
+  fractions: {train: 0.5, validation: 0.25, test: 0.25}
