@@ -37,8 +37,10 @@ def tiny_model(tmp_path_factory):
         "samples_per_condition: 2\nnoise: {snr_db: 10, rms_m_s2: 1.0}\n"
         "splits: {fractions: {train: 0.34, validation: 0.33, test: 0.33}}\n")
     generate(load_grid(grid), d / "ds", n_jobs=1)
+    # windows of 512 samples (not shaft revolutions: 5 turns would not fit in these 0.1 s rows), which the tests count
     train(load_config(None, {"data": str(d / "ds"), "out": str(d / "run"), "representation": "envelope_order",
-                             "window_length": 512, "train_hop": 256, "epochs": 1, "batch_size": 16, "threads": 1}))
+                             "window_revolutions": None, "window_length": 512, "train_hop": 256, "epochs": 1,
+                             "batch_size": 16, "threads": 1}))
     return d / "run" / "model.pt"
 
 
@@ -87,6 +89,11 @@ def test_benchmark_on_cwru(tiny_model, tmp_path):
     assert 0.0 <= m["accuracy"] <= 1.0 and 0.0 <= m["baseline_envelope_accuracy"] <= 1.0
     assert sum(r["n_windows"] for r in m["per_recording"]) == m["n_windows"]
     assert {r["label"] for r in m["per_recording"]} == {"healthy", "outer_race", "inner_race", "ball"}
+    # realdata/README.md scoring rule: all windows and the 29 label-consistent recordings side by side
+    lc = m["label_consistent"]
+    assert lc["n_recordings"] == 29 and sum(not r["label_consistent"] for r in m["per_recording"]) == 8
+    assert lc["n_windows"] == sum(r["n_windows"] for r in m["per_recording"] if r["label_consistent"])
+    assert "label-consistent subset (29 recordings" in (out / "summary.md").read_text()
 
 
 needs_cwru48 = pytest.mark.skipif(not CWRU48.is_dir(), reason=f"real CWRU 48 kHz data not found at {CWRU48}")
@@ -232,3 +239,70 @@ def test_ensemble_accepts_a_checkpoint_from_before_a_window_field(tiny_model, tm
     torch.save(ckpt, old)
     with pytest.raises(ValueError, match="differs from"):
         benchmark([tiny_model, old], real, tmp_path / "r2")
+
+
+def _flagged_manifest(folder, rows):
+    """A manifest of .npy noise recordings in ``folder``: rows of (label, n_samples, label_consistent or None); a
+    recording's samples depend on its length only, so the same row gives the same signal in another manifest."""
+    folder.mkdir(exist_ok=True)
+    lines = ["path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm,label_consistent"]
+    for i, (label, n, flag) in enumerate(rows):
+        np.save(folder / f"s{i}.npy", np.random.default_rng(n).normal(size=n))
+        size = "" if label == "healthy" else 0.356
+        lines.append(f"s{i}.npy,{label},12000,1797,skf6205,,{size},{'' if flag is None else flag}")
+    (folder / "m.csv").write_text("\n".join(lines) + "\n")
+    return f"manifest:{folder / 'm.csv'}"
+
+
+def test_benchmark_scores_the_label_consistent_subset(tiny_model, tmp_path):
+    from training.benchmark import benchmark
+
+    # different lengths, so that a subset computed on the wrong windows would show in n_windows and the scores
+    rows = [("healthy", 6000, None), ("outer_race", 3000, "false"), ("inner_race", 4600, "true"),
+            ("ball", 2600, "false"), ("ball", 5200, "true")]
+    m = benchmark(tiny_model, _flagged_manifest(tmp_path / "all", rows), tmp_path / "all" / "report")
+    assert [r["label_consistent"] for r in m["per_recording"]] == [True, False, True, False, True]
+    assert m["n_windows"] == sum(n // 512 for _, n, _ in rows)  # all windows are still scored
+    lc = m["label_consistent"]
+    assert (lc["n_recordings"], lc["n_windows"]) == (3, 6000 // 512 + 4600 // 512 + 5200 // 512)
+    # the subset block equals an all-windows run on the consistent recordings alone
+    kept = _flagged_manifest(tmp_path / "alone", [r for r in rows if r[2] != "false"])
+    alone = benchmark(tiny_model, kept, tmp_path / "alone" / "report")
+    assert alone["n_windows"] == lc["n_windows"] and "label_consistent" not in alone
+    for key in ("accuracy", "macro_f1", "baseline_envelope_accuracy", "baseline_envelope_macro_f1"):
+        assert lc[key] == pytest.approx(alone[key]), key
+    # no outer-race window is left in the subset: no recall (None), not a recall of 0
+    assert lc["per_class_recall"].pop("outer_race") is None
+    assert lc["per_class_recall"] == pytest.approx({k: v for k, v in alone["per_class_recall"].items()
+                                                    if k != "outer_race"})
+    summary = (tmp_path / "all" / "report" / "summary.md").read_text()
+    assert "label-consistent subset (3 recordings, 29 windows)" in summary
+
+
+def test_benchmark_without_flags_has_no_subset_block(tiny_model, tmp_path):
+    from training.benchmark import benchmark
+
+    m = benchmark(tiny_model, _manifest(tmp_path), tmp_path / "r")
+    assert "label_consistent" not in m and m["dropped_recordings"] == []
+    assert all(r["label_consistent"] for r in m["per_recording"])
+    assert "label-consistent" not in (tmp_path / "r" / "summary.md").read_text()
+
+
+def test_benchmark_warns_about_a_recording_shorter_than_a_window(tiny_model, tmp_path, capsys):
+    rows = [("healthy", 3000, None), ("outer_race", 300, "false"), ("inner_race", 3000, None)]
+    out = tmp_path / "r"
+    assert main(["benchmark", "--model", str(tiny_model), "--real", _flagged_manifest(tmp_path / "m", rows),
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "acbb: warning: s1: 300 samples, shorter than one window (512 samples); left out" in err
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["dropped_recordings"] == [{"recording": "s1", "n_samples": 300}]
+    assert m["n_recordings"] == 2 and [r["recording"] for r in m["per_recording"]] == ["s0", "s2"]
+    assert "s1" in (out / "summary.md").read_text()
+    # the only inconsistent recording was left out: no subset to report apart from all windows
+    assert "label_consistent" not in m
+    # none long enough: still an error, after a warning for each
+    short = _flagged_manifest(tmp_path / "short", [("healthy", 300, None), ("ball", 400, None)])
+    assert main(["benchmark", "--model", str(tiny_model), "--real", short, "--out", str(tmp_path / "s")]) != 0
+    err = capsys.readouterr().err
+    assert err.count("acbb: warning:") == 2 and "no recording is long enough for one window" in err

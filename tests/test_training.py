@@ -27,7 +27,10 @@ from training.train import load_config, train
 torch.set_num_threads(2)
 
 # Small windows: the fixture's rows are 0.05 s at 25.6 kHz = 1280 samples.
-TINY = {"window_length": 512, "train_hop": 256, "batch_size": 16, "epochs": 1, "threads": 2}
+# These tests pin the sample-count, raw-input path (the trainer's defaults are revolution windows of the
+# log envelope-order spectrum; tests of those are below).
+TINY = {"window_length": 512, "train_hop": 256, "batch_size": 16, "epochs": 1, "threads": 2, "representation": "raw",
+        "window_revolutions": None, "envelope_log": False, "envelope_band": None}
 
 
 def _write_dataset(out, rows_by_split, dataset_id="test-fixture", row_group_size=None):
@@ -362,8 +365,11 @@ def test_empty_split_is_a_clear_error(fixture_dataset, tmp_path):
 
 
 def test_short_rows_and_missing_info(fixture_dataset, tmp_path):
-    with pytest.raises(DatasetError, match="shorter than window_length = 2048"):
+    with pytest.raises(DatasetError, match="shorter than one window: window_length = 2048"):
         scan_split(fixture_dataset, "train", WindowSpec())
+    # 0.05 s at 10 000 rpm is 8.3 revolutions: the error names the revolutions, the samples, the speed
+    with pytest.raises(DatasetError, match=r"window_revolutions = 10 \(1536 samples at 10000 rpm"):
+        scan_split(fixture_dataset, "train", WindowSpec(window_revolutions=10))
     d = _copy(fixture_dataset, tmp_path / "d")
     (d / "dataset_info.json").write_text(json.dumps({"dataset_id": "x"}))
     with pytest.raises(DatasetError, match="missing key.*format_version"):
@@ -375,7 +381,9 @@ def test_cli_train_evaluate_and_errors(fixture_dataset, tiny_run, tmp_path, caps
 
     run = tmp_path / "cli"
     argv = ["train", "--data", str(fixture_dataset), "--out", str(run), "--epochs", "1", "--seed", "0",
-            "--set", "window_length=512", "--set", "train_hop=256", "--set", "batch_size=16", "--set", "baseline=false"]
+            "--set", "window_length=512", "--set", "train_hop=256", "--set", "batch_size=16", "--set", "baseline=false",
+            "--set", "representation=raw", "--set", "window_revolutions=null", "--set", "envelope_log=false",
+            "--set", "envelope_band=null"]
     assert main(argv) == 0
     assert "test accuracy" in capsys.readouterr().out
     assert json.loads((run / "metrics.json").read_text())["confusion_matrix"] == tiny_run[1]["confusion_matrix"]
@@ -425,3 +433,115 @@ def test_envelope_band_config_and_effect():
     orders = np.linspace(0, 32.0, 512)
     k = np.argmin(np.abs(orders - 4.0))  # 100 Hz at 25 Hz shaft = order 4
     assert banded[k] > full[k]
+
+
+# --- windows in shaft revolutions -------------------------------------------------------------------------------
+
+def _order_signal(fs_hz, speed_rpm, seconds, orders=(3.5848,), seed=0, carrier_order=None):
+    """A carrier at 0.25 fs (or at ``carrier_order`` cycles per shaft turn) amplitude-modulated at the given shaft
+    orders, in white noise: the same envelope in the order domain at any speed."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(seconds * fs_hz)) / fs_hz
+    theta = 2 * np.pi * speed_rpm / 60 * t  # shaft angle [rad]
+    am = 1 + sum(0.8 * np.cos(o * theta) for o in orders)
+    carrier = np.sin(2 * np.pi * 0.25 * fs_hz * t) if carrier_order is None else np.sin(carrier_order * theta)
+    return am * carrier + 0.3 * rng.standard_normal(t.size)
+
+
+def test_revolution_windows_count_and_length_at_two_speeds():
+    spec = WindowSpec(window_revolutions=5)
+    assert spec.length_for(12000, 1797) == round(5 * 12000 * 60 / 1797) == 2003
+    assert spec.length_for(51200, 600) == 25600  # 0.5 s: 12.5x the samples, the same 5 turns
+    # 1 s rows: 29.95 and 10 revolutions -> 5 and 2 non-overlapping windows; 50 % overlap -> 10 and 3
+    assert list(spec.n_windows([12000, 51200], [12000, 51200], [1797, 600])) == [5, 2]
+    train_spec = WindowSpec(window_revolutions=5, overlap=0.5)
+    assert list(train_spec.n_windows([12000, 51200], [12000, 51200], [1797, 600])) == [10, 3]
+    w = train_spec.cut(np.arange(51200.0)[None], 51200, 600)
+    assert w.shape == (3, 1, 25600) and w[1, 0, 0] == 12800
+    assert spec.n_windows(20000, 51200, 600) == 0  # shorter than one window
+
+
+@pytest.mark.parametrize("rep", ["envelope_order", "raw"])
+def test_revolution_windows_make_the_input_speed_invariant(rep):
+    """The same order-domain signal at 1797 rpm / 12 kHz and at 600 rpm / 51.2 kHz gives the same model input;
+    with sample-count windows it does not (2048 samples are 5.1 turns at the one and 0.4 at the other)."""
+    x = {}
+    for fs, rpm in ((12000.0, 1797.0), (51200.0, 600.0)):
+        sig = _order_signal(fs, rpm, 0.6 if rpm > 1000 else 1.2, carrier_order=None if rep != "raw" else 20)
+        for mode, spec in (("rev", WindowSpec(representation=rep, window_revolutions=8, samples_per_revolution=128)),
+                           ("samples", WindowSpec(representation=rep, window_length=2048))):
+            w = spec.cut(sig[None], fs, rpm)[:1]  # (1, 1, n)
+            x[mode, rpm] = spec.inputs(w, [fs], [rpm])[0, 0]
+    corr = {m: np.corrcoef(x[m, 1797.0], x[m, 600.0])[0, 1] for m in ("rev", "samples")}
+    assert x["rev", 1797.0].shape == x["rev", 600.0].shape
+    if rep == "envelope_order":  # the line at 3.58 orders lands in the same bin, resolved at 1/8 order
+        orders = np.linspace(32 / 512, 32, 512)
+        assert all(abs(orders[np.argmax(x["rev", r])] - 3.5848) < 0.13 for r in (1797.0, 600.0))
+        assert corr["rev"] > 0.9 and corr["rev"] > corr["samples"] + 0.2
+    else:  # raw: order-tracked to 128 samples per turn, the same waveform (a carrier at 20 cycles per turn)
+        assert x["rev", 1797.0].size == 8 * 128
+        assert corr["rev"] > 0.9 and corr["rev"] > corr["samples"] + 0.5
+
+
+def test_envelope_resolution_is_one_over_the_revolutions():
+    """Two lines 0.3 orders apart are resolved with 8-revolution windows and merged with 2-revolution ones, at
+    both speeds."""
+    orders = np.linspace(32 / 512, 32, 512)
+    between = np.argmin(abs(orders - 3.75))
+    for fs, rpm in ((12000.0, 1797.0), (51200.0, 600.0)):
+        sig = _order_signal(fs, rpm, 1.0, orders=(3.6, 3.9))
+        dips = {}
+        for rev in (8, 2):
+            spec = WindowSpec(representation="envelope_order", window_revolutions=rev)
+            e = spec.inputs(spec.cut(sig[None], fs, rpm)[:1], [fs], [rpm])[0, 0]
+            peak = e[np.argmin(abs(orders - 3.6))]
+            dips[rev] = e[between] < peak - 0.5 * (peak - np.median(e))
+        assert dips == {8: True, 2: False}, (fs, rpm)
+
+
+def test_defaults_are_revolution_windows_of_the_log_envelope_and_follow_the_dataset(fixture_dataset, tmp_path):
+    cfg = load_config(None, {})
+    assert (cfg.representation, cfg.window_revolutions, cfg.envelope_log, cfg.envelope_band) == \
+        ("envelope_order", 5.0, True, (0.15, 0.45))
+    d = _copy(fixture_dataset, tmp_path / "d")
+    info = json.loads((d / "dataset_info.json").read_text())
+    (d / "dataset_info.json").write_text(json.dumps(info | {"training": {"envelope_band": None,
+                                                                         "window_revolutions": 4}}))
+    cfg = load_config(None, {"data": str(d)})
+    assert cfg.envelope_band is None and cfg.window_revolutions == 4.0  # the dataset's recommendation
+    cfg = load_config(None, {"data": str(d), "window_revolutions": 3})
+    assert cfg.window_revolutions == 3.0  # --set wins
+    with pytest.raises(ValueError, match="window_revolutions: must be a number > 0"):
+        load_config(None, {"window_revolutions": -1})
+    with pytest.raises(ValueError, match="train_overlap: must be in"):
+        load_config(None, {"train_overlap": 1.0})
+
+
+def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path):
+    """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5."""
+    m = train(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
+                                 "batch_size": 8, "threads": 2}))
+    assert m["n_validation_windows"] == 4 * 1 + 4 * 3
+    _, ckpt = load_checkpoint(tmp_path / "run" / "model.pt")
+    assert ckpt["window"]["window_revolutions"] == 5.0 and ckpt["window"]["envelope_log"]
+
+
+def test_kurtogram_band_picks_the_resonance_per_window():
+    """envelope_band="kurtogram": each window is demodulated in its own most impulsive band, so a fault comb whose
+    resonance lies outside a fixed band still shows."""
+    fs, rpm = 12000.0, 1797.0
+    rng = np.random.default_rng(1)
+    t = np.arange(int(fs)) / fs
+    x = 0.5 * rng.standard_normal(t.size)
+    period = 60 / rpm / 3.5848
+    for t0 in np.arange(0, 1, period):  # impacts at BPFO ringing at 1 kHz, below a fixed [0.15, 0.45] fs band
+        k = t >= t0
+        x[k] += 3 * np.exp(-(t[k] - t0) * 800) * np.sin(2 * np.pi * 1000 * (t[k] - t0))
+    orders = np.linspace(32 / 512, 32, 512)
+    line = np.argmin(abs(orders - 3.5848))
+    peak = {}
+    for band in ((0.15, 0.45), "kurtogram"):
+        spec = WindowSpec(representation="envelope_order", window_revolutions=5, envelope_band=band)
+        e = spec.inputs(spec.cut(x[None], fs, rpm), np.full(5, fs), np.full(5, rpm))[:, 0]
+        peak[band if isinstance(band, str) else "fixed"] = np.mean(e[:, line - 1:line + 2].max(axis=1))
+    assert peak["kurtogram"] > 4 and peak["kurtogram"] > peak["fixed"] + 2

@@ -8,19 +8,22 @@ re-estimated on the *unlabelled* real windows, a label-free, transductive adapta
 Report: per-recording and overall accuracy, macro-F1, per-class recall, confusion matrix, size MAE where sizes are
 known; beside it the training-free envelope baseline (``acbb_sim.realdata.envelope_diagnosis``) and chance levels;
 PNGs (confusion matrix; for one recording per class, simulated vs measured squared envelope spectrum with fault
-lines) and a Markdown summary.
+lines) and a Markdown summary. Where some recordings are marked ``label_consistent`` false (their own spectra
+contradict their label; shared realdata/README.md, scoring rule), the same scores on the label-consistent subset
+are reported beside those on all windows.
 """
 
 from __future__ import annotations
 
 import json
+import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from acbb_sim.realdata import Recording, cut_windows, envelope_diagnosis, parse_real_spec
+from acbb_sim.realdata import Recording, envelope_diagnosis, parse_real_spec
 
 from .evaluate import load_checkpoint, plot_confusion, report, window_spec
 
@@ -30,7 +33,7 @@ __all__ = ["benchmark", "adapt_batchnorm"]
 def _inputs(rec: Recording, ckpt: dict) -> tuple[np.ndarray, np.ndarray]:
     """Windows of one recording -> (model input (B, C, L), raw windows (B, n))."""
     spec = window_spec(ckpt)
-    w = cut_windows(rec.signal, spec.window_length)  # (B, n)
+    w = spec.cut(rec.signal[None, :], rec.fs_hz, rec.speed_rpm)[:, 0]  # (B, n): samples, or revolutions at its speed
     x = np.repeat(w[:, None, :], len(spec.channels), axis=1)  # a single measured channel feeds every input channel
     b = len(w)
     return spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm)), w
@@ -53,10 +56,15 @@ def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> N
 def _load_members(model_path) -> tuple[list, dict]:
     """One checkpoint, or several trained alike (an ensemble): their models and the first one's checkpoint.
 
-    Members must agree on everything that shapes an input or an output (labels, representation, window, size
-    normalisation); only the weights may differ (e.g. training seeds).
+    Each path is a checkpoint file or a run folder: a folder with ``model.pt`` is that model, a folder with
+    ``ensemble.json`` (``acbb train --seeds N``) or ``seed-*/model.pt`` is all of its members
+    (``training.workflow.ensemble_checkpoints``). Members must agree on everything that shapes an input or an
+    output (labels, representation, window, size normalisation); only the weights may differ (e.g. training seeds).
     """
-    paths = [model_path] if isinstance(model_path, str | Path) else list(model_path)
+    from .workflow import ensemble_checkpoints
+
+    given = [model_path] if isinstance(model_path, str | Path) else list(model_path)
+    paths = [q for p in given for q in (ensemble_checkpoints(p) if Path(p).is_dir() else [p])]
     if not paths:
         raise ValueError("model: at least one checkpoint is needed")
     loaded = [load_checkpoint(p) for p in paths]
@@ -87,6 +95,12 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     fs_hz = fs_hz or ckpt.get("train_fs_hz") or 12000.0
     recs = parse_real_spec(real_spec, fs_hz=fs_hz)
     prepared = [(_inputs(r, ckpt), r) for r in recs]
+    dropped = []
+    for (_, raw), r in prepared:
+        if not len(raw):  # never silently: a recording too short for one window is named and listed
+            print(f"acbb: warning: {r.name}: {len(r.signal)} samples, shorter than one window "
+                  f"({raw.shape[-1]} samples); left out", file=sys.stderr)
+            dropped.append({"recording": r.name, "n_samples": len(r.signal)})
     prepared = [(p, r) for p, r in prepared if len(p[0])]
     if not prepared:
         raise ValueError("no recording is long enough for one window")
@@ -94,7 +108,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         for model in models:
             adapt_batchnorm(model, [p[0] for p, _ in prepared], batch_size)
     norm = ckpt["normalisation"]
-    y_true, y_pred, s_true, s_pred, y_base, per_rec = [], [], [], [], [], []
+    y_true, y_pred, s_true, s_pred, y_base, per_rec, consistent = [], [], [], [], [], [], []
     for (x, raw), rec in prepared:
         prob, size = 0.0, 0.0
         for model in models:
@@ -111,6 +125,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         y_true += [truth] * len(pred)
         y_pred += list(pred)
         y_base += base
+        consistent += [bool(rec.meta.get("label_consistent", True))] * len(pred)
         s_true += [rec.defect_size_mm if rec.defect_size_mm is not None else np.nan] * len(pred)
         s_pred += list(size)
         votes = Counter(pred.tolist())
@@ -118,6 +133,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
                         "accuracy": float(np.mean(pred == truth)),
                         "majority_vote": labels[votes.most_common(1)[0][0]],
                         "baseline_accuracy": float(np.mean(np.array(base) == truth)),
+                        "label_consistent": bool(rec.meta.get("label_consistent", True)),
                         "size_true_mm": rec.defect_size_mm,
                         "size_pred_mm_median": float(np.median(size)) if rec.label != "healthy" else None})
     y_true, y_pred, y_base = np.array(y_true), np.array(y_pred), np.array(y_base)
@@ -129,6 +145,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         m["size_mae_mm"] = mk["sized_size_mae_mm"]
     b = report(y_true, y_base, None, None, labels, prefix="baseline")
     counts = np.bincount(y_true, minlength=len(labels))
+    consistent = np.array(consistent, bool)
+    subset = None if consistent.all() else _subset_scores(y_true, y_pred, y_base, consistent, labels, per_rec)
     metrics = {
         "model": str(model_path) if isinstance(model_path, str | Path) else [str(p) for p in model_path],
         "n_members": len(models), "real": real_spec, "adabn": adabn, "representation": ckpt["representation"],
@@ -144,6 +162,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "baseline_envelope_confusion_matrix": b["confusion_matrix"],
         "chance_uniform_accuracy": 1.0 / len(labels),
         "chance_majority_accuracy": float(counts.max() / counts.sum()),
+        **({"label_consistent": subset} if subset is not None else {}),
+        "dropped_recordings": dropped,
         "per_recording": per_rec,
     }
     out = Path(out_dir)
@@ -198,6 +218,26 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
         plt.close(fig)
 
 
+def _subset_scores(y_true, y_pred, y_base, keep, labels, per_rec) -> dict:
+    """Model and envelope-baseline scores on the windows of the label-consistent recordings (``keep``, (N,) bool)."""
+    out = {"n_recordings": sum(r["label_consistent"] for r in per_rec), "n_windows": int(keep.sum())}
+    if not keep.any():
+        return out | {"accuracy": None, "macro_f1": None, "per_class_recall": dict.fromkeys(labels),
+                      "baseline_envelope_accuracy": None, "baseline_envelope_macro_f1": None}
+    m = report(y_true[keep], y_pred[keep], None, None, labels, prefix="subset")
+    b = report(y_true[keep], y_base[keep], None, None, labels, prefix="subset")
+    return out | {"accuracy": m["subset_accuracy"], "macro_f1": m["subset_macro_f1"],
+                  # a class with no window in the subset has no recall (None), not a recall of 0
+                  "per_class_recall": {k: v["recall"] if v["support"] else None
+                                       for k, v in m["subset_per_class"].items()},
+                  "baseline_envelope_accuracy": b["subset_accuracy"],
+                  "baseline_envelope_macro_f1": b["subset_macro_f1"]}
+
+
+def _score(x) -> str:
+    return "n/a" if x is None else f"{x:.3f}"
+
+
 def _summary(m: dict) -> str:
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
              f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}"
@@ -208,12 +248,20 @@ def _summary(m: dict) -> str:
              f"| envelope baseline (no training) | {m['baseline_envelope_accuracy']:.3f} | "
              f"{m['baseline_envelope_macro_f1']:.3f} |",
              f"| chance (uniform / majority class) | {m['chance_uniform_accuracy']:.3f} / "
-             f"{m['chance_majority_accuracy']:.3f} | |", "",
-             "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
+             f"{m['chance_majority_accuracy']:.3f} | |"]
+    lc = m.get("label_consistent")
+    if lc is not None:
+        lines += [f"| model, label-consistent subset ({lc['n_recordings']} recordings, {lc['n_windows']} windows) | "
+                  f"{_score(lc['accuracy'])} | {_score(lc['macro_f1'])} |",
+                  f"| envelope baseline, label-consistent subset | {_score(lc['baseline_envelope_accuracy'])} | "
+                  f"{_score(lc['baseline_envelope_macro_f1'])} |"]
+    lines += ["", "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
     for lab in m["labels"]:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"
                      f" | {m['per_class'][lab]['support']} |")
     lines += ["", f"Recording-level majority vote accuracy: {m['recording_majority_accuracy']:.3f}.",
               f"Size MAE where known: {m['size_mae_mm']}." if m.get("size_mae_mm") is not None else "", "",
+              *([f"Left out, shorter than one window: {', '.join(d['recording'] for d in m['dropped_recordings'])}.",
+                 ""] if m.get("dropped_recordings") else []),
               "![confusion matrix](confusion_matrix.png)", ""]
     return "\n".join(lines)

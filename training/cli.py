@@ -1,13 +1,28 @@
-"""``acbb train``, ``acbb evaluate`` and ``acbb benchmark`` (registered by ``acbb_sim.cli``).
+"""``acbb train``, ``acbb evaluate``, ``acbb benchmark`` and ``acbb sim2real`` (registered by ``acbb_sim.cli``).
 
 ``train-diagnosis`` is ``acbb train``.
 """
 
 from __future__ import annotations
 
+import argparse
+
 import yaml
 
 __all__ = ["register"]
+
+
+def _positive_int(name: str):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        return v
+
+    return conv
 
 
 def _key_value(text: str) -> tuple[str, object]:
@@ -18,7 +33,8 @@ def _key_value(text: str) -> tuple[str, object]:
 
 
 def register(subparsers) -> None:
-    """Add the ``train``, ``evaluate`` and ``benchmark`` subcommands to an ``argparse`` subparsers object."""
+    """Add the ``train``, ``evaluate``, ``benchmark`` and ``sim2real`` subcommands to an ``argparse`` subparsers
+    object."""
     p = subparsers.add_parser("train", help="train the 1D-CNN fault classifier / defect-size regressor")
     p.add_argument("--data", required=True, help="dataset folder (dataset_info.json + data/*.parquet)")
     p.add_argument("--out", required=True, help="run folder for model.pt, metrics.json, confusion_matrix.png")
@@ -27,6 +43,9 @@ def register(subparsers) -> None:
     p.add_argument("--config", help="YAML file of TrainConfig keys (training/configs/default.yaml)")
     p.add_argument("--seed", type=int)
     p.add_argument("--device", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--seeds", type=_positive_int("--seeds"), metavar="N",
+                   help="train an ensemble of N models (seeds SEED, SEED+1, ...) into OUT/seed-<s>/ with "
+                        "OUT/ensemble.json; default: one model in OUT")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config key, e.g. --set window_length=1024 --set model.dropout=0.2")
     p.set_defaults(func=_cmd_train)
@@ -41,12 +60,30 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("benchmark", help="evaluate a synthetic-trained model on real recordings")
     p.add_argument("--model", required=True, nargs="+",
-                   help="checkpoint, e.g. RUN/model.pt; several trained alike (seeds) are averaged as an ensemble")
+                   help="checkpoint (RUN/model.pt) or run folder (RUN: its model.pt, or the members of an "
+                        "ensemble folder); several trained alike (seeds) are averaged as an ensemble")
     p.add_argument("--real", required=True, help="cwru:DIR or manifest:FILE.csv")
     p.add_argument("--out", required=True, help="report folder (metrics.json, PNGs, summary.md)")
     p.add_argument("--adabn", action="store_true",
                    help="re-estimate batch-norm statistics on the unlabelled real windows (AdaBN)")
     p.set_defaults(func=_cmd_benchmark)
+
+    p = subparsers.add_parser(
+        "sim2real", help="generate a grid, train on it and benchmark on real sets, in one command",
+        description="OUT/dataset (acbb generate, resumed if already there), OUT/run (acbb train with the "
+                    "trainer's defaults and --set overrides; an ensemble with --seeds N > 1), one "
+                    "OUT/report-<k>-<name> per --real (acbb benchmark), and OUT/summary.md, OUT/summary.json.")
+    p.add_argument("--grid", required=True, help="grid YAML file (see datasets/)")
+    p.add_argument("--real", required=True, action="append", metavar="SPEC",
+                   help="cwru:DIR or manifest:FILE.csv; repeat for several real sets")
+    p.add_argument("--out", required=True, help="workflow folder")
+    p.add_argument("--seeds", type=_positive_int("--seeds"), default=1, metavar="N",
+                   help="ensemble members (seeds SEED, SEED+1, ...; default 1: one model)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a training config key, e.g. --set epochs=10 --set representation=envelope_order")
+    p.add_argument("--n-jobs", type=_positive_int("--n-jobs"), default=None, metavar="J",
+                   help="generator workers (default: all usable cores)")
+    p.set_defaults(func=_cmd_sim2real)
 
 
 def _summary(m: dict) -> str:
@@ -64,7 +101,16 @@ def _cmd_train(args) -> int:
     for flag, key in (("input", "representation"), ("epochs", "epochs"), ("seed", "seed"), ("device", "device")):
         if getattr(args, flag) is not None:
             overrides[key] = getattr(args, flag)
-    metrics = train(load_config(args.config, overrides))
+    cfg = load_config(args.config, overrides)
+    if args.seeds is not None:
+        from .workflow import train_ensemble
+
+        ens = train_ensemble(cfg, args.seeds)
+        print(f"wrote {args.out}/ensemble.json and {ens['n_members']} members "
+              + ", ".join(f"seed-{m['seed']} (test accuracy {m['test_accuracy']:.4f})" for m in ens["members"])
+              + f"; mean test accuracy {ens['test_accuracy_mean']:.4f}")
+        return 0
+    metrics = train(cfg)
     print(f"wrote {args.out}/model.pt, metrics.json, confusion_matrix.png: {_summary(metrics)}")
     return 0
 
@@ -85,4 +131,20 @@ def _cmd_benchmark(args) -> int:
     print(f"wrote {args.out}/metrics.json, summary.md, PNGs: accuracy {m['accuracy']:.4f}, macro-F1 "
           f"{m['macro_f1']:.4f}; envelope baseline accuracy {m['baseline_envelope_accuracy']:.4f}; "
           f"per-class recall " + ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items()))
+    return 0
+
+
+def _cmd_sim2real(args) -> int:
+    from .workflow import sim2real
+
+    s = sim2real(args.grid, args.real, args.out, n_seeds=args.seeds, overrides=dict(_key_value(t) for t in args.set),
+                 n_jobs=args.n_jobs)
+    for r in s["rows"]:
+        lc = r["label_consistent_accuracy"]
+        print(f"{r['real']}: accuracy {r['accuracy']:.4f}, macro-F1 {r['macro_f1']:.4f}, envelope baseline "
+              f"{r['baseline_envelope_accuracy']:.4f}" + ("" if lc is None else f", label-consistent {lc:.4f}")
+              + f" ({r['n_windows']} windows, {r['n_recordings']} recordings)")
+    sec = s["seconds"]
+    print(f"wrote {args.out}/summary.md, summary.json: generate {sec['generate']:.1f} s, train {sec['train']:.1f} s, "
+          f"benchmark {sec['benchmark']:.1f} s, total {sec['total']:.1f} s")
     return 0

@@ -63,6 +63,14 @@ class WindowSpec:
     amplitude: bool = False  # one more input channel per signal channel: log10 of the window's RMS (``represent``)
     envelope_log: bool = False  # envelope_order: log1p(SES / median) before the z-score (``envelope_order``)
     envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (``represent``)
+    # Windows in shaft revolutions: each row's (recording's) window is window_revolutions * fs * 60 / speed_rpm
+    # samples, so the envelope-order resolution (1 / window_revolutions orders) is the same at every speed and fs;
+    # None: window_length samples whatever the speed.
+    window_revolutions: float | None = None
+    overlap: float = 0.0  # revolution windows: share of a window that the next one overlaps (training: 0.5)
+    # raw + revolution windows: each window is resampled to this many samples per revolution (computed order
+    # tracking), so a raw model is speed-invariant too
+    samples_per_revolution: int = 512
 
     def __post_init__(self):
         if self.representation not in REPRESENTATIONS:
@@ -75,17 +83,61 @@ class WindowSpec:
         if self.envelope_whiten not in WHITEN_MODES:
             raise ValueError(f"envelope_whiten: must be one of {', '.join(WHITEN_MODES)}, "
                              f"got {self.envelope_whiten!r}")
+        if self.window_revolutions is not None and not (self.window_revolutions > 0):
+            raise ValueError(f"window_revolutions: must be > 0 or null, got {self.window_revolutions}")
+        if not 0.0 <= self.overlap < 1.0:
+            raise ValueError(f"overlap: must be in [0, 1), got {self.overlap}")
+        if self.samples_per_revolution < 8:
+            raise ValueError(f"samples_per_revolution: must be >= 8, got {self.samples_per_revolution}")
         bad = [c for c in self.channels if not c.startswith("accel_")]
         if not self.channels or bad:
             raise ValueError(f"channels: must be a non-empty list of accel_* columns, got {list(self.channels)}")
 
     @property
     def step(self) -> int:
+        """Samples between window starts of a sample-count spec (``window_revolutions`` None)."""
         return self.hop or self.window_length
+
+    def length_for(self, fs_hz: float, speed_rpm: float) -> int:
+        """Window length [samples] for a signal at ``fs_hz`` [Hz] from a shaft at ``speed_rpm`` [rev/min]."""
+        if self.window_revolutions is None:
+            return self.window_length
+        return int(round(self.window_revolutions * fs_hz * 60.0 / speed_rpm))
+
+    def step_for(self, fs_hz: float, speed_rpm: float) -> int:
+        """Samples between window starts at ``fs_hz``, ``speed_rpm``."""
+        if self.window_revolutions is None:
+            return self.step
+        return max(1, int(round(self.length_for(fs_hz, speed_rpm) * (1.0 - self.overlap))))
+
+    def n_windows(self, n_samples, fs_hz, speed_rpm) -> np.ndarray:
+        """Windows of rows of ``n_samples`` at ``fs_hz``, ``speed_rpm`` (arrays broadcast, shape (R,))."""
+        n, fs, rpm = np.broadcast_arrays(np.asarray(n_samples), np.asarray(fs_hz, float), np.asarray(speed_rpm, float))
+        pairs = list(zip(fs.ravel(), rpm.ravel(), strict=True))
+        length = np.array([self.length_for(f, r) for f, r in pairs], dtype=np.int64).reshape(n.shape)
+        step = np.array([self.step_for(f, r) for f, r in pairs], dtype=np.int64).reshape(n.shape)
+        return np.maximum(0, 1 + (n - length) // step) * (n >= length)
+
+    def cut(self, signal: np.ndarray, fs_hz: float, speed_rpm: float, shift: int = 0) -> np.ndarray:
+        """One row's windows: signal ``(C, n)`` -> ``(W, C, length_for(fs_hz, speed_rpm))``, starts delayed by
+        ``shift`` samples (W may be 0)."""
+        length = self.length_for(fs_hz, speed_rpm)
+        starts = window_starts(signal.shape[-1], length, self.step_for(fs_hz, speed_rpm), shift)
+        return signal[:, starts[:, None] + np.arange(length)].transpose(1, 0, 2)  # (C, W, n) -> (W, C, n)
 
     def inputs(self, windows: np.ndarray, fs_hz, speed_rpm) -> np.ndarray:
         """Windows ``(B, C, n)`` [m/s^2] at ``fs_hz``, ``speed_rpm`` (each ``(B,)``) -> model input ``(B, C or 2C, L)``
-        float32 (``features.represent`` with this spec's representation options)."""
+        float32 (``features.represent`` with this spec's representation options).
+
+        ``raw`` with revolution windows: each window is first resampled (Fourier method,
+        :func:`scipy.signal.resample`) to ``input_length`` samples, i.e. ``samples_per_revolution`` per shaft turn:
+        computed order tracking at constant speed within the window.
+        """
+        if self.representation == "raw" and self.window_revolutions is not None \
+                and windows.shape[-1] != self.input_length:
+            from scipy.signal import resample
+
+            windows = resample(np.asarray(windows, dtype=np.float64), self.input_length, axis=-1)
         return represent(windows, self.representation, fs_hz, speed_rpm, self.max_order, self.n_orders,
                          self.envelope_band, self.amplitude, self.envelope_log, self.envelope_whiten)
 
@@ -98,7 +150,11 @@ class WindowSpec:
 
     @property
     def input_length(self) -> int:
-        return self.window_length if self.representation == "raw" else self.n_orders
+        if self.representation != "raw":
+            return self.n_orders
+        if self.window_revolutions is None:
+            return self.window_length
+        return int(round(self.window_revolutions * self.samples_per_revolution))
 
 
 @dataclass(frozen=True)
@@ -195,18 +251,25 @@ def scan_split(data_dir, split: str, spec: WindowSpec, labels=LABELS) -> SplitSu
         pf = pq.ParquetFile(path)
         _check_schema(path, pf.schema_arrow, spec.channels)
         for rg in range(pf.num_row_groups):
-            t = pf.read_row_group(rg, columns=["fault", "status", "fs_hz", "duration_s", "defect_length_mm"])
+            t = pf.read_row_group(rg, columns=["fault", "status", "fs_hz", "duration_s", "defect_length_mm",
+                                               "speed_rpm"])
             ok = np.asarray(t.column("status").to_pylist()) == "ok"
             faults = np.asarray(t.column("fault").to_pylist(), dtype=object)[ok]
             unknown = sorted(set(faults) - set(labels))
             if unknown:
                 raise DatasetError(f"{path.name}: fault label(s) {unknown} not in the label vocabulary "
                                    f"({', '.join(labels)})")
-            n = np.rint(t.column("duration_s").to_numpy()[ok] * t.column("fs_hz").to_numpy()[ok]).astype(int)
-            k = np.maximum(0, 1 + (n - spec.window_length) // spec.step)
+            fs = t.column("fs_hz").to_numpy()[ok]
+            rpm = t.column("speed_rpm").to_numpy()[ok]
+            n = np.rint(t.column("duration_s").to_numpy()[ok] * fs).astype(int)
+            k = spec.n_windows(n, fs, rpm)
             if np.any(k == 0):
-                raise DatasetError(f"{path.name}: rows of {n.min()} samples are shorter than "
-                                   f"window_length = {spec.window_length}; lower window_length")
+                i = int(np.flatnonzero(k == 0)[0])
+                what = (f"window_length = {spec.window_length}; lower window_length" if spec.window_revolutions is None
+                        else f"window_revolutions = {spec.window_revolutions:g} ({spec.length_for(fs[i], rpm[i])} "
+                             f"samples at {rpm[i]:.6g} rpm and {fs[i]:.6g} Hz); lower window_revolutions or "
+                             f"lengthen signal.duration_s")
+                raise DatasetError(f"{path.name}: a row of {n[i]} samples is shorter than one window: {what}")
             size = t.column("defect_length_mm").to_numpy()[ok]
             for lab, kk, s in zip(faults, k, size, strict=True):
                 counts[lab] += int(kk)
@@ -274,32 +337,28 @@ class ShardWindows(IterableDataset):
     def _row_group_windows(self, path: Path, rg: int):
         """One row group -> tensors of its windows: x (W, C, L), label (W,), size (W,), sample id (W,)."""
         spec, aug = self.spec, self.augment
-        xs, labels, sizes, ids, fs, speed = [], [], [], [], [], []
+        xs, labels, sizes, ids = [], [], [], []
         for sig, meta in iter_rows(path, rg, spec.channels):
             rng = None
             if aug.enabled:
                 rng = np.random.default_rng(np.random.SeedSequence(
                     self.seed, spawn_key=(self.epoch, int(meta["sample_id"]))))
             shift = int(rng.integers(0, aug.max_shift + 1)) if rng is not None and aug.max_shift else 0
-            starts = window_starts(sig.shape[1], spec.window_length, spec.step, shift)
-            if starts.size == 0:
-                starts = window_starts(sig.shape[1], spec.window_length, spec.step)
-            w = sig[:, starts[:, None] + np.arange(spec.window_length)]  # (C, W, n)
-            w = w.transpose(1, 0, 2)  # (W, C, n)
+            w = spec.cut(sig, meta["fs_hz"], meta["speed_rpm"], shift)  # (W, C, n)
+            if len(w) == 0:
+                w = spec.cut(sig, meta["fs_hz"], meta["speed_rpm"])
             if rng is not None:
                 sd = w.std(axis=-1, keepdims=True)
                 w = w * rng.uniform(1 - aug.gain, 1 + aug.gain, size=(w.shape[0], 1, 1))
                 w = w + aug.noise_std * sd * rng.standard_normal(w.shape)
-            xs.append(w)
+            xs.append(spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"])))
             k = w.shape[0]
             labels += [self.label_id[meta["fault"]]] * k
             sizes += [meta["defect_length_mm"] if meta["fault"] != "healthy" else 0.0] * k
             ids += [meta["sample_id"]] * k
-            fs += [meta["fs_hz"]] * k
-            speed += [meta["speed_rpm"]] * k
         if not xs:
             return None
-        x = spec.inputs(np.concatenate(xs), np.asarray(fs), np.asarray(speed))  # (W, C or 2C, L)
+        x = np.concatenate(xs)  # (W, C or 2C, L): inputs per row, whose window lengths may differ
         return (torch.from_numpy(x), torch.tensor(labels, dtype=torch.int64),
                 torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
 

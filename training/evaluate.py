@@ -16,7 +16,7 @@ from sklearn.ensemble import RandomForestClassifier, RandomForestRegressor
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_recall_fscore_support
 from torch.utils.data import DataLoader
 
-from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split, window_starts
+from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
@@ -101,8 +101,7 @@ def _feature_table(files, spec: WindowSpec, labels):
     for path in files:
         for rg in range(pq.ParquetFile(path).num_row_groups):
             for sig, m in iter_rows(path, rg, spec.channels[:1]):
-                for s in window_starts(sig.shape[1], spec.window_length, spec.step):
-                    w = sig[0, s:s + spec.window_length]
+                for w in spec.cut(sig, m["fs_hz"], m["speed_rpm"])[:, 0]:
                     X.append(classical_features(w, m["fs_hz"], m["bpfo_hz"], m["bpfi_hz"], m["bsf_hz"]))
                     y.append(labels.index(m["fault"]))
                     size.append(m["defect_length_mm"] if m["fault"] != "healthy" else 0.0)
@@ -112,10 +111,10 @@ def _feature_table(files, spec: WindowSpec, labels):
 def baseline(train_files, test_files, spec: WindowSpec, labels, seed: int = 0) -> dict:
     """Random forests on classical features (``FEATURE_NAMES``), trained and tested on the given splits.
 
-    Windows are cut as for the CNN's evaluation (non-overlapping ``window_length``). Returns ``baseline_test_*``
-    metrics (``report``) plus the feature names.
+    Windows are cut as for the CNN's evaluation (non-overlapping, of ``window_length`` samples or
+    ``window_revolutions`` turns). Returns ``baseline_test_*`` metrics (``report``) plus the feature names.
     """
-    spec = WindowSpec(spec.window_length, None, spec.channels, "raw")
+    spec = WindowSpec(spec.window_length, None, spec.channels, "raw", window_revolutions=spec.window_revolutions)
     Xtr, ytr, str_ = _feature_table(train_files, spec, labels)
     Xte, yte, ste = _feature_table(test_files, spec, labels)
     clf = RandomForestClassifier(n_estimators=300, min_samples_leaf=2, random_state=seed, n_jobs=1).fit(Xtr, ytr)
@@ -175,7 +174,7 @@ def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
 def window_spec(ckpt: dict) -> WindowSpec:
     w = dict(ckpt["window"])
     w["channels"] = tuple(w["channels"])
-    if w.get("envelope_band") is not None:
+    if isinstance(w.get("envelope_band"), list | tuple):
         w["envelope_band"] = tuple(w["envelope_band"])
     return WindowSpec(**w)
 

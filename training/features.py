@@ -56,8 +56,11 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
         Shaft speed of each window [rpm]; the order axis is ``f / (speed_rpm / 60)``.
     max_order, n_orders : float, int
         Extent and number of bins of the order axis. Orders above a window's Nyquist order read 0.
-    band : (lo, hi) fractions of fs, optional
-        Band-pass before demodulation (the resonance band where impacts live, Randall & Antoni 2011); None: none.
+    band : (lo, hi) fractions of fs, "kurtogram", optional
+        Band-pass before demodulation (the resonance band where impacts live, Randall & Antoni 2011); None: none;
+        ``"kurtogram"``: each window's own band of largest spectral kurtosis (``acbb_sim.spectra.kurtogram_band``,
+        Antoni 2007; bands at least ``max_order / 2`` shaft orders wide and starting that high, so the shaft
+        harmonics stay out and three BPFI harmonics fit), applied as an ideal FFT band-pass.
     log : bool
         Compress each spectrum to ``log1p(SES / median(SES))`` before the z-score: lines count by how far they
         stand above the window's own floor, not by their share of the window's power (scale-free either way).
@@ -78,14 +81,40 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     out = np.empty((x.shape[0], n_orders))
     for fs in np.unique(fs_hz):  # one SES call per sample rate, batched over its windows
         idx = np.flatnonzero(fs_hz == fs)
-        hz = None if band is None else (band[0] * fs, band[1] * fs)
-        freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
+        if isinstance(band, str):
+            freqs, ses = _kurtogram_ses(x[idx], fs, 0.5 * max_order * speed_rpm[idx].max() / 60.0)
+        else:
+            hz = None if band is None else (band[0] * fs, band[1] * fs)
+            freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
         for k, j in enumerate(idx):
             out[j] = np.interp(orders, freqs / (speed_rpm[j] / 60.0), ses[k], right=0.0)
     if log:
         med = np.median(out, axis=-1, keepdims=True)
         out = np.log1p(np.divide(out, med, out=np.zeros_like(out), where=med > 0))
     return zscore(out).astype(np.float32)
+
+
+def _kurtogram_ses(x: np.ndarray, fs_hz: float, min_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Squared-envelope spectra ``(B, n // 2 + 1)`` of windows ``x (B, n)`` [any unit] at ``fs_hz`` [Hz], each
+    demodulated in its own band of largest spectral kurtosis (``kurtogram_band``, Antoni 2007).
+
+    ``min_hz`` [Hz] is both the lowest band edge allowed (the shaft and mains lines stay out) and the narrowest
+    band: a band of width w only carries envelope lines below w, so the tree stops at the level whose bands are
+    still ``min_hz`` wide (``envelope_order`` passes half its order axis, 16 orders: 3 x BPFI of a 9-ball bearing).
+    Then an ideal FFT band-pass to the analytic band signal ``c``, squared envelope ``|c|^2`` less its mean,
+    ``|rfft| / n`` (the normalisation of ``squared_envelope_spectrum``)."""
+    from acbb_sim.spectra import kurtogram_band
+
+    n = x.shape[-1]
+    max_level = int(np.clip(np.floor(np.log2(fs_hz / (2.0 * min_hz))), 1, 6))  # bands fs / 2^(k+1) >= min_hz
+    ok = min_hz < 0.25 * fs_hz
+    lo, hi = kurtogram_band(x, fs_hz, max_level=max_level, min_hz=min_hz if ok else None)  # (B,), (B,) [Hz]
+    f = np.fft.fftfreq(n, 1.0 / fs_hz)  # (n,)
+    keep = (f[None, :] >= lo[:, None]) & (f[None, :] <= hi[:, None]) & (f[None, :] > 0)  # (B, n)
+    c = np.fft.ifft(2.0 * np.fft.fft(x, axis=-1) * keep, axis=-1)  # analytic band signal (B, n)
+    e = np.abs(c) ** 2
+    e -= e.mean(axis=-1, keepdims=True)
+    return np.fft.rfftfreq(n, 1.0 / fs_hz), np.abs(np.fft.rfft(e, axis=-1)) / n
 
 
 def log_rms(windows: np.ndarray) -> np.ndarray:

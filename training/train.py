@@ -35,18 +35,27 @@ __all__ = ["TrainConfig", "load_config", "train"]
 class TrainConfig:
     data: str = ""  # dataset folder (dataset_info.json + data/*.parquet)
     out: str = ""  # run folder
-    representation: str = "raw"  # raw | envelope_order
-    window_length: int = 2048  # samples (WDCNN's input length)
-    train_hop: int = 1024  # 50 % overlap while training: twice the windows; evaluation never overlaps
+    # The defaults are the recipe that measured best across the development sets (README, "Results"): the
+    # log-compressed squared-envelope spectrum on a shaft-order axis, demodulated in [0.15, 0.45] fs, of windows of
+    # five shaft revolutions.
+    representation: str = "envelope_order"  # raw | envelope_order
+    # window length in shaft revolutions, cut from each row's (recording's) own speed: the envelope-order
+    # resolution is then 1 / window_revolutions orders at any speed and fs (5: 0.2 orders, enough to tell BPFO,
+    # 2xBSF and BPFI apart; 2048 samples at the CWRU 1797 rpm / 12 kHz were 5.1 revolutions); null: window_length
+    window_revolutions: float | None = 5.0
+    train_overlap: float = 0.5  # revolution windows: 50 % overlap while training; evaluation never overlaps
+    samples_per_revolution: int = 512  # raw + revolution windows: order-tracked input length per revolution
+    window_length: int = 2048  # samples (WDCNN's input length); used when window_revolutions is null
+    train_hop: int = 1024  # samples between training windows when window_revolutions is null
     channels: tuple[str, ...] = ("accel_y_m_s2",)
     max_order: float = 32.0  # envelope_order axis: 3 harmonics of BPFI (~10.8 shaft orders) fit
     n_orders: int = 512
-    # envelope_order: demodulation band as fractions of fs, e.g. [0.15, 0.45]; null = the whole band
-    envelope_band: tuple[float, float] | None = None
-    # one more input channel per signal channel holding log10(window RMS): lets the model see the absolute level
-    # (defect size on a dataset with a known sensor floor); off for sim-to-real, where the sensor gain is unknown
+    # envelope_order: demodulation band as fractions of fs, e.g. [0.15, 0.45] (above the shaft and mains lines,
+    # below the anti-alias roll-off; the realism profile's transfer-path modes sit in [0.125, 0.46] fs);
+    # null: the whole band; "kurtogram": chosen per window by spectral kurtosis (acbb_sim.spectra.kurtogram_band)
+    envelope_band: tuple[float, float] | str | None = (0.15, 0.45)
     amplitude_input: bool = False
-    envelope_log: bool = False  # envelope_order: log-compressed spectrum (training.features.envelope_order)
+    envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
     envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (represent)
     epochs: int = 30
     batch_size: int = 64
@@ -89,16 +98,30 @@ def _coerce(key: str, value, default, where: str):
     return value
 
 
+def recommended_config(data_dir) -> dict:
+    """The training keys a dataset recommends (``dataset_info.json`` -> ``training``, from its grid), or {}."""
+    if not data_dir:
+        return {}
+    path = Path(data_dir) / "dataset_info.json"
+    try:
+        rec = json.loads(path.read_text()).get("training") or {}
+    except (OSError, json.JSONDecodeError):
+        return {}  # read_dataset_info reports a bad folder with its own message when training starts
+    return dict(rec) if isinstance(rec, dict) else {}
+
+
 def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
-    """Defaults <- YAML file ``path`` <- ``overrides`` (flat keys; ``model.<field>`` for the architecture)."""
-    values = {}
+    """Defaults <- the dataset's recommended keys (``recommended_config(overrides["data"])``) <- YAML file ``path``
+    <- ``overrides`` (flat keys; ``model.<field>`` for the architecture)."""
+    values = recommended_config((overrides or {}).get("data"))
     if path is not None:
         text = Path(path).read_text() if Path(path).is_file() else None
         if text is None:
             raise FileNotFoundError(f"--config: no such file {path}")
-        values = yaml.safe_load(text) or {}
-        if not isinstance(values, dict):
+        from_file = yaml.safe_load(text) or {}
+        if not isinstance(from_file, dict):
             raise ValueError(f"{path}: must be a mapping of config keys")
+        values |= from_file
     for key, v in (overrides or {}).items():
         if key.startswith("model."):
             values.setdefault("model", {})[key.removeprefix("model.")] = v
@@ -109,14 +132,27 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
     for key in values:
         if key not in names:
             raise ValueError(f"config.{key}: unknown key (valid: {', '.join(names)})")
+    given = "envelope_band" in values
     band = values.pop("envelope_band", None)
+    revolutions = values.pop("window_revolutions", defaults.window_revolutions)
     cfg = TrainConfig(**{k: _coerce(k, v, getattr(defaults, k), "config.") for k, v in values.items()})
-    if band is not None:  # a pair of fractions of fs, 0 < lo < hi < 0.5
+    if revolutions is not None:
+        if isinstance(revolutions, bool) or not isinstance(revolutions, int | float) or not revolutions > 0:
+            raise ValueError(f"config.window_revolutions: must be a number > 0 or null, got {revolutions!r}")
+        revolutions = float(revolutions)
+    cfg = dataclasses.replace(cfg, window_revolutions=revolutions)
+    if not 0.0 <= cfg.train_overlap < 1.0:
+        raise ValueError(f"config.train_overlap: must be in [0, 1), got {cfg.train_overlap}")
+    if not given:
+        pass
+    elif band is None or band == "kurtogram":
+        cfg = dataclasses.replace(cfg, envelope_band=band)
+    else:  # a pair of fractions of fs, 0 < lo < hi < 0.5
         if not (isinstance(band, list | tuple) and len(band) == 2
                 and all(isinstance(b, int | float) and not isinstance(b, bool) for b in band)
                 and 0 < band[0] < band[1] < 0.5):
             raise ValueError(f"config.envelope_band: must be [lo, hi] fractions of fs with 0 < lo < hi < 0.5, "
-                             f"got {band!r}")
+                             f"null (the whole band) or \"kurtogram\", got {band!r}")
         cfg = dataclasses.replace(cfg, envelope_band=(float(band[0]), float(band[1])))
     preset = MODEL_PRESETS.get(cfg.representation)
     if preset is None:
@@ -171,11 +207,14 @@ def train(cfg: TrainConfig) -> dict:
 
     # Data: a metadata pass over each split (checks schema, labels, emptiness), then streaming datasets.
     info = read_dataset_info(cfg.data)
+    band = cfg.envelope_band if cfg.envelope_band is None or isinstance(cfg.envelope_band, str) \
+        else tuple(cfg.envelope_band)
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
-                  max_order=cfg.max_order, n_orders=cfg.n_orders,
-                  envelope_band=tuple(cfg.envelope_band) if cfg.envelope_band else None,
-                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.envelope_whiten)
-    train_spec, eval_spec = WindowSpec(hop=cfg.train_hop, **window), WindowSpec(**window)
+                  max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
+                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.envelope_whiten,
+                  window_revolutions=cfg.window_revolutions, samples_per_revolution=cfg.samples_per_revolution)
+    train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
+    eval_spec = WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, "train", train_spec)}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}
     size_mean, size_std = splits["train"].size_mean_mm, splits["train"].size_std_mm  # size-head standardisation

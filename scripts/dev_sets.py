@@ -1,0 +1,116 @@
+"""Sim-to-real on every development set, with one recipe: the trainer's defaults on grids that state the machine.
+
+    python scripts/dev_sets.py [--real-dir ../shared/realdata] [--out out/dev_sets] [--seeds 1] [--set KEY=VALUE]
+
+Two workflows (``acbb sim2real``), each generate -> train -> benchmark, synthetic data only:
+
+- ``datasets/cwru.yaml`` (the CWRU drive-end bearing at 1730-1797 rpm, 12 kHz), scored on the CWRU 12 kHz
+  drive-end set (all windows and the label-consistent subset of ``../shared/realdata/README.md``), the CWRU 48 kHz
+  drive-end set and the CWRU 12 kHz fan-end channel;
+- ``datasets/mfpt.yaml`` (the MFPT rig's bearing at 1500 rpm, 48 828 Hz), scored on the MFPT inner- and outer-race
+  recordings.
+
+Prints one row per set (accuracy, macro-F1, envelope baseline, windows) and the mean accuracy over the four
+development sets (CWRU 12k DE all windows, CWRU 48k, CWRU 12k FE, MFPT): the number a realism or training choice
+must raise to be kept. A dataset already generated in ``OUT`` is reused (the generator resumes), so a second run
+with other ``--set`` keys only retrains: ``--tag`` names the run folders so several recipes sit side by side.
+Sets whose recordings are absent are left out with a note.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, spec relative to the real-data folder)
+    "cwru": ("datasets/cwru.yaml", [("CWRU 12k DE", "cwru:{real}/cwru"),
+                                    ("CWRU 48k DE", "manifest:" + str(ROOT / "datasets/real/cwru48k_manifest.csv")),
+                                    ("CWRU 12k FE", "manifest:" + str(ROOT / "datasets/real/cwru12k_fe_manifest.csv"))]),
+    "mfpt": ("datasets/mfpt.yaml", [("MFPT", "manifest:" + str(ROOT / "datasets/real/mfpt_manifest.csv"))]),
+}
+# The manifests point into ../shared/realdata beside the repository; which folder each needs, to skip cleanly.
+NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt"}
+DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT")
+
+
+def _key_value(text: str):
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise SystemExit(f"--set: expected KEY=VALUE, got {text!r}")
+    return key.strip(), yaml.safe_load(value)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
+                   help="folder with cwru/ and mfpt/ (default ../shared/realdata)")
+    p.add_argument("--out", default=str(ROOT / "out" / "dev_sets"), help="work folder (datasets are reused)")
+    p.add_argument("--seeds", type=int, default=1, help="models per workflow (> 1: a seed ensemble) [1]")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="training override")
+    p.add_argument("--tag", default="", help="suffix of the run folders (to keep several recipes side by side)")
+    p.add_argument("--only", choices=sorted(WORKFLOWS), help="run one workflow only")
+    p.add_argument("--n-jobs", type=int, default=None, help="generator workers [all cores]")
+    args = p.parse_args(argv)
+
+    from training.workflow import sim2real
+
+    real = Path(args.real_dir)
+    overrides = dict(_key_value(s) for s in args.set)
+    rows, seconds = [], {}
+    for name, (grid, sets) in WORKFLOWS.items():
+        if args.only and name != args.only:
+            continue
+        present = [(label, spec.format(real=real)) for label, spec in sets if (real / NEEDS[label]).is_dir()]
+        for label, _ in sets:
+            if not (real / NEEDS[label]).is_dir():
+                print(f"note: {label}: {real / NEEDS[label]} not found; left out", file=sys.stderr)
+        if not present:
+            continue
+        out = Path(args.out) / name
+        t0 = time.perf_counter()
+        s = sim2real(ROOT / grid, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
+                     n_jobs=args.n_jobs, run_name="run" + (f"-{args.tag}" if args.tag else ""))
+        seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
+        for (label, _), r in zip(present, s["rows"], strict=True):
+            rows.append({"set": label, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
+            if r.get("label_consistent_accuracy") is not None:
+                rows.append({"set": label + " label-consistent", "accuracy": r["label_consistent_accuracy"],
+                             "macro_f1": None, "baseline_envelope_accuracy": None, "n_windows": None})
+
+    print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
+          f"{'one model' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow")
+    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'env.base':>9s} {'windows':>8s} {'size MAE':>9s}  "
+          f"recall healthy / OR / IR / ball")
+
+    def fmt(v):
+        return f"{v:9.3f}" if isinstance(v, float) else f"{'-':>9s}"
+
+    for r in rows:
+        recall = " / ".join(f"{v:.2f}" for v in r["per_class_recall"].values()) if r.get("per_class_recall") else ""
+        print(f"{r['set']:34s} {fmt(r['accuracy'])} {fmt(r['macro_f1'])} {fmt(r['baseline_envelope_accuracy'])} "
+              f"{r['n_windows'] if r['n_windows'] is not None else '-':>8} {fmt(r.get('size_mae_mm'))}  {recall}")
+    dev = [r["accuracy"] for r in rows if r["set"] in DEV_SETS]
+    if len(dev) == len(DEV_SETS):
+        print(f"{'mean over the four development sets':34s} {sum(dev) / len(dev):9.3f}")
+    for name, sec in seconds.items():
+        print(f"{name} workflow: generate {sec['generate']:.0f} s, train {sec['train']:.0f} s, benchmark "
+              f"{sec['benchmark']:.0f} s, total {sec['total'] / 60:.1f} min")
+    for name in seconds:
+        syn = next((r["synthetic_test_accuracy"] for r in rows
+                    if r["set"].startswith("CWRU" if name == "cwru" else "MFPT")), None)
+        print(f"{name} synthetic test split: accuracy {syn:.3f}")
+    out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
+    out.write_text(json.dumps({"set": args.set, "seeds": args.seeds, "rows": rows, "seconds": seconds}, indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,198 @@
+"""Workflows over the trainer: ``acbb train --seeds N`` (a seed ensemble), run folders as ``acbb benchmark
+--model``, and ``acbb sim2real`` end to end on a tiny grid and a tiny manifest of .npy recordings."""
+
+import dataclasses
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from acbb_sim.cli import main
+from training.train import TrainConfig
+
+# 2 speeds x 4 classes x 2 samples of 0.1 s at 12 kHz (1200 samples): a couple of seconds to simulate.
+GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205\nmodel: original\n"
+        "signal: {fs_hz: 12000, duration_s: 0.1}\n"
+        "grid: {speed_rpm: [1730, 1797], radial_load_n: [300], axial_load_n: [0],"
+        " fault: [healthy, outer_race, inner_race, ball], defect_length_mm: [0.356]}\n"
+        "samples_per_condition: 2\nnoise: {snr_db: 10, rms_m_s2: 1.0}\n"
+        "splits: {fractions: {train: 0.34, validation: 0.33, test: 0.33}}\n")
+# Small, fast training: 512-sample windows (the rows are 1200 samples), one epoch, no classical baseline.
+TINY = {"representation": "envelope_order", "window_length": 512, "train_hop": 256, "epochs": 1, "batch_size": 16,
+        "threads": 1, "baseline": False}
+if "window_revolutions" in {f.name for f in dataclasses.fields(TrainConfig)}:
+    TINY["window_revolutions"] = None  # windows in samples, so 0.1 s rows hold several
+SETS = [f"--set={k}={'null' if v is None else str(v).lower() if isinstance(v, bool) else v}" for k, v in TINY.items()]
+
+
+def _manifest(folder, name="tiny_manifest.csv", n=6000):
+    """Four .npy recordings of white noise, one per class, at 12 kHz: 6000 // 512 = 11 windows each."""
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    rows = []
+    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
+        np.save(folder / f"r{i}.npy", rng.normal(size=n))
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{'' if label == 'healthy' else 0.356}")
+    (folder / name).write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
+                               + "\n".join(rows) + "\n")
+    return f"manifest:{folder / name}"
+
+
+@pytest.fixture(autouse=True)
+def _no_figures(monkeypatch):
+    """The report's PNGs (tests/test_benchmark.py checks them) take most of a benchmark's seconds: skipped here."""
+    import training.benchmark
+
+    monkeypatch.setattr(training.benchmark, "_envelope_figures", lambda recs, out: None)
+    monkeypatch.setattr(training.benchmark, "plot_confusion", lambda *args, **kwargs: None)
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """The tiny grid file, its dataset, and a two-seed ensemble trained on it through ``acbb train --seeds 2``."""
+    from acbb_sim.generate import generate
+    from acbb_sim.grid import load_grid
+
+    d = tmp_path_factory.mktemp("workflow")
+    (d / "g.yaml").write_text(GRID)
+    generate(load_grid(d / "g.yaml"), d / "ds", n_jobs=1, progress=False)
+    assert main(["train", "--data", str(d / "ds"), "--out", str(d / "ens"), "--seeds", "2", *SETS]) == 0
+    return d
+
+
+def test_train_seeds_writes_members_and_ensemble_json(tiny):
+    ens = tiny / "ens"
+    info = json.loads((ens / "ensemble.json").read_text())
+    assert info["n_members"] == 2 and info["seeds"] == [0, 1]
+    assert [m["path"] for m in info["members"]] == ["seed-0/model.pt", "seed-1/model.pt"]
+    for m in info["members"]:
+        run = ens / f"seed-{m['seed']}"
+        assert (run / "model.pt").is_file() and (run / "config.yaml").is_file()
+        assert m["test_accuracy"] == json.loads((run / "metrics.json").read_text())["test_accuracy"]
+    assert info["test_accuracy_mean"] == pytest.approx(np.mean([m["test_accuracy"] for m in info["members"]]))
+    assert info["config"]["seed"] == 0 and info["config"]["out"] == str(ens) and info["config"]["epochs"] == 1
+    assert not (ens / "model.pt").exists()  # the members are in seed-<s>/, not a model of their own
+
+
+def test_member_seeds_differ_only_in_the_seed(tiny):
+    import torch
+
+    a, b = (torch.load(tiny / "ens" / f"seed-{s}" / "model.pt", weights_only=True) for s in (0, 1))
+    assert a["config"]["seed"] == 0 and b["config"]["seed"] == 1
+    assert {k: v for k, v in a["config"].items() if k not in ("seed", "out")} == \
+           {k: v for k, v in b["config"].items() if k not in ("seed", "out")}
+    assert any(not torch.equal(a["model_state"][k], b["model_state"][k]) for k in a["model_state"])
+
+
+def test_benchmark_on_a_run_folder_equals_benchmark_on_its_checkpoints(tiny, tmp_path):
+    from training.benchmark import benchmark
+
+    ens = tiny / "ens"
+    real = _manifest(tmp_path / "real")
+    folder = benchmark(ens, real, tmp_path / "folder")
+    files = benchmark([ens / "seed-0" / "model.pt", ens / "seed-1" / "model.pt"], real, tmp_path / "files")
+    assert folder["n_members"] == 2 and folder.pop("model") == str(ens)
+    files.pop("model")
+    assert folder == files
+    # without ensemble.json, seed-*/model.pt are the members (in seed order: seed-10 after seed-2)
+    bare = tmp_path / "bare"
+    for s in (0, 1):
+        shutil.copytree(ens / f"seed-{s}", bare / f"seed-{s}")
+    from training.workflow import ensemble_checkpoints
+
+    assert ensemble_checkpoints(bare) == [bare / "seed-0" / "model.pt", bare / "seed-1" / "model.pt"]
+    (bare / "seed-10").mkdir()
+    (bare / "seed-10" / "model.pt").write_bytes(b"")
+    (bare / "seed-2").mkdir()
+    (bare / "seed-2" / "model.pt").write_bytes(b"")
+    assert [p.parent.name for p in ensemble_checkpoints(bare)] == ["seed-0", "seed-1", "seed-2", "seed-10"]
+    # a folder with model.pt is that one model
+    from training.benchmark import _load_members
+
+    models, ckpt = _load_members(ens / "seed-0")
+    assert len(models) == 1 and ckpt["config"]["seed"] == 0
+
+
+def test_folder_without_checkpoint_is_a_clear_error(tiny, tmp_path, capsys):
+    from training.benchmark import benchmark
+
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    real = _manifest(tmp_path / "real")
+    with pytest.raises(FileNotFoundError, match="no checkpoint in this folder"):
+        benchmark(empty, real, tmp_path / "r")
+    assert main(["benchmark", "--model", str(empty), "--real", real, "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acbb: error:") and "no checkpoint" in err and "ensemble.json" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_sim2real_end_to_end(tiny, tmp_path, capsys):
+    out = tmp_path / "s2r"
+    reals = [_manifest(tmp_path / "a", "tiny_manifest.csv"), _manifest(tmp_path / "b", "other set.csv", n=3000)]
+    argv = ["sim2real", "--grid", str(tiny / "g.yaml"), "--out", str(out), "--seeds", "2", "--n-jobs", "1", *SETS]
+    assert main(argv + [a for r in reals for a in ("--real", r)]) == 0
+    captured = capsys.readouterr()
+    for stage in ("1/3: generate", "2/3: train", "3/3: benchmark 1/2", "3/3: benchmark 2/2"):
+        assert stage in captured.err
+    s = json.loads((out / "summary.json").read_text())
+    assert [r["real"] for r in s["rows"]] == reals
+    assert [r["name"] for r in s["rows"]] == ["tiny_manifest", "other_set"]
+    assert [r["n_windows"] for r in s["rows"]] == [4 * (6000 // 512), 4 * (3000 // 512)]
+    for r, k in zip(s["rows"], ("1-tiny_manifest", "2-other_set"), strict=True):
+        assert r["report"] == str(out / f"report-{k}")
+        m = json.loads((out / f"report-{k}" / "metrics.json").read_text())
+        assert m["n_members"] == 2 and r["accuracy"] == m["accuracy"] and r["macro_f1"] == m["macro_f1"]
+        assert r["baseline_envelope_accuracy"] == m["baseline_envelope_accuracy"]
+        assert r["n_recordings"] == 4 and r["per_class_recall"] == m["per_class_recall"]
+        lc = m.get("label_consistent")
+        assert r["label_consistent_accuracy"] == (lc.get("accuracy") if isinstance(lc, dict) else None)
+    assert set(s["seconds"]) == {"generate", "train", "benchmark", "total"}
+    assert s["seconds"]["total"] >= s["seconds"]["generate"] + s["seconds"]["train"] + s["seconds"]["benchmark"]
+    assert s["n_members"] == 2 and s["dataset_id"] == "tiny-workflow"
+    assert (out / "dataset" / "dataset_info.json").is_file() and (out / "run" / "ensemble.json").is_file()
+    md = (out / "summary.md").read_text()
+    assert "| real set | accuracy | macro-F1 | envelope baseline" in md and "recall ball" in md
+    assert md.count("report-1-tiny_manifest/summary.md") == 1 and "| total |" in md
+    assert "wrote" in captured.out and "tiny_manifest.csv: accuracy" in captured.out
+
+
+def test_sim2real_resumes_a_complete_dataset(tiny, tmp_path, capsys):
+    # The dataset already there (same grid): nothing is simulated again; one model without --seeds.
+    out = tmp_path / "s2r"
+    shutil.copytree(tiny / "ds", out / "dataset")
+    shutil.copytree(tiny / "ens", out / "run")  # a previous run with --seeds 2: its ensemble.json goes
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "dataset" / "data").iterdir()}
+    from training.workflow import sim2real
+
+    s = sim2real(tiny / "g.yaml", [_manifest(tmp_path / "a")], out, overrides=TINY, n_jobs=1, progress=False)
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "dataset" / "data").iterdir()} == before
+    assert s["n_members"] == 1 and (out / "run" / "model.pt").is_file() and len(s["rows"]) == 1
+    assert not (out / "run" / "ensemble.json").exists()
+    assert json.loads((out / "report-1-tiny_manifest" / "metrics.json").read_text())["n_members"] == 1
+    assert (out / "report-1-tiny_manifest" / "metrics.json").is_file()
+
+
+def test_train_seeds_refuses_a_folder_with_a_single_model(tiny, tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "model.pt").write_bytes(b"")
+    assert main(["train", "--data", str(tiny / "ds"), "--out", str(run), "--seeds", "2", *SETS]) == 2
+    assert "holds a single model (model.pt)" in capsys.readouterr().err
+    assert not (run / "seed-0").exists()
+
+
+def test_sim2real_checks_its_input_before_the_long_stages(tiny, tmp_path, capsys):
+    out = tmp_path / "s2r"
+    base = ["sim2real", "--grid", str(tiny / "g.yaml"), "--out", str(out)]
+    assert main(base + ["--real", "s3:bucket"]) == 2
+    assert "cwru:DIR or manifest:FILE.csv" in capsys.readouterr().err
+    assert main(base + ["--real", f"manifest:{tmp_path / 'nope.csv'}"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(base + ["--real", _manifest(tmp_path / "a"), "--set", "data=elsewhere"]) == 2
+    assert "--set data: sim2real sets it" in capsys.readouterr().err
+    assert main(base + ["--real", _manifest(tmp_path / "a"), "--set", "epochz=1"]) == 2
+    assert "config.epochz: unknown key" in capsys.readouterr().err
+    assert main(base + ["--real", _manifest(tmp_path / "a"), "--seeds", "0"]) == 2
+    assert not out.exists()

@@ -1,0 +1,262 @@
+"""Multi-step workflows over the trainer: seed ensembles (``acbb train --seeds N``) and the whole sim-to-real
+loop in one command (``acbb sim2real``): grid -> dataset -> trained model(s) -> one benchmark report per real set.
+
+Each step calls the stage's own Python API (``acbb_sim.generate.generate``, ``training.train.train``,
+``training.benchmark.benchmark``), so a ``sim2real`` run is the same as the three commands run by hand:
+
+    DIR/dataset/                 acbb generate --grid G --out DIR/dataset        (resumed if already there)
+    DIR/run/                     acbb train --data DIR/dataset --out DIR/run [--seeds N]
+    DIR/report-<k>-<name>/       acbb benchmark --model DIR/run --real SPEC_k --out DIR/report-<k>-<name>
+    DIR/summary.md, summary.json one row per real set, and the wall seconds of each stage
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "real_set_name", "sim2real", "train_ensemble"]
+
+ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble, read by `acbb benchmark`
+
+
+def _plain(obj):
+    """JSON-able Python values (tuples -> lists, anything else odd -> str)."""
+    return json.loads(json.dumps(obj, default=lambda v: v.item() if hasattr(v, "item") else str(v)))
+
+
+def _write_text(path: Path, text: str) -> None:
+    """Write atomically: a temporary name, then a rename, so a reader never sees half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _stage(text: str) -> None:
+    print(f"acbb: == {text}", file=sys.stderr, flush=True)
+
+
+# -----------------------------------------------------------------------------------------------------------------
+# acbb train --seeds N
+
+def train_ensemble(cfg, n_seeds: int) -> dict:
+    """Train ``n_seeds`` models alike but for the seed (``cfg.seed``, ``cfg.seed + 1``, ...) into ``cfg.out``.
+
+    Parameters
+    ----------
+    cfg : training.train.TrainConfig
+        The resolved config; ``cfg.out`` is the ensemble folder, ``cfg.seed`` the first member's seed.
+    n_seeds : int
+        Number of members, >= 1.
+
+    Returns
+    -------
+    dict
+        The content of ``cfg.out/ensemble.json``: ``members`` (per member: ``seed``, ``path`` of its checkpoint
+        relative to the folder, synthetic ``test_accuracy`` and ``test_macro_f1``), ``seeds``, ``n_members``,
+        ``test_accuracy_mean`` and the resolved ``config``. Each member folder ``seed-<s>/`` is an ordinary run
+        folder (``model.pt``, ``metrics.json``, ``config.yaml``, ...).
+    """
+    from .train import train
+
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
+        raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
+    out = Path(cfg.out)
+    if (out / "model.pt").is_file():  # `acbb benchmark --model RUN` would take that one model for the ensemble
+        raise ValueError(f"{out}: holds a single model (model.pt); train the ensemble into another folder or "
+                         f"remove it")
+    out.mkdir(parents=True, exist_ok=True)
+    members = []
+    for seed in range(cfg.seed, cfg.seed + n_seeds):
+        name = f"seed-{seed}"
+        print(f"acbb: ensemble member {len(members) + 1}/{n_seeds}: seed {seed} -> {out / name}", file=sys.stderr)
+        m = train(dataclasses.replace(cfg, seed=seed, out=str(out / name)))
+        members.append({"seed": seed, "path": f"{name}/model.pt", "test_accuracy": m["test_accuracy"],
+                        "test_macro_f1": m["test_macro_f1"]})
+    info = {
+        "n_members": n_seeds,
+        "seeds": [m["seed"] for m in members],
+        "members": members,
+        "test_accuracy_mean": sum(m["test_accuracy"] for m in members) / n_seeds,
+        "config": _plain(dataclasses.asdict(cfg)),
+    }
+    _write_text(out / ENSEMBLE_FILE, json.dumps(info, indent=2))
+    return info
+
+
+def ensemble_checkpoints(folder) -> list[Path]:
+    """The checkpoints of a run folder: ``model.pt``; else the members of ``ensemble.json``; else ``seed-*/model.pt``.
+
+    Raises ``FileNotFoundError`` when the folder holds none of them.
+    """
+    folder = Path(folder)
+    if (folder / "model.pt").is_file():
+        return [folder / "model.pt"]
+    if (folder / ENSEMBLE_FILE).is_file():
+        info = json.loads((folder / ENSEMBLE_FILE).read_text())
+        paths = [folder / m["path"] for m in info.get("members", [])]
+        if not paths:
+            raise ValueError(f"{folder / ENSEMBLE_FILE}: lists no members")
+        return paths
+    seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+", p.parent.name)]
+    if seeded:
+        return sorted(seeded, key=lambda p: int(p.parent.name.removeprefix("seed-")))
+    raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt, {ENSEMBLE_FILE} or "
+                            f"seed-*/model.pt)")
+
+
+# -----------------------------------------------------------------------------------------------------------------
+# acbb sim2real
+
+def real_set_name(spec: str) -> str:
+    """A short, file-name-safe name of a ``--real`` spec: ``cwru:DIR`` -> ``cwru``, ``manifest:F.csv`` -> ``F``."""
+    kind, _, target = spec.partition(":")
+    name = Path(target).stem if kind == "manifest" else kind
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "real"
+
+
+def _check_real_spec(spec: str) -> None:
+    """Fail before the long stages run: the spec's form and that its folder / manifest exists."""
+    kind, _, target = spec.partition(":")
+    if kind not in ("cwru", "manifest") or not target:
+        raise ValueError(f"--real: expected cwru:DIR or manifest:FILE.csv, got {spec!r}")
+    if kind == "cwru" and not Path(target).is_dir():
+        raise FileNotFoundError(f"--real {spec}: no such folder {target}")
+    if kind == "manifest" and not Path(target).is_file():
+        raise FileNotFoundError(f"--real {spec}: no such file {target}")
+
+
+def _row(k: int, spec: str, report: Path, m: dict) -> dict:
+    lc = m.get("label_consistent")
+    return {
+        "k": k, "real": spec, "name": real_set_name(spec), "report": str(report),
+        "accuracy": m["accuracy"], "macro_f1": m["macro_f1"],
+        "baseline_envelope_accuracy": m["baseline_envelope_accuracy"],
+        "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
+        "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
+        "per_class_recall": m["per_class_recall"], "size_mae_mm": m.get("size_mae_mm"),
+    }
+
+
+def _summary_md(s: dict) -> str:
+    rows = s["rows"]
+    labels = list(rows[0]["per_class_recall"]) if rows else []
+    with_lc = any(r["label_consistent_accuracy"] is not None for r in rows)
+    head = (["real set", "accuracy", "macro-F1", "envelope baseline"] + (["label-consistent"] if with_lc else [])
+            + ["windows", "recordings"] + [f"recall {lab}" for lab in labels])
+    lines = [f"# Sim-to-real: {s['grid']}", "",
+             f"Dataset `{s['dataset_id']}` ({s['dataset']}), model {s['run']} "
+             f"({'ensemble of ' + str(s['n_members']) if s['n_members'] > 1 else 'one model'}, synthetic test "
+             f"accuracy {s['synthetic_test_accuracy']:.3f}), trained on synthetic data only.", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        lc = r["label_consistent_accuracy"]
+        cells = ([f"[{r['name']}]({Path(r['report']).name}/summary.md)", f"{r['accuracy']:.3f}",
+                  f"{r['macro_f1']:.3f}", f"{r['baseline_envelope_accuracy']:.3f}"]
+                 + ([("-" if lc is None else f"{lc:.3f}")] if with_lc else [])
+                 + [str(r["n_windows"]), str(r["n_recordings"])]
+                 + [f"{r['per_class_recall'][lab]:.3f}" for lab in labels])
+        lines.append("| " + " | ".join(cells) + " |")
+    sec = s["seconds"]
+    lines += ["", "| stage | wall seconds |", "|---|---|"]
+    lines += [f"| {k} | {sec[k]:.1f} |" for k in ("generate", "train", "benchmark", "total")]
+    lines += ["", "Real sets: " + ", ".join(f"`{r['real']}`" for r in rows) + ".", ""]
+    return "\n".join(lines)
+
+
+def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrides: dict | None = None,
+             n_jobs: int | None = None, progress: bool = True, run_name: str = "run") -> dict:
+    """Generate, train and benchmark in one go; writes ``out/summary.json`` and ``out/summary.md``.
+
+    Parameters
+    ----------
+    grid_path : str or Path
+        Grid YAML file; the dataset goes to ``out/dataset`` (resumed when it is complete or partial).
+    real_specs : list of str
+        ``cwru:DIR`` or ``manifest:FILE.csv`` each; report ``k`` (from 1) goes to ``out/report-<k>-<name>``.
+    out : str or Path
+        Workflow folder.
+    n_seeds : int
+        1: one model in ``out/run``; more: a seed ensemble (``train_ensemble``) in ``out/run``.
+    overrides : dict, optional
+        ``TrainConfig`` keys over the trainer's defaults (``data`` and ``out`` are set here).
+    n_jobs : int, optional
+        Generator workers (default: all usable cores).
+    progress : bool
+        The generator's progress bar.
+    run_name : str
+        The run folder ``out/<run_name>``; another name than ``run`` tags the reports and summaries too
+        (``report-<k>-<name>-<run_name>``, ``summary-<run_name>.json``), so several recipes share one dataset.
+
+    Returns
+    -------
+    dict
+        The content of ``summary.json``: ``rows`` (one per real set: accuracy, macro-F1, envelope-baseline
+        accuracy, label-consistent accuracy or None, windows, recordings, per-class recall, report folder) and
+        ``seconds`` (generate, train, benchmark, total).
+    """
+    from acbb_sim.generate import generate
+    from acbb_sim.grid import load_grid
+
+    from .benchmark import benchmark
+    from .train import load_config, train
+
+    t_start = time.perf_counter()
+    out = Path(out)
+    overrides = dict(overrides or {})
+    # Everything that can be checked is checked before the long stages start.
+    if not real_specs:
+        raise ValueError("--real: at least one real set is needed")
+    for spec in real_specs:
+        _check_real_spec(spec)
+    for key in ("data", "out"):
+        if key in overrides:
+            raise ValueError(f"--set {key}: sim2real sets it (the dataset is OUT/dataset, the run OUT/run)")
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
+        raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
+    grid = load_grid(grid_path)
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", run_name):
+        raise ValueError(f"run_name: must be a plain folder name, got {run_name!r}")
+    tag = "" if run_name == "run" else f"-{run_name}"
+    cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
+    seconds = {}
+
+    _stage(f"sim2real 1/3: generate {grid_path} -> {out / 'dataset'}")
+    t0 = time.perf_counter()
+    info = generate(grid, out / "dataset", n_jobs=n_jobs, progress=progress)
+    seconds["generate"] = time.perf_counter() - t0
+    # again, now that the dataset exists: it may recommend training keys (its grid's `training:`), as for acbb train
+    cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
+
+    _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_seeds) if n_seeds > 1 else 'one model'} -> {cfg.out}")
+    t0 = time.perf_counter()
+    # A rerun with another --seeds: what would make `benchmark --model OUT/run` pick the previous run goes first.
+    (Path(cfg.out) / ("model.pt" if n_seeds > 1 else ENSEMBLE_FILE)).unlink(missing_ok=True)
+    if n_seeds > 1:
+        ens = train_ensemble(cfg, n_seeds)
+        synthetic_accuracy = ens["test_accuracy_mean"]
+    else:
+        synthetic_accuracy = train(cfg)["test_accuracy"]
+    seconds["train"] = time.perf_counter() - t0
+
+    rows = []
+    t0 = time.perf_counter()
+    for k, spec in enumerate(real_specs, start=1):
+        report = out / f"report-{k}-{real_set_name(spec)}{tag}"
+        _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
+        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report)))
+    seconds["benchmark"] = time.perf_counter() - t0
+    seconds["total"] = time.perf_counter() - t_start
+
+    summary = {
+        "grid": str(grid_path), "dataset": str(out / "dataset"), "dataset_id": info["dataset_id"],
+        "run": str(out / run_name), "n_members": n_seeds, "synthetic_test_accuracy": synthetic_accuracy,
+        "config": _plain(dataclasses.asdict(cfg)), "rows": rows, "seconds": seconds,
+    }
+    _write_text(out / f"summary{tag}.json", json.dumps(_plain(summary), indent=2))
+    _write_text(out / f"summary{tag}.md", _summary_md(summary))
+    return summary
