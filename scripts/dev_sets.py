@@ -29,11 +29,12 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 
-WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, spec relative to the real-data folder)
+MANIFESTS = ROOT / "datasets" / "real"  # their paths point into ../shared/realdata beside the repository
+WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, --real spec)
     "cwru": ("datasets/cwru.yaml", [("CWRU 12k DE", "cwru:{real}/cwru"),
-                                    ("CWRU 48k DE", "manifest:" + str(ROOT / "datasets/real/cwru48k_manifest.csv")),
-                                    ("CWRU 12k FE", "manifest:" + str(ROOT / "datasets/real/cwru12k_fe_manifest.csv"))]),
-    "mfpt": ("datasets/mfpt.yaml", [("MFPT", "manifest:" + str(ROOT / "datasets/real/mfpt_manifest.csv"))]),
+                                    ("CWRU 48k DE", f"manifest:{MANIFESTS / 'cwru48k_manifest.csv'}"),
+                                    ("CWRU 12k FE", f"manifest:{MANIFESTS / 'cwru12k_fe_manifest.csv'}")]),
+    "mfpt": ("datasets/mfpt.yaml", [("MFPT", f"manifest:{MANIFESTS / 'mfpt_manifest.csv'}")]),
 }
 # The manifests point into ../shared/realdata beside the repository; which folder each needs, to skip cleanly.
 NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt"}
