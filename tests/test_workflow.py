@@ -1,7 +1,6 @@
 """Workflows over the trainer: ``acbb train --seeds N`` (a seed ensemble), run folders as ``acbb benchmark
 --model``, and ``acbb sim2real`` end to end on a tiny grid and a tiny manifest of .npy recordings."""
 
-import dataclasses
 import json
 import shutil
 
@@ -9,7 +8,6 @@ import numpy as np
 import pytest
 
 from acbb_sim.cli import main
-from training.train import TrainConfig
 
 # 2 speeds x 4 classes x 2 samples of 0.1 s at 12 kHz (1200 samples): a couple of seconds to simulate.
 GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205\nmodel: original\n"
@@ -19,10 +17,9 @@ GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205
         "samples_per_condition: 2\nnoise: {snr_db: 10, rms_m_s2: 1.0}\n"
         "splits: {fractions: {train: 0.34, validation: 0.33, test: 0.33}}\n")
 # Small, fast training: 512-sample windows (the rows are 1200 samples), one epoch, no classical baseline.
+# window_revolutions null: windows in samples, so 0.1 s rows hold several.
 TINY = {"representation": "envelope_order", "window_length": 512, "train_hop": 256, "epochs": 1, "batch_size": 16,
-        "threads": 1, "baseline": False}
-if "window_revolutions" in {f.name for f in dataclasses.fields(TrainConfig)}:
-    TINY["window_revolutions"] = None  # windows in samples, so 0.1 s rows hold several
+        "threads": 1, "baseline": False, "window_revolutions": None}
 SETS = [f"--set={k}={'null' if v is None else str(v).lower() if isinstance(v, bool) else v}" for k, v in TINY.items()]
 
 
@@ -196,3 +193,17 @@ def test_sim2real_checks_its_input_before_the_long_stages(tiny, tmp_path, capsys
     assert "config.epochz: unknown key" in capsys.readouterr().err
     assert main(base + ["--real", _manifest(tmp_path / "a"), "--seeds", "0"]) == 2
     assert not out.exists()
+
+
+def test_sim2real_follows_the_grids_recommended_training_keys(tmp_path):
+    """A grid's `training:` section reaches dataset_info.json, and sim2real (like acbb train) trains with it."""
+    from training.workflow import sim2real
+
+    (tmp_path / "g.yaml").write_text(GRID + "training: {n_orders: 256}\n")
+    s = sim2real(tmp_path / "g.yaml", [_manifest(tmp_path / "a")], tmp_path / "s2r", overrides=TINY, n_jobs=1,
+                 progress=False, run_name="small")
+    info = json.loads((tmp_path / "s2r" / "dataset" / "dataset_info.json").read_text())
+    assert info["training"] == {"n_orders": 256}
+    assert s["config"]["n_orders"] == 256 and s["run"].endswith("small")
+    assert (tmp_path / "s2r" / "summary-small.json").is_file()
+    assert (tmp_path / "s2r" / "report-1-tiny_manifest-small" / "metrics.json").is_file()
