@@ -121,8 +121,28 @@ def _print_bearing_table(rep: dict) -> None:
         print("note:", note)
 
 
+def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, speed_rpm: float | None = None,
+                          fs_hz: float | None = None, fault: str | None = None,
+                          defect_length_mm: float | None = None) -> None:
+    """Errors for impossible and warnings for doubtful input (``acbb_sim.checks``), before the work starts."""
+    from .checks import defect_size_error, load_warning, sample_rate_warning, warn
+    from .quasi_static import speed_limit_error
+
+    if speed_rpm is not None and speed_limit_error(bearing, speed_rpm):
+        raise UserError(speed_limit_error(bearing, speed_rpm))
+    if fault is not None and defect_length_mm:
+        msg = defect_size_error(bearing, fault, defect_length_mm)
+        if msg:
+            raise UserError(msg)
+    for msg in (load_warning(bearing, radial_load_n, axial_load_n),
+                sample_rate_warning(bearing, speed_rpm, fs_hz) if fs_hz and speed_rpm else None):
+        if msg:
+            warn(msg)
+
+
 def _cmd_bearing(args) -> int:
     bearing = _bearing_from_args(args)
+    _warn_operating_point(bearing, args.radial_load_n, args.axial_load_n, args.speed_rpm)
     rep = bearing_report(bearing, args.speed_rpm, args.axial_load_n, args.radial_load_n,
                          args.race_control, args.gyro_sign)
     if args.json:
@@ -196,10 +216,19 @@ def _register_simulate(sub) -> None:
 
 
 def _cmd_simulate(args) -> int:
+    import os
+    from pathlib import Path
+
+    from .checks import check_memory, check_output_file, simulation_bytes
     from .simulate import SimulationConfig, simulate, write_rows
 
     if not args.out.endswith(".parquet"):
         raise UserError(f"--out: must end in .parquet, got {args.out!r}")
+    check_output_file(args.out, "--out")
+    if args.plot:
+        check_output_file(args.plot, "--plot")
+        if Path(args.plot).resolve() == Path(args.out).resolve():
+            raise UserError("--plot: must differ from --out")
     cfg = SimulationConfig(
         bearing=_bearing_from_args(args), speed_rpm=args.speed_rpm, radial_load_n=args.radial_load_n,
         axial_load_n=args.axial_load_n, fault=args.fault, defect_length_mm=args.defect_length_mm,
@@ -210,17 +239,33 @@ def _cmd_simulate(args) -> int:
         ball_track_fraction=args.ball_track_fraction, ball_track_memory=args.ball_track_memory,
         transfer_modes=None if args.random_transfer_path else (), seed=args.seed, race_control=args.race_control,
         gyro_sign=args.gyro_sign)
+    _warn_operating_point(cfg.bearing, cfg.radial_load_n, cfg.axial_load_n, cfg.speed_rpm, cfg.fs_hz, cfg.fault,
+                          cfg.defect_length_mm)
+    check_memory(simulation_bytes(cfg.duration_s, cfg.fs_hz), f"--duration-s {cfg.duration_s:g} at --fs-hz "
+                 f"{cfg.fs_hz:g}", "shorten --duration-s (or simulate several shorter signals)")
     row = simulate(cfg)
     if row["status"] != "ok":
         raise UserError(f"simulation failed ({row['status']}); nothing written")
-    write_rows(args.out, [row], {"command": "acbb simulate"})
+    # Both outputs, or neither: the figure goes to a temporary name first, then the row, then both renames.
+    plot_tmp = None
+    try:
+        if args.plot:
+            from .plotting import plot_signal
+
+            p = Path(args.plot)
+            plot_tmp = p.with_name(f".{p.stem}.tmp-{os.getpid()}{p.suffix}")  # keeps the suffix: the format
+            plot_signal(row, plot_tmp)
+        write_rows(args.out, [row], {"command": "acbb simulate"})
+        if plot_tmp is not None:
+            os.replace(plot_tmp, args.plot)
+    except BaseException:
+        if plot_tmp is not None:
+            plot_tmp.unlink(missing_ok=True)
+        raise
     a = np.asarray(row["accel_y_m_s2"], dtype=float)
     print(f"wrote {args.out}: {len(a)} samples at {row['fs_hz']:g} Hz, y rms {a.std():.4g} m/s^2, "
           f"BPFO {row['bpfo_hz']:.2f} Hz, BPFI {row['bpfi_hz']:.2f} Hz, 2xBSF {2 * row['bsf_hz']:.2f} Hz")
     if args.plot:
-        from .plotting import plot_signal
-
-        plot_signal(row, args.plot)
         print(f"wrote {args.plot}")
     return 0
 
@@ -264,13 +309,40 @@ def _cmd_compare(args) -> int:
         raise UserError(f"--sim: cannot read {args.sim} as Parquet ({exc})") from None
     if not 0 <= args.row < table.num_rows:
         raise UserError(f"--row: {args.row} out of range (the file has {table.num_rows} rows)")
+    missing = [c for c in ("fault", "accel_y_m_s2", "fs_hz") if c not in table.column_names]
+    if missing:
+        raise UserError(f"--sim: {args.sim} is not a simulation written by acbb simulate / generate (no column "
+                        f"{', '.join(map(repr, missing))})")
     row = table.slice(args.row, 1).to_pylist()[0]
+    if row["accel_y_m_s2"] is None:
+        raise UserError(f"--sim: row {args.row} of {args.sim} holds no signal (status {row.get('status')!r})")
+    _warn_mismatch(row, real_path, bearing, rpm)
     kin = kinematic_frequencies(bearing, rpm)
     fault_hz = {"outer_race": kin["bpfo"], "inner_race": kin["bpfi"], "ball": kin["two_bsf"]}.get(row["fault"])
     res = compare_signals(x, fs, np.asarray(row["accel_y_m_s2"], float), row["fs_hz"], kin["shaft"], fault_hz)
     res.update({"real": str(real_path), "sim": str(args.sim), "sim_row": args.row, "sim_fault": row["fault"]})
     print(json.dumps(res))
     return 0
+
+
+def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
+    """``acbb compare``: warn when the two signals are of different faults, bearings or speeds."""
+    from .checks import warn
+    from .realdata import _CWRU_NAME
+
+    if row.get("bearing") is not None and row["bearing"] != bearing.name:
+        warn(f"--sim row is of bearing {row['bearing']!r}, the real recording of {bearing.name!r}: the fault lines "
+             f"differ")
+    srpm = row.get("speed_rpm")
+    if srpm and rpm and abs(srpm - rpm) > 0.02 * rpm:
+        warn(f"--sim row is at {srpm:g} rpm, the real recording at {rpm:g} rpm: the fault lines are compared at the "
+             f"real speed")
+    m = _CWRU_NAME.match(real_path.stem)
+    real_fault = ("healthy" if real_path.stem.startswith("normal") else
+                  {"IR": "inner_race", "OR": "outer_race", "B": "ball"}.get(m.group("fault")) if m else None)
+    if real_fault is not None and row["fault"] != real_fault:
+        warn(f"--sim row is a {row['fault']} signal, the real recording {real_path.name} is {real_fault}: the "
+             f"fault-line error compares lines of different faults")
 
 
 def _extra_commands() -> list:
@@ -289,18 +361,33 @@ def _extra_commands() -> list:
     return regs
 
 
+def _one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
 def main(argv=None) -> int:
+    """Run one subcommand. Every expected failure is one line ``acbb: error: ...`` on stderr and exit status 2."""
     from .bearing import BearingError
+    from .checks import os_error_message
+    from .quasi_static import QuasiStaticError
 
     try:
         args = build_parser().parse_args(argv)
         return args.func(args)
-    except (UserError, BearingError, ValueError, FileNotFoundError) as exc:
-        print(f"acbb: error: {exc}", file=sys.stderr)
-        return 2
+    except (UserError, BearingError, ValueError) as exc:
+        msg = str(exc)
+    except OSError as exc:  # unreadable or unwritable paths, a full disk
+        msg = os_error_message(exc)
+    except QuasiStaticError as exc:
+        msg = (f"the quasi-static solver found no equilibrium: {exc}; the loads or the speed are beyond what it "
+               f"represents (a load under ~1 N, or far beyond the static load rating): change them")
+    except MemoryError as exc:
+        msg = f"out of memory{': ' + str(exc) if str(exc) else ''}"
     except KeyboardInterrupt:
         print("acbb: interrupted", file=sys.stderr)
         return 130
+    print(f"acbb: error: {_one_line(msg)}", file=sys.stderr)
+    return 2
 
 
 def generate_main(argv=None) -> int:

@@ -39,6 +39,7 @@ from string import Template
 import numpy as np
 
 from . import __version__
+from .checks import check_output_folder
 from .grid import CHANNELS, GRID_AXES, GridConfig
 from .sensor import random_modes
 from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate_batch
@@ -66,6 +67,9 @@ CARD_FILE = "README.md"
 DATA_DIR = "data"
 CHUNK_SAMPLES = 8  # samples per worker task: small enough for a smooth progress bar, big enough to be cheap
 INFO_EVERY_S = 2.0  # rewrite dataset_info.json at most this often while running
+MAX_FAILED_SHARE = 0.1
+"""A run in which more than this share of the planned samples failed is marked ``state: failed`` (not
+``complete``) and ends in an error (exit status 2): such a dataset is missing whole regions of its grid."""
 
 EXTRA_COLUMNS = ("sample_id", "condition_id", "split", "nominal_speed_rpm", "transfer_path")
 """Columns the generator adds to the row schema of :mod:`acbb_sim.simulate`."""
@@ -119,6 +123,10 @@ _INT_COLUMNS = {"seed", "sample_id", "condition_id"}
 
 class DatasetFolderError(ValueError):
     """The output folder cannot be used as asked (different grid, foreign content, ...)."""
+
+
+class GenerationFailedError(ValueError):
+    """More than ``MAX_FAILED_SHARE`` of the samples failed; the folder's state is ``failed``."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -804,6 +812,7 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
 
 
 BACKENDS = ("auto", "threads", "loky", "dask")
+DASK_WORKER_WAIT_S = 5.0  # how long a scheduler without workers is given to get one
 AUTO_THREADS_MAX = 4
 """``auto`` uses threads up to this many jobs and loky processes above. Per sample, about 15 % of the work (setup,
 sensor path, resampling) holds the GIL; the integration does not. Threads skip the worker start-up (imports, numba
@@ -836,6 +845,14 @@ def _backend(backend: str, scheduler: str | None):
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as exc:
             raise ValueError(f"--scheduler: cannot connect to the Dask scheduler at {scheduler!r}: {exc}") from None
+        if not client.scheduler_info().get("workers"):  # else joblib waits 10 s and fails with a raw TimeoutError
+            try:
+                client.wait_for_workers(1, timeout=DASK_WORKER_WAIT_S)
+            except Exception:
+                client.close()
+                raise ValueError(f"--scheduler: the Dask scheduler at {scheduler!r} has no workers (waited "
+                                 f"{DASK_WORKER_WAIT_S:g} s); start some (dask worker {scheduler}) and rerun; nothing "
+                                 f"was written") from None
         with client, joblib.parallel_config(backend="dask"):
             yield {}
     else:
@@ -881,6 +898,8 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
     plan = make_plan(grid)
     jobs = n_jobs or default_n_jobs()
     backend = resolve_backend(backend, jobs)
+    check_plan(plan, jobs if backend != "dask" else None)
+    check_output_folder(out, "--out")
     with _backend(backend, scheduler) as parallel_kw:
         summaries = _open_folder(out, plan, overwrite)
         for note in plan.notes:
@@ -889,7 +908,44 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
         if todo:
             jobs = jobs if backend != "dask" else -1  # dask: every worker of the cluster
             _run_shards(out, plan, todo, summaries, joblib_kw={"n_jobs": jobs, **parallel_kw}, progress=progress)
+        n_failed = sum(len(d["failed_samples"]) for d in summaries.values())
+        if n_failed > MAX_FAILED_SHARE * plan.n_samples:
+            _write_description(out, plan, summaries, "failed")
+            first = min((f for d in summaries.values() for f in d["failed_samples"]), key=lambda f: f["sample_id"])
+            raise GenerationFailedError(
+                f"{n_failed} of {plan.n_samples} samples failed (more than {MAX_FAILED_SHARE:.0%}); {out} is marked "
+                f"'failed' (see failed_samples in {INFO_FILE}; sample {first['sample_id']}: {first['status']})")
         return _write_description(out, plan, summaries, "complete")
+
+
+def check_plan(plan: Plan, n_jobs: int | None) -> None:
+    """Before any simulation: errors for impossible conditions (a defect longer than its part, a speed beyond the
+    solver), warnings for doubtful ones (loads beyond the static load rating, fs below ``FS_MARGIN`` x 3 x BPFI),
+    and a memory estimate for ``n_jobs`` local workers (None: remote workers, not checked)."""
+    from .checks import check_memory, defect_size_error, load_warning, sample_rate_warning, simulation_bytes, warn
+    from .quasi_static import speed_limit_error
+
+    grid = plan.grid
+    bearing = grid.bearing
+    top_speed = max(c.speed_rpm for c in plan.conditions) + grid.variation.speed_jitter_rpm
+    msg = speed_limit_error(bearing, top_speed)
+    if msg:
+        raise ValueError(f"grid.{msg}")
+    for fault, length in sorted({(c.fault, c.defect_length_mm) for c in plan.conditions}):
+        msg = defect_size_error(bearing, fault, length)
+        if msg:
+            raise ValueError(f"grid.{msg} ({fault})")
+    for fr, fa in sorted({(c.radial_load_n, c.axial_load_n) for c in plan.conditions}):
+        msg = load_warning(bearing, fr, fa)
+        if msg:
+            warn(msg)
+    msg = sample_rate_warning(bearing, top_speed, grid.signal.fs_hz)
+    if msg:
+        warn(f"signal.{msg}")
+    if n_jobs is not None:
+        check_memory(n_jobs * CHUNK_SAMPLES * simulation_bytes(grid.signal.duration_s, grid.signal.fs_hz),
+                     f"{n_jobs} worker(s) x {CHUNK_SAMPLES} samples of signal.duration_s {grid.signal.duration_s:g} "
+                     f"at fs_hz {grid.signal.fs_hz:g}", "use fewer --n-jobs or a shorter signal.duration_s")
 
 
 def _open_folder(out: Path, plan: Plan, overwrite: bool) -> dict[str, dict]:
@@ -904,6 +960,10 @@ def _open_folder(out: Path, plan: Plan, overwrite: bool) -> dict[str, dict]:
     data.mkdir(parents=True, exist_ok=True)
     for stale in data.glob(".*.tmp-*"):  # left by an interrupted run
         stale.unlink()
+    planned = {shard.name for shard in plan.shards}
+    for stray in data.glob("*.parquet"):  # a shard of another shard count: a Hugging Face loader would read it
+        if stray.name not in planned:
+            stray.unlink()
     summaries = {}
     for shard in plan.shards:
         path = data / shard.name

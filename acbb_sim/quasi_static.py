@@ -43,6 +43,8 @@ __all__ = [
     "ball_force_table",
     "gyroscopic_torque_balance",
     "QuasiStaticError",
+    "MAX_NDM",
+    "speed_limit_error",
 ]
 
 RACE_CONTROLS = ("outer", "equal")
@@ -53,6 +55,10 @@ CONVERGED, MAX_ITER, NON_FINITE = 0, 1, 2
 STATUS_NAMES = {CONVERGED: "converged", MAX_ITER: "max_iterations", NON_FINITE: "non_finite"}
 
 _Q_REF = 100.0  # residual scale [N] (reference §3.3)
+MAX_NDM = 1e7
+"""Largest speed factor n dm [rev/min x mm] solved: about 3x the fastest ball bearings (hybrid spindle and jet-engine
+bearings reach 3.5e6); beyond it F_c is so large that the continuation (steps of 2500 rpm) takes minutes and the
+quasi-static model no longer describes a bearing."""
 
 
 class QuasiStaticError(RuntimeError):
@@ -381,6 +387,16 @@ def static_rigid_ring(bearing: Bearing, axial_load: float, radial_load: float, n
     return float(q[0]), float(q[1])
 
 
+def speed_limit_error(bearing: Bearing, speed_rpm: float) -> str | None:
+    """The error message for a speed beyond ``MAX_NDM`` (n dm, [rev/min mm]), else None."""
+    ndm = speed_rpm * bearing.pitch_diameter * 1e3
+    if ndm <= MAX_NDM:
+        return None
+    return (f"speed_rpm: {speed_rpm:g} rpm is n dm = {ndm:.3g} mm rpm for {bearing.name}, beyond the {MAX_NDM:.0e} "
+            f"the quasi-static solver represents (the fastest bearings run at ~3.5e6); at most "
+            f"{MAX_NDM / (bearing.pitch_diameter * 1e3):.0f} rpm")
+
+
 def _azimuths(bearing: Bearing, first_ball_azimuth: float) -> np.ndarray:
     return first_ball_azimuth + 2 * math.pi * np.arange(bearing.n_balls) / bearing.n_balls
 
@@ -416,11 +432,17 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
             raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
     if axial_load == 0 and radial_load == 0:
         raise ValueError("axial_load, radial_load: at least one load must be > 0")
+    msg = speed_limit_error(bearing, speed_rpm)
+    if msg:
+        raise ValueError(msg)
     c = _constants(bearing, race_control, gyro_sign)
     psi = _azimuths(bearing, first_ball_azimuth)
     free_tilt = moment is not None
     omega_target = speed_rpm * 2 * math.pi / 60
     scale = max(axial_load, radial_load)
+    # The balls' equilibria are solved to ~1e-12 N each (_newton_balls, less at speed), so the ring residual cannot
+    # reliably go below ~n_balls x 1e-11 N: a floor that only binds for loads under ~0.1 N (a vanishing load).
+    res_tol = max(tol * scale, bearing.n_balls * 1e-11)
 
     da, dr = static_rigid_ring(bearing, axial_load, radial_load, psi)
     q = np.array([da, dr, 0.0])
@@ -443,6 +465,12 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
         return r, X1n, X2n, t, st
 
     speeds = [0.0] + (list(_continuation_speeds(omega_target)) if omega_target > 0 else [])
+
+    def where(omega):  # the step of the continuation and what was asked for
+        step = f"{omega * 60 / (2 * math.pi):.0f} rpm" if omega > 0 else "the static (0 rpm) start"
+        return (f"{step} on the way to {speed_rpm:g} rpm (Fa = {axial_load:g} N, Fr = {radial_load:g} N, "
+                f"{bearing.name})")
+
     iterations = 0
     for omega in speeds:
         if omega > 0:
@@ -453,7 +481,7 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
             X1, X2 = np.where(free, g1, X1), np.where(free, g2, X2)
         r, X1, X2, terms, status = ring_residual(q, omega, X1, X2)
         for _ in range(max_iter):
-            if np.max(np.abs(r[active[:2]])) < tol * scale and (not free_tilt or abs(r[2]) < tol * scale * 1e-2):
+            if np.max(np.abs(r[active[:2]])) < res_tol and (not free_tilt or abs(r[2]) < res_tol * 1e-2):
                 break
             iterations += 1
             J = np.zeros((3, 3))
@@ -466,8 +494,13 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
             try:
                 step_a = -np.linalg.solve(Ja, r[active])
             except np.linalg.LinAlgError:
-                raise QuasiStaticError(f"singular ring Jacobian at {omega * 60 / (2 * math.pi):.0f} rpm "
-                                       f"(no ball carries load?)") from None
+                if np.any(np.asarray(terms["Q_i"]) > 0):
+                    raise QuasiStaticError(f"singular ring Jacobian at {where(omega)}") from None
+                # No ball touches the inner ring: a small load that F_c has lifted off. Move the ring towards the
+                # load by 1 um and look again (the Newton step above is undefined without a contact).
+                q = q + np.array([1e-6 if axial_load > 0 else 0.0, 1e-6 if radial_load > 0 else 0.0, 0.0])
+                r, X1, X2, terms, status = ring_residual(q, omega, X1, X2)
+                continue
             step = np.zeros(3)
             step[active] = step_a
             # Damping (reference §3.3): at most 5 um and 1 mrad, then backtrack until |r| decreases.
@@ -483,7 +516,7 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
             q, r, X1, X2, terms, status = q + t * step, rn, X1n, X2n, tn, stn
         else:
             raise QuasiStaticError(
-                f"ring equilibrium not found at {omega * 60 / (2 * math.pi):.0f} rpm after {max_iter} iterations "
+                f"ring equilibrium not found at {where(omega)} after {max_iter} iterations "
                 f"(residual {np.max(np.abs(r[active])):.3g} N)")
     balls = BallState(X1=X1, X2=X2, status=status, **terms)
     cp = np.cos(psi)

@@ -368,7 +368,8 @@ def rows_to_table(rows: list[dict], metadata: dict | None = None):
 
 
 def write_rows(path, rows: list[dict], metadata: dict | None = None) -> None:
-    """Write rows to a Parquet file atomically (temporary name, then rename)."""
+    """Write rows to a Parquet file atomically (temporary name, then rename; the temporary file is removed on
+    failure)."""
     import os
     from pathlib import Path
 
@@ -377,6 +378,10 @@ def write_rows(path, rows: list[dict], metadata: dict | None = None) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    pq.write_table(rows_to_table(rows, metadata), tmp)
-    os.replace(tmp, path)
+    try:
+        pq.write_table(rows_to_table(rows, metadata), tmp)
+        os.replace(tmp, path)
+    except BaseException:  # nothing half-written stays behind
+        tmp.unlink(missing_ok=True)
+        raise
 

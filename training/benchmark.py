@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from acbb_sim.checks import open_run_folder, remove_new_folder
 from acbb_sim.realdata import Recording, envelope_diagnosis, parse_real_spec
 
 from .evaluate import load_checkpoint, plot_confusion, report, window_spec
@@ -81,13 +82,16 @@ def _load_members(model_path) -> tuple[list, dict]:
 
 @torch.no_grad()
 def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch_size: int = 256,
-              fs_hz: float | None = None) -> dict:
+              fs_hz: float | None = None, overwrite: bool = False) -> dict:
     """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``.
 
     ``model_path`` may be a list of checkpoints trained alike (different seeds): the ensemble's class
     probabilities and size predictions are the means of its members' (Lakshminarayanan et al., "Simple and
-    scalable predictive uncertainty estimation using deep ensembles", NeurIPS 2017).
+    scalable predictive uncertainty estimation using deep ensembles", NeurIPS 2017). A report already in
+    ``out_dir`` is only replaced with ``overwrite``.
     """
+    sources = list(model_path) if isinstance(model_path, list | tuple) else [model_path]
+    open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=sources)  # a bad --out fails at once
     models, ckpt = _load_members(model_path)
     labels = list(ckpt["labels"])
     # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
@@ -167,14 +171,18 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "per_recording": per_rec,
     }
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_confusion(np.array(metrics["confusion_matrix"]), labels, out / "confusion_matrix.png",
-                   title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
-                         f"{f', ensemble of {len(models)}' if len(models) > 1 else ''}: "
-                         f"accuracy {metrics['accuracy']:.3f}")
-    _envelope_figures([r for _, r in prepared], out)
-    (out / "summary.md").write_text(_summary(metrics))
+    created = open_run_folder(out, "--out", overwrite, inputs=sources)
+    try:
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        plot_confusion(np.array(metrics["confusion_matrix"]), labels, out / "confusion_matrix.png",
+                       title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
+                             f"{f', ensemble of {len(models)}' if len(models) > 1 else ''}: "
+                             f"accuracy {metrics['accuracy']:.3f}")
+        _envelope_figures([r for _, r in prepared], out)
+        (out / "summary.md").write_text(_summary(metrics))
+    except BaseException:
+        remove_new_folder(out, created)
+        raise
     return metrics
 
 

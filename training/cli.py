@@ -29,7 +29,12 @@ def _key_value(text: str) -> tuple[str, object]:
     key, sep, value = text.partition("=")
     if not sep or not key:
         raise ValueError(f"--set: expected KEY=VALUE, got {text!r}")
-    return key.strip(), yaml.safe_load(value)
+    try:
+        return key.strip(), yaml.safe_load(value)
+    except yaml.YAMLError as exc:
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ValueError(f"--set {text}: the value is not valid YAML ({problem}); quote strings, e.g. "
+                         f"--set 'key=\"a: b\"'") from None
 
 
 def register(subparsers) -> None:
@@ -48,6 +53,7 @@ def register(subparsers) -> None:
                         "OUT/ensemble.json; default: one model in OUT")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config key, e.g. --set window_length=1024 --set model.dropout=0.2")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_train)
 
     p = subparsers.add_parser("evaluate", help="re-evaluate a trained checkpoint on a dataset's test split")
@@ -56,6 +62,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", help="folder for metrics.json and confusion_matrix.png (default RUN/evaluate)")
     p.add_argument("--split", choices=["train", "validation", "test"], default="test")
     p.add_argument("--no-baseline", action="store_true", help="skip refitting the classical baseline")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_evaluate)
 
     p = subparsers.add_parser("benchmark", help="evaluate a synthetic-trained model on real recordings")
@@ -66,6 +73,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, help="report folder (metrics.json, PNGs, summary.md)")
     p.add_argument("--adabn", action="store_true",
                    help="re-estimate batch-norm statistics on the unlabelled real windows (AdaBN)")
+    p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_benchmark)
 
     p = subparsers.add_parser(
@@ -105,12 +113,12 @@ def _cmd_train(args) -> int:
     if args.seeds is not None:
         from .workflow import train_ensemble
 
-        ens = train_ensemble(cfg, args.seeds)
+        ens = train_ensemble(cfg, args.seeds, overwrite=args.overwrite)
         print(f"wrote {args.out}/ensemble.json and {ens['n_members']} members "
               + ", ".join(f"seed-{m['seed']} (test accuracy {m['test_accuracy']:.4f})" for m in ens["members"])
               + f"; mean test accuracy {ens['test_accuracy_mean']:.4f}")
         return 0
-    metrics = train(cfg)
+    metrics = train(cfg, overwrite=args.overwrite)
     print(f"wrote {args.out}/model.pt, metrics.json, confusion_matrix.png: {_summary(metrics)}")
     return 0
 
@@ -118,7 +126,8 @@ def _cmd_train(args) -> int:
 def _cmd_evaluate(args) -> int:
     from .evaluate import evaluate_checkpoint
 
-    m = evaluate_checkpoint(args.model, args.data, args.out, args.split, with_baseline=not args.no_baseline)
+    m = evaluate_checkpoint(args.model, args.data, args.out, args.split, with_baseline=not args.no_baseline,
+                            overwrite=args.overwrite)
     print(f"{args.split} split of {m['dataset_id']}: {_summary(m)}")
     return 0
 
@@ -127,7 +136,7 @@ def _cmd_benchmark(args) -> int:
     from .benchmark import benchmark
 
     model = args.model[0] if len(args.model) == 1 else args.model
-    m = benchmark(model, args.real, args.out, adabn=args.adabn)
+    m = benchmark(model, args.real, args.out, adabn=args.adabn, overwrite=args.overwrite)
     print(f"wrote {args.out}/metrics.json, summary.md, PNGs: accuracy {m['accuracy']:.4f}, macro-F1 "
           f"{m['macro_f1']:.4f}; envelope baseline accuracy {m['baseline_envelope_accuracy']:.4f}; "
           f"per-class recall " + ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items()))

@@ -16,6 +16,8 @@ from sklearn.ensemble import RandomForestClassifier, RandomForestRegressor
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_recall_fscore_support
 from torch.utils.data import DataLoader
 
+from acbb_sim.checks import open_run_folder, remove_new_folder
+
 from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
@@ -160,14 +162,25 @@ def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such checkpoint")
-    ckpt = torch.load(path, map_location=device, weights_only=True)
+    hint = "give a model.pt written by acbb train"
+    try:
+        ckpt = torch.load(path, map_location=device, weights_only=True)
+    except Exception as exc:  # not a torch file, a pickle of other objects, truncated, ...
+        first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"{path}: not a training checkpoint ({first}); {hint}") from None
+    if not isinstance(ckpt, dict):
+        raise ValueError(f"{path}: not a training checkpoint (holds a {type(ckpt).__name__}); {hint}")
     for key in ("model_state", "model_config", "labels", "window", "normalisation"):
         if key not in ckpt:
-            raise ValueError(f"{path}: not a training checkpoint (missing {key!r})")
-    mc = dict(ckpt["model_config"])
-    mc["widths"] = tuple(mc["widths"])
-    model = WDCNN(ModelConfig(**mc)).to(device)
-    model.load_state_dict(ckpt["model_state"])
+            raise ValueError(f"{path}: not a training checkpoint (missing {key!r}); {hint}")
+    try:
+        mc = dict(ckpt["model_config"])
+        mc["widths"] = tuple(mc["widths"])
+        model = WDCNN(ModelConfig(**mc)).to(device)
+        model.load_state_dict(ckpt["model_state"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"{path}: a damaged or incompatible checkpoint ({first}); {hint}") from None
     return model.eval(), ckpt
 
 
@@ -180,15 +193,24 @@ def window_spec(ckpt: dict) -> WindowSpec:
 
 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,
-                        batch_size: int = 256) -> dict:
+                        batch_size: int = 256, overwrite: bool = False) -> dict:
     """Re-evaluate a checkpoint on ``data_dir``'s ``split``; writes ``metrics.json`` and a confusion PNG.
 
-    ``out_dir`` defaults to ``<checkpoint folder>/evaluate``. The baseline is refitted on the dataset's train
-    split when ``with_baseline``.
+    ``out_dir`` defaults to ``<checkpoint folder>/evaluate``; results already there are only replaced with
+    ``overwrite``. The baseline is refitted on the dataset's train split when ``with_baseline``. A dataset at
+    another sample rate than the model was trained at is refused (windows, envelope band and orders depend on it).
     """
+    out_dir = Path(out_dir) if out_dir is not None else Path(model_path).parent / "evaluate"
+    open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=[model_path])
     device = "cuda" if torch.cuda.is_available() else "cpu"
     model, ckpt = load_checkpoint(model_path, device)
     info = read_dataset_info(data_dir)
+    data_fs = (info.get("grid") or {}).get("signal", {}).get("fs_hz")
+    train_fs = ckpt.get("train_fs_hz")
+    if data_fs and train_fs and abs(float(data_fs) - float(train_fs)) > 1e-6 * float(train_fs):
+        raise ValueError(f"--data: {data_dir} is sampled at {float(data_fs):g} Hz, the model {model_path} was trained "
+                         f"at {float(train_fs):g} Hz; evaluate on a dataset at {float(train_fs):g} Hz (or benchmark "
+                         f"real recordings, which are resampled)")
     spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
     summary = scan_split(data_dir, split, spec, labels)
     ds = ShardWindows(summary.files, spec, labels, augment=Augment())
@@ -201,9 +223,12 @@ def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test",
     if with_baseline:
         train_files = scan_split(data_dir, "train", spec, labels).files
         metrics |= baseline(train_files, summary.files, spec, labels, seed=int(ckpt["config"]["seed"]))
-    out_dir = Path(out_dir) if out_dir is not None else Path(model_path).parent / "evaluate"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_confusion(metrics["confusion_matrix"], labels, out_dir / "confusion_matrix.png",
-                   f"{spec.representation} on {info['dataset_id']} ({split})\nacc {metrics['test_accuracy']:.3f}")
+    created = open_run_folder(out_dir, "--out", overwrite, inputs=[model_path])
+    try:
+        (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        plot_confusion(metrics["confusion_matrix"], labels, out_dir / "confusion_matrix.png",
+                       f"{spec.representation} on {info['dataset_id']} ({split})\nacc {metrics['test_accuracy']:.3f}")
+    except BaseException:
+        remove_new_folder(out_dir, created)
+        raise
     return metrics

@@ -21,6 +21,8 @@ import yaml
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from acbb_sim.checks import open_run_folder, remove_new_folder, warn
+
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
 from .model import MODEL_PRESETS, WDCNN
@@ -118,7 +120,10 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         text = Path(path).read_text() if Path(path).is_file() else None
         if text is None:
             raise FileNotFoundError(f"--config: no such file {path}")
-        from_file = yaml.safe_load(text) or {}
+        try:
+            from_file = yaml.safe_load(text) or {}
+        except yaml.YAMLError as exc:
+            raise ValueError(f"--config {path}: not valid YAML ({getattr(exc, 'problem', None) or exc})") from None
         if not isinstance(from_file, dict):
             raise ValueError(f"{path}: must be a mapping of config keys")
         values |= from_file
@@ -195,18 +200,46 @@ def _plain(obj):
     return json.loads(json.dumps(obj, default=lambda v: v.item() if hasattr(v, "item") else str(v)))
 
 
-def train(cfg: TrainConfig) -> dict:
-    """Train, checkpoint and evaluate; returns the metrics written to ``RUN/metrics.json``."""
-    t_start = time.time()
+MIN_TRAIN_WINDOWS = 100  # fewer training windows than this: the accuracy says little (warned)
+
+
+def _warn_small_or_one_class(class_counts: dict, n_windows: int) -> None:
+    present = [k for k, v in class_counts.items() if v > 0]
+    if len(present) < 2:
+        warn(f"split 'train' holds one class only ({', '.join(present) or 'none'}): the classifier learns nothing "
+             f"and its accuracy is meaningless; generate a grid with several faults")
+    elif n_windows < MIN_TRAIN_WINDOWS:
+        warn(f"split 'train' holds {n_windows} windows, fewer than {MIN_TRAIN_WINDOWS}: the metrics say little; "
+             f"use more samples per condition or longer signals")
+
+
+def train(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
+    """Train, checkpoint and evaluate; returns the metrics written to ``RUN/metrics.json``.
+
+    A run folder that already holds results is only replaced with ``overwrite``; a run that fails leaves no
+    folder it created.
+    """
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: no CUDA device is available on this machine (torch "
+                         f"{torch.__version__}); use --device cpu or auto")
+    info = read_dataset_info(cfg.data)  # the input first: a bad --data is named before a bad --out
     out = Path(cfg.out)
-    out.mkdir(parents=True, exist_ok=True)
+    created = open_run_folder(out, "--out", overwrite)
+    try:
+        return _train(cfg, info, out)
+    except BaseException:
+        remove_new_folder(out, created)
+        raise
+
+
+def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
+    t_start = time.time()
     torch.manual_seed(cfg.seed)  # seed once: weights, dropout; the data streams seed themselves from cfg.seed
     torch.set_num_threads(cfg.threads)
     torch.use_deterministic_algorithms(True, warn_only=True)
     device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" else cfg.device
 
     # Data: a metadata pass over each split (checks schema, labels, emptiness), then streaming datasets.
-    info = read_dataset_info(cfg.data)
     band = cfg.envelope_band if cfg.envelope_band is None or isinstance(cfg.envelope_band, str) \
         else tuple(cfg.envelope_band)
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
@@ -223,13 +256,17 @@ def train(cfg: TrainConfig) -> dict:
     augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
                             augment=augment, seed=cfg.seed)
-    loader = DataLoader(train_ds, batch_size=cfg.batch_size, num_workers=cfg.num_workers, drop_last=True)
+    batch_size = cfg.batch_size
+    n_train = splits["train"].n_windows
+    if n_train < batch_size:  # a smaller batch rather than no training; the config keeps what was asked
+        batch_size = n_train
+        warn(f"split 'train': {n_train} windows, fewer than one batch (batch_size = {cfg.batch_size}); training "
+             f"with batches of {batch_size}")
+    _warn_small_or_one_class(splits["train"].class_counts, n_train)
+    loader = DataLoader(train_ds, batch_size=batch_size, num_workers=cfg.num_workers, drop_last=True)
     val_loader, test_loader = (DataLoader(ShardWindows(splits[s].files, eval_spec), batch_size=256)
                                for s in ("validation", "test"))
-    steps_per_epoch = splits["train"].n_windows // cfg.batch_size
-    if steps_per_epoch == 0:
-        raise ValueError(f"split 'train': {splits['train'].n_windows} windows, fewer than one batch "
-                         f"(batch_size = {cfg.batch_size})")
+    steps_per_epoch = n_train // batch_size
 
     # Model and optimiser: AdamW, linear warm-up then cosine decay over every step of every epoch.
     model_cfg = dataclasses.replace(MODEL_PRESETS[cfg.representation], in_channels=eval_spec.input_channels,

@@ -19,6 +19,8 @@ import sys
 import time
 from pathlib import Path
 
+from acbb_sim.checks import open_run_folder, remove_new_folder
+
 __all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "real_set_name", "sim2real", "train_ensemble"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble, read by `acbb benchmark`
@@ -43,7 +45,7 @@ def _stage(text: str) -> None:
 # -----------------------------------------------------------------------------------------------------------------
 # acbb train --seeds N
 
-def train_ensemble(cfg, n_seeds: int) -> dict:
+def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
     """Train ``n_seeds`` models alike but for the seed (``cfg.seed``, ``cfg.seed + 1``, ...) into ``cfg.out``.
 
     Parameters
@@ -52,6 +54,8 @@ def train_ensemble(cfg, n_seeds: int) -> dict:
         The resolved config; ``cfg.out`` is the ensemble folder, ``cfg.seed`` the first member's seed.
     n_seeds : int
         Number of members, >= 1.
+    overwrite : bool
+        Replace the results already in ``cfg.out`` (otherwise they are refused).
 
     Returns
     -------
@@ -66,17 +70,22 @@ def train_ensemble(cfg, n_seeds: int) -> dict:
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
         raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
     out = Path(cfg.out)
-    if (out / "model.pt").is_file():  # `acbb benchmark --model RUN` would take that one model for the ensemble
+    if (out / "model.pt").is_file() and not overwrite:  # `acbb benchmark --model RUN` would take that one model
         raise ValueError(f"{out}: holds a single model (model.pt); train the ensemble into another folder or "
-                         f"remove it")
-    out.mkdir(parents=True, exist_ok=True)
+                         f"use --overwrite")
+    created = open_run_folder(out, "--out", overwrite)
     members = []
-    for seed in range(cfg.seed, cfg.seed + n_seeds):
-        name = f"seed-{seed}"
-        print(f"acbb: ensemble member {len(members) + 1}/{n_seeds}: seed {seed} -> {out / name}", file=sys.stderr)
-        m = train(dataclasses.replace(cfg, seed=seed, out=str(out / name)))
-        members.append({"seed": seed, "path": f"{name}/model.pt", "test_accuracy": m["test_accuracy"],
-                        "test_macro_f1": m["test_macro_f1"]})
+    try:
+        for seed in range(cfg.seed, cfg.seed + n_seeds):
+            name = f"seed-{seed}"
+            print(f"acbb: ensemble member {len(members) + 1}/{n_seeds}: seed {seed} -> {out / name}",
+                  file=sys.stderr)
+            m = train(dataclasses.replace(cfg, seed=seed, out=str(out / name)), overwrite=overwrite)
+            members.append({"seed": seed, "path": f"{name}/model.pt", "test_accuracy": m["test_accuracy"],
+                            "test_macro_f1": m["test_macro_f1"]})
+    except BaseException:
+        remove_new_folder(out, created)
+        raise
     info = {
         "n_members": n_seeds,
         "seeds": [m["seed"] for m in members],
@@ -234,13 +243,13 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
 
     _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_seeds) if n_seeds > 1 else 'one model'} -> {cfg.out}")
     t0 = time.perf_counter()
-    # A rerun with another --seeds: what would make `benchmark --model OUT/run` pick the previous run goes first.
-    (Path(cfg.out) / ("model.pt" if n_seeds > 1 else ENSEMBLE_FILE)).unlink(missing_ok=True)
+    # OUT/run belongs to this workflow: a rerun replaces it (also with another --seeds: nothing of the previous run,
+    # which `benchmark --model OUT/run` could pick, stays).
     if n_seeds > 1:
-        ens = train_ensemble(cfg, n_seeds)
+        ens = train_ensemble(cfg, n_seeds, overwrite=True)
         synthetic_accuracy = ens["test_accuracy_mean"]
     else:
-        synthetic_accuracy = train(cfg)["test_accuracy"]
+        synthetic_accuracy = train(cfg, overwrite=True)["test_accuracy"]
     seconds["train"] = time.perf_counter() - t0
 
     rows = []
@@ -248,7 +257,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     for k, spec in enumerate(real_specs, start=1):
         report = out / f"report-{k}-{real_set_name(spec)}{tag}"
         _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
-        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report)))
+        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True)))
     seconds["benchmark"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start
 

@@ -1,0 +1,267 @@
+"""Checks before the work starts: output paths, memory, physical plausibility.
+
+Every command that writes checks its outputs first (``check_output_file``, ``check_output_folder``), so that a bad
+path fails in a second with one clear line instead of after the simulation or the training. A run folder
+(``acbb train``, ``evaluate``, ``benchmark``) that already holds results is only replaced with ``--overwrite``
+(``open_run_folder``), like a dataset folder. A simulation that cannot fit in memory is refused before it starts
+(``check_memory``). Impossible input is an error (``defect_size_error``); legal but doubtful input is a warning
+on stderr, ``acbb: warning: ...`` (``load_warning``, ``sample_rate_warning``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import sys
+from pathlib import Path
+
+__all__ = ["OutputPathError", "RUN_ARTEFACTS", "FS_MARGIN", "check_output_file", "check_output_folder",
+           "open_run_folder", "remove_new_folder", "warn", "os_error_message", "available_memory_bytes",
+           "simulation_bytes", "check_memory", "static_load_rating_n", "equivalent_static_load_n", "load_warning",
+           "sample_rate_warning", "defect_size_error"]
+
+RUN_ARTEFACTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png", "summary.md", "ensemble.json",
+                 "evaluate")
+"""What a run or report folder holds (plus ``seed-*/`` members and ``envelope_*.png``); ``--overwrite`` removes
+these and nothing else."""
+
+
+class OutputPathError(ValueError):
+    """An output path that cannot be written, or that holds work that would be replaced."""
+
+
+def warn(message: str) -> None:
+    """One line ``acbb: warning: ...`` on stderr: legal but doubtful input."""
+    print(f"acbb: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _existing_ancestor(path: Path) -> Path:
+    p = path
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _check_parent(path: Path, flag: str) -> None:
+    anc = _existing_ancestor(path.parent if path.parent != Path("") else Path("."))
+    if not anc.is_dir():
+        raise OutputPathError(f"{flag}: {anc} is a file, so {path} cannot be created under it; choose another path")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{flag}: cannot write in {anc} (permission denied); choose a writable folder")
+
+
+def check_output_file(path, flag: str) -> Path:
+    """Fail early unless ``path`` can be created or replaced as a file: not a folder, not under a file, writable."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"{flag}: {path} is a folder; give a file name")
+    _check_parent(path, flag)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise OutputPathError(f"{flag}: {path} is read-only; choose another file")
+    return path
+
+
+def check_output_folder(path, flag: str) -> Path:
+    """Fail early unless ``path`` is a writable folder or can be created as one."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{flag}: {path} exists and is not a folder; choose a folder")
+    if path.is_dir():
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise OutputPathError(f"{flag}: cannot write in {path} (permission denied); choose a writable folder")
+    else:
+        _check_parent(path, flag)
+    return path
+
+
+def _artefacts(folder: Path) -> list[Path]:
+    found = [folder / name for name in RUN_ARTEFACTS if (folder / name).exists()]
+    found += sorted(p for p in folder.glob("seed-*") if p.is_dir())
+    found += sorted(folder.glob("envelope_*.png"))
+    return found
+
+
+def open_run_folder(path, flag: str = "--out", overwrite: bool = False, check_only: bool = False,
+                    inputs=()) -> bool:
+    """Check (and, unless ``check_only``, create) a run or report folder; return whether it was absent.
+
+    A folder that already holds results (``RUN_ARTEFACTS``) is refused unless ``overwrite``; with it those results
+    are removed (other files are left alone) so that nothing of the old run stays beside the new one. A folder that
+    holds one of ``inputs`` (the checkpoint being evaluated) is always refused.
+    """
+    path = check_output_folder(path, flag)
+    for p in inputs:
+        if Path(p).resolve().is_relative_to(path.resolve()):
+            raise OutputPathError(f"{flag}: {path} holds the input {p}; write the results to another folder")
+    existed = path.exists()
+    old = _artefacts(path) if existed else []
+    if old and not overwrite:
+        names = ", ".join(p.name for p in old[:4]) + (", ..." if len(old) > 4 else "")
+        raise OutputPathError(f"{flag}: {path} already holds results ({names}); use --overwrite to replace them "
+                              f"or choose another folder")
+    if check_only:
+        return not existed
+    for p in old:
+        if p.is_dir():
+            shutil.rmtree(p)
+        else:
+            p.unlink()
+    path.mkdir(parents=True, exist_ok=True)
+    return not existed
+
+
+def remove_new_folder(path, created: bool) -> None:
+    """After a failure: remove a folder this run created (it holds nothing of anyone else's)."""
+    if created:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(path)
+
+
+def os_error_message(exc: OSError) -> str:
+    """One line for an ``OSError``: the path, what went wrong, what to do."""
+    import errno
+
+    name = exc.filename if exc.filename is not None else None
+    if name is None:
+        return str(exc)
+    what = exc.strerror or str(exc)
+    hint = {
+        errno.EACCES: "choose a writable location", errno.EPERM: "choose a writable location",
+        errno.EROFS: "the file system is read-only; choose another location",
+        errno.EISDIR: "it is a folder; give a file name", errno.ENOTDIR: "a part of the path is a file, not a folder",
+        errno.EEXIST: "it exists and is in the way; choose another path", errno.ENOSPC: "free some disk space",
+        errno.ENOENT: "check the path",
+    }.get(exc.errno, "check the path")
+    return f"{name}: {what}; {hint}"
+
+
+# ----------------------------------------------------------------------------------------------
+# Memory
+
+BYTES_PER_INTERNAL_SAMPLE = 200
+"""Peak memory of one simulation per sample at the simulator's internal rate ``k fs_hz`` [bytes]: 130 measured
+(1 s at 51.2 kHz, qin2020, outer-race fault: the step grid, the recorded ring states, their derivative, the
+sensor path and the resampling), with margin for the defect windows' fine steps."""
+
+
+def available_memory_bytes() -> int | None:
+    """Memory available to a new allocation [bytes] (psutil's ``available``, else ``os.sysconf``), or None."""
+    try:
+        import psutil
+
+        return int(psutil.virtual_memory().available)
+    except ImportError:
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def simulation_bytes(duration_s: float, fs_hz: float) -> float:
+    """Estimated peak memory of one simulation of ``duration_s`` [s] at ``fs_hz`` [Hz] [bytes]."""
+    from .simulate import oversample_factor
+
+    return BYTES_PER_INTERNAL_SAMPLE * duration_s * fs_hz * oversample_factor(fs_hz)
+
+
+def check_memory(nbytes: float, what: str, fix: str) -> None:
+    """Refuse, before it starts, work that needs more memory than is available; warn above half of it."""
+    avail = available_memory_bytes()
+    if avail is None:
+        return
+    if nbytes > avail:
+        raise MemoryError(f"{what} needs about {nbytes / 1e9:.3g} GB of memory, {avail / 1e9:.3g} GB are "
+                          f"available; {fix}")
+    if nbytes > 0.5 * avail:
+        warn(f"{what} needs about {nbytes / 1e9:.3g} GB of memory, more than half of the {avail / 1e9:.3g} GB "
+             f"available")
+
+
+# ----------------------------------------------------------------------------------------------
+# Physical plausibility
+
+CONTACT_STRESS_C0_PA = 4.2e9
+"""ISO 76:2006 Sec. 6.1: the static load rating of a ball bearing is the load that gives a calculated contact
+stress of 4200 MPa at the centre of the most heavily loaded ball-raceway contact."""
+
+FS_MARGIN = 2.5
+"""fs must be at least this many times the highest fault line of interest, 3 x BPFI (the envelope spectrum's third
+harmonic of the fastest line): below it the fault's harmonics fold back or vanish (Nyquist 2x plus a margin for
+the anti-alias filter's transition band)."""
+
+N_HARMONICS_OF_INTEREST = 3
+
+
+def static_load_rating_n(bearing) -> tuple[float, float]:
+    """Static radial and axial load ratings C0r, C0a [N] estimated from the geometry (ISO 76 basis).
+
+    The heaviest ball load at 4200 MPa on the inner contact (the more conforming, higher-stress one):
+    Q* = Q_ref (4200 MPa / p_max(Q_ref))^3, since p_max ~ Q^(1/3) (Hertz). Then C0r = Z Q* cos(alpha) / 5
+    (Stribeck's Q_max = 5 F_r / (Z cos alpha), the basis of ISO 76's f0 table) and C0a = Z Q* sin(alpha) (pure
+    axial load shared by all balls; 0 for a zero contact angle). For a 6205 this gives C0r = 7.83 kN
+    (SKF catalogue: 7.8 kN).
+    """
+    import math
+
+    from .hertz import bearing_hertz_constants, contact_ellipse
+
+    h = bearing_hertz_constants(bearing)
+    q_ref = 1000.0
+    p_ref = float(contact_ellipse(q_ref, h.inner, h.e_prime)["p_max"])
+    q_star = q_ref * (CONTACT_STRESS_C0_PA / p_ref) ** 3
+    a = bearing.contact_angle
+    return bearing.n_balls * q_star * math.cos(a) / 5.0, bearing.n_balls * q_star * math.sin(a)
+
+
+def equivalent_static_load_n(bearing, radial_load_n: float, axial_load_n: float) -> float:
+    """ISO 76 equivalent static radial load P0 = max(F_r, X0 F_r + Y0 F_a) [N] of a single-row ball bearing:
+    X0 = 0.6, Y0 = 0.5 below 15 deg, X0 = 0.5 and Y0 from 0.46 (15 deg) to 0.26 (40 deg) above (ISO 76 Table 3)."""
+    import math
+
+    import numpy as np
+
+    deg = math.degrees(bearing.contact_angle)
+    if deg < 15:
+        x0, y0 = 0.6, 0.5
+    else:
+        x0, y0 = 0.5, float(np.interp(deg, [15, 20, 25, 30, 35, 40], [0.46, 0.42, 0.38, 0.33, 0.29, 0.26]))
+    return max(radial_load_n, x0 * radial_load_n + y0 * axial_load_n)
+
+
+def load_warning(bearing, radial_load_n: float, axial_load_n: float) -> str | None:
+    """A warning when the loads exceed the static load rating (permanent raceway deformation), else None."""
+    c0r, c0a = static_load_rating_n(bearing)
+    p0 = equivalent_static_load_n(bearing, radial_load_n, axial_load_n)
+    if p0 > c0r or (c0a > 0 and axial_load_n > c0a):
+        return (f"Fr = {radial_load_n:g} N, Fa = {axial_load_n:g} N exceed the static load rating of {bearing.name} "
+                f"(C0r ~ {c0r / 1e3:.3g} kN estimated from the geometry, ISO 76): the raceways would deform "
+                f"permanently; Hertz contact no longer holds")
+    return None
+
+
+def sample_rate_warning(bearing, speed_rpm: float, fs_hz: float) -> str | None:
+    """A warning when ``fs_hz`` is below ``FS_MARGIN`` x the highest fault line of interest (3 x BPFI)."""
+    from .kinematics import kinematic_frequencies
+
+    top = N_HARMONICS_OF_INTEREST * kinematic_frequencies(bearing, speed_rpm)["bpfi"]
+    if fs_hz < FS_MARGIN * top:
+        return (f"fs_hz = {fs_hz:g} Hz is below {FS_MARGIN:g} x {N_HARMONICS_OF_INTEREST} x BPFI = "
+                f"{FS_MARGIN * top:g} Hz at {speed_rpm:g} rpm: the fault lines and their harmonics fold back or are "
+                f"lost; raise fs_hz")
+    return None
+
+
+def defect_size_error(bearing, fault: str, defect_length_mm: float) -> str | None:
+    """An error message when a defect is longer than the part it lies on (ball circumference, raceway), else None."""
+    import math
+
+    D, dm, a = bearing.ball_diameter, bearing.pitch_diameter, bearing.contact_angle
+    limit = {"ball": math.pi * D, "inner_race": math.pi * (dm - D * math.cos(a)),
+             "outer_race": math.pi * (dm + D * math.cos(a))}.get(fault)
+    if limit is not None and defect_length_mm * 1e-3 >= limit:
+        part = "the ball's circumference" if fault == "ball" else f"the {fault.replace('_', ' ')}way's circumference"
+        return (f"defect_length_mm: {defect_length_mm:g} mm is not shorter than {part} ({limit * 1e3:.4g} mm) of "
+                f"{bearing.name}")
+    return None
