@@ -192,6 +192,9 @@ def test_sim2real_checks_its_input_before_the_long_stages(tiny, tmp_path, capsys
     assert main(base + ["--real", _manifest(tmp_path / "a"), "--set", "epochz=1"]) == 2
     assert "config.epochz: unknown key" in capsys.readouterr().err
     assert main(base + ["--real", _manifest(tmp_path / "a"), "--seeds", "0"]) == 2
+    (tmp_path / "bad.csv").write_text("path,label\nx.npy,healthy\n")  # a manifest missing columns
+    assert main(base + ["--real", f"manifest:{tmp_path / 'bad.csv'}"]) == 2
+    assert "missing column(s)" in capsys.readouterr().err
     assert not out.exists()
 
 

@@ -129,7 +129,10 @@ def real_set_name(spec: str) -> str:
 
 
 def _check_real_spec(spec: str) -> None:
-    """Fail before the long stages run: the spec's form and that its folder / manifest exists."""
+    """Fail before the long stages run: the spec's form, that its folder / manifest exists, and that every
+    recording it names loads (a bad manifest row is reported now, not after generation and training)."""
+    from acbb_sim.realdata import parse_real_spec
+
     kind, _, target = spec.partition(":")
     if kind not in ("cwru", "manifest") or not target:
         raise ValueError(f"--real: expected cwru:DIR or manifest:FILE.csv, got {spec!r}")
@@ -137,6 +140,7 @@ def _check_real_spec(spec: str) -> None:
         raise FileNotFoundError(f"--real {spec}: no such folder {target}")
     if kind == "manifest" and not Path(target).is_file():
         raise FileNotFoundError(f"--real {spec}: no such file {target}")
+    parse_real_spec(spec, fs_hz=None)  # RealDataError (a ValueError) names the file, row and column
 
 
 def _row(k: int, spec: str, report: Path, m: dict) -> dict:
