@@ -545,3 +545,26 @@ def test_kurtogram_band_picks_the_resonance_per_window():
         e = spec.inputs(spec.cut(x[None], fs, rpm), np.full(5, fs), np.full(5, rpm))[:, 0]
         peak[band if isinstance(band, str) else "fixed"] = np.mean(e[:, line - 1:line + 2].max(axis=1))
     assert peak["kurtogram"] > 4 and peak["kurtogram"] > peak["fixed"] + 2
+
+
+def test_input_cache_gives_the_same_windows_every_epoch(fixture_dataset):
+    """With cache_bytes the inputs are computed once and each epoch yields exactly what recomputing would;
+    augmented inputs are never cached (they are drawn anew each epoch)."""
+    files = split_files(fixture_dataset, "train")
+    spec = WindowSpec(representation="envelope_order", window_revolutions=5, overlap=0.5)
+    plain = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3)
+    cached = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3, cache_bytes=2**26)
+    for epoch in (0, 1):
+        plain.set_epoch(epoch)
+        cached.set_epoch(epoch)
+        a, b = list(plain), list(cached)
+        assert len(a) == len(b) > 0
+        assert all(torch.equal(x, y) for p, q in zip(a, b, strict=True) for x, y in zip(p, q, strict=True))
+    assert cached._cached_bytes > 0 and len(cached._cache) == sum(pq.ParquetFile(f).num_row_groups for f in files)
+    small = ShardWindows(files, spec, cache_bytes=1)  # nothing fits: nothing kept, same windows
+    assert len(list(small)) == len(list(ShardWindows(files, spec))) and small._cached_bytes == 0
+    from training.data import Augment
+
+    aug = ShardWindows(files, spec, augment=Augment(noise_std=0.1), cache_bytes=2**26)
+    list(aug)
+    assert aug._cached_bytes == 0

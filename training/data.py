@@ -313,8 +313,13 @@ class ShardWindows(IterableDataset):
     """
 
     def __init__(self, files, spec: WindowSpec, labels=LABELS, *, shuffle: bool = False, buffer_size: int = 1024,
-                 augment: Augment | None = None, seed: int = 0):
+                 augment: Augment | None = None, seed: int = 0, cache_bytes: int = 0):
         super().__init__()
+        # Model inputs of a row group are the same every epoch unless augmentation draws anew: with
+        # ``cache_bytes`` > 0 they are kept (up to that many bytes) and the envelope spectra are computed once.
+        self.cache_bytes = cache_bytes
+        self._cache: dict = {}
+        self._cached_bytes = 0
         self.files = [Path(f) for f in files]
         self.spec = spec
         self.label_id = {lab: i for i, lab in enumerate(labels)}
@@ -366,9 +371,15 @@ class ShardWindows(IterableDataset):
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.epoch,)))
         buffer = []
         for path, rg in self._units(rng):
-            arrays = self._row_group_windows(path, rg)
+            arrays = self._cache.get((path, rg))
             if arrays is None:
-                continue
+                arrays = self._row_group_windows(path, rg)
+                if arrays is None:
+                    continue
+                size = sum(a.element_size() * a.nelement() for a in arrays)
+                if not self.augment.enabled and self._cached_bytes + size <= self.cache_bytes:
+                    self._cache[path, rg] = arrays
+                    self._cached_bytes += size
             for i in range(len(arrays[0])):
                 # clone: a view would keep the whole row group's tensor alive in the shuffle buffer
                 item = tuple(a[i].clone() for a in arrays)

@@ -71,6 +71,9 @@ class TrainConfig:
     gain: float = 0.0  # augmentation: gain from U(1 - gain, 1 + gain)
     max_shift: int = 0  # augmentation: random delay of the window grid [samples]
     shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
+    # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
+    # computed once; what does not fit is recomputed every epoch (the same values either way)
+    cache_mb: int = 1024
     num_workers: int = 0  # DataLoader workers; 0 keeps one process (CPU default of two cores)
     threads: int = 2  # torch CPU threads
     device: str = "auto"  # auto (CUDA when present, else CPU) | cpu | cuda
@@ -255,7 +258,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     class_weight = (counts.sum() / (len(LABELS) * counts.clamp(min=1))).to(device) if cfg.balance_classes else None
     augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
-                            augment=augment, seed=cfg.seed)
+                            augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20)
     batch_size = cfg.batch_size
     n_train = splits["train"].n_windows
     if n_train < batch_size:  # a smaller batch rather than no training; the config keeps what was asked
@@ -264,8 +267,9 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
              f"with batches of {batch_size}")
     _warn_small_or_one_class(splits["train"].class_counts, n_train)
     loader = DataLoader(train_ds, batch_size=batch_size, num_workers=cfg.num_workers, drop_last=True)
-    val_loader, test_loader = (DataLoader(ShardWindows(splits[s].files, eval_spec), batch_size=256)
-                               for s in ("validation", "test"))
+    val_loader = DataLoader(ShardWindows(splits["validation"].files, eval_spec, cache_bytes=cfg.cache_mb * 2**20),
+                            batch_size=256)  # read every epoch: cached too
+    test_loader = DataLoader(ShardWindows(splits["test"].files, eval_spec), batch_size=256)
     steps_per_epoch = n_train // batch_size
 
     # Model and optimiser: AdamW, linear warm-up then cosine decay over every step of every epoch.
