@@ -568,3 +568,11 @@ def test_input_cache_gives_the_same_windows_every_epoch(fixture_dataset):
     aug = ShardWindows(files, spec, augment=Augment(noise_std=0.1), cache_bytes=2**26)
     list(aug)
     assert aug._cached_bytes == 0
+
+
+def test_shipped_default_config_is_the_dataclass_default():
+    """training/configs/default.yaml documents the defaults: loading it changes nothing."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "training" / "configs" / "default.yaml"
+    assert load_config(path) == load_config(None)

@@ -1,8 +1,19 @@
-# TrainConfig defaults (training/train.py); any key may be overridden with `acbb train --set KEY=VALUE`.
-representation: raw        # raw | envelope_order
-window_length: 2048
-train_hop: 1024
+# TrainConfig defaults (training/train.py), the recipe measured best across the development sets (README,
+# "Results"); any key may be overridden with `acbb train --set KEY=VALUE`. tests/test_training.py checks that this
+# file and the dataclass agree.
+representation: envelope_order   # raw | envelope_order
+window_revolutions: 5.0          # windows of 5 shaft turns from each row's own speed; null: window_length samples
+train_overlap: 0.5               # revolution windows: training windows overlap by half
+samples_per_revolution: 512      # raw + revolution windows: order-tracked input length per turn
+window_length: 2048              # samples, when window_revolutions is null
+train_hop: 1024                  # samples, when window_revolutions is null
 channels: [accel_y_m_s2]
+max_order: 32.0
+n_orders: 512
+envelope_band: [0.15, 0.45]      # fractions of fs; null: the whole band; kurtogram: per window by spectral kurtosis
+envelope_log: true               # envelope_order: log1p(SES / median) before the z-score
+envelope_whiten: none            # none | whitened | both
+amplitude_input: false           # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
 epochs: 30
 batch_size: 64
 lr: 0.003
@@ -11,8 +22,6 @@ patience: 6
 balance_classes: true
 noise_std: 0.0
 gain: 0.0
-amplitude_input: false     # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
-envelope_log: false        # envelope_order: log1p(SES / median) before the z-score
 max_shift: 0
 seed: 0
-model: {}                  # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
+model: {}                        # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
