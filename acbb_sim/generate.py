@@ -775,9 +775,11 @@ def default_n_jobs() -> int:
 
 
 def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwrite: bool = False) -> str:
-    """What :func:`generate` would do, as text; reads ``out`` but writes nothing."""
+    """What :func:`generate` would do, as text; reads ``out`` but writes nothing. The same errors and warnings as
+    a real run (``check_plan``) come first."""
     plan = make_plan(grid)
     n_jobs = n_jobs or default_n_jobs()
+    check_plan(plan, n_jobs)
     est = estimate(plan, n_jobs)
     out = Path(out)
     lines = [f"dataset {grid.dataset_id}: {len(plan.conditions)} conditions x {grid.samples_per_condition} "

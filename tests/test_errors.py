@@ -193,6 +193,12 @@ def test_impossible_and_doubtful_physics(tmp_path, capsys, skf):
         gen.generate(grid_from_dict(GRID | {"grid": GRID["grid"] | {"defect_length_mm": [200.0]}}), tmp_path / "ds",
                      n_jobs=1, progress=False)
     assert not (tmp_path / "ds").exists()
+    # a dry run says the same before anything is simulated
+    low_fs = grid_from_dict(GRID | {"signal": {"fs_hz": 1000, "duration_s": 0.05},
+                                    "transfer_path": {"frequency_hz": [100, 400]}})
+    gen.dry_run(low_fs, tmp_path / "ds")
+    assert "acbb: warning: signal.fs_hz = 1000 Hz is below 2.5 x 3 x BPFI" in capsys.readouterr().err
+    assert not (tmp_path / "ds").exists()
 
 
 # --- no traceback, whatever the input ----------------------------------------------------------------------------
