@@ -384,6 +384,12 @@ def test_realism_profile_keys_are_overridden_one_by_one():
     assert not grid_from_dict(none).transfer_path.enabled
 
 
+def test_template_grid_for_a_new_machine_validates():
+    g = load_grid(DATASETS / "my_machine.yaml")
+    assert g.realism == "standard" and g.signal.fs_hz == 51200 and min(g.grid.speed_rpm) == 600
+    assert g.transfer_path.frequency_hz.low == pytest.approx(0.125 * 51200) and g.interference.line_hz == 50
+
+
 def test_mfpt_grid_states_the_machine():
     g = load_grid(DATASETS / "mfpt.yaml")
     assert g.bearing.n_balls == 8 and g.signal.fs_hz == 48828 and g.grid.speed_rpm == (1500,)
