@@ -8,17 +8,22 @@
 #
 # As shipped: an SKF 6205 deep-groove bearing at 600-1200 rpm on a rig sampled at 51.2 kHz. Windows are cut in
 # shaft revolutions by `acbb train` (5 by default), so 1.5 s holds 15-30 turns: three to six windows a sample.
+# Give it many speeds: the splits hold whole conditions out, so the model meets the test split's healthy machine
+# at speeds it has not seen, with the mains lines at other shaft orders. With 3 speeds x 1 load (3 healthy
+# conditions) the synthetic test split scored 0.75-0.76 (the held-out healthy speed read as inner race); with 7 x 2
+# it scores 0.964 (acbb train defaults; classical-feature baseline 0.941).
 #
 #   generate-dataset --grid datasets/my_machine.yaml --out out/my_machine
 #   acbb train --data out/my_machine --out runs/my_machine
 #   acbb benchmark --model runs/my_machine --real manifest:my_recordings.csv --out report
 #
-# 3 speeds x 1 load x (healthy + 3 faults x 2 sizes) = 21 conditions x 20 samples = 420 samples of 1.5 s.
+# 7 speeds x 2 loads x (healthy + 3 faults x 2 sizes) = 98 conditions x 10 samples = 980 samples of 1.5 s
+# (8 minutes on two cores; training about 2 minutes).
 schema_version: 1
 dataset_id: my_machine
 seed: 1
 description: >-
-  SKF 6205 at 600 / 900 / 1200 rpm, 300 N radial load, 51.2 kHz, healthy and 0.2 / 0.5 mm outer-race,
+  SKF 6205 at 600-1200 rpm, 200 and 600 N radial load, 51.2 kHz, healthy and 0.2 / 0.5 mm outer-race,
   inner-race and ball defects, standard realism profile (template grid for a new machine).
 bearing: skf6205
 model: high_speed
@@ -27,12 +32,12 @@ signal:
   fs_hz: 51200
   duration_s: 1.5
 grid:
-  speed_rpm: [600, 900, 1200]
-  radial_load_n: [300]
+  speed_rpm: [600, 700, 800, 900, 1000, 1100, 1200]
+  radial_load_n: [200, 600]
   axial_load_n: [0]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.2, 0.5]
-samples_per_condition: 20
+samples_per_condition: 10
 shard_size: 100
 defect:
   width_mm: 0.2
