@@ -328,7 +328,7 @@ def _cmd_compare(args) -> int:
 def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
     """``acbb compare``: warn when the two signals are of different faults, bearings or speeds."""
     from .checks import warn
-    from .realdata import _CWRU_NAME
+    from .realdata import _CWRU_FAULT, _CWRU_NAME
 
     if row.get("bearing") is not None and row["bearing"] != bearing.name:
         warn(f"--sim row is of bearing {row['bearing']!r}, the real recording of {bearing.name!r}: the fault lines "
@@ -339,7 +339,7 @@ def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
              f"real speed")
     m = _CWRU_NAME.match(real_path.stem)
     real_fault = ("healthy" if real_path.stem.startswith("normal") else
-                  {"IR": "inner_race", "OR": "outer_race", "B": "ball"}.get(m.group("fault")) if m else None)
+                  _CWRU_FAULT.get(m.group("fault")) if m else None)
     if real_fault is not None and row["fault"] != real_fault:
         warn(f"--sim row is a {row['fault']} signal, the real recording {real_path.name} is {real_fault}: the "
              f"fault-line error compares lines of different faults")

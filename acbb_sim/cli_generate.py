@@ -5,10 +5,12 @@ from __future__ import annotations
 import argparse
 import time
 
-__all__ = ["register"]
+__all__ = ["register", "positive_int"]
 
 
-def _positive_int(name: str):
+def positive_int(name: str):
+    """An argparse type: an integer >= 1, with errors naming the flag ``name``."""
+
     def conv(text: str) -> int:
         try:
             v = int(text)
@@ -30,9 +32,9 @@ def register(subparsers) -> None:
                     "resumes an interrupted run; the result does not depend on --n-jobs or --backend.")
     p.add_argument("--grid", required=True, help="grid YAML file (see datasets/quick.yaml)")
     p.add_argument("--out", required=True, help="dataset folder (created; resumed if it holds this grid)")
-    p.add_argument("--n-jobs", type=_positive_int("--n-jobs"), default=None,
+    p.add_argument("--n-jobs", type=positive_int("--n-jobs"), default=None,
                    help="local workers (threads or processes; default: all usable cores; not used with dask)")
-    p.add_argument("--shard-size", type=_positive_int("--shard-size"), default=None,
+    p.add_argument("--shard-size", type=positive_int("--shard-size"), default=None,
                    help="samples per shard at most (overrides the grid's shard_size)")
     p.add_argument("--backend", choices=["auto", "threads", "loky", "dask"], default="auto",
                    help="threads: worker threads in one process (the integration runs without the GIL); loky: "

@@ -606,25 +606,11 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
     line_hz = _real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz
-    harmonics = ()
-    if d.get("line_harmonics") is not None:
-        v = d["line_harmonics"]
-        if not isinstance(v, list) or not v:
-            _fail(f"{key}.line_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
-        harmonics = tuple(_int(h, f"{key}.line_harmonics[{i}]", ge=1) for i, h in enumerate(v))
-        if max(harmonics) * line_hz >= signal.fs_hz / 2:
-            _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * line_hz:g} Hz must be "
-                                           f"< fs_hz / 2")
-    elif "line_harmonic_am" in d:
-        _fail(f"{key}.line_harmonics", "required with line_harmonic_am (which multiples of line_hz)")
-    shaft_harmonics = ()
-    if d.get("shaft_harmonics") is not None:
-        v = d["shaft_harmonics"]
-        if not isinstance(v, list) or not v:
-            _fail(f"{key}.shaft_harmonics", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
-        shaft_harmonics = tuple(_int(h, f"{key}.shaft_harmonics[{i}]", ge=1) for i, h in enumerate(v))
-    elif "shaft_harmonic_am" in d:
-        _fail(f"{key}.shaft_harmonics", "required with shaft_harmonic_am (which multiples of the shaft rate)")
+    harmonics = _multiples(d, key, "line_harmonics", "line_hz")
+    if harmonics and max(harmonics) * line_hz >= signal.fs_hz / 2:
+        _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * line_hz:g} Hz must be "
+                                       f"< fs_hz / 2")
+    shaft_harmonics = _multiples(d, key, "shaft_harmonics", "the shaft rate")  # Nyquist: grid_from_dict (speeds)
     out = InterferenceOptions(
         shaft_harmonics=shaft_harmonics,
         shaft_harmonic_am=_range(d["shaft_harmonic_am"], f"{key}.shaft_harmonic_am", ge=0.0)
@@ -656,6 +642,20 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
     if any(k in d for k in ("tone_hz", "tone_am")) and out.tone_count is None:
         _fail(f"{key}.tone_count", "required with tone_hz / tone_am (how many tones per sample)")
     return out
+
+
+def _multiples(d: dict, key: str, name: str, of: str) -> tuple[int, ...]:
+    """``key.name``: a non-empty list of integers >= 1 (multiples of ``of``), or () when absent; its depth range
+    ``<name minus s>_am`` alone is an error."""
+    am = name.removesuffix("s") + "_am"
+    if d.get(name) is None:
+        if am in d:
+            _fail(f"{key}.{name}", f"required with {am} (which multiples of {of})")
+        return ()
+    v = d[name]
+    if not isinstance(v, list) or not v:
+        _fail(f"{key}.{name}", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
+    return tuple(_int(h, f"{key}.{name}[{i}]", ge=1) for i, h in enumerate(v))
 
 
 def _int_pair(v, key: str) -> tuple[int, int]:

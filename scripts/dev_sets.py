@@ -25,8 +25,6 @@ import sys
 import time
 from pathlib import Path
 
-import yaml
-
 ROOT = Path(__file__).resolve().parents[1]
 
 MANIFESTS = ROOT / "datasets" / "real"  # their paths point into ../shared/realdata beside the repository
@@ -41,13 +39,6 @@ NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k F
 DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT")
 
 
-def _key_value(text: str):
-    key, sep, value = text.partition("=")
-    if not sep or not key:
-        raise SystemExit(f"--set: expected KEY=VALUE, got {text!r}")
-    return key.strip(), yaml.safe_load(value)
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
@@ -60,10 +51,11 @@ def main(argv=None) -> int:
     p.add_argument("--n-jobs", type=int, default=None, help="generator workers [all cores]")
     args = p.parse_args(argv)
 
+    from training.cli import key_value
     from training.workflow import sim2real
 
     real = Path(args.real_dir)
-    overrides = dict(_key_value(s) for s in args.set)
+    overrides = dict(key_value(s) for s in args.set)
     rows, seconds = [], {}
     for name, (grid, sets) in WORKFLOWS.items():
         if args.only and name != args.only:

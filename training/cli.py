@@ -5,27 +5,15 @@
 
 from __future__ import annotations
 
-import argparse
-
 import yaml
 
-__all__ = ["register"]
+from acbb_sim.cli_generate import positive_int
+
+__all__ = ["register", "key_value"]
 
 
-def _positive_int(name: str):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
-        return v
-
-    return conv
-
-
-def _key_value(text: str) -> tuple[str, object]:
+def key_value(text: str) -> tuple[str, object]:
+    """``--set KEY=VALUE`` -> ``(KEY, VALUE parsed as YAML)``; a bad form or bad YAML is a ValueError."""
     key, sep, value = text.partition("=")
     if not sep or not key:
         raise ValueError(f"--set: expected KEY=VALUE, got {text!r}")
@@ -48,7 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--config", help="YAML file of TrainConfig keys (training/configs/default.yaml)")
     p.add_argument("--seed", type=int)
     p.add_argument("--device", choices=["auto", "cpu", "cuda"])
-    p.add_argument("--seeds", type=_positive_int("--seeds"), metavar="N",
+    p.add_argument("--seeds", type=positive_int("--seeds"), metavar="N",
                    help="train an ensemble of N models (seeds SEED, SEED+1, ...) into OUT/seed-<s>/ with "
                         "OUT/ensemble.json; default: one model in OUT")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -85,11 +73,11 @@ def register(subparsers) -> None:
     p.add_argument("--real", required=True, action="append", metavar="SPEC",
                    help="cwru:DIR or manifest:FILE.csv; repeat for several real sets")
     p.add_argument("--out", required=True, help="workflow folder")
-    p.add_argument("--seeds", type=_positive_int("--seeds"), default=1, metavar="N",
+    p.add_argument("--seeds", type=positive_int("--seeds"), default=1, metavar="N",
                    help="ensemble members (seeds SEED, SEED+1, ...; default 1: one model)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a training config key, e.g. --set epochs=10 --set representation=envelope_order")
-    p.add_argument("--n-jobs", type=_positive_int("--n-jobs"), default=None, metavar="J",
+    p.add_argument("--n-jobs", type=positive_int("--n-jobs"), default=None, metavar="J",
                    help="generator workers (default: all usable cores)")
     p.set_defaults(func=_cmd_sim2real)
 
@@ -104,7 +92,7 @@ def _summary(m: dict) -> str:
 def _cmd_train(args) -> int:
     from .train import load_config, train
 
-    overrides = dict(_key_value(s) for s in args.set)
+    overrides = dict(key_value(s) for s in args.set)
     overrides |= {"data": args.data, "out": args.out}
     for flag, key in (("input", "representation"), ("epochs", "epochs"), ("seed", "seed"), ("device", "device")):
         if getattr(args, flag) is not None:
@@ -146,7 +134,7 @@ def _cmd_benchmark(args) -> int:
 def _cmd_sim2real(args) -> int:
     from .workflow import sim2real
 
-    s = sim2real(args.grid, args.real, args.out, n_seeds=args.seeds, overrides=dict(_key_value(t) for t in args.set),
+    s = sim2real(args.grid, args.real, args.out, n_seeds=args.seeds, overrides=dict(key_value(t) for t in args.set),
                  n_jobs=args.n_jobs)
     for r in s["rows"]:
         lc = r["label_consistent_accuracy"]
