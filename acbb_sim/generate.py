@@ -71,7 +71,7 @@ MAX_FAILED_SHARE = 0.1
 """A run in which more than this share of the planned samples failed is marked ``state: failed`` (not
 ``complete``) and ends in an error (exit status 2): such a dataset is missing whole regions of its grid."""
 
-EXTRA_COLUMNS = ("sample_id", "condition_id", "split", "nominal_speed_rpm", "transfer_path")
+EXTRA_COLUMNS = ("sample_id", "condition_id", "split", "nominal_speed_rpm")
 """Columns the generator adds to the row schema of :mod:`acbb_sim.simulate`."""
 
 BACKGROUND_COLUMNS = ("background_recording", "background_start_s", "background_speed_ratio",
@@ -88,23 +88,38 @@ COLUMN_DOCS = {
     "defect_width_mm": "defect width [mm]",
     "defect_depth_mm": "defect depth [mm]",
     "excitation": "defect depth profile",
+    "cap": "rigid-ball geometric cap of the defect drop: rolling | full | none",
+    "coupling": "the paper's coupling term (true) or not",
     "speed_rpm": "shaft speed of this sample [rpm] (nominal + jitter)",
     "radial_load_n": "radial load [N]",
     "axial_load_n": "axial load [N]",
     "bearing": "bearing name",
     "model": "dynamic model",
-    "seed": "simulator seed: reproduces the sample with `acbb simulate --seed`",
+    "seed": "simulator seed: with the other columns, `acbb simulate --from-row DATASET:SAMPLE_ID` rebuilds the row",
     "snr_db": "realised signal-to-noise ratio [dB] (null: no noise)",
+    "noise_color": "spectrum of the SNR noise and of the floor: white | pink",
     "noise_rms_m_s2": "absolute noise floor added after the SNR noise [m/s^2] (null: none)",
-    "noise_structural": "share of the floor's power that is background through the structural path [-] (0: none)",
+    "noise_structural": "share of the floor's power that is background through the structural path [-] (0: none; "
+                        "no effect without a floor)",
     "shaft_am": "depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
     "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
+    "random_am_hz": "bandwidth of that random AM [Hz]",
+    "line_hz": "mains frequency [Hz]: the floor's AM is at 2x and 4x it",
     "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
-    "tones": "JSON [[frequency_hz, depth], ...]: amplitude-modulation tones of the noise floor (other machinery)",
-    "slip_std": "relative std of the ball-pass period",
-    "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all)",
+    "tones": "JSON [[frequency_hz, depth], ...]: amplitude-modulation tones of the noise floor (other machinery; "
+             "they modulate nothing without a floor)",
+    "slip_std": "relative std of the ball-pass period [-]",
+    "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all; "
+                           "drawn for every sample, used by ball faults only)",
+    "ball_track_memory": "correlation length of that wander [contacts]",
     "defect_angle_deg": "defect angle [deg]",
+    "transfer_path": "none | random (sensor.random_modes defaults, drawn from seed) | "
+                     "JSON [[frequency_hz, damping_ratio, weight], ...]",
+    "race_control": "quasi-static solver: raceway that controls the ball spin, outer | equal",
+    "gyro_sign": "quasi-static solver: gyroscopic moment, harris (signed) | absolute",
+    "steps_per_transit": "integrator steps per defect transit (the step refinement inside a defect window)",
+    "settle_s": "simulated time discarded before the recording starts [s]",
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
     "bpfi_hz": "ball-pass frequency, inner race [Hz]",
     "bsf_hz": "ball spin frequency [Hz]",
@@ -116,8 +131,6 @@ COLUMN_DOCS = {
     "condition_id": "grid point number (order of the grid's cartesian product)",
     "split": "split of the sample's condition",
     "nominal_speed_rpm": "grid speed of the condition [rpm]",
-    "transfer_path": "none | random (sensor.random_modes defaults, drawn from seed) | "
-                     "JSON [[frequency_hz, damping_ratio, weight], ...]",
     "background_recording": "hybrid datasets: the measured healthy recording under the sample (<file>:<signal_key>, "
                             "listed with its checksum in dataset_info.json grid.background)",
     "background_start_s": "hybrid datasets: where the background read starts in the recording's file [s] (a "
@@ -154,9 +167,10 @@ TASK_CATEGORIES = ("tabular-classification", "tabular-regression")
 """Hugging Face task categories: the fault class from a row, and the defect size (``defect_length_mm``). The Hub's
 list has no time-series classification category; the card's tags say ``time-series-classification``."""
 
-_STRING_COLUMNS = {"fault", "excitation", "bearing", "model", "status", "acbb_sim_version", "split", "transfer_path",
-                   "tones", "background_recording"}
-_INT_COLUMNS = {"seed", "sample_id", "condition_id"}
+_STRING_COLUMNS = {"fault", "excitation", "cap", "bearing", "model", "status", "acbb_sim_version", "split",
+                   "transfer_path", "tones", "noise_color", "race_control", "gyro_sign", "background_recording"}
+_INT_COLUMNS = {"seed", "sample_id", "condition_id", "steps_per_transit"}
+_BOOL_COLUMNS = {"coupling"}
 
 
 class DatasetFolderError(ValueError):
@@ -375,7 +389,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     -------
     config : SimulationConfig
     labels : dict
-        ``sample_id``, ``condition_id``, ``split``, ``nominal_speed_rpm``, ``transfer_path``.
+        ``sample_id``, ``condition_id``, ``split``, ``nominal_speed_rpm`` (and a hybrid grid's background columns).
     """
     cond = conditions[sample_id // grid.samples_per_condition]
     rng = np.random.default_rng(np.random.SeedSequence(grid.seed, spawn_key=(sample_id, 0)))
@@ -384,13 +398,12 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     snr = None if grid.noise.snr_db is None else grid.noise.snr_db.draw(u[2])
     tp = grid.transfer_path
     if not tp.enabled:
-        modes, path_label = (), "none"
+        modes = ()
     elif tp.simulator_default:
-        modes, path_label = None, "random"
+        modes = None  # drawn by the simulator from the seed
     else:
         modes = random_modes(rng, tp.n_modes, (tp.frequency_hz.low, tp.frequency_hz.high),
                              (tp.damping_ratio.low, tp.damping_ratio.high))
-        path_label = json.dumps([[m.frequency_hz, m.damping_ratio, m.weight] for m in modes])
     # Drawn after everything else so that grids without a noise floor keep their earlier random streams.
     floor = None if grid.noise.rms_m_s2 is None else float(grid.noise.rms_m_s2.draw(rng.random()))
     if grid.noise.floor_rel is not None:  # the same draw, as a share of the reference fault at this condition
@@ -434,7 +447,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,
         settle_s=grid.solver.settle_s)
     labels = {"sample_id": sample_id, "condition_id": cond.condition_id, "split": cond.split,
-              "nominal_speed_rpm": cond.speed_rpm, "transfer_path": path_label}
+              "nominal_speed_rpm": cond.speed_rpm}
     if grid.background is not None:
         labels |= _background_labels(grid, cond, sample_id, float(speed))
     return config, labels
@@ -518,6 +531,8 @@ def _arrow_type(name: str):
         return pa.string()
     if name in _INT_COLUMNS:
         return pa.int64()
+    if name in _BOOL_COLUMNS:
+        return pa.bool_()
     return pa.float64()
 
 
@@ -819,7 +834,8 @@ def _card_features(grid: GridConfig) -> list[dict]:
     ``ClassLabel`` of ``FAULTS`` in their order, the signals lists of float32, the rest their Arrow type."""
     import pyarrow as pa
 
-    dtype = {pa.string(): "string", pa.int64(): "int64", pa.float64(): "float64", pa.float32(): "float32"}
+    dtype = {pa.string(): "string", pa.int64(): "int64", pa.float64(): "float64", pa.float32(): "float32",
+             pa.bool_(): "bool"}
     out = []
     for f in shard_schema(grid):
         if f.name == "fault":

@@ -22,16 +22,20 @@ from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
-__all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "write_rows"]
+__all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row",
+           "write_rows"]
 
 FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
-    "defect_depth_mm", "excitation", "speed_rpm", "radial_load_n", "axial_load_n", "bearing", "model", "seed",
-    "snr_db", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power", "random_am", "line_am", "tones",
-    "slip_std", "ball_track_fraction", "defect_angle_deg", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz",
-    "status", "acbb_sim_version",
+    "defect_depth_mm", "excitation", "cap", "coupling", "speed_rpm", "radial_load_n", "axial_load_n", "bearing",
+    "model", "seed", "snr_db", "noise_color", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power",
+    "random_am", "random_am_hz", "line_hz", "line_am", "tones", "slip_std", "ball_track_fraction",
+    "ball_track_memory", "defect_angle_deg", "transfer_path", "race_control", "gyro_sign", "steps_per_transit",
+    "settle_s", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
 )
+"""The columns of a row, in order. With the bearing's definition they hold every field of the
+:class:`SimulationConfig` the row was simulated from, as it was given (:func:`config_from_row` inverts them)."""
 
 # The simulated sensor averages the ring acceleration over intervals of 1/(k fs) before the anti-aliased
 # decimation to fs (dynamics module docstring), with k >= MIN_OVERSAMPLE and the interval <= MAX_RECORD_DT, which
@@ -237,6 +241,8 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "defect_width_mm": float(cfg.defect_width_mm),
         "defect_depth_mm": float(cfg.defect_depth_mm),
         "excitation": cfg.excitation,
+        "cap": cfg.cap,
+        "coupling": bool(cfg.coupling),
         "speed_rpm": float(cfg.speed_rpm),
         "radial_load_n": float(cfg.radial_load_n),
         "axial_load_n": float(cfg.axial_load_n),
@@ -244,17 +250,26 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "model": cfg.model,
         "seed": int(cfg.seed),
         "snr_db": None if cfg.snr_db is None else float(cfg.snr_db),
+        "noise_color": cfg.noise_color,
         "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
-        "noise_structural": float(cfg.noise_structural if cfg.noise_rms_m_s2 else 0.0),
+        # As given, also where they have no effect (no floor, not a ball fault): the row determines the simulation.
+        "noise_structural": float(cfg.noise_structural),
         "shaft_am": float(cfg.shaft_am),
         "shaft_power": float(cfg.shaft_power),
         "random_am": float(cfg.random_am),
+        "random_am_hz": float(cfg.random_am_hz),
+        "line_hz": float(cfg.line_hz),
         "line_am": float(cfg.line_am),
-        # the tones modulate the floor: without one the signal holds none
-        "tones": json.dumps([[round(f, 6), round(d, 6)] for f, d in cfg.tones] if cfg.noise_rms_m_s2 else []),
+        "tones": json.dumps([[f, d] for f, d in cfg.tones]),  # repr of each float: read back exactly
         "slip_std": float(cfg.slip_std),
-        "ball_track_fraction": float(cfg.ball_track_fraction if cfg.fault == "ball" else 1.0),
+        "ball_track_fraction": float(cfg.ball_track_fraction),
+        "ball_track_memory": float(cfg.ball_track_memory),
         "defect_angle_deg": float(cfg.defect_angle_deg),
+        "transfer_path": _transfer_path_label(cfg.transfer_modes),
+        "race_control": cfg.race_control,
+        "gyro_sign": cfg.gyro_sign,
+        "steps_per_transit": int(cfg.steps_per_transit),
+        "settle_s": float(cfg.settle_s),
         "bpfo_hz": float(freqs["bpfo"]),
         "bpfi_hz": float(freqs["bpfi"]),
         "bsf_hz": float(freqs["bsf"]),
@@ -263,6 +278,60 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "status": STATUS_NAMES[traj.status],
         "acbb_sim_version": __version__,
     }
+
+
+def _transfer_path_label(modes: tuple[Mode, ...] | None) -> str:
+    """The row's ``transfer_path``: ``none`` (no path), ``random`` (modes drawn from the seed by
+    ``sensor.random_modes`` with its defaults) or the modes as JSON ``[[frequency_hz, damping_ratio, weight], ...]``."""
+    if modes is None:
+        return "random"
+    if not modes:
+        return "none"
+    return json.dumps([[m.frequency_hz, m.damping_ratio, m.weight] for m in modes])
+
+
+def config_from_row(row: dict, bearing: Bearing) -> SimulationConfig:
+    """The :class:`SimulationConfig` a row was simulated from: the inverse of the row's columns.
+
+    Parameters
+    ----------
+    row : dict
+        A row of ``acbb simulate`` or of a dataset shard (its ``ROW_COLUMNS``; other columns are ignored).
+    bearing : Bearing
+        The bearing named by the row's ``bearing`` column (a row holds its name only; a dataset's
+        ``dataset_info.json`` holds its definition).
+
+    Returns
+    -------
+    SimulationConfig
+        Equal to the configuration that gave the row: simulating it gives the row's signals bit for bit.
+
+    Raises
+    ------
+    ValueError
+        If the row lacks a column (a row of an older data format) or names another bearing.
+    """
+    missing = [c for c in ROW_COLUMNS if c not in row and not c.startswith("accel_")]
+    if missing:
+        raise ValueError(f"the row has no column {', '.join(missing)}: written by an older data format, it cannot "
+                         f"be rebuilt from its columns")
+    if row["bearing"] != bearing.name:
+        raise ValueError(f"the row is of bearing {row['bearing']!r}, not {bearing.name!r}")
+    path = row["transfer_path"]
+    modes = None if path == "random" else () if path == "none" else tuple(Mode(*m) for m in json.loads(path))
+    return SimulationConfig(
+        bearing=bearing, speed_rpm=row["speed_rpm"], radial_load_n=row["radial_load_n"],
+        axial_load_n=row["axial_load_n"], fault=row["fault"], defect_length_mm=row["defect_length_mm"],
+        defect_width_mm=row["defect_width_mm"], defect_depth_mm=row["defect_depth_mm"], excitation=row["excitation"],
+        cap=row["cap"], coupling=bool(row["coupling"]), defect_angle_deg=row["defect_angle_deg"], model=row["model"],
+        duration_s=row["duration_s"], fs_hz=row["fs_hz"], snr_db=row["snr_db"], noise_color=row["noise_color"],
+        noise_rms_m_s2=row["noise_rms_m_s2"], noise_structural=row["noise_structural"], shaft_am=row["shaft_am"],
+        shaft_power=row["shaft_power"], random_am=row["random_am"], random_am_hz=row["random_am_hz"],
+        line_hz=row["line_hz"], line_am=row["line_am"], tones=tuple(tuple(t) for t in json.loads(row["tones"])),
+        slip_std=row["slip_std"], ball_track_fraction=row["ball_track_fraction"],
+        ball_track_memory=row["ball_track_memory"], transfer_modes=modes, seed=int(row["seed"]),
+        race_control=row["race_control"], gyro_sign=row["gyro_sign"],
+        steps_per_transit=int(row["steps_per_transit"]), settle_s=row["settle_s"])
 
 
 def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:

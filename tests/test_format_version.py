@@ -82,6 +82,7 @@ def test_a_fixed_seeds_output_changes_only_with_the_format_version():
 
 
 def test_resume_refuses_a_folder_of_another_format_version(tmp_path):
+    from acbb_sim import DATA_FORMAT_VERSION as v
     from acbb_sim.generate import DatasetFolderError, generate
     from acbb_sim.grid import grid_from_dict
 
@@ -92,7 +93,7 @@ def test_resume_refuses_a_folder_of_another_format_version(tmp_path):
     info["format_version"] -= 1  # a folder written by the previous format (its fingerprint differed too)
     info["grid_sha256"] = "0" * 64
     info_path.write_text(json.dumps(info))
-    with pytest.raises(DatasetFolderError, match=r"another data format version \(1; this acbb-sim writes 2\)"):
+    with pytest.raises(DatasetFolderError, match=rf"another data format version \({v - 1}; this acbb-sim writes {v}\)"):
         generate(grid, tmp_path / "ds", n_jobs=1, progress=False)
 
 

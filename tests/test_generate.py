@@ -125,18 +125,19 @@ def test_sample_streams_and_fixed_values():
     cfg, labels = sample_config(g, plan.conditions, 5)
     assert cfg.seed == sample_seed(42, 5) and labels["sample_id"] == 5 and labels["condition_id"] == 2
     assert 0 <= cfg.snr_db <= 20 and 60 <= cfg.defect_angle_deg <= 120 and 0 <= cfg.slip_std <= 0.02
-    assert cfg.transfer_modes is None and labels["transfer_path"] == "random"  # drawn by the simulator
+    assert cfg.transfer_modes is None  # drawn by the simulator from the seed (row column transfer_path: random)
     assert sample_config(g, plan.conditions, 5) == (cfg, labels)
     fixed = tiny(noise={"snr_db": 7.5}, defect={"angle_deg": 90}, variation={})
     cfg, _ = sample_config(fixed, make_plan(fixed).conditions, 5)
     assert (cfg.snr_db, cfg.defect_angle_deg, cfg.slip_std, cfg.speed_rpm) == (7.5, 90.0, 0.0, 1797.0)
 
 
-def test_custom_transfer_path_is_stored_in_the_row_label():
+def test_custom_transfer_path_is_stored_in_the_row():
     g = tiny(transfer_path={"enabled": True, "n_modes": [2, 2], "frequency_hz": [3000, 4000]})
-    cfg, labels = sample_config(g, make_plan(g).conditions, 0)
-    modes = json.loads(labels["transfer_path"])
-    assert len(cfg.transfer_modes) == 2 and [m.frequency_hz for m in cfg.transfer_modes] == [m[0] for m in modes]
+    cfg, _ = sample_config(g, make_plan(g).conditions, 0)
+    modes = json.loads(simulate(cfg)["transfer_path"])
+    assert len(cfg.transfer_modes) == 2 and [[m.frequency_hz, m.damping_ratio, m.weight]
+                                             for m in cfg.transfer_modes] == modes  # exactly: JSON keeps every bit
     assert all(3000 <= m[0] <= 4000 for m in modes)
 
 

@@ -148,8 +148,8 @@ def test_structural_floor_puts_a_hump_into_a_healthy_envelope_and_zero_keeps_the
         return np.median(s[(f > 0.5 * fr) & (f < 2.5 * fr)]) / np.median(s[(f > 12 * fr) & (f < 20 * fr)])
 
     assert hump(plain) < 1.4 and hump(full) > 2.5  # magnitude spectrum: sqrt of the power ratio (~15 here)
-    # no floor, no share: the label says what the signal holds
-    assert simulate(_cfg(skf, noise_rms_m_s2=None, noise_structural=0.7))["noise_structural"] == 0.0
+    # no floor, no effect; the row still holds the value as given (a row determines its simulation)
+    assert simulate(_cfg(skf, noise_rms_m_s2=None, noise_structural=0.7))["noise_structural"] == 0.7
 
 
 def test_tones_put_their_lines_into_the_envelope_of_a_healthy_floor(skf):
@@ -161,4 +161,5 @@ def test_tones_put_their_lines_into_the_envelope_of_a_healthy_floor(skf):
         assert _line_ratio(f, s1, f0) > 10 * _line_ratio(f, s0, f0) and _line_ratio(f, s1, f0) > 50
     assert toned["tones"] == "[[45.0, 0.4], [333.0, 0.4]]" and plain["tones"] == "[]"
     assert np.array_equal(plain["accel_y_m_s2"], simulate(_cfg(skf, tones=()))["accel_y_m_s2"])
-    assert simulate(_cfg(skf, noise_rms_m_s2=None, tones=((45.0, 0.4),)))["tones"] == "[]"
+    # without a floor they modulate nothing, but they draw their phases: the row holds them as given
+    assert simulate(_cfg(skf, noise_rms_m_s2=None, tones=((45.0, 0.4),)))["tones"] == "[[45.0, 0.4]]"
