@@ -319,6 +319,9 @@ def bearing_from_dict(d: dict, *, where: str = "bearing") -> Bearing:
     """
     if not isinstance(d, dict):
         raise BearingError(f"{where}: must be a mapping, got {type(d).__name__}")
+    preset = PRESETS.get(d["name"]) if isinstance(d.get("name"), str) else None
+    if preset is not None and d == preset.to_dict():  # a preset written out (a resolved grid): that preset itself,
+        return preset  # not its mm and degree values converted back, which can differ in the last bit
     p = where + "."
     unknown = set(d) - _BEARING_KEYS
     if unknown:

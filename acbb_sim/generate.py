@@ -40,7 +40,7 @@ import numpy as np
 
 from . import DATA_FORMAT_VERSION, __version__
 from .checks import check_output_folder
-from .grid import CHANNELS, GRID_AXES, GridConfig
+from .grid import CHANNELS, DATASET_FORMAT, GRID_AXES, GridConfig
 from .sensor import random_modes
 from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate_batch
 
@@ -60,7 +60,7 @@ __all__ = [
     "estimate",
 ]
 
-FORMAT = "acbb-sim dataset"
+FORMAT = DATASET_FORMAT  # "acbb-sim dataset"
 FORMAT_VERSION = DATA_FORMAT_VERSION  # acbb_sim.DATA_FORMAT_VERSION: bumped whenever a seed's rows change
 INFO_FILE = "dataset_info.json"
 CARD_FILE = "README.md"

@@ -95,6 +95,8 @@ Schema (``schema_version: 1``); defaults in brackets::
       speed_tolerance: 0.05           #   a sample uses recordings within this relative speed difference [0.05]
       order_resample: true            #   warp each segment to the sample's speed (computed order tracking) [true]
       healthy_bearing: false          #   healthy samples: background plus the simulated healthy bearing [false]
+      recordings: null                #   written in the resolved grid of dataset_info.json: the recordings the
+                                      #   data was made from; the manifest must list exactly these (by checksum) [null]
     training:                         # recommended `acbb train` keys (TrainConfig's), written to dataset_info.json
                                       #   and applied by `acbb train` under --config / --set [{}]
       envelope_band: [0.15, 0.45]     #   e.g. the demodulation band, in fractions of fs
@@ -158,6 +160,9 @@ __all__ = [
 ]
 
 SCHEMA_VERSION = 1
+DATASET_FORMAT = "acbb-sim dataset"
+"""The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.generate.FORMAT``): given as the grid
+file, its ``grid`` is the grid."""
 CHANNELS = ("accel_y_m_s2", "accel_x_m_s2")
 """Signal columns a grid may keep (``signal.channels``)."""
 GRID_AXES = ("speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm")
@@ -299,7 +304,7 @@ class VariationOptions:
 
 @dataclass(frozen=True)
 class BackgroundOptions:
-    manifest: str  # as the grid gave it
+    manifest: str  # the absolute path of the manifest the grid named
     recordings: tuple  # of acbb_sim.background.BackgroundRecording, resolved from the manifest
     units: str = "m/s2"
     floor_rel: Range = Range(0.006, 0.25)  # background RMS / reference fault RMS, as noise.floor_rel
@@ -372,7 +377,9 @@ class GridConfig:
         return replace(self, shard_size=int(shard_size))
 
     def to_dict(self) -> dict:
-        """The resolved grid: every default filled in, the bearing written out in full (JSON-able)."""
+        """The resolved grid: every default filled in, the bearing written out in full, a background's manifest by
+        its absolute path (JSON-able). A grid file itself: ``grid_from_dict`` (and ``generate-dataset --grid``,
+        given it as a file) accepts it as it is and gives a grid of the same :meth:`fingerprint`."""
         tp = self.transfer_path
         return {
             "schema_version": self.schema_version,
@@ -380,7 +387,6 @@ class GridConfig:
             "seed": self.seed,
             "description": self.description,
             "bearing": self.bearing.to_dict(),
-            "bearing_spec": self.bearing_spec,
             "model": self.model,
             "signal": {"fs_hz": self.signal.fs_hz, "duration_s": self.signal.duration_s,
                        "channels": list(self.signal.channels)},
@@ -894,7 +900,7 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> 
 
     d = _mapping(d, key)
     _check_keys(d, key, ("manifest",), ("units", "floor_rel", "speed_tolerance", "order_resample",
-                                        "healthy_bearing"))
+                                        "healthy_bearing", "recordings"))
     manifest = d["manifest"]
     if not isinstance(manifest, str) or not manifest:
         _fail(f"{key}.manifest", f"must be the path of a manifest CSV, got {_describe(manifest)}")
@@ -927,6 +933,8 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> 
     names = [r.name for r in out]
     if len(set(names)) != len(names):
         _fail(f"{key}.manifest", f"{path.name}: a file and channel listed twice ({names})")
+    if d.get("recordings") is not None:  # a resolved grid (dataset_info.json): the recordings its data was made from
+        _check_recordings(d["recordings"], out, path, f"{key}.recordings")
     jitter = cfg.variation.speed_jitter_rpm
     for speed in cfg.grid.speed_rpm:
         for s in {speed - jitter, speed + jitter}:
@@ -940,8 +948,27 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> 
                 if r.end_s - r.start_s < need:
                     _fail(f"{key}.manifest", f"{r.name}: {r.end_s - r.start_s:.4g} s in its time range, a "
                                              f"{cfg.signal.duration_s:g} s sample at {s:.5g} rpm needs {need:.4g} s")
-    return BackgroundOptions(manifest=manifest, recordings=tuple(out), units=units, floor_rel=floor_rel,
+    return BackgroundOptions(manifest=str(path.resolve()), recordings=tuple(out), units=units, floor_rel=floor_rel,
                              speed_tolerance=tol, order_resample=order, healthy_bearing=healthy_bearing)
+
+
+def _check_recordings(given, found: list, manifest: Path, key: str) -> None:
+    """A resolved grid's ``background.recordings`` must be those its manifest lists now (by name, checksum, rate,
+    speed and time range; not by where the files lie)."""
+    def ident(r: dict) -> tuple:
+        return tuple(r.get(k) for k in ("name", "signal_key", "fs_hz", "speed_rpm", "start_s", "end_s", "sha256"))
+
+    if not isinstance(given, list) or not all(isinstance(r, dict) for r in given):
+        _fail(key, f"must be a list of recordings (as dataset_info.json writes them), got {_describe(given)}")
+    now = [r.to_dict() for r in found]
+    for i, (a, b) in enumerate(zip(given, now, strict=False)):
+        if ident(a) != ident(b):
+            _fail(f"{key}[{i}]", f"{a.get('name')!r} (SHA-256 {str(a.get('sha256'))[:12]}...) is not what "
+                                 f"{manifest.name} lists now ({b['name']!r}, SHA-256 {b['sha256'][:12]}...): the "
+                                 f"recordings changed since the grid was resolved")
+    if len(given) != len(now):
+        _fail(key, f"lists {len(given)} recordings, {manifest.name} lists {len(now)} now: the manifest changed since "
+                   f"the grid was resolved")
 
 
 def _training(d, key="training") -> dict:
@@ -1072,7 +1099,9 @@ def load_grid(path: str | Path) -> GridConfig:
     Parameters
     ----------
     path : str or Path
-        The grid file. A relative ``bearing`` path inside it is resolved against the file's folder first.
+        The grid file (YAML, or JSON by its ``.json`` suffix). A relative ``bearing`` path inside it is resolved
+        against the file's folder first. A dataset folder's ``dataset_info.json`` stands for the grid it holds
+        (its ``grid``), so ``generate-dataset --grid OUT/dataset_info.json`` rebuilds that dataset.
 
     Returns
     -------
@@ -1087,9 +1116,14 @@ def load_grid(path: str | Path) -> GridConfig:
     if not path.is_file():
         raise GridError(f"--grid: grid file not found: {path}")
     try:
-        data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
+        if path.suffix.lower() == ".json":  # JSON is not quite YAML 1.1 (1e-05 would be read as text)
+            data = json.loads(path.read_text())
+        else:
+            data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
     except GridError as exc:
         raise GridError(f"{path.name}: {exc}") from None
+    except json.JSONDecodeError as exc:
+        raise GridError(f"{path.name}: not valid JSON at line {exc.lineno}, column {exc.colno}: {exc.msg}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -1099,4 +1133,6 @@ def load_grid(path: str | Path) -> GridConfig:
         raise GridError(f"{path.name}: not a text file") from None
     if data is None:
         raise GridError(f"{path.name}: the grid file is empty")
+    if isinstance(data, dict) and data.get("format") == DATASET_FORMAT and isinstance(data.get("grid"), dict):
+        data = data["grid"]  # a dataset folder's dataset_info.json: the grid it was made from
     return grid_from_dict(data, base_dir=path.parent)

@@ -1,6 +1,7 @@
 """Grid files: the shipped grids validate; bad grids fail with one clear line naming the key and write nothing."""
 
 import copy
+import json
 from pathlib import Path
 
 import pytest
@@ -31,6 +32,20 @@ def test_shipped_grids_validate(name):
     assert set(g.grid.fault) == {"healthy", "outer_race", "inner_race", "ball"}
     again = grid_from_dict(yaml.safe_load((DATASETS / f"{name}.yaml").read_text()))
     assert again.fingerprint() == g.fingerprint()
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in DATASETS.glob("*.yaml")))
+def test_the_resolved_form_of_every_shipped_grid_is_that_grid(name):
+    """``to_dict()`` (the ``grid`` of dataset_info.json), read back as JSON, is a grid file of the same fingerprint,
+    the same bearing to the last bit (a preset written out is that preset) included."""
+    try:
+        g = load_grid(DATASETS / f"{name}.yaml")
+    except GridError as exc:  # a hybrid grid whose recordings (shared/realdata) this machine lacks
+        if "not found" not in str(exc):
+            raise
+        pytest.skip(str(exc))
+    again = grid_from_dict(json.loads(json.dumps(g.to_dict())))
+    assert again.fingerprint() == g.fingerprint() and again.bearing == g.bearing and again.to_dict() == g.to_dict()
 
 
 def test_paper_and_cwru_conditions():
