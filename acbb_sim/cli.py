@@ -42,8 +42,8 @@ class _Parser(argparse.ArgumentParser):
         raise UserError(message)
 
 
-def _add_bearing_source(p: argparse.ArgumentParser) -> None:
-    g = p.add_mutually_exclusive_group(required=True)
+def _add_bearing_source(p: argparse.ArgumentParser, required: bool = True) -> None:
+    g = p.add_mutually_exclusive_group(required=required)
     g.add_argument("--preset", help="bearing preset name: qin2020 (Qin et al. 2020, Table 1) or skf6205 (CWRU drive "
                                     "end)")
     g.add_argument("--bearing", help="path to a bearing YAML file (README: the bearing file)")
@@ -210,15 +210,20 @@ def _register_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one vibration signal and write it as one Parquet row",
                        description="Simulate the ring acceleration of one bearing at one operating point, healthy "
                                    "or with one defect, and write it as a one-row Parquet file with the dataset "
-                                   "row schema (optionally a PNG of the signal, spectrum and envelope spectrum).")
-    _add_bearing_source(p)
+                                   "row schema (optionally a PNG of the signal, spectrum and envelope spectrum). "
+                                   "With --from-row DATASET:SAMPLE_ID, rebuild one row of a generated dataset from "
+                                   "its columns instead, bit for bit.")
+    p.add_argument("--from-row", metavar="DATASET:SAMPLE_ID",
+                   help="rebuild the row SAMPLE_ID of the dataset folder DATASET (generate-dataset --out) from its "
+                        "columns and the dataset's dataset_info.json; every simulation option comes from the row")
+    _add_bearing_source(p, required=False)
     p.add_argument("--model", choices=MODELS, default="high_speed",
                    help="dynamic model: high_speed (3-DOF ring on the quasi-static balls), original, or the "
                         "paper's literal equations (qin2020_as_printed)")
-    p.add_argument("--speed-rpm", type=_nonneg("--speed-rpm"), required=True, help="shaft speed [rpm]")
-    p.add_argument("--radial-load-n", type=_nonneg("--radial-load-n"), required=True, help="radial load [N]")
-    p.add_argument("--axial-load-n", type=_nonneg("--axial-load-n"), required=True, help="axial load [N]")
-    p.add_argument("--fault", choices=FAULTS, required=True, help="fault class")
+    p.add_argument("--speed-rpm", type=_nonneg("--speed-rpm"), help="shaft speed [rpm]")
+    p.add_argument("--radial-load-n", type=_nonneg("--radial-load-n"), help="radial load [N]")
+    p.add_argument("--axial-load-n", type=_nonneg("--axial-load-n"), help="axial load [N]")
+    p.add_argument("--fault", choices=FAULTS, help="fault class")
     p.add_argument("--defect-length-mm", type=_nonneg("--defect-length-mm"), default=0.0,
                    help="defect length along the rolling direction [mm] (0 for healthy)")
     p.add_argument("--defect-width-mm", type=_nonneg("--defect-width-mm"), default=0.1, help="defect width [mm]")
@@ -228,8 +233,8 @@ def _register_simulate(sub) -> None:
     p.add_argument("--excitation", choices=EXCITATIONS, default="spline", help="defect depth profile")
     p.add_argument("--cap", choices=CAP_MODES, default="rolling", help="rigid-ball geometric cap (none = paper)")
     p.add_argument("--coupling", action="store_true", help="the paper's coupling term (off by default)")
-    p.add_argument("--duration-s", type=_nonneg("--duration-s"), required=True, help="recorded duration [s]")
-    p.add_argument("--fs-hz", type=_nonneg("--fs-hz"), required=True, help="output sample rate [Hz]")
+    p.add_argument("--duration-s", type=_nonneg("--duration-s"), help="recorded duration [s]")
+    p.add_argument("--fs-hz", type=_nonneg("--fs-hz"), help="output sample rate [Hz]")
     p.add_argument("--snr-db", type=float, default=None,
                    help="white (or pink) noise at this signal-to-noise ratio [dB]; default: no SNR noise")
     p.add_argument("--noise-rms", type=_nonneg("--noise-rms"), default=None,
@@ -248,19 +253,36 @@ def _register_simulate(sub) -> None:
                    help="pass through 1-3 random structural modes (2-15 kHz, 2-8 %% damping)")
     _add_solver_options(p)
     p.add_argument("--seed", type=int, default=0,
-                   help="simulator seed (a dataset row's `seed` column reproduces that row)")
+                   help="simulator seed (a dataset row: --from-row takes its seed and every other value)")
+    options = {a.dest: (a.option_strings[0], a.default) for a in p._actions
+               if a.option_strings and a.dest not in ("help", "from_row")}
     p.add_argument("--out", required=True, help="output .parquet file")
     p.add_argument("--plot", help="optional PNG: time signal, spectrum, envelope spectrum")
-    p.set_defaults(func=_cmd_simulate)
+    p.set_defaults(func=_cmd_simulate, simulation_options=options)
+
+
+_SIMULATE_REQUIRED = ("--speed-rpm", "--radial-load-n", "--axial-load-n", "--fault", "--duration-s", "--fs-hz")
+"""Options ``acbb simulate`` needs unless ``--from-row`` gives them all."""
 
 
 def _cmd_simulate(args) -> int:
     import os
     from pathlib import Path
 
-    from .checks import check_memory, check_output_file, simulation_bytes
-    from .simulate import SimulationConfig, simulate, write_rows
+    from .checks import check_output_file
+    from .simulate import write_rows
 
+    if args.from_row is not None:
+        given = [flag for dest, (flag, default) in args.simulation_options.items() if getattr(args, dest) != default]
+        if given:
+            raise UserError(f"--from-row: every simulation option comes from the row; drop {', '.join(given)}")
+    else:
+        missing = [flag for flag in _SIMULATE_REQUIRED if getattr(args, flag[2:].replace("-", "_")) is None]
+        if args.preset is None and args.bearing is None:
+            missing.insert(0, "--preset or --bearing")
+        if missing:
+            raise UserError(f"the following arguments are required: {', '.join(missing)} (or --from-row "
+                            f"DATASET:SAMPLE_ID)")
     if not args.out.endswith(".parquet"):
         raise UserError(f"--out: must end in .parquet, got {args.out!r}")
     check_output_file(args.out, "--out")
@@ -268,6 +290,67 @@ def _cmd_simulate(args) -> int:
         check_output_file(args.plot, "--plot")
         if Path(args.plot).resolve() == Path(args.out).resolve():
             raise UserError("--plot: must differ from --out")
+    if args.from_row is not None:
+        row, metadata, note = _rebuild_from_row(args.from_row)
+    else:
+        row, metadata, note = _simulate_from_flags(args), {"command": "acbb simulate"}, ""
+    if row["status"] != "ok":
+        raise UserError(f"simulation failed ({row['status']}); nothing written")
+    channel = next(c for c in ("accel_y_m_s2", "accel_x_m_s2") if row.get(c) is not None)
+    # Both outputs, or neither: the figure goes to a temporary name first, then the row, then both renames.
+    plot_tmp = None
+    try:
+        if args.plot:
+            from .plotting import plot_signal
+
+            p = Path(args.plot)
+            plot_tmp = p.with_name(f".{p.stem}.tmp-{os.getpid()}{p.suffix}")  # keeps the suffix: the format
+            plot_signal(row, plot_tmp, channel=channel)
+        write_rows(args.out, [row], metadata)
+        if plot_tmp is not None:
+            os.replace(plot_tmp, args.plot)
+    except BaseException:
+        if plot_tmp is not None:
+            plot_tmp.unlink(missing_ok=True)
+        raise
+    a = np.asarray(row[channel], dtype=float)
+    print(f"wrote {args.out}: {len(a)} samples at {row['fs_hz']:.3g} Hz, {channel[6]} rms {a.std():.3g} m/s^2, "
+          f"BPFO {row['bpfo_hz']:.4g} Hz, BPFI {row['bpfi_hz']:.4g} Hz, 2xBSF {2 * row['bsf_hz']:.4g} Hz{note}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _rebuild_from_row(spec: str) -> tuple[dict, dict, str]:
+    """``--from-row DATASET:SAMPLE_ID``: the row simulated again (``generate.rebuild_row``), the file's metadata and
+    what to say about it; warns if the signal differs from the stored one."""
+    from .checks import warn
+    from .generate import rebuild_row
+
+    dataset, sep, ident = spec.rpartition(":")
+    try:
+        sample_id = int(ident)
+    except ValueError:
+        sample_id = None
+    if not sep or not dataset or sample_id is None:
+        raise UserError(f"--from-row: must be DATASET:SAMPLE_ID (a dataset folder and a row's sample_id), got "
+                        f"{spec!r}")
+    row, stored = rebuild_row(dataset, sample_id)
+    kept = [c for c in ("accel_y_m_s2", "accel_x_m_s2") if stored.get(c) is not None]
+    same = row.get("status") == "ok" and all(
+        np.array_equal(np.asarray(row[c], np.float32), np.asarray(stored[c], np.float32)) for c in kept)
+    if row.get("status") == "ok" and not same:
+        warn(f"--from-row: the rebuilt signal of sample {sample_id} differs from the stored row (stored by acbb-sim "
+             f"{stored.get('acbb_sim_version')}, rebuilt by {row.get('acbb_sim_version')})")
+    note = f"; sample {sample_id} of {dataset}, identical to the stored row" if same else ""
+    return row, {"command": "acbb simulate --from-row", "from_row": spec}, note
+
+
+def _simulate_from_flags(args) -> dict:
+    """The row of the configuration the flags describe."""
+    from .checks import check_memory, simulation_bytes
+    from .simulate import SimulationConfig, simulate
+
     cfg = SimulationConfig(
         bearing=_bearing_from_args(args), speed_rpm=args.speed_rpm, radial_load_n=args.radial_load_n,
         axial_load_n=args.axial_load_n, fault=args.fault, defect_length_mm=args.defect_length_mm,
@@ -282,31 +365,7 @@ def _cmd_simulate(args) -> int:
                           cfg.defect_length_mm)
     check_memory(simulation_bytes(cfg.duration_s, cfg.fs_hz), f"--duration-s {cfg.duration_s:g} at --fs-hz "
                  f"{cfg.fs_hz:g}", "shorten --duration-s (or simulate several shorter signals)")
-    row = simulate(cfg)
-    if row["status"] != "ok":
-        raise UserError(f"simulation failed ({row['status']}); nothing written")
-    # Both outputs, or neither: the figure goes to a temporary name first, then the row, then both renames.
-    plot_tmp = None
-    try:
-        if args.plot:
-            from .plotting import plot_signal
-
-            p = Path(args.plot)
-            plot_tmp = p.with_name(f".{p.stem}.tmp-{os.getpid()}{p.suffix}")  # keeps the suffix: the format
-            plot_signal(row, plot_tmp)
-        write_rows(args.out, [row], {"command": "acbb simulate"})
-        if plot_tmp is not None:
-            os.replace(plot_tmp, args.plot)
-    except BaseException:
-        if plot_tmp is not None:
-            plot_tmp.unlink(missing_ok=True)
-        raise
-    a = np.asarray(row["accel_y_m_s2"], dtype=float)
-    print(f"wrote {args.out}: {len(a)} samples at {row['fs_hz']:.3g} Hz, y rms {a.std():.3g} m/s^2, "
-          f"BPFO {row['bpfo_hz']:.4g} Hz, BPFI {row['bpfi_hz']:.4g} Hz, 2xBSF {2 * row['bsf_hz']:.4g} Hz")
-    if args.plot:
-        print(f"wrote {args.plot}")
-    return 0
+    return simulate(cfg)
 
 
 def _register_compare(sub) -> None:

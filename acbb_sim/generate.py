@@ -15,7 +15,10 @@ One sample is followed from the grid to a row like this:
    the parent assembles each shard in sample order and writes it atomically (temporary name, fsync,
    rename). A rerun skips the shards already on disk, so an interrupted run resumes to the same bytes.
 4. ``OUT/dataset_info.json`` (resolved grid, version, schema, counts, completion state, failed samples) and
-   ``OUT/README.md`` (a Hugging Face dataset card) describe the folder.
+   ``OUT/README.md`` (a Hugging Face dataset card) describe the folder. The resolved grid is a grid file itself
+   (``generate-dataset --grid OUT/dataset_info.json`` rebuilds the folder).
+5. A row holds every value of its simulation, so :func:`rebuild_row` (``acbb simulate --from-row``) simulates one
+   stored row again from its columns (:func:`config_from_row`) and the grid's bearing (and background), bit for bit.
 
 Splits: the conditions are grouped by ``splits.group_by``; groups are stratified by fault class (when the
 fault is part of the grouping), shuffled with ``SeedSequence(seed)`` and allotted to splits by largest
@@ -54,6 +57,9 @@ __all__ = [
     "make_plan",
     "sample_seed",
     "sample_config",
+    "load_row",
+    "config_from_row",
+    "rebuild_row",
     "shard_schema",
     "generate",
     "dry_run",
@@ -463,6 +469,12 @@ def _background_labels(grid: GridConfig, cond: Condition, sample_id: int, speed_
     rng = np.random.default_rng(np.random.SeedSequence(grid.seed, spawn_key=(sample_id, 1)))
     d = draw(rng, bg.recordings, speed_rpm, grid.signal.duration_s, grid.signal.fs_hz, bg.speed_tolerance,
              bg.order_resample, bg.floor_rel)
+    return _background_columns(grid, cond, d)
+
+
+def _background_columns(grid: GridConfig, cond: Condition, d) -> dict:
+    """The provenance columns and the ``_mix`` spec of a background draw ``d`` (``background.Draw``)."""
+    bg = grid.background
     add = cond.fault != "healthy" or bg.healthy_bearing
     reference = reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n) if add else 1.0
     return {"background_recording": bg.recordings[d.index].name, "background_start_s": d.start_s,
@@ -510,6 +522,150 @@ def _simulate_chunk(shard_pos: int, chunk_pos: int, configs: list, labels: list)
                 rows[k] = row = _failed_row(configs[k], f"exception: background: {type(exc).__name__}: {exc}")
         row.update(lab)
     return shard_pos, chunk_pos, rows
+
+
+# ----------------------------------------------------------------------------------------------
+# Rebuilding one row from its columns
+
+
+def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> tuple[dict, GridConfig]:
+    """One stored row of a dataset folder and the dataset's grid (from its ``dataset_info.json``).
+
+    Parameters
+    ----------
+    dataset : str or Path
+        A folder written by :func:`generate`.
+    sample_id : int
+        The row's ``sample_id``.
+    where : str
+        What the errors name (the command-line flag).
+
+    Returns
+    -------
+    row : dict
+        The row as stored (every column of the shard).
+    grid : GridConfig
+        The grid of ``dataset_info.json`` (its ``grid``: a grid file's mapping), validated.
+
+    Raises
+    ------
+    DatasetFolderError
+        If ``dataset`` is not a dataset folder of this data format, its grid does not load (a hybrid dataset's
+        background manifest or recording is missing: the message names the file), or it holds no row
+        ``sample_id`` (unknown id, a failed sample, a shard not written yet).
+    """
+    import pyarrow.parquet as pq
+
+    from .checks import warn
+    from .grid import GridError, grid_from_dict
+
+    folder = Path(dataset)
+    info_path = folder / INFO_FILE
+    if not info_path.is_file():
+        raise DatasetFolderError(f"{where}: {folder} is not an acbb-sim dataset folder (no {INFO_FILE}); give a "
+                                 f"folder written by generate-dataset")
+    try:
+        info = json.loads(info_path.read_text())
+        ok = info.get("format") == FORMAT
+    except (ValueError, OSError, AttributeError):
+        ok = False
+    if not ok:
+        raise DatasetFolderError(f"{where}: {info_path} is not an acbb-sim dataset description")
+    if info.get("format_version") != FORMAT_VERSION:
+        raise DatasetFolderError(f"{where}: {folder} was written in data format {info.get('format_version')} "
+                                 f"(acbb-sim {info.get('acbb_sim_version')}); this acbb-sim writes format "
+                                 f"{FORMAT_VERSION} and cannot rebuild its rows: use acbb-sim "
+                                 f"{info.get('acbb_sim_version')}")
+    try:
+        grid = grid_from_dict(info["grid"])
+    except GridError as exc:
+        raise DatasetFolderError(f"{where}: the grid in {info_path} does not load: {exc}") from None
+    if grid.fingerprint() != info.get("grid_sha256") and info.get("acbb_sim_version") == __version__:
+        warn(f"{where}: the grid in {info_path} gives another fingerprint than the dataset's "
+             f"({grid.fingerprint()[:12]}... != {str(info.get('grid_sha256'))[:12]}...): the rebuilt row may differ")
+    plan = make_plan(grid)
+    if not (isinstance(sample_id, int) and 0 <= sample_id < plan.n_samples):
+        raise DatasetFolderError(f"{where}: no sample {sample_id} in {folder}: its sample ids are 0 to "
+                                 f"{plan.n_samples - 1}")
+    failed = {f["sample_id"]: f for f in info.get("failed_samples", [])}
+    if sample_id in failed:
+        raise DatasetFolderError(f"{where}: sample {sample_id} of {folder} failed when it was generated (status "
+                                 f"{failed[sample_id]['status']!r}): it has no signal to rebuild")
+    shard = next(s for s in plan.shards if sample_id in s.sample_ids)
+    path = folder / DATA_DIR / shard.name
+    if not path.is_file():
+        raise DatasetFolderError(f"{where}: sample {sample_id} belongs to shard {shard.name}, which {folder} does not "
+                                 f"hold yet (state {info.get('state')!r}): rerun generate-dataset to finish it")
+    table = pq.read_table(path, filters=[("sample_id", "==", sample_id)])
+    if table.num_rows != 1:
+        raise DatasetFolderError(f"{where}: {path} holds no row with sample_id {sample_id}")
+    return table.to_pylist()[0], grid
+
+
+def config_from_row(row: dict, grid: GridConfig) -> tuple[SimulationConfig, dict]:
+    """The simulation of a stored row and the columns the generator adds, as :func:`sample_config` gave them.
+
+    The row's own columns give the :class:`~acbb_sim.simulate.SimulationConfig`
+    (:func:`acbb_sim.simulate.config_from_row`); the grid gives the bearing's definition and, for a hybrid grid, the
+    background recording named by ``background_recording`` and the reference level of the row's condition.
+
+    Parameters
+    ----------
+    row : dict
+        A row of a shard of ``grid`` (:func:`load_row`).
+    grid : GridConfig
+
+    Returns
+    -------
+    config : SimulationConfig
+    labels : dict
+        As :func:`sample_config` returns them (with the ``_mix`` spec of a hybrid row).
+    """
+    from .background import Draw
+    from .simulate import config_from_row as simulation_of
+
+    config = simulation_of(row, grid.bearing)
+    labels = {k: row[k] for k in EXTRA_COLUMNS}
+    if grid.background is not None:
+        names = [r.name for r in grid.background.recordings]
+        if row["background_recording"] not in names:
+            raise DatasetFolderError(f"the row's background recording {row['background_recording']!r} is not one of "
+                                     f"the grid's ({', '.join(names)})")
+        cond = Condition(row["condition_id"], row["nominal_speed_rpm"], row["radial_load_n"], row["axial_load_n"],
+                         row["fault"], row["defect_length_mm"], row["split"])
+        floor_rel = row["background_floor_rel"]  # null: the background alone, the level unused
+        d = Draw(names.index(row["background_recording"]), row["background_start_s"],
+                 row["background_speed_ratio"], math.nan if floor_rel is None else floor_rel)
+        labels |= _background_columns(grid, cond, d)
+    return config, labels
+
+
+def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> tuple[dict, dict]:
+    """Simulate a stored row again from its columns, as the generator did (``acbb simulate --from-row``).
+
+    Parameters
+    ----------
+    dataset : str or Path
+        A folder written by :func:`generate`.
+    sample_id : int
+        The row's ``sample_id``.
+    where : str
+        What the errors name.
+
+    Returns
+    -------
+    rebuilt : dict
+        The new row: the row schema of :mod:`acbb_sim.simulate` and the generator's columns; a signal column the
+        grid does not keep is None. Its signals equal the stored ones bit for bit.
+    stored : dict
+        The row as stored.
+    """
+    stored, grid = load_row(dataset, sample_id, where)
+    config, labels = config_from_row(stored, grid)
+    _, _, (row,) = _simulate_chunk(0, 0, [config], [labels])
+    for name in set(CHANNELS) - set(grid.signal.channels):
+        row[name] = None
+    return row, stored
 
 
 # ----------------------------------------------------------------------------------------------
@@ -780,10 +936,17 @@ $citation
 
 ## Reproducing
 
-Every row stores its simulator `seed`; `acbb simulate` with the row's parameters and `--seed` reproduces it
-(add `--random-transfer-path` where `transfer_path` is `random`). The whole dataset is rebuilt bit for bit by
-`generate-dataset --grid GRID.yaml --out OUT` with the grid in `dataset_info.json` (grid SHA-256
-`$grid_sha256`) and acbb-sim $version, whatever `--n-jobs` or backend.
+Every row holds every value that was drawn or set for it (its simulator `seed`, speed, defect angle, noise,
+modulation, transfer path, solver settings), so
+
+```bash
+acbb simulate --from-row path/to/this/folder:SAMPLE_ID --out row.parquet
+```
+
+rebuilds any row bit for bit from its columns and the bearing's definition in `dataset_info.json` (a hybrid row
+also reads its background recording, at the path listed there). The whole dataset is rebuilt bit for bit by
+`generate-dataset --grid path/to/this/folder/dataset_info.json --out OUT` (the `grid` it holds is a grid file, of
+grid SHA-256 `$grid_sha256`) with acbb-sim $version, whatever `--n-jobs` or backend.
 """)
 
 
@@ -857,13 +1020,13 @@ def _background_card(grid: GridConfig) -> str:
     return f"""
 ## Measured background (hybrid dataset)
 
-Every sample lies on a segment of a measured healthy recording of manifest `{bg.manifest}` (unit {bg.units}),
-warped in time to the sample's speed{'' if bg.order_resample else ' (off: segments used as recorded)'}, with
-the simulated bearing vibration added so that the segment's RMS is {bg.floor_rel.low:g} to {bg.floor_rel.high:g}
+Every sample lies on a segment of a measured healthy recording of manifest `{Path(bg.manifest).name}` (unit
+{bg.units}), warped in time to the sample's speed{'' if bg.order_resample else ' (off: segments used as recorded)'},
+with the simulated bearing vibration added so that the segment's RMS is {bg.floor_rel.low:g} to {bg.floor_rel.high:g}
 times that of the grid's reference fault at the sample's condition. Healthy samples are the
 segment alone{' plus the simulated healthy bearing' if bg.healthy_bearing else ''}. The columns `background_*`
-say which recording, where, and at what level (`acbb simulate --seed` rebuilds the simulated part of a row; the
-whole row is rebuilt by `generate-dataset` with the grid and these files). A model trained on this dataset must
+say which recording, where, and at what level (`acbb simulate --from-row` rebuilds a whole row while these files are
+at the paths listed in `dataset_info.json`). A model trained on this dataset must
 not be scored on these time ranges of these files (`acbb benchmark` refuses):
 
 | recording | speed [rpm] | fs [Hz] | time range [s] | SHA-256 of the file |

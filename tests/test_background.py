@@ -187,6 +187,36 @@ def test_hybrid_generation_is_the_same_for_any_n_jobs_and_backend(folder, tmp_pa
         assert pq.read_table(p).equals(pq.read_table(tmp_path / "two" / "data" / p.name)), p.name
 
 
+def test_from_row_rebuilds_hybrid_rows_while_their_recording_is_where_the_dataset_says(folder, tmp_path, capsys):
+    from acbb_sim.generate import rebuild_row
+
+    g = grid_from_dict(_grid(folder), base_dir=folder)
+    generate(g, tmp_path / "hy", n_jobs=1, progress=False)
+    stored = pq.read_table(tmp_path / "hy" / "data").to_pylist()
+    assert {r["fault"] for r in stored} == {"healthy", "outer_race"}
+    for row in stored:
+        again, _ = rebuild_row(tmp_path / "hy", row["sample_id"])
+        y = np.asarray(row["accel_y_m_s2"], np.float32)
+        assert np.array_equal(np.asarray(again["accel_y_m_s2"], np.float32), y)
+        assert again["accel_x_m_s2"] is None  # the grid keeps one channel: the other would be simulation only
+        assert {k: again[k] for k in row if k.startswith("background_")} == \
+            {k: row[k] for k in row if k.startswith("background_")}
+    spec = f"{tmp_path / 'hy'}:{stored[0]['sample_id']}"
+    assert main(["simulate", "--from-row", spec, "--out", str(tmp_path / "one.parquet")]) == 0
+    assert "identical to the stored row" in capsys.readouterr().out
+    # the stored grid names its recordings by checksum: another file under the same name is refused
+    d = json.loads((tmp_path / "hy" / "dataset_info.json").read_text())["grid"]
+    d["background"]["recordings"][0]["sha256"] = "0" * 64
+    with pytest.raises(GridError, match=r"background.recordings\[0\]: 'bg' .* the recordings changed"):
+        grid_from_dict(d)
+    # a recording that is gone: one line naming it
+    (folder / "bg.npy").rename(folder / "elsewhere.npy")
+    assert main(["simulate", "--from-row", spec, "--out", str(tmp_path / "two.parquet")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"signal file not found: {folder.resolve() / 'bg.npy'}" in err[0], err
+    assert not (tmp_path / "two.parquet").exists()
+
+
 def test_overlaps_is_strict_at_a_shared_end():
     assert overlaps((0.0, 2.5), (2.4, float("inf"))) and not overlaps((0.0, 2.5), (2.5, float("inf")))
 

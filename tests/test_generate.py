@@ -229,6 +229,141 @@ def test_row_is_reproducible_alone(reference, tmp_path):
             "--random-transfer-path", "--seed", str(row["seed"]), "--out", str(one)]
     assert main(argv) == 0
     np.testing.assert_array_equal(pq.read_table(one).column("accel_y_m_s2").to_pylist()[0], row["accel_y_m_s2"])
+    # and from the row itself, without retyping it
+    two = tmp_path / "two.parquet"
+    assert main(["simulate", "--from-row", f"{out}:{row['sample_id']}", "--out", str(two)]) == 0
+    np.testing.assert_array_equal(pq.read_table(two).column("accel_y_m_s2").to_pylist()[0], row["accel_y_m_s2"])
+
+
+# ----------------------------------------------------------------------------------------------
+# Every row reproducible from its columns, on the shipped CWRU grid
+
+
+def _cwru_copy(folder: Path) -> Path:
+    """``datasets/cwru.yaml`` with every realism option it has, cut to its slowest speed (the profile's speed jitter
+    scales with it), one load and one defect size, 2 samples of 0.05 s per condition: 8 rows in about a second."""
+    d = yaml.safe_load((ROOT / "datasets" / "cwru.yaml").read_text())
+    d["grid"] |= {"speed_rpm": [min(d["grid"]["speed_rpm"])], "radial_load_n": d["grid"]["radial_load_n"][:1],
+                  "defect_length_mm": d["grid"]["defect_length_mm"][1:2]}
+    d |= {"samples_per_condition": 2, "signal": d["signal"] | {"duration_s": 0.05}}
+    assert d["realism"] == "standard" and d["grid"]["fault"] == list(FAULTS)
+    return _grid_file(folder, d)
+
+
+@pytest.fixture(scope="module")
+def cwru(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("cwru")
+    grid = load_grid(_cwru_copy(folder))
+    generate(grid, folder / "ds", n_jobs=1, progress=False)
+    return folder / "ds", grid
+
+
+def test_from_row_rebuilds_rows_of_every_class_of_the_cwru_grid_bit_for_bit(cwru, tmp_path, capsys):
+    out, _ = cwru
+    stored = pq.read_table(out / "data").to_pylist()
+    assert sorted({r["fault"] for r in stored}) == sorted(FAULTS) and len(stored) == 8
+    for row in stored:
+        one = tmp_path / f"{row['sample_id']}.parquet"
+        assert main(["simulate", "--from-row", f"{out}:{row['sample_id']}", "--out", str(one)]) == 0
+        assert "identical to the stored row" in capsys.readouterr().out
+        again = pq.read_table(one).to_pylist()[0]
+        for name in ("accel_y_m_s2", "accel_x_m_s2"):
+            assert np.array_equal(np.asarray(again[name], np.float32), np.asarray(row[name], np.float32))
+        assert {k: v for k, v in again.items() if not k.startswith("accel_")} == \
+            {k: v for k, v in row.items() if not k.startswith("accel_")}
+
+
+def test_every_simulation_value_of_a_cwru_row_is_in_its_columns(cwru):
+    import dataclasses
+
+    from acbb_sim.simulate import SimulationConfig, config_from_row
+
+    out, grid = cwru
+    plan = make_plan(grid)
+    fields = {f.name for f in dataclasses.fields(SimulationConfig)} - {"extra"}  # extra: no input of the simulation
+    # one column per field; the bearing by name (its definition is in dataset_info.json), the modes as transfer_path
+    assert fields - {"transfer_modes"} <= set(ROW_COLUMNS) and "transfer_path" in ROW_COLUMNS
+    for row in pq.read_table(out / "data").to_pylist():
+        want, labels = sample_config(grid, plan.conditions, row["sample_id"])
+        got = config_from_row(row, grid.bearing)
+        for name in sorted(fields):
+            assert getattr(got, name) == getattr(want, name), (row["sample_id"], name)
+        assert gen.config_from_row(row, grid) == (want, labels)
+
+
+def test_a_row_with_every_option_keeps_every_value_through_parquet():
+    """The options the CWRU grid leaves at their defaults (tones, random AM, a structural floor, pink noise, the
+    solver and defect switches), drawn, through the shard schema and back."""
+    import pyarrow as pa
+
+    from acbb_sim.simulate import config_from_row
+
+    g = tiny(noise={"snr_db": [0, 20], "rms_m_s2": [0.5, 2.0], "structural": [0.2, 1.0], "color": "pink"},
+             interference={"shaft_am": [0, 0.5], "line_am": [0, 0.6], "line_hz": 50, "random_am": [0, 0.5],
+                           "random_am_hz": 25, "tone_count": [2, 2], "tone_am": [0, 0.1], "line_harmonics": [1, 3],
+                           "line_harmonic_am": [0, 0.1], "shaft_harmonics": [1, 2], "shaft_harmonic_am": [0, 0.1]},
+             transfer_path={"enabled": True, "frequency_hz": [1500, 5500]},
+             variation={"ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0], "slip_std": 0.01},
+             defect={"cap": "full", "coupling": True, "excitation": "half_sine", "angle_deg": [0, 180]},
+             solver={"race_control": "equal", "gyro_sign": "absolute", "steps_per_transit": 12, "settle_s": 0.003})
+    plan = make_plan(g)
+    cfg, labels = sample_config(g, plan.conditions, 11)  # a ball fault
+    assert cfg.fault == "ball" and len(cfg.tones) == 2 + 2 + 2 and len(cfg.transfer_modes) >= 1
+    row = simulate(cfg) | labels
+    schema = shard_schema(g)
+    stored = pa.Table.from_pylist([{c: row.get(c) for c in schema.names}], schema=schema).to_pylist()[0]
+    assert config_from_row(stored, g.bearing) == cfg
+
+
+def test_dataset_info_holds_a_grid_that_rebuilds_the_dataset(cwru, tmp_path):
+    out, grid = cwru
+    info = json.loads((out / "dataset_info.json").read_text())
+    assert grid_from_dict(info["grid"]).fingerprint() == grid.fingerprint() == info["grid_sha256"]
+    as_yaml = tmp_path / "grid.yaml"  # the stored grid as a grid file of its own
+    as_yaml.write_text(yaml.safe_dump(info["grid"]))
+    assert load_grid(as_yaml).fingerprint() == grid.fingerprint()
+    # generate-dataset takes the folder's dataset_info.json as the grid, and rebuilds the folder byte for byte
+    assert main(["generate", "--grid", str(out / "dataset_info.json"), "--out", str(tmp_path / "again"),
+                 "--n-jobs", "1", "--no-progress"]) == 0
+    assert snapshot(tmp_path / "again") == snapshot(out)
+
+
+@pytest.mark.parametrize("spec, extra, message", [
+    ("{empty}:0", [], "--from-row: {empty} is not an acbb-sim dataset folder (no dataset_info.json)"),
+    ("{out}:99", [], "--from-row: no sample 99 in {out}: its sample ids are 0 to 7"),
+    ("{out}", [], "--from-row: must be DATASET:SAMPLE_ID"),
+    ("{out}:first", [], "--from-row: must be DATASET:SAMPLE_ID"),
+    ("{out}:0", ["--seed", "3", "--fs-hz", "1000"], "--from-row: every simulation option comes from the row; "
+                                                    "drop --fs-hz, --seed"),
+])
+def test_from_row_errors_are_one_line(cwru, tmp_path, capsys, spec, extra, message):
+    out, _ = cwru
+    names = {"out": str(out), "empty": str(tmp_path)}
+    argv = ["simulate", "--from-row", spec.format(**names), *extra, "--out", str(tmp_path / "x.parquet")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and message.format(**names) in err[0], err
+    assert not (tmp_path / "x.parquet").exists()
+
+
+def test_from_row_of_a_failed_sample_says_it_has_no_signal(tmp_path, monkeypatch, capsys):
+    real = gen.simulate_batch
+
+    def fail_sample_3(configs, parallel=True):
+        rows = real(configs, parallel=parallel)
+        for r in rows:
+            if r["seed"] == sample_seed(42, 3):
+                r.update(status="diverged", accel_y_m_s2=None, accel_x_m_s2=None)
+        return rows
+
+    monkeypatch.setattr(gen, "simulate_batch", fail_sample_3)
+    generate(tiny(), tmp_path / "ds", n_jobs=1, progress=False)
+    monkeypatch.undo()
+    assert main(["simulate", "--from-row", f"{tmp_path / 'ds'}:3", "--out", str(tmp_path / "x.parquet")]) == 2
+    assert "sample 3 of" in capsys.readouterr().err and not (tmp_path / "x.parquet").exists()
+    with pytest.raises(DatasetFolderError, match=r"failed when it was generated \(status 'diverged'\): it has no "
+                                                 r"signal to rebuild"):
+        gen.rebuild_row(tmp_path / "ds", 3)
 
 
 def test_n_jobs_2_is_bit_identical(reference, tmp_path, monkeypatch):
