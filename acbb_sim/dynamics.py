@@ -104,6 +104,7 @@ class SimulationSetup:
     grid : (n_steps + 1,) float64  step boundaries [s], starting at 0
     record : (n_steps + 1,) bool  True at the coarse (uniform, internal-rate) boundaries
     edge : (n_steps + 1,) bool  True at defect-window entries and exits (where the drop may jump)
+    dense : (n_steps + 1,) bool  True at recorded points inside a long step (not step boundaries; ``_time_grid``)
     cage_t, cage_psi : (n_knots,) piecewise-linear cage angle psi_c(t) [s], [rad] (slip jitter)
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
@@ -122,6 +123,7 @@ class SimulationSetup:
     grid: np.ndarray
     record: np.ndarray
     edge: np.ndarray
+    dense: np.ndarray
     cage_t: np.ndarray
     cage_psi: np.ndarray
     defect_tables: np.ndarray
@@ -136,7 +138,13 @@ class SimulationSetup:
 
     @property
     def n_steps(self) -> int:
+        """Grid intervals (the recorded points inside long steps count as boundaries here)."""
         return len(self.grid) - 1
+
+    @property
+    def n_rk_steps(self) -> int:
+        """RK4 steps the kernel takes."""
+        return len(self.grid) - 1 - int(np.count_nonzero(self.dense))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -386,11 +394,45 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
         out[5] = (p[I_WZ] - c * s[5] - fz) / m
 
 
+@numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
+def _hermite_state(s0, a0, s1, a1, h, th, out):
+    """Ring state at t0 + th h inside a step from the step's end values: quintic Hermite interpolation of the
+    position through x, v, a at both ends, and its derivative for the velocity (error O(h^6) in x, O(h^5) in v;
+    de Boor, A Practical Guide to Splines, ch. 2 (osculatory interpolation)).
+
+    s0, s1 : (6,) state (x, y, z, vx, vy, vz) at the step's start and end [m, m/s]
+    a0, a1 : (6,) right-hand side there; entries 3:6 are the accelerations [m/s^2]
+    h : step [s];  th : fraction of the step in (0, 1);  out : (6,) the interpolated state
+    """
+    t2 = th * th
+    t3 = t2 * th
+    t4 = t3 * th
+    t5 = t4 * th
+    h00 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5  # the quintic Hermite basis on [0, 1]
+    h10 = th - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+    h20 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+    h01 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+    h11 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+    h21 = 0.5 * (t3 - 2.0 * t4 + t5)
+    d00 = -30.0 * t2 + 60.0 * t3 - 30.0 * t4  # and its derivatives d/dth
+    d10 = 1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4
+    d20 = 0.5 * (2.0 * th - 9.0 * t2 + 12.0 * t3 - 5.0 * t4)
+    d11 = -12.0 * t2 + 28.0 * t3 - 15.0 * t4
+    d21 = 0.5 * (3.0 * t2 - 8.0 * t3 + 5.0 * t4)
+    for q in range(3):
+        x0, v0, x1, v1 = s0[q], s0[q + 3], s1[q], s1[q + 3]
+        out[q] = h00 * x0 + h01 * x1 + h * (h10 * v0 + h11 * v1) + h * h * (h20 * a0[q + 3] + h21 * a1[q + 3])
+        out[q + 3] = d00 * (x0 - x1) / h + d10 * v0 + d11 * v1 + h * (d20 * a0[q + 3] + d21 * a1[q + 3])
+
+
 @numba.njit(cache=True, fastmath=_FASTMATH, _nrt=False)
 def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, work):
     """Classical RK4 over the step boundaries in ``grid``; stores the state where ``flags`` bit 0 is set.
 
-    flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge
+    flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge; bit 2: not a step
+        boundary but a recorded point inside a long step (``_time_grid``'s ``long_step``): its state is the quintic
+        Hermite interpolant of the step (``_hermite_state``), with the right-hand side at the step's end, which is the
+        next step's first stage, so a long step costs its four stages and nothing more
     work : (_work_size(z),) float64 scratch, allocated by the caller: compiled without numba's reference counting
         (``_nrt=False``), the loop makes no allocation and no reference-count update (each inlined call used to
         increment and decrement the counts of its array arguments, 1.2-1.5x of the run time)
@@ -407,6 +449,8 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
     ca, sa, ha = work[o:o + zb], work[o + zb:o + 2 * zb], work[o + 2 * zb:o + 3 * zb]
     cm, sm, hm = work[o + 3 * zb:o + 4 * zb], work[o + 4 * zb:o + 5 * zb], work[o + 5 * zb:o + 6 * zb]
     ck, sk, a2s = work[o + 6 * zb:o + 7 * zb], work[o + 7 * zb:o + 8 * zb], work[o + 8 * zb:o + 9 * zb]
+    o2 = o + 9 * zb
+    s_prev, k_prev = work[o2:o2 + 6], work[o2 + 6:o2 + 12]
     for k in range(zb):
         ck[k] = math.cos(k * (2.0 * math.pi / zb))
         sk[k] = math.sin(k * (2.0 * math.pi / zb))
@@ -424,12 +468,19 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
             rec_out[irec, q] = s[q]
         irec += 1
     have_start = False
-    for n in range(grid.shape[0] - 1):
+    have_k1 = False  # k1 already holds f(t, s) at this step's start (computed at the end of a long step)
+    n_last = grid.shape[0] - 1
+    n = 0
+    while n < n_last:
+        m = n + 1
+        while m < n_last and flags[m] & 4:  # the recorded points inside a long step are not boundaries
+            m += 1
         t = grid[n]
-        h = grid[n + 1] - t
+        h = grid[m] - t
         if not have_start:
             ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
-        _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
+        if not have_k1:
+            _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
         ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, gate, ck, sk, cm, sm, hm)
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k1[q]
@@ -437,14 +488,19 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
         for q in range(6):
             tmp[q] = s[q] + 0.5 * h * k2[q]
         _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k3)
-        have_start = (flags[n + 1] & 2) == 0
+        have_start = (flags[m] & 2) == 0
         if have_start:
-            ptr = _kinematics(grid[n + 1], p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
+            ptr = _kinematics(grid[m], p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
         else:
             ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
         for q in range(6):
             tmp[q] = s[q] + h * k3[q]
         _forces(tmp, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k4)
+        dense = m > n + 1
+        if dense:
+            for q in range(6):
+                s_prev[q] = s[q]
+                k_prev[q] = k1[q]
         for q in range(6):
             s[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
         if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])
@@ -452,16 +508,29 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
             return STATUS_NON_FINITE
         if abs(s[0]) > _DIVERGENCE_LIMIT or abs(s[1]) > _DIVERGENCE_LIMIT or abs(s[2]) > _DIVERGENCE_LIMIT:
             return STATUS_DIVERGED
-        if flags[n + 1] & 1:
+        have_k1 = False
+        if dense:
+            # the right-hand side at the end (a long step never ends on an edge: have_start holds): the next
+            # step's k1, and the end slope of the interpolant
+            _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
+            have_k1 = True
+            for j in range(n + 1, m):
+                _hermite_state(s_prev, k_prev, s, k1, h, (grid[j] - t) / h, tmp)
+                if flags[j] & 1:
+                    for q in range(6):
+                        rec_out[irec, q] = tmp[q]
+                    irec += 1
+        if flags[m] & 1:
             for q in range(6):
                 rec_out[irec, q] = s[q]
             irec += 1
+        n = m
     return STATUS_OK
 
 
 @numba.njit(cache=True, inline="always")
 def _work_size(zb):
-    return 36 + 2 * _FIT_NC + 9 * zb
+    return 48 + 2 * _FIT_NC + 9 * zb
 
 
 @numba.njit(cache=True, inline="always")
@@ -532,7 +601,8 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
     P = np.stack([s.params for s in setups])
     grids = [s.grid for s in setups]
     recs = [s.record for s in setups]
-    flags = [s.record.astype(np.int8) | (s.edge.astype(np.int8) << 1) for s in setups]
+    flags = [s.record.astype(np.int8) | (s.edge.astype(np.int8) << 1) | (s.dense.astype(np.int8) << 2)
+             for s in setups]
     goff = _offsets(grids)
     coff = _offsets([s.cage_t for s in setups])
     dflat = [np.concatenate([s.defect_tables.ravel(), s.ball_gate]) for s in setups]
@@ -603,7 +673,31 @@ def _force_poly(table: np.ndarray) -> np.ndarray:
     return out.ravel()
 
 
-def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_width: float = 20e-6):
+def force_model_speed(speed_rpm: float, lattice: float) -> float:
+    """The speed [rpm] at which the ball-force model is tabulated: ``speed_rpm`` itself (``lattice`` 0), or the
+    nearest point of the geometric lattice exp(k lattice) rpm, k integer (relative spacing ``lattice``)."""
+    if lattice <= 0:
+        return float(speed_rpm)
+    return float(math.exp(round(math.log(speed_rpm) / lattice) * lattice))
+
+
+def force_speed_lattice(qs: QuasiStaticSolution, tolerance: float) -> float:
+    """The relative lattice spacing for ``force_model_speed`` that keeps the ball forces within ``tolerance``
+    (relative) of those at the true speed: 0 (none) for tolerance 0.
+
+    The speed enters the ball force through the centrifugal force and the gyroscopic moment, both ~ omega^2
+    (Eqs. (8), (9)), so a relative speed error e changes the forces by about s e with s = 2 max F_c / max Q_o; the
+    worst offset is half the spacing, so the spacing is 2 tolerance / s, rounded down to a power of 2 (so that
+    samples at nearby speeds find the same lattice) and capped at 1/16.
+    """
+    if tolerance <= 0:
+        return 0.0
+    s = 2.0 * float(np.max(qs.balls.F_c)) / max(float(np.max(qs.balls.Q_o)), 1e-12)
+    return min(2.0 ** math.floor(math.log2(2.0 * tolerance / max(s, 1e-12))), 1.0 / 16)
+
+
+def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_width: float = 20e-6,
+                 lattice: float = 0.0):
     """(F1, F2): the quasi-static ball force on the inner ring over an (A1, A2) box [N] (reference §3.5(a)).
 
     The table holds the force itself, not a correction to the static Hertz law: the static law has a kink at
@@ -614,17 +708,30 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
     The box is centred on the quasi-static operating point: A1 in A10 + delta_a +- half_width, A2 in
     A20 +- (delta_r + half_width) (reference §3.5(a) used 0.5 um spacing over a similar box).
 
+    ``lattice`` > 0: the table and the fit are made at ``force_model_speed(qs.speed_rpm, lattice)`` (from the
+    quasi-static solution there), so that samples whose speeds differ by a jitter share them; the ball forces then
+    carry the centrifugal and gyroscopic terms of a speed within lattice / 2 of the true one (relative).
+
     Returns (table (n, n, 2) [N], its ``_force_poly``, A1 start [m], A1 step [m], A2 start [m], A2 step [m],
     ``_force_fit`` or None), cached per bearing and operating point.
     """
-    a10, a20 = qs.groove_separation
-    key = (bearing, round(qs.speed_rpm, 6), qs.race_control, qs.gyro_sign, round(qs.axial_displacement, 12),
-           round(qs.radial_displacement, 12), n, half_width)
+    if lattice > 0:
+        speed = force_model_speed(qs.speed_rpm, lattice)
+        key = (bearing, speed, qs.race_control, qs.gyro_sign, qs.axial_load, qs.radial_load, n, half_width, lattice)
+    else:
+        key = (bearing, round(qs.speed_rpm, 6), qs.race_control, qs.gyro_sign, round(qs.axial_displacement, 12),
+               round(qs.radial_displacement, 12), n, half_width)
     if key in _TABLE_CACHE:
         return _TABLE_CACHE[key]
     with key_lock(key):
         if key in _TABLE_CACHE:  # another thread computed it while this one waited
             return _TABLE_CACHE[key]
+        if lattice > 0:
+            from .quasi_static import solve_quasi_static
+
+            qs = solve_quasi_static(bearing, speed, qs.axial_load, qs.radial_load, race_control=qs.race_control,
+                                    gyro_sign=qs.gyro_sign)
+        a10, a20 = qs.groove_separation
         a1 = np.linspace(a10 + qs.axial_displacement - half_width, a10 + qs.axial_displacement + half_width, n)
         w2 = abs(qs.radial_displacement) + half_width
         a2 = np.linspace(a20 - w2, a20 + w2, n)
@@ -632,7 +739,7 @@ def _force_table(bearing: Bearing, qs: QuasiStaticSolution, n: int = 97, half_wi
                                      gyro_sign=qs.gyro_sign)
         table = np.stack([F1, F2], axis=-1)
         result = (table, _force_poly(table), a1[0], a1[1] - a1[0], a2[0], a2[1] - a2[0], _force_fit(bearing, qs))
-        if len(_TABLE_CACHE) > 64:
+        if len(_TABLE_CACHE) > 256:
             _TABLE_CACHE.clear()
         _TABLE_CACHE[key] = result
         return result
@@ -759,12 +866,18 @@ def _coarse_points(t_end, dt_coarse):
     return (np.arange(n_c + 1) + 0.5) * dt_coarse
 
 
-def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=()):
-    """Step boundaries, their record flags and their edge flags (True on a defect-window entry or exit).
+def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0):
+    """Step boundaries, their record flags, their edge flags (True on a defect-window entry or exit) and their
+    dense flags (True on a recorded point inside a long step, which is not a step boundary).
 
     windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
     knots : (n_k,) [s] extra boundaries, neither recorded nor edges: the kinks of the piecewise-linear cage angle
         (slip), where the ball speeds jump; a step across one would lose RK4's order there.
+    long_step : int  recording intervals per RK4 step where the ring moves smoothly: the coarse intervals are
+        grouped m at a time from the first recorded point, and a group that holds no other boundary (no window, no
+        knot, no sub-step) and does not end on an edge becomes one step; its m - 1 inner recorded points are
+        marked dense (filled by the kernel's interpolant). 1: every recording interval is a step.
+    ring_down : float  [s] no long step starts less than this after the end of a window (the impact's ringing)
     """
     coarse = _coarse_points(t_end, dt_coarse)
     windows = np.asarray(windows, dtype=float).reshape(-1, 2)
@@ -800,7 +913,22 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=()):
         else:
             drop[i + 1] = True
             edge[i] |= edge[i + 1]
-    return pts[~drop], flag[~drop], edge[~drop]
+    pts, flag, edge = pts[~drop], flag[~drop], edge[~drop]
+    dense = np.zeros(len(pts), bool)
+    m = int(long_step)
+    if m > 1:
+        idx = np.nonzero(flag)[0]  # positions of the recorded (coarse) points
+        starts = idx[:len(idx) - 1 - (len(idx) - 1) % m:m]
+        ends = idx[m::m]
+        ok = (ends - starts == m) & ~edge[starts] & ~edge[ends]
+        if len(windows) and ring_down > 0:
+            w_end = np.sort(windows[:, 1])
+            last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
+            quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
+            ok &= quiet >= ring_down
+        inner = (starts[ok][:, None] + np.arange(1, m)).ravel()
+        dense[inner] = True
+    return pts, flag, edge, dense
 
 
 def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str = "high_speed",
@@ -808,7 +936,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                 steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
                 substeps: int = 1, n_table: int = 257, use_fit: bool = True, ball_track_fraction: float = 1.0,
-                ball_track_memory: float = 2.0) -> SimulationSetup:
+                ball_track_memory: float = 2.0, step_rule: str = "fixed", long_step: int | None = None,
+                ring_down: float | None = None, force_tolerance: float = 0.0) -> SimulationSetup:
     """Assemble the arrays of one simulation.
 
     Parameters
@@ -822,6 +951,14 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     dt_coarse : float  recording interval [s]: the simulated sensor averages the ring acceleration over
         each interval (a box-car, part of the measurement model, not of the integrator)
     substeps : int  RK4 steps per recording interval outside defect windows (default 1)
+    step_rule : ``"fixed"`` (default): one RK4 step per recording interval outside defect windows; ``"long"``: steps
+        of ``long_step`` recording intervals where the ring vibrates freely and smoothly, i.e. outside the windows
+        and their ``ring_down`` (``long_step_rule`` gives both from the ring's linearised dynamics); the recorded
+        states inside a long step come from its quintic Hermite interpolant (``_hermite_state``)
+    long_step, ring_down : int, float [s]  override ``long_step_rule`` (``step_rule="long"`` only)
+    force_tolerance : float  ``high_speed``: tabulate the ball forces at the nearest speed of a lattice on which
+        they stay within this share of those at the running speed (``force_speed_lattice``, ``_force_table``), so
+        that samples with jittered speeds share tables; 0 (default): at the running speed itself
     settle_time : float  simulated before recording [s]; default 2 ms (5 ms for qin2020_as_printed)
     dt_fine : float  step inside defect windows [s]; default transit time / steps_per_transit
     slip_std : float  relative std of each ball-pass period (cage slip jitter), e.g. 0.01-0.02
@@ -840,6 +977,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     """
     if model not in MODELS:
         raise ValueError(f"model: must be one of {MODELS}, got {model!r}")
+    if step_rule not in STEP_RULES:
+        raise ValueError(f"step_rule: must be one of {STEP_RULES}, got {step_rule!r}")
     if not (duration > 0 and dt_coarse > 0):
         raise ValueError("duration and dt_coarse must be > 0")
     rng = np.random.default_rng(0) if rng is None else rng
@@ -921,7 +1060,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     # Force tables / aux.
     fit = None
     if model == "high_speed":
-        ftab, fpoly, t1min, t1d, t2min, t2d, fit = _force_table(bearing, qs)
+        lattice = force_speed_lattice(qs, force_tolerance)
+        ftab, fpoly, t1min, t1d, t2min, t2d, fit = _force_table(bearing, qs, lattice=lattice)
     else:
         ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
         fpoly = _force_poly(ftab)
@@ -962,6 +1102,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         record = np.zeros(len(grid), bool)
         record[1::n_sub] = True
         edge = np.zeros(len(grid), bool)  # defect edges fall inside steps
+        dense = np.zeros(len(grid), bool)
     else:
         if dt_fine is None:
             dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) \
@@ -971,12 +1112,76 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         # cap min(s, L - s)^2 / (2 R) has a kink there, and a step across it costs RK4 its order (error ~ dt_fine^2:
         # 0.1-1 % at 10-20 steps per transit whenever the step count came out odd, e.g. under cage slip).
         split = np.concatenate(halves) if len(windows) else windows
-        grid, record, edge = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots)
-    return SimulationSetup(params=p, grid=grid, record=record, edge=edge, cage_t=cage_t, cage_psi=cage_psi,
+        m_long, t_ring = 1, 0.0
+        if step_rule == "long":
+            rule = long_step_rule(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab, dt_coarse,
+                                  impacts=len(windows) > 0)
+            m_long = rule[0] if long_step is None else int(long_step)
+            t_ring = rule[1] if ring_down is None else float(ring_down)
+        grid, record, edge, dense = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots, m_long, t_ring)
+    return SimulationSetup(params=p, grid=grid, record=record, edge=edge, dense=dense, cage_t=cage_t,
+                           cage_psi=cage_psi,
                            defect_tables=tables, ball_gate=gate, force_table=np.ascontiguousarray(ftab),
                            force_poly=fpoly, alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,
                            windows=np.array(windows).reshape(-1, 2))
+
+
+STEP_RULES = ("fixed", "long")
+# The long-step rule (``long_step_rule``), chosen by measurement (scripts/bench_simulator.py): the largest |lambda| h
+# of a long RK4 step with impacts in the signal and without (a healthy bearing, whose smooth rolling vibration is all
+# there is, so the same absolute error is a larger share), and the ringing that must have died away after an impact
+# before long steps resume [time constants]. RK4 is stable up to |lambda| h = 2.78 on the negative real axis and 2.83
+# on the imaginary one.
+LONG_STEP_LAMBDA_H = 1.2
+HEALTHY_LAMBDA_H = 0.6
+# The ball-force tolerance of the speed lattice the simulator uses (``force_speed_lattice``): worst signal change
+# 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).
+FORCE_TOLERANCE = 1e-5
+RING_DOWN_TIME_CONSTANTS = 5.0
+
+
+def ring_eigenvalues(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab) -> np.ndarray:
+    """Eigenvalues [1/s] of the ring's equations of motion linearised about the initial (quasi-static) state.
+
+    The Jacobian of the right-hand side (``ReferenceRHS``, without the defect) by central differences of 1 nm and
+    1 um/s at t = 0: a (6, 6) matrix [[0, I], [-K/m, -C/m]]; its eigenvalues are -sigma +- i omega_d for the
+    underdamped modes and real for the overdamped ones. Returns (6,) complex128.
+    """
+    q = p.copy()
+    q[I_DKIND], q[I_COUPLE] = 0.0, 0.0
+    probe = SimulationSetup(params=q, grid=np.zeros(2), record=np.zeros(2, bool), edge=np.zeros(2, bool),
+                            dense=np.zeros(2, bool), cage_t=cage_t, cage_psi=cage_psi, defect_tables=tables,
+                            ball_gate=gate, force_table=np.ascontiguousarray(ftab), force_poly=fpoly, alpha_table=atab,
+                            dt_coarse=1.0, settle_time=0.0, model=MODELS[int(p[I_MODEL])], windows=np.zeros((0, 2)))
+    rhs = ReferenceRHS(probe)
+    s0 = np.array([q[I_X0], q[I_Y0], q[I_Z0], q[I_VX0], q[I_VY0], q[I_VZ0]])
+    J = np.zeros((6, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = 1e-9 if j < 3 else 1e-6
+        J[:, j] = (rhs(0.0, s0 + e) - rhs(0.0, s0 - e)) / (2 * e[j])
+    return np.linalg.eigvals(J)
+
+
+def long_step_rule(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab, dt_coarse: float,
+                   impacts: bool = True) -> tuple[int, float]:
+    """The long-step rule: (recording intervals per long step, ring-down time [s]).
+
+    Between impacts the ring's motion is its smooth forced response to the rolling balls, and the free vibration an
+    impact starts decays as exp(-sigma t). The rule takes steps of m = floor(theta / (max|lambda| dt)) recording
+    intervals (at least 1), theta = LONG_STEP_LAMBDA_H with ``impacts`` (a defect) and HEALTHY_LAMBDA_H without,
+    lambda the eigenvalues of the linearised ring (``ring_eigenvalues``), once RING_DOWN_TIME_CONSTANTS / sigma has
+    passed since the last defect window, sigma the slowest decay rate of an oscillating mode (c / 2m for the ring's
+    uniform damping). Without an oscillating mode: no ring-down.
+    """
+    lam = ring_eigenvalues(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab)
+    lam_max = float(np.max(np.abs(lam)))
+    theta = LONG_STEP_LAMBDA_H if impacts else HEALTHY_LAMBDA_H
+    m = max(1, int(math.floor(theta / (lam_max * dt_coarse)))) if lam_max > 0 else 1
+    osc = lam[np.abs(lam.imag) > 1e-9 * max(lam_max, 1.0)]
+    t_ring = RING_DOWN_TIME_CONSTANTS / float(np.min(-osc.real)) if len(osc) and np.min(-osc.real) > 0 else 0.0
+    return m, t_ring
 
 
 def _ball_gate(n: int, fraction: float, memory: float, rng: np.random.Generator) -> np.ndarray:

@@ -17,7 +17,15 @@ import numpy as np
 from . import __version__
 from .bearing import Bearing
 from .defects import CAP_MODES, EXCITATIONS, DefectSpec
-from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS, STATUS_NAMES, build_setup, integrate_batch, key_lock
+from .dynamics import (
+    DEFAULT_STEPS_PER_TRANSIT,
+    FORCE_TOLERANCE,
+    MODELS,
+    STATUS_NAMES,
+    build_setup,
+    integrate_batch,
+    key_lock,
+)
 from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
@@ -189,7 +197,8 @@ def _prepare(cfg: SimulationConfig):
     setup = build_setup(cfg.bearing, qs, cfg.defect(), model=cfg.model, duration=cfg.duration_s, dt_coarse=dt_rec,
                         settle_time=settle, steps_per_transit=cfg.steps_per_transit, slip_std=cfg.slip_std,
                         cage_angle0=float(rng.uniform(0, 2 * math.pi)), rng=rng,
-                        ball_track_fraction=cfg.ball_track_fraction, ball_track_memory=cfg.ball_track_memory)
+                        ball_track_fraction=cfg.ball_track_fraction, ball_track_memory=cfg.ball_track_memory,
+                        step_rule="long", force_tolerance=FORCE_TOLERANCE)
     return qs, setup, rng
 
 

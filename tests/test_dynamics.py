@@ -360,7 +360,8 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     assert np.array_equal(integrate(replace(s, ball_gate=np.ones(n))).accel, full)
     healthy = _setup(qin, qs10, DefectSpec("none", 0.0, 0.0, 0.0), duration=0.01)
     off = integrate(replace(s, ball_gate=np.zeros(n))).accel
-    assert np.array_equal(off, integrate(replace(healthy, grid=s.grid, record=s.record, edge=s.edge)).accel)
+    assert np.array_equal(off, integrate(replace(healthy, grid=s.grid, record=s.record, edge=s.edge,
+                                                 dense=s.dense)).accel)
     assert not np.allclose(full, off)
     gated = integrate(s)
     # The first contact the gate skips starts spin half-turn k (theta = SPIN0 + SPIN t from t = 0, settling
