@@ -4,7 +4,10 @@ from one to two jobs, and the peak memory of the parent and of each worker.
     python scripts/bench_generate.py [--grid datasets/quick.yaml] [--runs 1:auto 2:auto 2:loky]
         [--against OTHER.yaml] [--samples-per-condition K]
 
-``--against`` runs the same configurations on a second grid in the same run and prints its time over the first's
+``--against-commit REV`` runs the same configurations with the code of git revision REV (checked out into a temporary
+worktree) in the same run and prints the speed-up of this tree over it (e.g. ``--grid datasets/cwru.yaml
+--samples-per-condition 2 --runs 2:auto --against-commit HEAD~1``). ``--against`` runs the same configurations on a
+second grid in the same run and prints its time over the first's
 (e.g. a hybrid grid against its synthetic-only original: ``--grid datasets/cwru.yaml --against
 datasets/cwru_hybrid.yaml --samples-per-condition 3 --runs 2:auto``). ``--samples-per-condition`` runs smaller
 copies of the grids (written to a temporary folder, their relative paths made absolute).
@@ -49,12 +52,17 @@ def _digest(folder: Path) -> str:
     return h.hexdigest()
 
 
-def _run(grid: Path, out: Path, n_jobs: int, backend: str) -> dict:
+def _env(code: Path) -> dict:
+    """The environment of a run of the code in ``code`` (its package first on the path)."""
+    return {**os.environ, "PYTHONPATH": str(code)}
+
+
+def _run(grid: Path, out: Path, n_jobs: int, backend: str, code: Path = ROOT) -> dict:
     cmd = [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid), "--out", str(out),
            "--n-jobs", str(n_jobs), "--backend", backend, "--no-progress"]
     t0 = time.perf_counter()
     ru0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, cwd=code, env=_env(code), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     parent_peak, worker_peak, n_workers = 0, 0, 0
     try:
         import psutil
@@ -120,9 +128,10 @@ print(f"{n} {one:.3f} {two:.3f}")
 """
 
 
-def _kernel_scaling(grid: str) -> str:
+def _kernel_scaling(grid: str, code: Path = ROOT) -> str:
     """The integration alone (no Python, no GIL) on 1 and on 2 threads: how far this machine lets the kernel scale."""
-    out = subprocess.run([sys.executable, "-c", _PROBE, grid], cwd=ROOT, check=True, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", _PROBE, grid], cwd=code, env=_env(code), check=True,
+                         capture_output=True, text=True)
     n, one, two = out.stdout.split()
     return (f"integration alone (GIL released), {n} of the grid's samples: 1 thread {float(one):.2f} s, 2 threads "
             f"{float(two):.2f} s, scaling {float(one) / float(two):.2f}x")
@@ -152,9 +161,13 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", nargs="+", default=["1:auto", "2:auto", "2:loky"], help="N:BACKEND per run")
     ap.add_argument("--against", default=None, help="a second grid, timed in the same run (ratio printed)")
     ap.add_argument("--samples-per-condition", type=int, default=None, help="run copies with this many per condition")
+    ap.add_argument("--against-commit", default=None, metavar="REV",
+                    help="also run the grid with the code of this git revision (speed-up printed)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         grids = [_resized(g, args.samples_per_condition, Path(tmp)) for g in [args.grid, args.against] if g]
+        if args.against_commit:
+            return _against_commit(grids[0], args.runs, args.against_commit, Path(tmp))
         walls, same = [], True
         for g in grids:
             wall, ok = _bench(g, args.runs)
@@ -169,7 +182,33 @@ def main(argv=None) -> int:
     return 0 if same else 1
 
 
-def _bench(grid_path: str, run_specs: list[str]) -> tuple[dict, bool]:
+def _against_commit(grid: str, run_specs: list[str], rev: str, tmp: Path) -> int:
+    """The grid with the code of ``rev`` and with this tree, one after the other in one run; the speed-up."""
+    sha = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True, capture_output=True,
+                         text=True).stdout.strip()
+    head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True, capture_output=True,
+                          text=True).stdout.strip()
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, check=True,
+                           capture_output=True, text=True).stdout.strip()
+    old = tmp / f"code-{sha}"
+    subprocess.run(["git", "worktree", "add", "--detach", str(old), sha], cwd=ROOT, check=True, capture_output=True)
+    try:
+        print(f"== code of {rev} ({sha}) ==")
+        before, same_old = _bench(grid, run_specs, old)
+        print()
+        print(f"== this tree ({head}{' + uncommitted changes' if dirty else ''}) ==")
+        after, same_new = _bench(grid, run_specs, ROOT)
+    finally:
+        subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, capture_output=True)
+    print()
+    print(f"this tree against {rev} ({sha}), same grid, same machine, one run:")
+    for key in after:
+        print(f"  n_jobs {key[0]} {key[1]}: {before[key]:.1f} s -> {after[key]:.1f} s = "
+              f"{before[key] / after[key]:.2f}x faster")
+    return 0 if same_old and same_new else 1
+
+
+def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dict, bool]:
     """Time ``acbb generate`` of one grid for each N:BACKEND; print the table; (wall s per run, identical?)."""
     runs = []
     for text in run_specs:
@@ -190,13 +229,13 @@ def _bench(grid_path: str, run_specs: list[str]) -> tuple[dict, bool]:
     # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, 20-50 s): the timed runs
     # then see what a user's second and later runs see. Each timed run is still a fresh process.
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", _WARM, grid_path], cwd=ROOT, check=True)
+    subprocess.run([sys.executable, "-c", _WARM, grid_path], cwd=code, env=_env(code), check=True)
     print(f"numba cache warm-up (one sample, own process): {time.perf_counter() - t0:.1f} s")
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         for j, b in runs:
             key = (j, resolve_backend(b, j))
-            results[key] = _run(Path(grid_path), Path(tmp) / f"jobs{j}-{b}", j, b)
+            results[key] = _run(Path(grid_path), Path(tmp) / f"jobs{j}-{b}", j, b, code)
             r = results[key]
             print(f"  n_jobs {j} backend {b} ({key[1]}): {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
     print(f"load average after {os.getloadavg()[0]:.2f}")
@@ -216,7 +255,7 @@ def _bench(grid_path: str, run_specs: list[str]) -> tuple[dict, bool]:
         print(f"{j:>6} {b:>8} {r['wall_s']:>7.1f} {rate:>10.0f} {first['wall_s'] / r['wall_s']:>7.2f}x "
               f"{r['cpu_s']:>7.1f} {est:>10.0f} {est / est_first:>7.2f}x {r['parent_rss'] / 1e6:>10.0f} "
               f"{worker / 1e6:>14.0f}")
-    print(_kernel_scaling(grid_path))
+    print(_kernel_scaling(grid_path, code))
     same = len({r["digest"] for r in results.values()}) == 1
     print(f"datasets byte-identical across runs: {'yes' if same else 'NO'}")
     return {k: r["wall_s"] for k, r in results.items()}, same

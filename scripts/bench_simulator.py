@@ -26,6 +26,15 @@ outer-race defects (spline excitation, 0.1 mm deep, centred at 90 deg, the load 
   generator does); **ratio(b)** compares solve_ivp with it.
 * **ref s/s** -- wall seconds per signal-second of the fine-step reference (one run, ``--t-ivp`` window).
 
+Then the **step-rule table**: for the same four cases and the CWRU case (SKF 6205, 1797 rpm, 600 N radial, 12 kHz,
+0.178 mm flat-bottomed outer-race pit), each rule's s/s (median of three interleaved rounds on ``--t-fast``), its
+speed-up over the fixed rule, its ratio to solve_ivp (the first table's figure; for CWRU solve_ivp is timed on
+0.01 s, max_step 0.1 ms), its relative RMS error against the fine-step reference on 5 x ``--t-ivp`` (at least 300
+output samples), and the share of recording intervals that are RK4 steps. Rules: ``fixed`` (one step per recording
+interval), ``long`` (``build_setup(step_rule="long")``: long steps between impacts) and ``long + lattice`` (also the
+ball forces on the speed lattice of ``FORCE_TOLERANCE``: what ``acbb simulate`` and the generator use), all at a
+speed half a lattice cell off a lattice point, the lattice's worst case. ``--table-only`` prints only this table.
+
 Only the integration is timed (``integrate`` / ``solve_ivp_reference``); building the setup, the
 quasi-static solution and the resampling are common to both and excluded. All setups of one case draw
 the spline profile from the same seed, so they simulate the same defect.
@@ -54,33 +63,56 @@ from acbb_sim.bearing import get_preset
 from acbb_sim.defects import DefectSpec
 from acbb_sim.dynamics import (
     DEFAULT_STEPS_PER_TRANSIT,
+    FORCE_TOLERANCE,
     STATUS_NAMES,
     build_setup,
+    force_model_speed,
+    force_speed_lattice,
     integrate,
     integrate_batch,
     solve_ivp_reference,
 )
 from acbb_sim.quasi_static import solve_quasi_static
 from acbb_sim.sensor import resample
+from acbb_sim.simulate import oversample_factor
 
 FS = 51200.0
 LOADS = (500.0, 500.0)  # axial, radial [N]
 CASES = [(rpm, length) for rpm in (10000.0, 30000.0) for length in (0.1e-3, 0.5e-3)]
+# The CWRU case: SKF 6205 at 1797 rpm, 600 N radial, 12 kHz, a 0.178 mm flat-bottomed outer-race pit (cwru.yaml)
+CWRU = dict(preset="skf6205", rpm=1797.0, loads=(0.0, 600.0), fs=12000.0, length=0.178e-3, width=0.178e-3,
+            depth=0.279e-3, excitation="rectangular")
 EDGE = 50  # output samples skipped at each end
 SEED = 1
+RULES = {  # step rule: build_setup keywords (what ``acbb simulate`` uses is "long + lattice")
+    "fixed": {},
+    "long": {"step_rule": "long"},
+    "long + lattice": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE},
+}
 
 
-def _setup(bearing, qs, defect, duration: float, fine: bool):
-    """The fast-path setup (``fine=False``) or the fine-step reference (``fine=True``)."""
-    return build_setup(bearing, qs, defect, duration=duration, dt_coarse=1 / (4 * FS), settle_time=100 / FS,
-                       steps_per_transit=320 if fine else DEFAULT_STEPS_PER_TRANSIT, substeps=32 if fine else 1,
-                       rng=np.random.default_rng(SEED))
+def _setup(bearing, qs, defect, duration: float, fine: bool, fs: float = FS, **rule):
+    """The fast-path setup (``fine=False``, with a step rule's keywords) or the fine-step reference (``fine=True``).
+
+    The recording interval is the simulator's, 1 / (oversample_factor(fs) fs): 1/(4 fs) at 51.2 kHz, 1/(17 fs) at 12
+    kHz. The lattice keyword is applied at a speed half a lattice cell off a lattice point (its worst case; see
+    ``_worst_speed``), the other rules at the same speed.
+    """
+    return build_setup(bearing, qs, defect, duration=duration, dt_coarse=1 / (oversample_factor(fs) * fs),
+                       settle_time=100 / fs, steps_per_transit=320 if fine else DEFAULT_STEPS_PER_TRANSIT,
+                       substeps=32 if fine else 1, rng=np.random.default_rng(SEED), **({} if fine else rule))
 
 
-def _signal(traj) -> np.ndarray:
+def _worst_speed(bearing, rpm: float, loads) -> float:
+    """The speed near ``rpm`` at which the force lattice is furthest from a lattice point (half a cell)."""
+    lattice = force_speed_lattice(solve_quasi_static(bearing, rpm, *loads), FORCE_TOLERANCE)
+    return force_model_speed(rpm, lattice) * math.exp(0.4999 * lattice)
+
+
+def _signal(traj, fs: float = FS) -> np.ndarray:
     if traj.status != 0:
         print(f"    warning: integration status {STATUS_NAMES.get(traj.status, traj.status)}")
-    return resample(traj.accel[:, 1], traj.fs, FS)
+    return resample(traj.accel[:, 1], traj.fs, fs)
 
 
 def _rel_rms(y: np.ndarray, y_ref: np.ndarray) -> float:
@@ -135,13 +167,45 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 ref_sps=t_ref / t_ivp)
 
 
+def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float | None, n_rep: int = 3) -> list:
+    """Speed-error trade-off of the step rules for one case: rows (rule, s/s, speed-up, ratio to solve_ivp, error).
+
+    s/s: median of ``n_rep`` interleaved timings of ``integrate`` on ``t_fast`` s; error: relative RMS of the y
+    acceleration against the fine-step reference on ``t_err`` s, both at the case's output rate.
+    """
+    fs, loads = case["fs"], case["loads"]
+    rpm = _worst_speed(bearing, case["rpm"], loads)
+    qs = solve_quasi_static(bearing, rpm, *loads)
+    d = DefectSpec(case.get("fault", "outer_race"), case["length"], case["width"], case["depth"],
+                   excitation=case["excitation"], angle=math.pi / 2)
+    integrate(_setup(bearing, qs, d, 20 / fs, False, fs, step_rule="long"))  # warm-up
+    t_err = max(t_err, 300 / fs)  # at least 300 output samples (EDGE are skipped at each end)
+    y_ref = _signal(integrate(_setup(bearing, qs, d, t_err, True, fs)), fs)
+    setups = {name: _setup(bearing, qs, d, t_fast, False, fs, **kw) for name, kw in RULES.items()}
+    times = {name: [] for name in RULES}
+    for _ in range(n_rep):
+        for name, st in setups.items():
+            times[name].append(_timed(integrate, st)[1] / t_fast)
+    rows = []
+    for name, kw in RULES.items():
+        err = _rel_rms(_signal(integrate(_setup(bearing, qs, d, t_err, False, fs, **kw)), fs), y_ref)
+        sps = statistics.median(times[name])
+        rows.append((name, sps, statistics.median(times["fixed"]) / sps, ivp_sps / sps if ivp_sps else None, err,
+                     setups[name].n_rk_steps / setups[name].n_steps))
+    return rows
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--t-fast", type=float, default=0.1, help="signal length timed on the fast path [s]")
     ap.add_argument("--t-ivp", type=float, default=0.01, help="signal length for solve_ivp and the errors [s]")
     ap.add_argument("--quick", action="store_true", help="tiny durations for a smoke test (0.01 s / 0.002 s)")
+    ap.add_argument("--table-only", action="store_true", help="only the step-rule table (no solve_ivp column)")
     args = ap.parse_args(argv)
     t_fast, t_ivp = (0.01, 0.002) if args.quick else (args.t_fast, args.t_ivp)
+    if args.table_only:
+        _print_rule_table(t_fast, max(t_ivp, 5 * t_ivp if not args.quick else t_ivp), {})
+        return
 
     print(f"numba threads: {numba.get_num_threads()}; machine has {os.cpu_count()} cores; yardstick (30 M-step "
           f"Python loop): {machine_speed_s():.2f} s")
@@ -179,6 +243,37 @@ def main(argv=None) -> None:
     print(f"  (s/s count recorded signal only; every run also integrates {100 / FS * 1e3:.2f} ms of settling, a "
           f"larger share of T_ivp than of T_fast. Per integrated second the minimum ratio is "
           f"{min(r['ratio_span'] for r in rows):.0f}.)")
+    print()
+    _print_rule_table(t_fast, 5 * t_ivp if not args.quick else t_ivp,
+                      {r["case"]: r["ivp_sps"] for r in rows})
+
+
+def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
+    """The step-rule trade-off table: every rule on every case, and the CWRU case (solve_ivp timed here for it)."""
+    print(f"step rules (fixed: one RK4 step per recording interval; long: long steps between impacts; lattice: "
+          f"ball forces on a speed lattice within {FORCE_TOLERANCE:g}, at its worst speed offset); s/s on "
+          f"{t_fast} s, errors vs the fine-step reference on {t_err} s")
+    head = (f"{'case':<28}{'rule':<16}{'s/s':>8}{'speed-up':>10}{'x solve_ivp':>13}{'worst rel err':>15}"
+            f"{'RK steps':>10}")
+    print(head)
+    print("-" * len(head))
+    qin, skf = get_preset("qin2020"), get_preset(CWRU["preset"])
+    cases = [(f"L={length * 1e3:.1f}mm {rpm:.0f}rpm", qin, dict(rpm=rpm, loads=LOADS, fs=FS, length=length,
+              width=0.1e-3, depth=0.1e-3, excitation="spline")) for rpm, length in CASES]
+    cases.append((f"CWRU 6205 {CWRU['rpm']:.0f}rpm 12kHz OR", skf, CWRU))
+    for name, bearing, case in cases:
+        ivp_sps = ivp.get(name)
+        if ivp_sps is None and name.startswith("CWRU") and ivp:
+            qs = solve_quasi_static(bearing, case["rpm"], *case["loads"])
+            d = DefectSpec("outer_race", case["length"], case["width"], case["depth"],
+                           excitation=case["excitation"], angle=math.pi / 2)
+            st = _setup(bearing, qs, d, 0.01, False, case["fs"])
+            ivp_sps = _timed(solve_ivp_reference, st, 1e-6, 1e-4)[1] / 0.01
+        for rule, sps, up, ratio, err, share in rule_table(bearing, case, t_fast, t_err, ivp_sps):
+            r = f"{ratio:.0f}" if ratio else "-"
+            print(f"{name:<28}{rule:<16}{sps:>8.3f}{up:>9.2f}x{r:>13}{err:>15.2e}{share:>10.2f}", flush=True)
+    print("  speed-up: against the fixed rule in the same rounds; x solve_ivp: the solve_ivp s/s of the first table "
+          "(for CWRU timed here, max_step 0.1 ms) over this rule's; RK steps: share of the recording intervals")
 
 
 if __name__ == "__main__":
