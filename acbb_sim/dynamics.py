@@ -1141,26 +1141,37 @@ FORCE_TOLERANCE = 1e-5
 RING_DOWN_TIME_CONSTANTS = 5.0
 
 
+@numba.njit(cache=True)
+def _rhs_at_start(p, ct, cp, dtab, gate, fpoly, atab, states, out):
+    """The kernel's right-hand side at t = 0 for each row of ``states`` (n, 6), into ``out`` (n, 6)."""
+    zb = int(p[I_Z])
+    ck, sk = np.empty(zb), np.empty(zb)
+    for k in range(zb):
+        ck[k] = math.cos(k * (2.0 * math.pi / zb))
+        sk[k] = math.sin(k * (2.0 * math.pi / zb))
+    cb, sb, hb, a2s = np.empty(zb), np.empty(zb), np.empty(zb), np.empty(zb)
+    cf, cf2 = np.empty(_FIT_NC), np.empty(_FIT_NC)
+    _kinematics(0.0, p, ct, cp, 0, dtab, gate, ck, sk, cb, sb, hb)
+    for i in range(states.shape[0]):
+        _forces(states[i], p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out[i])
+
+
 def ring_eigenvalues(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab) -> np.ndarray:
     """Eigenvalues [1/s] of the ring's equations of motion linearised about the initial (quasi-static) state.
 
-    The Jacobian of the right-hand side (``ReferenceRHS``, without the defect) by central differences of 1 nm and
-    1 um/s at t = 0: a (6, 6) matrix [[0, I], [-K/m, -C/m]]; its eigenvalues are -sigma +- i omega_d for the
-    underdamped modes and real for the overdamped ones. Returns (6,) complex128.
+    The Jacobian of the kernel's right-hand side (without the defect) by central differences of 1 nm and 1 um/s at
+    t = 0: a (6, 6) matrix [[0, I], [-K/m, -C/m]]; its eigenvalues are -sigma +- i omega_d for the underdamped modes
+    and real for the overdamped ones. ``ftab`` is unused (the kernel reads ``fpoly``). Returns (6,) complex128.
     """
     q = p.copy()
     q[I_DKIND], q[I_COUPLE] = 0.0, 0.0
-    probe = SimulationSetup(params=q, grid=np.zeros(2), record=np.zeros(2, bool), edge=np.zeros(2, bool),
-                            dense=np.zeros(2, bool), cage_t=cage_t, cage_psi=cage_psi, defect_tables=tables,
-                            ball_gate=gate, force_table=np.ascontiguousarray(ftab), force_poly=fpoly, alpha_table=atab,
-                            dt_coarse=1.0, settle_time=0.0, model=MODELS[int(p[I_MODEL])], windows=np.zeros((0, 2)))
-    rhs = ReferenceRHS(probe)
     s0 = np.array([q[I_X0], q[I_Y0], q[I_Z0], q[I_VX0], q[I_VY0], q[I_VZ0]])
-    J = np.zeros((6, 6))
-    for j in range(6):
-        e = np.zeros(6)
-        e[j] = 1e-9 if j < 3 else 1e-6
-        J[:, j] = (rhs(0.0, s0 + e) - rhs(0.0, s0 - e)) / (2 * e[j])
+    step = np.array([1e-9, 1e-9, 1e-9, 1e-6, 1e-6, 1e-6])
+    states = np.concatenate([s0 + np.diag(step), s0 - np.diag(step)])
+    out = np.empty_like(states)
+    ntab = tables.shape[1]
+    _rhs_at_start(q, cage_t, cage_psi, np.ascontiguousarray(tables).reshape(2, ntab), gate, fpoly, atab, states, out)
+    J = ((out[:6] - out[6:]) / (2 * step[:, None])).T
     return np.linalg.eigvals(J)
 
 
