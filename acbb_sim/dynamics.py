@@ -35,7 +35,11 @@ Integration: classical RK4 on a non-uniform grid of step boundaries. The coarse 
 internal rate ``fs_int`` (an integer multiple of the output rate, so output samples cost nothing); the
 analytically known defect entry/exit times of every ball are inserted as step boundaries and the windows
 are filled with fine steps (``dt_fine``). A uniform grid is the paper's fixed-step RK4. Ball angles are
-prescribed, so the windows are known before integrating (shared physics PERFORMANCE.md).
+prescribed, so the windows are known before integrating (shared physics PERFORMANCE.md). With
+``step_rule="long"`` (what the simulator uses) the steps between windows span several recording intervals once an
+impact's ringing has died away (``long_step_rule``), and the recorded states inside them come from the step's
+quintic Hermite interpolant; the error stays below 1e-3 of the signal against a fine-step reference
+(scripts/bench_simulator.py).
 
 The recorded acceleration is the mean over each coarse interval, (v(t_j+1) - v(t_j))/dt: exact whatever
 the sub-steps, and a box-car anti-alias pre-filter before resampling to the output rate.
