@@ -84,6 +84,18 @@ STATUS_NAMES = {STATUS_OK: "ok", STATUS_NON_FINITE: "non_finite", STATUS_DIVERGE
 # steps' floor) for capped profiles; the uncapped spline of the paper needs more (1.6e-4 at 20, 7e-4 at 10).
 DEFAULT_STEPS_PER_TRANSIT = 20
 _DIVERGENCE_LIMIT = 1e-3  # [m] a ring displacement of 1 mm means the integration has blown up
+STEP_RULES = ("fixed", "long")
+# The long-step rule (``long_step_rule``), chosen by measurement (scripts/bench_simulator.py): the largest |lambda| h
+# of a long RK4 step with impacts in the signal and without (a healthy bearing, whose smooth rolling vibration is all
+# there is, so the same absolute error is a larger share), and the ringing that must have died away after an impact
+# before long steps resume [time constants]. RK4 is stable up to |lambda| h = 2.78 on the negative real axis and 2.83
+# on the imaginary one.
+LONG_STEP_LAMBDA_H = 1.2
+HEALTHY_LAMBDA_H = 0.6
+RING_DOWN_TIME_CONSTANTS = 5.0
+# The ball-force tolerance of the speed lattice the simulator uses (``force_speed_lattice``): worst signal change
+# 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).
+FORCE_TOLERANCE = 1e-5
 
 # Indices into the per-simulation parameter vector.
 (I_M, I_C, I_WX, I_WY, I_WZ, I_A10, I_A20, I_BD, I_K, I_Z, I_MODEL, I_DKIND, I_PHOFF, I_PHRATE, I_THD,
@@ -1118,8 +1130,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         split = np.concatenate(halves) if len(windows) else windows
         m_long, t_ring = 1, 0.0
         if step_rule == "long":
-            rule = long_step_rule(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab, dt_coarse,
-                                  impacts=len(windows) > 0)
+            rule = long_step_rule(p, cage_t, cage_psi, fpoly, atab, dt_coarse, impacts=len(windows) > 0)
             m_long = rule[0] if long_step is None else int(long_step)
             t_ring = rule[1] if ring_down is None else float(ring_down)
         grid, record, edge, dense = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots, m_long, t_ring)
@@ -1131,23 +1142,9 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                            windows=np.array(windows).reshape(-1, 2))
 
 
-STEP_RULES = ("fixed", "long")
-# The long-step rule (``long_step_rule``), chosen by measurement (scripts/bench_simulator.py): the largest |lambda| h
-# of a long RK4 step with impacts in the signal and without (a healthy bearing, whose smooth rolling vibration is all
-# there is, so the same absolute error is a larger share), and the ringing that must have died away after an impact
-# before long steps resume [time constants]. RK4 is stable up to |lambda| h = 2.78 on the negative real axis and 2.83
-# on the imaginary one.
-LONG_STEP_LAMBDA_H = 1.2
-HEALTHY_LAMBDA_H = 0.6
-# The ball-force tolerance of the speed lattice the simulator uses (``force_speed_lattice``): worst signal change
-# 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).
-FORCE_TOLERANCE = 1e-5
-RING_DOWN_TIME_CONSTANTS = 5.0
-
-
 @numba.njit(cache=True)
-def _rhs_at_start(p, ct, cp, dtab, gate, fpoly, atab, states, out):
-    """The kernel's right-hand side at t = 0 for each row of ``states`` (n, 6), into ``out`` (n, 6)."""
+def _rhs_at_start(p, ct, cp, fpoly, atab, states, out):
+    """The kernel's right-hand side at t = 0, without a defect, for each row of ``states`` (n, 6), into ``out``."""
     zb = int(p[I_Z])
     ck, sk = np.empty(zb), np.empty(zb)
     for k in range(zb):
@@ -1155,32 +1152,31 @@ def _rhs_at_start(p, ct, cp, dtab, gate, fpoly, atab, states, out):
         sk[k] = math.sin(k * (2.0 * math.pi / zb))
     cb, sb, hb, a2s = np.empty(zb), np.empty(zb), np.empty(zb), np.empty(zb)
     cf, cf2 = np.empty(_FIT_NC), np.empty(_FIT_NC)
-    _kinematics(0.0, p, ct, cp, 0, dtab, gate, ck, sk, cb, sb, hb)
+    q = p.copy()
+    q[I_DKIND], q[I_COUPLE] = 0.0, 0.0  # no defect: the kinematics read no table
+    _kinematics(0.0, q, ct, cp, 0, np.zeros((2, 2)), np.zeros(0), ck, sk, cb, sb, hb)
     for i in range(states.shape[0]):
-        _forces(states[i], p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out[i])
+        _forces(states[i], q, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out[i])
 
 
-def ring_eigenvalues(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab) -> np.ndarray:
+def ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab) -> np.ndarray:
     """Eigenvalues [1/s] of the ring's equations of motion linearised about the initial (quasi-static) state.
 
     The Jacobian of the kernel's right-hand side (without the defect) by central differences of 1 nm and 1 um/s at
     t = 0: a (6, 6) matrix [[0, I], [-K/m, -C/m]]; its eigenvalues are -sigma +- i omega_d for the underdamped modes
-    and real for the overdamped ones. ``ftab`` is unused (the kernel reads ``fpoly``). Returns (6,) complex128.
+    and real for the overdamped ones. Arguments as in ``SimulationSetup`` (params, cage_t, cage_psi, force_poly,
+    alpha_table). Returns (6,) complex128.
     """
-    q = p.copy()
-    q[I_DKIND], q[I_COUPLE] = 0.0, 0.0
-    s0 = np.array([q[I_X0], q[I_Y0], q[I_Z0], q[I_VX0], q[I_VY0], q[I_VZ0]])
+    s0 = np.array([p[I_X0], p[I_Y0], p[I_Z0], p[I_VX0], p[I_VY0], p[I_VZ0]])
     step = np.array([1e-9, 1e-9, 1e-9, 1e-6, 1e-6, 1e-6])
     states = np.concatenate([s0 + np.diag(step), s0 - np.diag(step)])
     out = np.empty_like(states)
-    ntab = tables.shape[1]
-    _rhs_at_start(q, cage_t, cage_psi, np.ascontiguousarray(tables).reshape(2, ntab), gate, fpoly, atab, states, out)
+    _rhs_at_start(p, cage_t, cage_psi, fpoly, atab, states, out)
     J = ((out[:6] - out[6:]) / (2 * step[:, None])).T
     return np.linalg.eigvals(J)
 
 
-def long_step_rule(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab, dt_coarse: float,
-                   impacts: bool = True) -> tuple[int, float]:
+def long_step_rule(p, cage_t, cage_psi, fpoly, atab, dt_coarse: float, impacts: bool = True) -> tuple[int, float]:
     """The long-step rule: (recording intervals per long step, ring-down time [s]).
 
     Between impacts the ring's motion is its smooth forced response to the rolling balls, and the free vibration an
@@ -1190,7 +1186,7 @@ def long_step_rule(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab, dt_coar
     passed since the last defect window, sigma the slowest decay rate of an oscillating mode (c / 2m for the ring's
     uniform damping). Without an oscillating mode: no ring-down.
     """
-    lam = ring_eigenvalues(p, cage_t, cage_psi, tables, gate, ftab, fpoly, atab)
+    lam = ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab)
     lam_max = float(np.max(np.abs(lam)))
     theta = LONG_STEP_LAMBDA_H if impacts else HEALTHY_LAMBDA_H
     m = max(1, int(math.floor(theta / (lam_max * dt_coarse)))) if lam_max > 0 else 1

@@ -573,9 +573,9 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> 
         raise DatasetFolderError(f"{where}: {info_path} is not an acbb-sim dataset description")
     if info.get("format_version") != FORMAT_VERSION:
         raise DatasetFolderError(f"{where}: {folder} was written in data format {info.get('format_version')} "
-                                 f"(acbb-sim {info.get('acbb_sim_version')}); this acbb-sim writes format "
-                                 f"{FORMAT_VERSION} and cannot rebuild its rows: use acbb-sim "
-                                 f"{info.get('acbb_sim_version')}")
+                                 f"(acbb-sim {info.get('acbb_sim_version')}); this code writes format "
+                                 f"{FORMAT_VERSION} and cannot rebuild its rows: rebuild them with the code that "
+                                 f"writes format {info.get('format_version')}, or regenerate the dataset")
     try:
         grid = grid_from_dict(info["grid"])
     except GridError as exc:

@@ -104,8 +104,7 @@ def test_one_interval_long_steps_are_the_fixed_rule_bit_for_bit(skf):
 def test_grid_rule_ring_down_and_edges(skf):
     qs = solve_quasi_static(skf, 1797, 0, 600)
     s = _setup(skf, qs, CASES[1][5], CWRU_FS, step_rule="long")
-    m, t_ring = long_step_rule(s.params, s.cage_t, s.cage_psi, s.defect_tables, s.ball_gate, s.force_table,
-                               s.force_poly, s.alpha_table, s.dt_coarse)
+    m, t_ring = long_step_rule(s.params, s.cage_t, s.cage_psi, s.force_poly, s.alpha_table, s.dt_coarse)
     assert m >= 4 and 0 < t_ring < 1e-3
     # the ring's damping is uniform (c / m for every DOF): every oscillating mode decays at c / 2m
     assert t_ring == pytest.approx(5 * 2 * skf.ring_mass / skf.damping, rel=1e-6)
