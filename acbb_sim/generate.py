@@ -380,6 +380,25 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
     return _REFERENCE_LEVELS[key]
 
 
+FAULT_LINE_HARMONICS = 3  # the harmonics of each fault frequency an envelope diagnosis reads (envelope_diagnosis)
+
+
+def fault_line_orders(bearing, speed_rpm: float, n_harmonics: int = FAULT_LINE_HARMONICS) -> np.ndarray:
+    """Orders of the fault lines of a bearing: 1..n_harmonics x BPFO, BPFI and 2xBSF over the shaft rate, shape
+    (3 n_harmonics,) [-]. Textbook kinematics at the free contact angle (``kinematic_frequencies``; Harris & Kotzalas
+    2007, Sec. 1.4): the lines a healthy sample's floor must keep clear of (``interference.clear_orders``)."""
+    from .kinematics import kinematic_frequencies
+
+    f = kinematic_frequencies(bearing, speed_rpm)
+    base = np.array([f["bpfo"], f["bpfi"], f["two_bsf"]]) / f["shaft"]  # (3,)
+    return (np.arange(1, n_harmonics + 1)[:, None] * base[None, :]).ravel()
+
+
+def min_distance(orders: np.ndarray, lines: np.ndarray) -> float:
+    """Smallest |order - line| over ``orders (k,)`` and ``lines (m,)`` [shaft orders]."""
+    return float(np.min(np.abs(np.asarray(orders)[:, None] - np.asarray(lines)[None, :])))
+
+
 def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id: int) -> tuple[SimulationConfig, dict]:
     """The simulation of one sample and the label columns the generator adds to its row.
 
@@ -437,6 +456,11 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     if itf.shaft_harmonics:  # after the mains harmonics, and only where configured
         depth = rng.uniform(itf.shaft_harmonic_am.low, itf.shaft_harmonic_am.high, size=len(itf.shaft_harmonics))
         tones += tuple((float(h * speed / 60.0), float(b)) for h, b in zip(itf.shaft_harmonics, depth, strict=True))
+    if itf.clear_orders > 0:  # after every draw: clearing changes values, never another option's stream
+        lines = fault_line_orders(grid.bearing, speed)
+        if line_am and min_distance(np.array([2.0, 4.0]) * itf.line_hz / (speed / 60.0), lines) < itf.clear_orders:
+            line_am = 0.0
+        tones = tuple(t for t in tones if min_distance(np.array([t[0] / (speed / 60.0)]), lines) >= itf.clear_orders)
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,

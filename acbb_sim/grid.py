@@ -69,6 +69,9 @@ Schema (``schema_version: 1``); defaults in brackets::
       shaft_harmonics: null           #   multiples of the sample's shaft rate that modulate the floor (a healthy
                                       #   machine's runout / unbalance lines in every class), e.g. [1, 2, 3, 4] [null]
       shaft_harmonic_am: [0, 0.2]     #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
+      clear_orders: 0                 #   floor lines (mains AM, tones) within this many shaft orders of a
+                                      #   fault line (1-3 x BPFO, BPFI, 2xBSF at the sample's speed) are left
+                                      #   out of that sample, in [0, 1); 0: none are [0]
     transfer_path:
       enabled: false                  #   random structural modes per sample [false]
       n_modes: [1, 3]                 #   inclusive integer range [1, 3]
@@ -273,6 +276,7 @@ class InterferenceOptions:
     line_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
     shaft_harmonics: tuple[int, ...] = ()  # multiples of the sample's shaft rate that modulate the floor as tones
     shaft_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
+    clear_orders: float = 0.0  # floor lines this close to a fault line [shaft orders] are left out; 0: none
 
     @property
     def enabled(self) -> bool:
@@ -420,7 +424,9 @@ class GridConfig:
                                  "line_harmonic_am": self.interference.line_harmonic_am.to_plain()}),
                              **({} if not self.interference.shaft_harmonics else
                                 {"shaft_harmonics": list(self.interference.shaft_harmonics),
-                                 "shaft_harmonic_am": self.interference.shaft_harmonic_am.to_plain()})},
+                                 "shaft_harmonic_am": self.interference.shaft_harmonic_am.to_plain()}),
+                             **({} if not self.interference.clear_orders else
+                                {"clear_orders": self.interference.clear_orders})},
             "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
                               "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
                               "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
@@ -655,7 +661,7 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
     d = _mapping(d, key)
     _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am",
                              "tone_count", "tone_hz", "tone_am", "line_harmonics", "line_harmonic_am",
-                             "shaft_harmonics", "shaft_harmonic_am"))
+                             "shaft_harmonics", "shaft_harmonic_am", "clear_orders"))
     base = InterferenceOptions()
     power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
         if d.get("shaft_power") is not None else None
@@ -685,6 +691,8 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         line_harmonics=harmonics,
         line_harmonic_am=_range(d["line_harmonic_am"], f"{key}.line_harmonic_am", ge=0.0)
         if "line_harmonic_am" in d else base.line_harmonic_am,
+        clear_orders=_real(d["clear_orders"], f"{key}.clear_orders", ge=0.0, lt=1.0) if "clear_orders" in d
+        else base.clear_orders,
     )
     worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) \
         + len(harmonics) * out.line_harmonic_am.high + len(shaft_harmonics) * out.shaft_harmonic_am.high
@@ -821,6 +829,9 @@ REALISM_PROFILES = ("none", "standard")
 REALISM_SECTIONS = ("noise", "interference", "transfer_path", "variation", "training")
 
 
+CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
+
+
 def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
     """The grid sections a realism profile stands for, scaled to the machine.
 
@@ -831,7 +842,10 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
       condition (``noise.floor_rel``; the CWRU grid's 0.5-20 m/s^2 against its 75-88 m/s^2 reference), so the
       floor buries the weaker faults as far at any speed and rate; it is what a healthy bearing's record is;
     - interference: a once-per-revolution raised-cosine shaft modulation (depth 0-1, power 0.5-8) of the bearing
-      signal and a 2x / 4x ``line_hz`` modulation (depth 0-0.6) of the floor;
+      signal and a 2x / 4x ``line_hz`` modulation (depth 0-0.6) of the floor, left out of a sample where either
+      line falls within ``CLEAR_ORDERS`` shaft orders of a fault line (``interference.clear_orders``: a healthy
+      floor with a line at BPFI is an inner-race record to any envelope reading, so it would teach a model to
+      call inner-race faults healthy; the MFPT rig's BPFI, 4.76 orders of 25 Hz, is 119 Hz);
     - transfer path: 1-3 damped modes at 0.125-0.458 fs (the CWRU housing modes, 1.5-5.5 kHz at 12 kHz);
     - variation: ball-pass jitter 0-2 %, a speed offset of +-0.45 % of the slowest speed, ball faults that strike
       at 20-100 % of their contacts in runs of 0.5-4 contacts;
@@ -861,7 +875,7 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
     return {
         "noise": {"snr_db": [0.0, 20.0], "floor_rel": [0.006, 0.25], "color": "white"},
         "interference": {"shaft_am": [0.0, 1.0], "shaft_power": [0.5, 8.0], "line_hz": line_hz,
-                         "line_am": [0.0, 0.6]},
+                         "line_am": [0.0, 0.6], "clear_orders": CLEAR_ORDERS},
         "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
         "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": 0.0045 * min(speeds_rpm),
                       "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},

@@ -4,6 +4,7 @@ import copy
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -192,6 +193,7 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
     ("id:line-harmonic-am-alone", _set("interference", {"line_harmonic_am": [0, 0.1]}),
      "interference.line_harmonics: required with line_harmonic_am"),
     ("id:line-hz", _set("interference", {"line_hz": 0}), "interference.line_hz: must be > 0, got 0"),
+    ("id:clear-orders", _set("interference", {"clear_orders": 1.5}), "interference.clear_orders: must be < 1, got 1.5"),
     ("id:interference-key", _set("interference", {"mains": 50}), "interference.mains: unknown key"),
 ]
 
@@ -431,3 +433,47 @@ def test_floor_rel_follows_the_reference_fault_and_shaft_harmonics_follow_the_sp
         assert [a for _, a in cfg.tones] == [0.05, 0.05]
         levels.append(ref)
     assert abs(levels[1] / levels[0] - 1) > 0.05  # the level is the condition's own, not a constant
+
+
+def test_floor_lines_on_a_fault_line_are_left_out():
+    """interference.clear_orders: the mains AM (2x, 4x line_hz) and any floor tone within that many shaft orders of
+    1-3 x BPFO / BPFI / 2xBSF is dropped from the sample (after its draws); lines clear of them are kept."""
+    from acbb_sim.generate import fault_line_orders, make_plan, sample_config
+
+    d = copy.deepcopy(BASE)
+    d["grid"]["fault"] = ["healthy"]
+    d["noise"] = {"rms_m_s2": 1.0}
+    bpfi_hz = float(fault_line_orders(grid_from_dict(d).bearing, 1797)[1]) * 1797 / 60  # 1 x BPFI [Hz]
+    # mains at half the BPFI: its 2x AM line and its 2nd harmonic tone sit on BPFI; its 3rd harmonic (8.1 orders)
+    # is 0.95 orders from 2 x BPFO and clear of every line; two random tones besides
+    d["interference"] = {"line_hz": bpfi_hz / 2, "line_am": [0.3, 0.3], "tone_count": [2, 2], "tone_am": [0.1, 0.1],
+                         "tone_hz": [5, 600], "line_harmonics": [2, 3], "line_harmonic_am": [0.1, 0.1]}
+    kept = grid_from_dict(d)
+    d["interference"]["clear_orders"] = 0.25
+    cleared = grid_from_dict(d)
+    plan = make_plan(kept)
+    a, _ = sample_config(kept, plan.conditions, 0)
+    b, _ = sample_config(cleared, plan.conditions, 0)
+    assert a.line_am == 0.3 and b.line_am == 0.0
+    lines = fault_line_orders(kept.bearing, a.speed_rpm)
+    far = [t for t in a.tones if np.min(np.abs(t[0] / (a.speed_rpm / 60) - lines)) >= 0.25]
+    assert b.tones == tuple(far)  # the same draws; only the tones on a fault line are gone
+    assert (bpfi_hz, 0.1) in a.tones and (bpfi_hz, 0.1) not in b.tones and (1.5 * bpfi_hz, 0.1) in b.tones
+    assert a.noise_rms_m_s2 == b.noise_rms_m_s2 and a.seed == b.seed
+    d["interference"]["line_hz"] = 60.0  # 2x = 4.01 orders at 1797 rpm: 0.43 from BPFO, 0.70 from 2xBSF
+    c, _ = sample_config(grid_from_dict(d), plan.conditions, 0)
+    assert c.line_am == 0.3
+
+
+def test_standard_profile_keeps_the_mains_off_the_mfpt_inner_race_line():
+    """At 1500 rpm the MFPT bearing's BPFI (4.76 orders, 119 Hz) sits on 2 x 60 Hz: the profile leaves the mains
+    AM out of every sample there and keeps it on the CWRU machine, whose fault lines are clear of 120 / 240 Hz."""
+    from acbb_sim.generate import make_plan, sample_config
+
+    for name, on in (("mfpt.yaml", False), ("cwru.yaml", True)):
+        g = load_grid(DATASETS / name)
+        assert g.interference.clear_orders == 0.25
+        plan = make_plan(g)
+        n = len(plan.conditions) * g.samples_per_condition
+        depths = [sample_config(g, plan.conditions, i)[0].line_am for i in range(0, n, n // 40)]
+        assert all(x > 0 for x in depths) if on else all(x == 0 for x in depths)
