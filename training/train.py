@@ -65,6 +65,10 @@ class TrainConfig:
     weight_decay: float = 1e-2
     warmup_steps: int = 50  # linear warm-up, then cosine decay to 0 over all epochs
     patience: int = 6  # epochs without a better validation loss before stopping
+    # the validation loss that picks the epoch kept and stops training: "total" (cross-entropy + size MSE) or
+    # "class" (cross-entropy alone: the size MSE, which a real machine's unknown gain makes the least transferable
+    # part, then no longer chooses the classifier)
+    select_on: str = "total"
     balance_classes: bool = True  # inverse-frequency class weights: healthy rows are rarer than each fault's
     size_loss_weight: float = 1.0  # size MSE is on the standardised size, so 1 balances it with cross-entropy
     noise_std: float = 0.0  # augmentation (training only): white noise relative to the window's std
@@ -172,21 +176,28 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         _coerce(k, v, getattr(preset, k), "config.model.")
     if cfg.device not in ("auto", "cpu", "cuda"):
         raise ValueError(f"config.device: must be auto, cpu or cuda, got {cfg.device!r}")
+    if cfg.select_on not in SELECT_ON:
+        raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
     for k in ("epochs", "batch_size", "patience", "threads"):
         if getattr(cfg, k) < 1:
             raise ValueError(f"config.{k}: must be >= 1, got {getattr(cfg, k)}")
     return cfg
 
 
+SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
+
+
 def validate(model, loader, size_mean_mm, size_std_mm, size_loss_weight, device) -> dict:
-    """Validation loss (early-stopping criterion: unweighted cross-entropy + size MSE), accuracy, size MAE [mm]."""
+    """Validation losses (unweighted cross-entropy ``val_ce``; + size MSE: ``val_loss``), accuracy, size MAE [mm];
+    ``TrainConfig.select_on`` picks which loss chooses the epoch kept."""
     pred = predict(model, loader, size_mean_mm, size_std_mm, device)
     logits, y = torch.from_numpy(pred["logits"]), torch.from_numpy(pred["y_true"])
     faulty = pred["y_true"] != LABELS.index("healthy")
     z_err = (pred["size_pred_mm"][faulty] - pred["size_true_mm"][faulty]) / size_std_mm
-    loss = float(F.cross_entropy(logits, y)) + size_loss_weight * float(np.mean(z_err**2) if faulty.any() else 0)
+    ce = float(F.cross_entropy(logits, y))
+    loss = ce + size_loss_weight * float(np.mean(z_err**2) if faulty.any() else 0)
     m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], LABELS, "val")
-    return {"val_loss": loss, "val_accuracy": m["val_accuracy"], "val_size_mae_mm": m["val_size_mae_mm"]}
+    return {"val_loss": loss, "val_ce": ce, "val_accuracy": m["val_accuracy"], "val_size_mae_mm": m["val_size_mae_mm"]}
 
 
 def _loss(model, x, y, size_mm, size_mean_mm, size_std_mm, size_loss_weight, class_weight=None):
@@ -289,7 +300,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
 
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
 
-    # Loop: one pass over the training windows per epoch; keep the weights of the best validation loss.
+    # Loop: one pass over the training windows per epoch; keep the weights of the best validation loss
+    # (cfg.select_on).
     history, best, best_state, best_epoch, bad_epochs = [], math.inf, None, -1, 0
     for epoch in range(cfg.epochs):
         t0 = time.time()
@@ -310,16 +322,17 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         val = validate(model, val_loader, size_mean, size_std, cfg.size_loss_weight, device)
         history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), **val,
                         "seconds": time.time() - t0})
-        tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss {val['val_loss']:.4f}, "
-                   f"val acc {val['val_accuracy']:.4f}, val size MAE {val['val_size_mae_mm']} mm, "
-                   f"{history[-1]['seconds']:.1f} s")
-        if val["val_loss"] < best or best_state is None:
-            best, best_epoch, bad_epochs = val["val_loss"], epoch + 1, 0
+        tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss {val['val_loss']:.4f} "
+                   f"(cross-entropy {val['val_ce']:.4f}), val acc {val['val_accuracy']:.4f}, "
+                   f"val size MAE {val['val_size_mae_mm']} mm, {history[-1]['seconds']:.1f} s")
+        score = val[SELECT_ON[cfg.select_on]]
+        if score < best or best_state is None:
+            best, best_epoch, bad_epochs = score, epoch + 1, 0
             best_state = {k: v.detach().cpu().clone() for k, v in model.state_dict().items()}
         else:
             bad_epochs += 1
             if bad_epochs >= cfg.patience:
-                tqdm.write(f"early stop: no better validation loss for {cfg.patience} epochs")
+                tqdm.write(f"early stop: no better validation {cfg.select_on} loss for {cfg.patience} epochs")
                 break
     model.load_state_dict(best_state)
 

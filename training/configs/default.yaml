@@ -19,6 +19,7 @@ batch_size: 64
 lr: 0.003
 weight_decay: 0.01
 patience: 6
+select_on: total                 # the validation loss that picks the epoch kept: total (cross-entropy + size MSE) | class
 balance_classes: true
 noise_std: 0.0
 gain: 0.0
