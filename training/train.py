@@ -74,6 +74,11 @@ class TrainConfig:
     noise_std: float = 0.0  # augmentation (training only): white noise relative to the window's std
     gain: float = 0.0  # augmentation: gain from U(1 - gain, 1 + gain)
     max_shift: int = 0  # augmentation: random delay of the window grid [samples]
+    # augmentation of the model input (envelope_order only): order_masks spans per window, each up to
+    # order_mask_width shaft orders wide at a uniform position, set to the z-scored spectrum's mean (0); frequency
+    # masking (SpecAugment, Park et al., Interspeech 2019): no single line may carry the decision
+    order_masks: int = 0
+    order_mask_width: float = 1.0
     shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
     # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
     # computed once; what does not fit is recomputed every epoch (the same values either way)
@@ -176,6 +181,11 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         _coerce(k, v, getattr(preset, k), "config.model.")
     if cfg.device not in ("auto", "cpu", "cuda"):
         raise ValueError(f"config.device: must be auto, cpu or cuda, got {cfg.device!r}")
+    if cfg.order_masks < 0 or not cfg.order_mask_width > 0:
+        raise ValueError(f"config.order_masks / order_mask_width: must be >= 0 / > 0, got {cfg.order_masks} / "
+                         f"{cfg.order_mask_width}")
+    if cfg.order_masks and cfg.representation != "envelope_order":
+        raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
     for k in ("epochs", "batch_size", "patience", "threads"):
@@ -185,6 +195,19 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
 
 
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
+
+
+def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generator) -> torch.Tensor:
+    """``x (B, C, L)`` with ``n_masks`` spans per window, each of U{1..max_bins} bins at a uniform start, set to 0
+    in every channel (frequency masking, Park et al., Interspeech 2019); a new tensor."""
+    B, _, L = x.shape
+    idx = torch.arange(L)
+    keep = torch.ones(B, L, dtype=torch.bool)
+    for _ in range(n_masks):
+        width = torch.randint(1, max_bins + 1, (B, 1), generator=gen)
+        start = (torch.rand(B, 1, generator=gen) * (L - width + 1)).long()
+        keep &= ~((idx[None, :] >= start) & (idx[None, :] < start + width))
+    return x * keep[:, None, :].to(x.dtype)
 
 
 def validate(model, loader, size_mean_mm, size_std_mm, size_loss_weight, device) -> dict:
@@ -300,6 +323,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
 
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
 
+    gen = torch.Generator().manual_seed(cfg.seed)  # the masks' own stream
+    mask_bins = max(1, int(round(cfg.order_mask_width * cfg.n_orders / cfg.max_order)))
     # Loop: one pass over the training windows per epoch; keep the weights of the best validation loss
     # (cfg.select_on).
     history, best, best_state, best_epoch, bad_epochs = [], math.inf, None, -1, 0
@@ -311,6 +336,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         bar = tqdm(loader, total=steps_per_epoch, desc=f"epoch {epoch + 1}/{cfg.epochs}", leave=False,
                    mininterval=1.0)
         for x, y, size, _ in bar:  # x (B, C, L)
+            if cfg.order_masks:
+                x = mask_orders(x, cfg.order_masks, mask_bins, gen)
             loss, ce = _loss(model, x.to(device), y.to(device), size.to(device), size_mean, size_std,
                              cfg.size_loss_weight, class_weight)
             opt.zero_grad(set_to_none=True)
