@@ -112,9 +112,10 @@ COLUMN_DOCS = {
     "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
     "random_am_hz": "bandwidth of that random AM [Hz]",
     "line_hz": "mains frequency [Hz]: the floor's AM is at 2x and 4x it",
-    "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none)",
+    "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none, or left out by "
+               "interference.clear_orders)",
     "tones": "JSON [[frequency_hz, depth], ...]: amplitude-modulation tones of the noise floor (other machinery; "
-             "they modulate nothing without a floor)",
+             "they modulate nothing without a floor; those on a fault line left out by interference.clear_orders)",
     "slip_std": "relative std of the ball-pass period [-]",
     "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all; "
                            "drawn for every sample, used by ball faults only)",
@@ -386,7 +387,7 @@ FAULT_LINE_HARMONICS = 3  # the harmonics of each fault frequency an envelope di
 def fault_line_orders(bearing, speed_rpm: float, n_harmonics: int = FAULT_LINE_HARMONICS) -> np.ndarray:
     """Orders of the fault lines of a bearing: 1..n_harmonics x BPFO, BPFI and 2xBSF over the shaft rate, shape
     (3 n_harmonics,) [-]. Textbook kinematics at the free contact angle (``kinematic_frequencies``; Harris & Kotzalas
-    2007, Sec. 1.4): the lines a healthy sample's floor must keep clear of (``interference.clear_orders``)."""
+    2007, Sec. 1.4): the lines the floor's interference keeps clear of (``interference.clear_orders``)."""
     from .kinematics import kinematic_frequencies
 
     f = kinematic_frequencies(bearing, speed_rpm)
