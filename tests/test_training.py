@@ -651,3 +651,45 @@ def test_training_beats_chance_on_a_separable_fixture(tmp_path):
                                  "baseline": False, "patience": 5}))
     assert m["epochs_run"] == 2
     assert m["test_accuracy"] >= 0.75, m["confusion_matrix"]
+
+
+def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(fixture_dataset, tmp_path):
+    """average_from=k: every epoch runs (no early stop), the kept weights are the mean of those after epochs
+    k..epochs, and the batch-norm statistics are re-estimated for them (they differ from the last epoch's)."""
+    cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "patience": 1,
+           "baseline": False}
+    last = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "average_from": 3}))  # the last alone
+    both = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "average_from": 2}))
+    assert last["best_epoch"] == both["best_epoch"] == 3 and len(both["history"]) == 3
+    sa = torch.load(tmp_path / "a" / "model.pt", weights_only=True)["model_state"]
+    sb = torch.load(tmp_path / "b" / "model.pt", weights_only=True)["model_state"]
+    w = "backbone.0.0.weight"
+    assert not torch.equal(sa[w], sb[w])  # averaged over two epochs, not the last one's weights
+    bn = "backbone.0.1.running_var"
+    assert torch.all(sb[bn] > 0) and not torch.equal(sb[bn], torch.ones_like(sb[bn]))
+    with pytest.raises(ValueError, match="average_from: must be 0"):
+        load_config(None, {"epochs": 3, "average_from": 4})
+
+
+def test_order_masks_zero_spans_and_need_the_order_axis():
+    from training.train import mask_orders
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.ones(64, 2, 512)
+    y = mask_orders(x, 2, 16, gen)
+    zeros = (y == 0).sum(-1)  # (64, 2)
+    assert torch.equal(zeros[:, 0], zeros[:, 1])  # the same span in every channel of a window
+    assert zeros.min() >= 1 and zeros.max() <= 32 and len(set(zeros[:, 0].tolist())) > 5
+    assert torch.equal(x, torch.ones(64, 2, 512))  # a new tensor; the input is untouched
+    with pytest.raises(ValueError, match="order_masks: masks shaft-order spans"):
+        load_config(None, {"order_masks": 2, "representation": "raw"})
+
+
+def test_select_on_is_validated_and_class_loss_is_reported(fixture_dataset, tmp_path):
+    m = train(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "r"), "epochs": 2,
+                                 "batch_size": 8, "threads": 2, "select_on": "class", "baseline": False}))
+    h = m["history"]
+    assert m["best_epoch"] == 1 + min(range(len(h)), key=lambda i: h[i]["val_ce"])
+    assert all(r["val_ce"] <= r["val_loss"] for r in h)
+    with pytest.raises(ValueError, match="select_on: must be one of total, class"):
+        load_config(None, {"select_on": "accuracy"})

@@ -79,6 +79,10 @@ class TrainConfig:
     # masking (SpecAugment, Park et al., Interspeech 2019): no single line may carry the decision
     order_masks: int = 0
     order_mask_width: float = 1.0
+    # 0: keep the epoch of the best validation loss (early stopping). k >= 1: train all `epochs` and keep the
+    # average of the weights after epochs k..epochs (stochastic weight averaging, Izmailov et al., UAI 2018), its
+    # batch-norm statistics re-estimated on the training windows; validation then only reports
+    average_from: int = 0
     shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
     # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
     # computed once; what does not fit is recomputed every epoch (the same values either way)
@@ -186,6 +190,9 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
                          f"{cfg.order_mask_width}")
     if cfg.order_masks and cfg.representation != "envelope_order":
         raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
+    if not 0 <= cfg.average_from <= cfg.epochs:
+        raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch 1..epochs ({cfg.epochs}), "
+                         f"got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
     for k in ("epochs", "batch_size", "patience", "threads"):
@@ -195,6 +202,22 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
 
 
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
+
+
+@torch.no_grad()
+def update_bn(model, loader, device) -> None:
+    """Batch-norm running statistics of ``model`` re-estimated by one pass over ``loader``'s windows (cumulative
+    average; ``torch.optim.swa_utils.update_bn`` for a loader of ``(x, y, size, meta)`` tuples)."""
+    bns = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None
+    model.train()
+    for x, *_ in loader:
+        model(x.to(device))
+    for m in bns:
+        m.momentum = 0.1
+    model.eval()
 
 
 def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generator) -> torch.Tensor:
@@ -323,6 +346,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
 
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
 
+    averaged = torch.optim.swa_utils.AveragedModel(model) if cfg.average_from else None
     gen = torch.Generator().manual_seed(cfg.seed)  # the masks' own stream
     mask_bins = max(1, int(round(cfg.order_mask_width * cfg.n_orders / cfg.max_order)))
     # Loop: one pass over the training windows per epoch; keep the weights of the best validation loss
@@ -352,6 +376,10 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss {val['val_loss']:.4f} "
                    f"(cross-entropy {val['val_ce']:.4f}), val acc {val['val_accuracy']:.4f}, "
                    f"val size MAE {val['val_size_mae_mm']} mm, {history[-1]['seconds']:.1f} s")
+        if cfg.average_from:
+            if epoch + 1 >= cfg.average_from:
+                averaged.update_parameters(model)
+            continue
         score = val[SELECT_ON[cfg.select_on]]
         if score < best or best_state is None:
             best, best_epoch, bad_epochs = score, epoch + 1, 0
@@ -361,6 +389,11 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
             if bad_epochs >= cfg.patience:
                 tqdm.write(f"early stop: no better validation {cfg.select_on} loss for {cfg.patience} epochs")
                 break
+    if cfg.average_from:  # the running average of the weights, with batch-norm statistics of its own
+        update_bn(averaged, loader, device)
+        best_state = {k.removeprefix("module."): v.detach().cpu().clone()
+                      for k, v in averaged.state_dict().items() if k != "n_averaged"}
+        best_epoch = cfg.epochs
     model.load_state_dict(best_state)
 
     # Checkpoint: everything needed to rebuild the model and its input pipeline on new recordings; plain Python

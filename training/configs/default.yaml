@@ -26,5 +26,6 @@ gain: 0.0
 max_shift: 0
 order_masks: 0                   # envelope_order input: spans per window set to 0 while training
 order_mask_width: 1.0            # the widest span [shaft orders]
+average_from: 0                  # 0: early stopping; k: train all epochs, keep the weight average of epochs k.. (SWA)
 seed: 0
 model: {}                        # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
