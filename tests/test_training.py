@@ -658,7 +658,7 @@ def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(f
     k..epochs, and the batch-norm statistics are re-estimated for them (they differ from the last epoch's)."""
     cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "patience": 1,
            "baseline": False}
-    last = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "average_from": 3}))  # the last alone
+    last = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "average_from": 5}))  # > epochs: the last
     both = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "average_from": 2}))
     assert last["best_epoch"] == both["best_epoch"] == 3 and len(both["history"]) == 3
     sa = torch.load(tmp_path / "a" / "model.pt", weights_only=True)["model_state"]
@@ -668,7 +668,7 @@ def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(f
     bn = "backbone.0.1.running_var"
     assert torch.all(sb[bn] > 0) and not torch.equal(sb[bn], torch.ones_like(sb[bn]))
     with pytest.raises(ValueError, match="average_from: must be 0"):
-        load_config(None, {"epochs": 3, "average_from": 4})
+        load_config(None, {"average_from": -1})
 
 
 def test_order_masks_zero_spans_and_need_the_order_axis():
@@ -687,7 +687,8 @@ def test_order_masks_zero_spans_and_need_the_order_axis():
 
 def test_select_on_is_validated_and_class_loss_is_reported(fixture_dataset, tmp_path):
     m = train(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "r"), "epochs": 2,
-                                 "batch_size": 8, "threads": 2, "select_on": "class", "baseline": False}))
+                                 "batch_size": 8, "threads": 2, "select_on": "class", "baseline": False,
+                                 "average_from": 0}))
     h = m["history"]
     assert m["best_epoch"] == 1 + min(range(len(h)), key=lambda i: h[i]["val_ce"])
     assert all(r["val_ce"] <= r["val_loss"] for r in h)

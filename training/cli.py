@@ -108,7 +108,8 @@ def add_train_arguments(p) -> None:
                    help="input representation: the z-scored time window, or its squared envelope spectrum on a "
                         "shaft-order axis [default: envelope_order]")
     p.add_argument("--epochs", type=int,
-                   help="maximum epochs; early stopping on the validation split [default: 30]")
+                   help="epochs; the kept weights average epochs 3.. of them (average_from; 0: early stopping on the "
+                        "validation split) [default: 12]")
     p.add_argument("--config", help="YAML file of TrainConfig keys (see training/configs/default.yaml, or the path "
                                     "`acbb grids` prints)")
     p.add_argument("--seed", type=int, help="training seed [default: 0]")

@@ -59,12 +59,12 @@ class TrainConfig:
     amplitude_input: bool = False
     envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
     envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (represent)
-    epochs: int = 30
+    epochs: int = 12  # with average_from: every epoch runs, the learning rate decays to 0 over them
     batch_size: int = 64
     lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
     weight_decay: float = 1e-2
     warmup_steps: int = 50  # linear warm-up, then cosine decay to 0 over all epochs
-    patience: int = 6  # epochs without a better validation loss before stopping
+    patience: int = 6  # early stopping (average_from 0): epochs without a better validation loss before stopping
     # the validation loss that picks the epoch kept and stops training: "total" (cross-entropy + size MSE) or
     # "class" (cross-entropy alone: the size MSE, which a real machine's unknown gain makes the least transferable
     # part, then no longer chooses the classifier)
@@ -80,9 +80,11 @@ class TrainConfig:
     order_masks: int = 0
     order_mask_width: float = 1.0
     # 0: keep the epoch of the best validation loss (early stopping). k >= 1: train all `epochs` and keep the
-    # average of the weights after epochs k..epochs (stochastic weight averaging, Izmailov et al., UAI 2018), its
-    # batch-norm statistics re-estimated on the training windows; validation then only reports
-    average_from: int = 0
+    # average of the weights after epochs k..epochs (the last epoch alone if epochs < k; stochastic weight
+    # averaging, Izmailov et al., UAI 2018), its batch-norm statistics re-estimated on the training windows;
+    # validation then only reports. One model whose real-data accuracy no longer swings with the epoch an early
+    # stop happens to pick (README, "Results")
+    average_from: int = 3
     shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
     # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
     # computed once; what does not fit is recomputed every epoch (the same values either way)
@@ -190,9 +192,8 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
                          f"{cfg.order_mask_width}")
     if cfg.order_masks and cfg.representation != "envelope_order":
         raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
-    if not 0 <= cfg.average_from <= cfg.epochs:
-        raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch 1..epochs ({cfg.epochs}), "
-                         f"got {cfg.average_from}")
+    if cfg.average_from < 0:
+        raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
     for k in ("epochs", "batch_size", "patience", "threads"):
@@ -377,7 +378,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                    f"(cross-entropy {val['val_ce']:.4f}), val acc {val['val_accuracy']:.4f}, "
                    f"val size MAE {val['val_size_mae_mm']} mm, {history[-1]['seconds']:.1f} s")
         if cfg.average_from:
-            if epoch + 1 >= cfg.average_from:
+            if epoch + 1 >= min(cfg.average_from, cfg.epochs):  # fewer epochs than that: the last one alone
                 averaged.update_parameters(model)
             continue
         score = val[SELECT_ON[cfg.select_on]]

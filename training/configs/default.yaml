@@ -14,7 +14,7 @@ envelope_band: [0.15, 0.45]      # fractions of fs; null: the whole band; kurtog
 envelope_log: true               # envelope_order: log1p(SES / median) before the z-score
 envelope_whiten: none            # none | whitened | both
 amplitude_input: false           # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
-epochs: 30
+epochs: 12
 batch_size: 64
 lr: 0.003
 weight_decay: 0.01
@@ -26,6 +26,6 @@ gain: 0.0
 max_shift: 0
 order_masks: 0                   # envelope_order input: spans per window set to 0 while training
 order_mask_width: 1.0            # the widest span [shaft orders]
-average_from: 0                  # 0: early stopping; k: train all epochs, keep the weight average of epochs k.. (SWA)
+average_from: 3                  # train all epochs, keep the weight average of epochs 3.. (SWA); 0: early stopping
 seed: 0
 model: {}                        # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
