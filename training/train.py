@@ -350,8 +350,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     averaged = torch.optim.swa_utils.AveragedModel(model) if cfg.average_from else None
     gen = torch.Generator().manual_seed(cfg.seed)  # the masks' own stream
     mask_bins = max(1, int(round(cfg.order_mask_width * cfg.n_orders / cfg.max_order)))
-    # Loop: one pass over the training windows per epoch; keep the weights of the best validation loss
-    # (cfg.select_on).
+    # Loop: one pass over the training windows per epoch; keep the running average of the weights from epoch
+    # cfg.average_from on, or (average_from 0) the weights of the best validation loss (cfg.select_on).
     history, best, best_state, best_epoch, bad_epochs = [], math.inf, None, -1, 0
     for epoch in range(cfg.epochs):
         t0 = time.time()
