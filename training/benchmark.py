@@ -27,6 +27,7 @@ from acbb_sim.checks import open_run_folder, remove_new_folder
 from acbb_sim.realdata import Recording, envelope_diagnosis, parse_real_spec
 
 from .evaluate import load_checkpoint, plot_confusion, report, window_spec
+from .model import reestimate_batchnorm
 
 __all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
 
@@ -40,18 +41,10 @@ def _inputs(rec: Recording, ckpt: dict) -> tuple[np.ndarray, np.ndarray]:
     return spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm)), w
 
 
-@torch.no_grad()
 def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> None:
     """AdaBN: replace every BatchNorm's running mean/var by the statistics of the given (unlabelled) inputs."""
-    bns = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    for m in bns:
-        m.reset_running_stats()
-        m.momentum = None  # cumulative average over all batches
-    model.train()
     x = np.concatenate(inputs)
-    for i in range(0, len(x), batch_size):
-        model(torch.from_numpy(x[i:i + batch_size]))
-    model.eval()
+    reestimate_batchnorm(model, (torch.from_numpy(x[i:i + batch_size]) for i in range(0, len(x), batch_size)))
 
 
 def _load_members(model_path) -> tuple[list, dict, list[dict]]:

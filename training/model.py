@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-__all__ = ["ModelConfig", "MODEL_PRESETS", "WDCNN"]
+__all__ = ["ModelConfig", "MODEL_PRESETS", "WDCNN", "reestimate_batchnorm"]
 
 
 @dataclass(frozen=True)
@@ -65,3 +65,20 @@ class WDCNN(nn.Module):
 
     def config_dict(self) -> dict:
         return asdict(self.cfg)
+
+
+@torch.no_grad()
+def reestimate_batchnorm(model: nn.Module, batches) -> None:
+    """Replace every batch norm's running mean and variance by the cumulative statistics of ``batches`` (an iterable
+    of input tensors ``(B, C, L)``), then leave the model in eval mode. Used for the weight average of training
+    (``average_from``; Izmailov et al., UAI 2018) and for AdaBN on unlabelled real windows (Li et al., 2018)."""
+    bns = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    for m in bns:
+        m.reset_running_stats()
+        m.momentum = None  # cumulative average over all batches
+    model.train()
+    for x in batches:
+        model(x)
+    for m in bns:
+        m.momentum = 0.1  # torch's default again
+    model.eval()

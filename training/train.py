@@ -25,7 +25,7 @@ from acbb_sim.checks import open_run_folder, remove_new_folder, warn
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
-from .model import MODEL_PRESETS, WDCNN
+from .model import MODEL_PRESETS, WDCNN, reestimate_batchnorm
 
 __all__ = ["TrainConfig", "load_config", "train"]
 
@@ -205,22 +205,6 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
 
 
-@torch.no_grad()
-def update_bn(model, loader, device) -> None:
-    """Batch-norm running statistics of ``model`` re-estimated by one pass over ``loader``'s windows (cumulative
-    average; ``torch.optim.swa_utils.update_bn`` for a loader of ``(x, y, size, meta)`` tuples)."""
-    bns = [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
-    for m in bns:
-        m.reset_running_stats()
-        m.momentum = None
-    model.train()
-    for x, *_ in loader:
-        model(x.to(device))
-    for m in bns:
-        m.momentum = 0.1
-    model.eval()
-
-
 def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generator) -> torch.Tensor:
     """``x (B, C, L)`` with ``n_masks`` spans per window, each of U{1..max_bins} bins at a uniform start, set to 0
     in every channel (frequency masking, Park et al., Interspeech 2019); a new tensor."""
@@ -391,7 +375,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                 tqdm.write(f"early stop: no better validation {cfg.select_on} loss for {cfg.patience} epochs")
                 break
     if cfg.average_from:  # the running average of the weights, with batch-norm statistics of its own
-        update_bn(averaged, loader, device)
+        reestimate_batchnorm(averaged, (x.to(device) for x, *_ in loader))
         best_state = {k.removeprefix("module."): v.detach().cpu().clone()
                       for k, v in averaged.state_dict().items() if k != "n_averaged"}
         best_epoch = cfg.epochs
