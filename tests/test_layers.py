@@ -1,0 +1,175 @@
+"""The layers along the data flow: no import cycle, and no module imports one of a higher layer.
+
+Every module of ``acbb_sim`` and ``training`` is parsed with ``ast`` (imports inside functions included, so a
+lazy import cannot hide an upward dependency) and placed in exactly one layer of ``LAYERS``, lowest first:
+
+physics
+    the signal chain: bearing, contact, quasi-static, defects, dynamics, sensor / interference, spectra, and
+    ``simulate`` which runs them as named stages for one sample.
+dataset
+    grid, plan, generation and the Parquet shards; the pure I/O of measured recordings (``acbb_sim.recordings``),
+    which the hybrid datasets' backgrounds read; run-folder and input checks.
+learning
+    windows, representations, the envelope-order spectrum, the envelope baseline, the model, training,
+    evaluation, benchmark on real recordings, simulated-vs-measured comparison.
+cli
+    the command lines and the multi-stage workflows above both packages.
+
+A module may import modules of its own layer and of lower ones. Physics and dataset modules live in ``acbb_sim``,
+learning modules in ``training``; CLI modules in either.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("acbb_sim", "training")
+
+LAYERS = {
+    "physics": ("acbb_sim", "acbb_sim.bearing", "acbb_sim.hertz", "acbb_sim.kinematics", "acbb_sim.quasi_static",
+                "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.simulate",
+                "acbb_sim.plotting"),
+    "dataset": ("acbb_sim.checks", "acbb_sim.background", "acbb_sim.grid", "acbb_sim.generate", "acbb_sim.shipped"),
+    "learning": ("acbb_sim.realdata", "acbb_sim.compare", "training", "training.features", "training.data",
+                 "training.model", "training.evaluate", "training.train", "training.benchmark"),
+    "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow"),
+}
+ORDER = tuple(LAYERS)  # lowest first
+HOME = {"physics": ("acbb_sim",), "dataset": ("acbb_sim",), "learning": ("training",), "cli": PACKAGES}
+# Deprecated re-export of the names that moved to acbb_sim.recordings, kept for code outside the project; no
+# module of the project may import it (checked below), so it is outside the layers.
+SHIMS = ()
+LAYER_OF = {m: layer for layer, mods in LAYERS.items() for m in mods}
+# Today's violations, expected to fail (strict: a fixed one fails until its entry is removed).
+TODAY = {
+    ("home", "acbb_sim.compare"): "the comparison metrics belong to training",
+    ("home", "acbb_sim.realdata"): "the envelope baseline and windowing belong to training",
+    ("up", "acbb_sim.background"): "reads recordings through acbb_sim.realdata",
+    ("up", "acbb_sim.grid"): "reads manifests through acbb_sim.realdata",
+    ("up", "training.benchmark"): "finds an ensemble's checkpoints through training.workflow",
+    ("cycle", None): "training.benchmark <-> training.workflow",
+}
+
+
+def _params(kind: str, names) -> list:
+    return [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=TODAY[kind, n])) if (kind, n) in TODAY
+            else n for n in names]
+
+
+def _modules() -> dict[str, Path]:
+    """Every module of the packages: dotted name -> file (a package's ``__init__.py`` under the package name)."""
+    out = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+            out[name] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """The project modules ``name`` imports anywhere in its file (module level, functions, ``try`` blocks)."""
+    is_pkg = path.name == "__init__.py"
+    package = name if is_pkg else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                base = ".".join(base + ([node.module] if node.module else []))
+            else:
+                base = node.module
+            # ``from pkg import sub`` imports the submodule ``pkg.sub`` where there is one, else a name of ``pkg``
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base for a in node.names]
+        else:
+            continue
+        for t in targets:
+            while t and t not in MODULES:  # ``import acbb_sim.spectra.x`` -> the deepest module that exists
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                found.add(t)
+    return found
+
+
+GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def test_every_module_has_one_layer():
+    placed = [m for mods in LAYERS.values() for m in mods]
+    assert len(placed) == len(set(placed)), "a module is listed in two layers"
+    unplaced = sorted(set(MODULES) - set(placed) - set(SHIMS))
+    assert not unplaced, f"modules in no layer of tests/test_layers.py: {unplaced}"
+    gone = sorted(set(placed) - set(MODULES))
+    assert not gone, f"LAYERS lists modules that do not exist: {gone}"
+
+
+@pytest.mark.parametrize("name", _params("home", sorted(LAYER_OF)))
+def test_module_lives_in_its_layers_package(name):
+    assert name.split(".")[0] in HOME[LAYER_OF[name]], f"{name} is a {LAYER_OF[name]} module"
+
+
+@pytest.mark.parametrize("name", _params("up", sorted(LAYER_OF)))
+def test_no_import_reaches_up_a_layer(name):
+    mine = ORDER.index(LAYER_OF[name])
+    up = sorted(t for t in GRAPH[name] if t in LAYER_OF and ORDER.index(LAYER_OF[t]) > mine)
+    assert not up, f"{name} ({LAYER_OF[name]}) imports {', '.join(f'{t} ({LAYER_OF[t]})' for t in up)}"
+
+
+def test_no_module_imports_a_shim():
+    users = sorted(m for m, deps in GRAPH.items() if set(deps) & set(SHIMS) and m not in SHIMS)
+    assert not users, f"{users} import a deprecated shim ({SHIMS}); import from the new home"
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_cycle_finder_finds_a_cycle():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_the_import_parser_sees_relative_and_lazy_imports():
+    deps = GRAPH["acbb_sim.simulate"]
+    assert {"acbb_sim", "acbb_sim.dynamics", "acbb_sim.sensor"} <= deps  # ``from . import __version__``, ``.dynamics``
+    assert "acbb_sim.background" in GRAPH["acbb_sim.grid"]  # imported inside a function
+
+
+@pytest.mark.xfail(strict=True, reason=TODAY["cycle", None])
+def test_no_import_cycle():
+    assert _cycles(GRAPH) == []
