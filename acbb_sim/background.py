@@ -1,6 +1,6 @@
 """Measured healthy background for hybrid datasets: simulated faults laid on the user's own healthy recordings.
 
-A grid's ``background:`` section names a manifest of healthy recordings (:func:`acbb_sim.realdata.load_manifest`,
+A grid's ``background:`` section names a manifest of healthy recordings (:func:`acbb_sim.recordings.load_manifest`,
 optionally cropped in time by ``start_s`` / ``end_s``). Every sample of such a grid draws, from its own random
 stream (:func:`draw`), one recording whose speed is within ``speed_tolerance`` of the sample's, a segment start and
 a background level; the generator then adds the simulated bearing vibration (impacts through the
@@ -149,7 +149,7 @@ def _at_rate(rec: BackgroundRecording, fs_hz: float) -> np.ndarray:
     key = (rec.sha256, rec.signal_key, rec.start_s, rec.end_s, float(fs_hz))
     with _LOCK:
         if key not in _CACHE:
-            from .realdata import read_signal
+            from .recordings import read_signal
 
             x = read_signal(rec.path, rec.signal_key, rec.name)
             x = x[int(round(rec.start_s * rec.fs_hz)):int(round(rec.end_s * rec.fs_hz))]

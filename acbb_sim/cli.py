@@ -388,10 +388,11 @@ def _cmd_compare(args) -> int:
 
     import pyarrow.parquet as pq
 
+    from training.compare import compare_signals
+
     from .bearing import load_bearing
-    from .compare import compare_signals
     from .kinematics import kinematic_frequencies
-    from .realdata import _CWRU_NAME, _cwru_file, read_signal
+    from .recordings import _CWRU_NAME, _cwru_file, read_signal
 
     real_path = Path(args.real)
     if not real_path.is_file():
@@ -429,7 +430,7 @@ def _cmd_compare(args) -> int:
 def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
     """``acbb compare``: warn when the two signals are of different faults, bearings or speeds."""
     from .checks import warn
-    from .realdata import _CWRU_FAULT, _CWRU_NAME
+    from .recordings import _CWRU_FAULT, _CWRU_NAME
 
     if row.get("bearing") is not None and row["bearing"] != bearing.name:
         warn(f"--sim row is of bearing {row['bearing']!r}, the real recording of {bearing.name!r}: the fault lines "

@@ -319,7 +319,7 @@ class BackgroundOptions:
     @property
     def units_scale(self) -> float:
         """Factor from the recordings' unit to m/s^2."""
-        from .realdata import G
+        from .recordings import G
 
         return G if self.units == "g" else 1.0
 
@@ -910,7 +910,7 @@ BACKGROUND_UNITS = ("m/s2", "g")
 def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> BackgroundOptions:
     """The ``background`` section: its manifest read and checked against the grid (labels, speeds, lengths)."""
     from .background import BackgroundRecording, span_s
-    from .realdata import RealDataError, load_manifest
+    from .recordings import RealDataError, load_manifest
 
     d = _mapping(d, key)
     _check_keys(d, key, ("manifest",), ("units", "floor_rel", "speed_tolerance", "order_resample",

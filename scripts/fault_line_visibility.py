@@ -1,6 +1,6 @@
 """Does each real recording show its labelled fault line? A training-free check of a test set.
 
-For every window of every recording, the envelope diagnosis (``acbb_sim.realdata.envelope_diagnosis``: energy at
+For every window of every recording, the envelope diagnosis (``training.baseline.envelope_diagnosis``: energy at
 three harmonics of BPFO, BPFI and 2xBSF over a flat floor at the median squared-envelope level) is computed in
 several demodulation bands, on the window as recorded and after cepstrum pre-whitening
 (``acbb_sim.spectra.prewhiten``). A window *shows* its label in a band when the labelled fault has the largest
@@ -25,8 +25,10 @@ from collections import defaultdict
 
 import numpy as np
 
-from acbb_sim.realdata import RealDataError, cut_windows, envelope_diagnosis, parse_real_spec
+from acbb_sim.recordings import RealDataError, parse_real_spec
 from acbb_sim.spectra import prewhiten
+from training.baseline import envelope_diagnosis
+from training.windows import cut_windows
 
 BANDS = ((0.01, 0.10), (0.10, 0.20), (0.20, 0.30), (0.30, 0.40), (0.40, 0.49), (0.15, 0.45))  # x fs
 VARIANTS = tuple((lo, hi, white) for white in (False, True) for lo, hi in BANDS)

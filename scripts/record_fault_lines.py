@@ -4,7 +4,7 @@
 orders at 1797 rpm): too coarse to tell BPFI (5.42 orders) from a 1x sideband of 2xBSF (4.71 + 1) or BPFO from
 its neighbours. Here each recording is averaged whole: the squared envelope spectrum (Randall & Antoni, MSSP 25
 (2011) 485) of ``--segment``-sample segments (default 16384: 0.73 Hz, 0.024 orders at 12 kHz and 1797 rpm),
-50 % overlap, band-passed to 0.15-0.45 fs (``acbb_sim.realdata.default_band``), mean over segments.
+50 % overlap, band-passed to 0.15-0.45 fs (``training.baseline.default_band``), mean over segments.
 
 For each fault family (BPFO, BPFI, 2xBSF), harmonic ``h``'s *prominence* is the largest SES bin within
 ``+-(1 % + 1.5 bins)`` of ``h f0`` (1 %: the slip of a ball bearing's kinematic frequencies, Randall & Antoni 2011)
@@ -33,8 +33,9 @@ from collections import defaultdict
 import numpy as np
 import scipy.signal
 
-from acbb_sim.realdata import RealDataError, default_band, parse_real_spec
+from acbb_sim.recordings import RealDataError, parse_real_spec
 from acbb_sim.spectra import squared_envelope_spectrum
+from training.baseline import default_band
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 SLIP = 0.01  # relative tolerance of a kinematic line (ball-bearing slip, Randall & Antoni 2011: 1-2 %)

@@ -190,7 +190,7 @@ def _manifest(tmp_path, n=6000):
 def test_ensemble_averages_member_probabilities(tiny_model, tmp_path):
     import torch
 
-    from acbb_sim.realdata import parse_real_spec
+    from acbb_sim.recordings import parse_real_spec
     from training.benchmark import _inputs, benchmark
     from training.evaluate import load_checkpoint
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from acbb_sim.cli import main
-from acbb_sim.compare import compare_signals, envelope_order_spectrum
+from training.compare import compare_signals, envelope_order_spectrum
 
 REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 IR007 = REALDATA / "cwru" / "12k_DE" / "12k_Drive_End_IR007_0_105.mat"

@@ -31,23 +31,20 @@ LAYERS = {
     "physics": ("acbb_sim", "acbb_sim.bearing", "acbb_sim.hertz", "acbb_sim.kinematics", "acbb_sim.quasi_static",
                 "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.simulate",
                 "acbb_sim.plotting"),
-    "dataset": ("acbb_sim.checks", "acbb_sim.background", "acbb_sim.grid", "acbb_sim.generate", "acbb_sim.shipped"),
-    "learning": ("acbb_sim.realdata", "acbb_sim.compare", "training", "training.features", "training.data",
-                 "training.model", "training.evaluate", "training.train", "training.benchmark"),
+    "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
+                "acbb_sim.generate", "acbb_sim.shipped"),
+    "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",
+                 "training.data", "training.model", "training.evaluate", "training.train", "training.benchmark"),
     "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow"),
 }
 ORDER = tuple(LAYERS)  # lowest first
 HOME = {"physics": ("acbb_sim",), "dataset": ("acbb_sim",), "learning": ("training",), "cli": PACKAGES}
 # Deprecated re-export of the names that moved to acbb_sim.recordings, kept for code outside the project; no
 # module of the project may import it (checked below), so it is outside the layers.
-SHIMS = ()
+SHIMS = ("acbb_sim.realdata",)
 LAYER_OF = {m: layer for layer, mods in LAYERS.items() for m in mods}
 # Today's violations, expected to fail (strict: a fixed one fails until its entry is removed).
 TODAY = {
-    ("home", "acbb_sim.compare"): "the comparison metrics belong to training",
-    ("home", "acbb_sim.realdata"): "the envelope baseline and windowing belong to training",
-    ("up", "acbb_sim.background"): "reads recordings through acbb_sim.realdata",
-    ("up", "acbb_sim.grid"): "reads manifests through acbb_sim.realdata",
     ("up", "training.benchmark"): "finds an ensemble's checkpoints through training.workflow",
     ("cycle", None): "training.benchmark <-> training.workflow",
 }
@@ -173,3 +170,15 @@ def test_the_import_parser_sees_relative_and_lazy_imports():
 @pytest.mark.xfail(strict=True, reason=TODAY["cycle", None])
 def test_no_import_cycle():
     assert _cycles(GRAPH) == []
+
+
+def test_the_shim_warns_and_re_exports_the_recording_io():
+    import importlib
+    import sys
+
+    import acbb_sim.recordings as recordings
+
+    sys.modules.pop("acbb_sim.realdata", None)
+    with pytest.warns(DeprecationWarning, match="acbb_sim.recordings"):
+        shim = importlib.import_module("acbb_sim.realdata")
+    assert shim.parse_real_spec is recordings.parse_real_spec and shim.load_manifest is recordings.load_manifest

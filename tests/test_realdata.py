@@ -8,16 +8,16 @@ import pytest
 
 from acbb_sim.bearing import get_preset, load_bearing
 from acbb_sim.kinematics import kinematic_frequencies
-from acbb_sim.realdata import (
+from acbb_sim.recordings import (
     CWRU12K_LABEL_INCONSISTENT,
     G,
     RealDataError,
-    cut_windows,
-    envelope_diagnosis,
     load_cwru,
     load_manifest,
     parse_real_spec,
 )
+from training.baseline import envelope_diagnosis
+from training.windows import cut_windows
 
 REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 CWRU = REALDATA / "cwru"

@@ -53,7 +53,7 @@ def test_bad_arguments_are_one_usage_error(mod):
 @pytest.mark.skipif(not (CWRU / "12k_DE").is_dir(), reason=f"real CWRU data not found at {CWRU}")
 def test_cwru_b021_carries_an_inner_race_comb(mod):
     """The finding the sim-to-real note rests on: CWRU's 0.021-in ball-fault records show BPFI, not 2xBSF."""
-    from acbb_sim.realdata import _cwru_file
+    from acbb_sim.recordings import _cwru_file
 
     bearing = get_preset("skf6205")
     for path in sorted((CWRU / "12k_DE").glob("12k_Drive_End_B021_*.mat")):

@@ -6,7 +6,7 @@ for practical domain adaptation", ICLR-W 2017 / Pattern Recognition 80 (2018) 10
 re-estimated on the *unlabelled* real windows, a label-free, transductive adaptation.
 
 Report: per-recording and overall accuracy, macro-F1, per-class recall, confusion matrix, size MAE where sizes are
-known; beside it the training-free envelope baseline (``acbb_sim.realdata.envelope_diagnosis``) and chance levels;
+known; beside it the training-free envelope baseline (``training.baseline.envelope_diagnosis``) and chance levels;
 PNGs (confusion matrix; for one recording per class, simulated vs measured squared envelope spectrum with fault
 lines) and a Markdown summary. Where some recordings are marked ``label_consistent`` false (their own spectra
 contradict their label; shared realdata/README.md, scoring rule), the same scores on the label-consistent subset
@@ -24,8 +24,9 @@ import numpy as np
 import torch
 
 from acbb_sim.checks import open_run_folder, remove_new_folder
-from acbb_sim.realdata import Recording, envelope_diagnosis, parse_real_spec
+from acbb_sim.recordings import Recording, parse_real_spec
 
+from .baseline import envelope_diagnosis
 from .evaluate import load_checkpoint, plot_confusion, report, window_spec
 from .model import reestimate_batchnorm
 

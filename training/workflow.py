@@ -132,7 +132,7 @@ def _check_real_spec(spec: str, background: list[dict] = ()) -> None:
     """Fail before the long stages run: the spec's form, that its folder / manifest exists, that every
     recording it names loads (a bad manifest row is reported now, not after generation and training), and that
     none overlaps the grid's measured ``background`` recordings (``benchmark.check_disjoint``)."""
-    from acbb_sim.realdata import parse_real_spec
+    from acbb_sim.recordings import parse_real_spec
 
     from .benchmark import check_disjoint
 

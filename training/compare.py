@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .sensor import resample
-from .spectra import comparison_metrics, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
+from acbb_sim.sensor import resample
+from acbb_sim.spectra import comparison_metrics, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
 
 __all__ = ["envelope_order_spectrum", "compare_signals"]
 
