@@ -43,16 +43,6 @@ HOME = {"physics": ("acbb_sim",), "dataset": ("acbb_sim",), "learning": ("traini
 # module of the project may import it (checked below), so it is outside the layers.
 SHIMS = ("acbb_sim.realdata",)
 LAYER_OF = {m: layer for layer, mods in LAYERS.items() for m in mods}
-# Today's violations, expected to fail (strict: a fixed one fails until its entry is removed).
-TODAY = {
-    ("up", "training.benchmark"): "finds an ensemble's checkpoints through training.workflow",
-    ("cycle", None): "training.benchmark <-> training.workflow",
-}
-
-
-def _params(kind: str, names) -> list:
-    return [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=TODAY[kind, n])) if (kind, n) in TODAY
-            else n for n in names]
 
 
 def _modules() -> dict[str, Path]:
@@ -108,12 +98,12 @@ def test_every_module_has_one_layer():
     assert not gone, f"LAYERS lists modules that do not exist: {gone}"
 
 
-@pytest.mark.parametrize("name", _params("home", sorted(LAYER_OF)))
+@pytest.mark.parametrize("name", sorted(LAYER_OF))
 def test_module_lives_in_its_layers_package(name):
     assert name.split(".")[0] in HOME[LAYER_OF[name]], f"{name} is a {LAYER_OF[name]} module"
 
 
-@pytest.mark.parametrize("name", _params("up", sorted(LAYER_OF)))
+@pytest.mark.parametrize("name", sorted(LAYER_OF))
 def test_no_import_reaches_up_a_layer(name):
     mine = ORDER.index(LAYER_OF[name])
     up = sorted(t for t in GRAPH[name] if t in LAYER_OF and ORDER.index(LAYER_OF[t]) > mine)
@@ -167,7 +157,6 @@ def test_the_import_parser_sees_relative_and_lazy_imports():
     assert "acbb_sim.background" in GRAPH["acbb_sim.grid"]  # imported inside a function
 
 
-@pytest.mark.xfail(strict=True, reason=TODAY["cycle", None])
 def test_no_import_cycle():
     assert _cycles(GRAPH) == []
 

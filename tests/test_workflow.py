@@ -96,7 +96,7 @@ def test_benchmark_on_a_run_folder_equals_benchmark_on_its_checkpoints(tiny, tmp
     bare = tmp_path / "bare"
     for s in (0, 1):
         shutil.copytree(ens / f"seed-{s}", bare / f"seed-{s}")
-    from training.workflow import ensemble_checkpoints
+    from training.evaluate import ensemble_checkpoints
 
     assert ensemble_checkpoints(bare) == [bare / "seed-0" / "model.pt", bare / "seed-1" / "model.pt"]
     (bare / "seed-10").mkdir()

@@ -27,7 +27,7 @@ from acbb_sim.checks import open_run_folder, remove_new_folder
 from acbb_sim.recordings import Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
-from .evaluate import load_checkpoint, plot_confusion, report, window_spec
+from .evaluate import ensemble_checkpoints, load_checkpoint, plot_confusion, report, window_spec
 from .model import reestimate_batchnorm
 
 __all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
@@ -53,11 +53,9 @@ def _load_members(model_path) -> tuple[list, dict, list[dict]]:
 
     Each path is a checkpoint file or a run folder: a folder with ``model.pt`` is that model, a folder with
     ``ensemble.json`` (``acbb train --seeds N``) or ``seed-*/model.pt`` is all of its members
-    (``training.workflow.ensemble_checkpoints``). Members must agree on everything that shapes an input or an
+    (``training.evaluate.ensemble_checkpoints``). Members must agree on everything that shapes an input or an
     output (labels, representation, window, size normalisation); only the weights may differ (e.g. training seeds).
     """
-    from .workflow import ensemble_checkpoints
-
     given = [model_path] if isinstance(model_path, str | Path) else list(model_path)
     paths = [q for p in given for q in (ensemble_checkpoints(p) if Path(p).is_dir() else [p])]
     if not paths:
@@ -211,28 +209,26 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
 
 
 def _envelope_figures(recs: list[Recording], out: Path) -> None:
-    """Per class, one recording's squared envelope spectrum next to a simulation of the same bearing and speed."""
+    """Per class, one recording's squared envelope spectrum next to a simulation of the same bearing and speed
+    (``training.compare.simulated_counterpart``), both demodulated in the baseline's band."""
     from matplotlib.figure import Figure  # not pyplot: the caller's backend stays as it is
 
-    from acbb_sim.simulate import SimulationConfig, simulate
     from acbb_sim.spectra import squared_envelope_spectrum
+
+    from .baseline import default_band
+    from .compare import simulated_counterpart
 
     for label in ("healthy", "outer_race", "inner_race", "ball"):
         rec = next((r for r in recs if r.label == label), None)
         if rec is None:
             continue
-        size = rec.defect_size_mm or 0.356
-        cfg = SimulationConfig(bearing=rec.bearing, speed_rpm=rec.speed_rpm, radial_load_n=300.0, axial_load_n=0.0,
-                               fault=label, defect_length_mm=0.0 if label == "healthy" else size,
-                               duration_s=min(1.0, len(rec.signal) / rec.fs_hz), fs_hz=rec.fs_hz,
-                               noise_rms_m_s2=0.05, transfer_modes=None, slip_std=0.01, seed=1)
-        sim = np.asarray(simulate(cfg)["accel_y_m_s2"], float)
+        sim = simulated_counterpart(rec)
         real = rec.signal[: len(sim)]
         fig = Figure(figsize=(9, 6.6))
         ax = fig.subplots(2, 1, sharex=True)
         fr = rec.frequencies_hz
         for a, x, name in ((ax[0], real, f"measured: {rec.name}"), (ax[1], sim, "simulated (acbb simulate)")):
-            f, s = squared_envelope_spectrum(x - x.mean(), rec.fs_hz, band=(0.15 * rec.fs_hz, 0.45 * rec.fs_hz))
+            f, s = squared_envelope_spectrum(x - x.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
             keep = f <= 6 * fr["bpfi"]
             a.plot(f[keep], s[keep] / s[keep].max(), lw=0.7, color="k")
             for key, col, lab in (("bpfo", "tab:red", "BPFO"), ("bpfi", "tab:green", "BPFI"),

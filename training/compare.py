@@ -14,7 +14,7 @@ import numpy as np
 from acbb_sim.sensor import resample
 from acbb_sim.spectra import comparison_metrics, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
 
-__all__ = ["envelope_order_spectrum", "compare_signals"]
+__all__ = ["envelope_order_spectrum", "compare_signals", "simulated_counterpart"]
 
 
 def envelope_order_spectrum(x, fs_hz: float, shaft_hz: float, max_order: float = 20.0, n: int = 1024,
@@ -77,3 +77,48 @@ def compare_signals(real, fs_real: float, sim, fs_sim: float, shaft_hz: float, f
     out["rms_m_s2"] = {"measured": float(rms(real[:n] - real[:n].mean())),
                        "simulated": float(rms(sim[:n] - sim[:n].mean()))}
     return out
+
+
+def simulated_counterpart(rec, *, radial_load_n: float = 300.0, axial_load_n: float = 0.0,
+                          defect_length_mm: float = 0.356, noise_rms_m_s2: float = 0.05, slip_std: float = 0.01,
+                          max_duration_s: float = 1.0, seed: int = 1) -> np.ndarray:
+    """A simulation of a measured recording's bearing, speed, rate and class, to set beside it in a figure.
+
+    What ``acbb benchmark`` draws per class (``envelope_<label>.png``): the measured squared envelope spectrum over
+    this one's, so a reader sees whether the fault lines the model was trained on are those of the recording. Only
+    the recording's bearing, speed, sample rate, label and (where known) defect size come from the recording; the
+    rest are the arguments, whose defaults stand for a CWRU drive-end test (no transfer path, a light noise floor).
+
+    Parameters
+    ----------
+    rec : acbb_sim.recordings.Recording
+        The measured recording (its ``bearing``, ``speed_rpm`` [rev/min], ``fs_hz`` [Hz], ``label``,
+        ``defect_size_mm`` [mm] or None, ``signal`` for the duration).
+    radial_load_n, axial_load_n : float
+        Loads [N] (CWRU's are not published; 300 N radial is a light motor-weight load).
+    defect_length_mm : float
+        Defect length [mm] where the recording has none (healthy recordings get 0): 0.356 mm = 0.014 in, CWRU's
+        middle size.
+    noise_rms_m_s2 : float
+        Sensor noise [m/s^2].
+    slip_std : float
+        Ball-pass jitter [-] (relative standard deviation of the cage speed).
+    max_duration_s : float
+        Longest simulation [s]; shorter when the recording is.
+    seed : int
+        The simulation's seed.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``accel_y_m_s2`` [m/s^2] at ``rec.fs_hz``.
+    """
+    from acbb_sim.simulate import SimulationConfig, simulate
+
+    size = rec.defect_size_mm or defect_length_mm
+    cfg = SimulationConfig(bearing=rec.bearing, speed_rpm=rec.speed_rpm, radial_load_n=radial_load_n,
+                           axial_load_n=axial_load_n, fault=rec.label,
+                           defect_length_mm=0.0 if rec.label == "healthy" else size,
+                           duration_s=min(max_duration_s, len(rec.signal) / rec.fs_hz), fs_hz=rec.fs_hz,
+                           noise_rms_m_s2=noise_rms_m_s2, transfer_modes=None, slip_std=slip_std, seed=seed)
+    return np.asarray(simulate(cfg)["accel_y_m_s2"], float)

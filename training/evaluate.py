@@ -7,6 +7,7 @@ class is a fault (healthy rows have no defect), with the size head's prediction 
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +24,9 @@ from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
 __all__ = ["report", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion", "load_checkpoint",
-           "evaluate_checkpoint"]
+           "ENSEMBLE_FILE", "ensemble_checkpoints", "evaluate_checkpoint"]
+
+ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
 
 
 def report(y_true, y_pred, size_true_mm, size_pred_mm, labels, prefix: str = "test") -> dict:
@@ -179,6 +182,27 @@ def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
         first = str(exc).strip().splitlines()[0][:160] if str(exc).strip() else type(exc).__name__
         raise ValueError(f"{path}: a damaged or incompatible checkpoint ({first}); {hint}") from None
     return model.eval(), ckpt
+
+
+def ensemble_checkpoints(folder) -> list[Path]:
+    """The checkpoints of a run folder: ``model.pt``; else the members of ``ensemble.json``; else ``seed-*/model.pt``.
+
+    Raises ``FileNotFoundError`` when the folder holds none of them.
+    """
+    folder = Path(folder)
+    if (folder / "model.pt").is_file():
+        return [folder / "model.pt"]
+    if (folder / ENSEMBLE_FILE).is_file():
+        info = json.loads((folder / ENSEMBLE_FILE).read_text())
+        paths = [folder / m["path"] for m in info.get("members", [])]
+        if not paths:
+            raise ValueError(f"{folder / ENSEMBLE_FILE}: lists no members")
+        return paths
+    seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+", p.parent.name)]
+    if seeded:
+        return sorted(seeded, key=lambda p: int(p.parent.name.removeprefix("seed-")))
+    raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt, {ENSEMBLE_FILE} or "
+                            f"seed-*/model.pt)")
 
 
 def window_spec(ckpt: dict) -> WindowSpec:

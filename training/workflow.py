@@ -21,9 +21,10 @@ from pathlib import Path
 
 from acbb_sim.checks import open_run_folder, remove_new_folder
 
+from .evaluate import ENSEMBLE_FILE, ensemble_checkpoints
+
 __all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "real_set_name", "sim2real", "train_ensemble"]
 
-ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble, read by `acbb benchmark`
 
 
 def _plain(obj):
@@ -95,27 +96,6 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
     }
     _write_text(out / ENSEMBLE_FILE, json.dumps(info, indent=2))
     return info
-
-
-def ensemble_checkpoints(folder) -> list[Path]:
-    """The checkpoints of a run folder: ``model.pt``; else the members of ``ensemble.json``; else ``seed-*/model.pt``.
-
-    Raises ``FileNotFoundError`` when the folder holds none of them.
-    """
-    folder = Path(folder)
-    if (folder / "model.pt").is_file():
-        return [folder / "model.pt"]
-    if (folder / ENSEMBLE_FILE).is_file():
-        info = json.loads((folder / ENSEMBLE_FILE).read_text())
-        paths = [folder / m["path"] for m in info.get("members", [])]
-        if not paths:
-            raise ValueError(f"{folder / ENSEMBLE_FILE}: lists no members")
-        return paths
-    seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+", p.parent.name)]
-    if seeded:
-        return sorted(seeded, key=lambda p: int(p.parent.name.removeprefix("seed-")))
-    raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt, {ENSEMBLE_FILE} or "
-                            f"seed-*/model.pt)")
 
 
 # -----------------------------------------------------------------------------------------------------------------
