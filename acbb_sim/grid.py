@@ -132,6 +132,7 @@ from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS
 from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from .sensor import NOISE_COLORS
 from .simulate import FAULTS, MAX_TRACK_MEMORY
+from .spectra import DEMODULATION_BAND
 
 try:  # the simulator's recording rate is k * fs_hz, k >= 4
     from .simulate import oversample_factor as _oversample_factor
@@ -879,7 +880,7 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
         "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
         "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": 0.0045 * min(speeds_rpm),
                       "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},
-        "training": {"envelope_band": [0.15, 0.45]},
+        "training": {"envelope_band": list(DEMODULATION_BAND)},
     }
 
 

@@ -38,6 +38,7 @@ import numpy as np
 from .bearing import Bearing, load_bearing
 from .kinematics import kinematic_frequencies
 from .sensor import resample
+from .simulate import FAULTS
 
 __all__ = [
     "Recording",
@@ -53,7 +54,7 @@ __all__ = [
 ]
 
 G = 9.80665  # standard gravity [m/s^2]; CWRU signals are in g
-LABELS = ("healthy", "outer_race", "inner_race", "ball")
+LABELS = FAULTS  # the one label vocabulary (acbb_sim.simulate.FAULTS): healthy, outer_race, inner_race, ball
 _CWRU_FAULT = {"IR": "inner_race", "OR": "outer_race", "B": "ball"}
 _CWRU_NAME = re.compile(
     r"^(?P<fs>\d+)k_Drive_End_(?P<fault>IR|OR|B)(?P<size>\d{3})(@(?P<pos>\d+))?_(?P<hp>\d)_(?P<num>\d+)$")

@@ -28,6 +28,7 @@ import scipy.signal
 import scipy.stats
 
 __all__ = [
+    "DEMODULATION_BAND",
     "amplitude_spectrum",
     "prewhiten",
     "squared_envelope_spectrum",
@@ -41,6 +42,12 @@ __all__ = [
     "kurtogram_band",
 ]
 
+
+# The default demodulation band [lo, hi] in fractions of fs, fixed a priori (never tuned on a real recording):
+# above the shaft and mains harmonics, below the anti-alias roll-off; the realism profile's transfer-path modes sit
+# in [0.125, 0.458] fs. The one default of the trainer (``TrainConfig.envelope_band``), the grids' standard profile
+# (``training: envelope_band``) and the envelope baseline (``training.baseline.default_band``).
+DEMODULATION_BAND = (0.15, 0.45)
 
 def _check_fs(fs: float) -> float:
     fs = float(fs)

@@ -22,6 +22,7 @@ learning modules in ``training``; CLI modules in either.
 import ast
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,3 +172,25 @@ def test_the_shim_warns_and_re_exports_the_recording_io():
     with pytest.warns(DeprecationWarning, match="acbb_sim.recordings"):
         shim = importlib.import_module("acbb_sim.realdata")
     assert shim.parse_real_spec is recordings.parse_real_spec and shim.load_manifest is recordings.load_manifest
+
+
+def test_one_label_list_one_band_one_windowing():
+    """The label vocabulary, the demodulation band and the windowing rule each have one definition."""
+    from acbb_sim.grid import realism_sections
+    from acbb_sim.recordings import LABELS as RECORDING_LABELS
+    from acbb_sim.simulate import FAULTS
+    from acbb_sim.spectra import DEMODULATION_BAND
+    from training import data, windows
+    from training.baseline import default_band
+    from training.train import TrainConfig
+
+    assert RECORDING_LABELS is FAULTS and data.LABELS is FAULTS
+    assert TrainConfig().envelope_band is DEMODULATION_BAND
+    assert realism_sections("standard", 12000.0, [1797.0])["training"]["envelope_band"] == list(DEMODULATION_BAND)
+    assert default_band(12000.0) == (DEMODULATION_BAND[0] * 12000.0, DEMODULATION_BAND[1] * 12000.0)
+    assert data.window_starts is windows.window_starts  # WindowSpec.cut's starts are the benchmark's
+    x = np.arange(1000.0)
+    for length, hop in ((256, None), (256, 100), (1000, 7), (1001, None)):
+        starts = windows.window_starts(len(x), length, hop or length)
+        np.testing.assert_array_equal(windows.cut_windows(x, length, hop),
+                                      x[starts[:, None] + np.arange(length)].reshape(-1, length))

@@ -18,12 +18,12 @@ from training.data import (
     read_dataset_info,
     scan_split,
     split_files,
-    window_starts,
 )
 from training.evaluate import evaluate_checkpoint, load_checkpoint, report
 from training.features import envelope_order, represent
 from training.model import MODEL_PRESETS, WDCNN
 from training.train import load_config, train
+from training.windows import window_starts
 
 torch.set_num_threads(2)
 

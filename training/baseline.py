@@ -8,15 +8,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from acbb_sim.spectra import harmonic_energy, squared_envelope_spectrum
+from acbb_sim.spectra import DEMODULATION_BAND, harmonic_energy, squared_envelope_spectrum
 
 __all__ = ["default_band", "envelope_diagnosis"]
 
 
 def default_band(fs_hz: float) -> tuple[float, float]:
-    """Demodulation band (0.15 fs, 0.45 fs): above the shaft harmonics, below the anti-alias roll-off. Fixed a
-    priori (not tuned on any real recording)."""
-    return 0.15 * fs_hz, 0.45 * fs_hz
+    """The demodulation band [Hz] at ``fs_hz`` [Hz]: ``acbb_sim.spectra.DEMODULATION_BAND`` (0.15 fs, 0.45 fs), above
+    the shaft harmonics, below the anti-alias roll-off. Fixed a priori (not tuned on any real recording)."""
+    lo, hi = DEMODULATION_BAND
+    return lo * fs_hz, hi * fs_hz
 
 
 def envelope_diagnosis(x, fs_hz: float, frequencies_hz: dict, n_harmonics: int = 3, threshold: float = 15.0,

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from acbb_sim.checks import open_run_folder, remove_new_folder
-from acbb_sim.recordings import Recording, parse_real_spec
+from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
 from .evaluate import ensemble_checkpoints, load_checkpoint, plot_confusion, report, window_spec
@@ -218,7 +218,7 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
     from .baseline import default_band
     from .compare import simulated_counterpart
 
-    for label in ("healthy", "outer_race", "inner_race", "ball"):
+    for label in LABELS:
         rec = next((r for r in recs if r.label == label), None)
         if rec is None:
             continue

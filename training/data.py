@@ -26,9 +26,10 @@ from torch.utils.data import IterableDataset, get_worker_info
 from acbb_sim.simulate import FAULTS
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
+from .windows import window_starts
 
 __all__ = ["LABELS", "SPLITS", "DatasetError", "WindowSpec", "Augment", "SplitSummary", "read_dataset_info",
-           "split_files", "scan_split", "window_starts", "iter_rows", "ShardWindows"]
+           "split_files", "scan_split", "iter_rows", "ShardWindows"]
 
 LABELS = FAULTS  # label vocabulary, index = class id: healthy, outer_race, inner_race, ball
 SPLITS = ("train", "validation", "test")
@@ -228,13 +229,6 @@ def _check_schema(path: Path, schema: pa.Schema, channels) -> None:
         if not ok(schema.field(name).type):
             raise DatasetError(f"{path.name}: column {name!r} has type {schema.field(name).type}, "
                                f"expected {ok.__name__.removeprefix('is_')}")
-
-
-def window_starts(n: int, window_length: int, hop: int, shift: int = 0) -> np.ndarray:
-    """Start indices of the windows of a row of ``n`` samples, delayed by ``shift`` samples."""
-    if n - shift < window_length:
-        return np.zeros(0, dtype=np.int64)
-    return np.arange(shift, n - window_length + 1, hop, dtype=np.int64)
 
 
 def scan_split(data_dir, split: str, spec: WindowSpec, labels=LABELS) -> SplitSummary:

@@ -22,6 +22,7 @@ from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from acbb_sim.checks import open_run_folder, remove_new_folder, warn
+from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
@@ -55,7 +56,7 @@ class TrainConfig:
     # envelope_order: demodulation band as fractions of fs, e.g. [0.15, 0.45] (above the shaft and mains lines,
     # below the anti-alias roll-off; the realism profile's transfer-path modes sit in [0.125, 0.46] fs);
     # null: the whole band; "kurtogram": chosen per window by spectral kurtosis (acbb_sim.spectra.kurtogram_band)
-    envelope_band: tuple[float, float] | str | None = (0.15, 0.45)
+    envelope_band: tuple[float, float] | str | None = DEMODULATION_BAND
     amplitude_input: bool = False
     envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
     envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (represent)

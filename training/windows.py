@@ -8,16 +8,22 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cut_windows"]
+__all__ = ["window_starts", "cut_windows"]
+
+
+def window_starts(n: int, window_length: int, hop: int, shift: int = 0) -> np.ndarray:
+    """Start indices of the windows of a row of ``n`` samples, delayed by ``shift`` samples."""
+    if n - shift < window_length:
+        return np.zeros(0, dtype=np.int64)
+    return np.arange(shift, n - window_length + 1, hop, dtype=np.int64)
 
 
 def cut_windows(x: np.ndarray, length: int = 2048, hop: int | None = None) -> np.ndarray:
-    """Non-overlapping (or ``hop``-spaced) windows of a 1-D signal: (n_windows, length)."""
+    """Non-overlapping (or ``hop``-spaced) windows of a 1-D signal: (n_windows, length), starts ``window_starts``."""
     hop = length if hop is None else hop
     if length < 2 or hop < 1:
         raise ValueError("length must be >= 2 and hop >= 1")
-    n = 1 + (len(x) - length) // hop if len(x) >= length else 0
-    if n == 0:
+    starts = window_starts(len(x), length, hop)
+    if starts.size == 0:
         return np.empty((0, length))
-    idx = np.arange(length)[None, :] + hop * np.arange(n)[:, None]
-    return np.asarray(x)[idx]
+    return np.asarray(x)[starts[:, None] + np.arange(length)]
