@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from acbb_sim.cli import main
-from training.compare import compare_signals, envelope_order_spectrum
+from training.compare import ENVELOPE_ORDERS, compare_signals
+from training.features import envelope_order
 
 REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 IR007 = REALDATA / "cwru" / "12k_DE" / "12k_Drive_End_IR007_0_105.mat"
@@ -38,8 +39,10 @@ def test_different_fault_lines_are_far():
 
 def test_order_axis_is_speed_independent():
     # The same fault order at two speeds gives nearly the same order spectrum.
-    o, s1 = envelope_order_spectrum(_impulses(3.5848 * 30.0), 12000.0, 30.0)
-    _, s2 = envelope_order_spectrum(_impulses(3.5848 * 28.0, seed=3), 12000.0, 28.0)
+    o = ENVELOPE_ORDERS
+    s1, s2 = (envelope_order(x - x.mean(), 12000.0, 60.0 * shaft_hz, orders=o, normalise="unit_sum")[0]
+              for x, shaft_hz in ((_impulses(3.5848 * 30.0), 30.0), (_impulses(3.5848 * 28.0, seed=3), 28.0)))
+    assert s1.sum() == pytest.approx(1.0) and not s1[o < 0.5].any()  # a distribution, the DC region dropped
     win = (o > 2) & (o < 5)  # the first harmonic; the impulse train's harmonics are about as tall
     assert o[win][np.argmax(s1[win])] == pytest.approx(3.5848, abs=0.05)
     assert o[win][np.argmax(s2[win])] == pytest.approx(3.5848, abs=0.05)

@@ -14,28 +14,11 @@ import numpy as np
 from acbb_sim.sensor import resample
 from acbb_sim.spectra import comparison_metrics, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
 
-__all__ = ["envelope_order_spectrum", "compare_signals", "simulated_counterpart"]
+from .features import envelope_order
 
+__all__ = ["ENVELOPE_ORDERS", "compare_signals", "simulated_counterpart"]
 
-def envelope_order_spectrum(x, fs_hz: float, shaft_hz: float, max_order: float = 20.0, n: int = 1024,
-                            band=None) -> tuple[np.ndarray, np.ndarray]:
-    """Squared envelope spectrum on a shaft-order axis [orders], normalised to unit sum.
-
-    Parameters
-    ----------
-    x : (n_samples,) signal;  fs_hz : [Hz];  shaft_hz : shaft frequency [Hz]
-    max_order : largest order kept;  n : points on the order axis
-
-    Returns
-    -------
-    orders : (n,) [-];  spectrum : (n,) [-], sum 1
-    """
-    f, ses = squared_envelope_spectrum(np.asarray(x, float) - np.mean(x), fs_hz, band=band)
-    orders = np.linspace(0, max_order, n)
-    spec = np.interp(orders * shaft_hz, f, ses, right=0.0)
-    spec[orders < 0.5] = 0.0  # drop the DC region
-    total = spec.sum()
-    return orders, spec / total if total > 0 else spec
+ENVELOPE_ORDERS = np.linspace(0.0, 20.0, 1024)  # the envelope distance's order axis [-]: the DC region to 20 orders
 
 
 def compare_signals(real, fs_real: float, sim, fs_sim: float, shaft_hz: float, fault_hz: float | None,
@@ -46,6 +29,7 @@ def compare_signals(real, fs_real: float, sim, fs_sim: float, shaft_hz: float, f
     ----------
     real, sim : 1-D signals [m/s^2];  fs_real, fs_sim : [Hz];  shaft_hz : [Hz] (of the real recording)
     fault_hz : expected fault line [Hz] (BPFO, BPFI or 2xBSF), or None
+    band : (lo, hi) demodulation band [Hz], or None (the whole band)
 
     Returns
     -------
@@ -61,8 +45,10 @@ def compare_signals(real, fs_real: float, sim, fs_sim: float, shaft_hz: float, f
     a = (real[:n] - real[:n].mean()) / (real[:n].std() + 1e-300)
     b = (sim[:n] - sim[:n].mean()) / (sim[:n].std() + 1e-300)
     out = {"n_samples": int(n), "fs_hz": float(fs_real), "table67": comparison_metrics(b, a)}
-    _, er = envelope_order_spectrum(real[:n], fs_real, shaft_hz, band=band)
-    _, es = envelope_order_spectrum(sim[:n], fs_real, shaft_hz, band=band)
+    # the one envelope-order spectrum (training.features.envelope_order), as a distribution over ENVELOPE_ORDERS
+    rel = None if band is None else (band[0] / fs_real, band[1] / fs_real)
+    er, es = (envelope_order(x[:n] - np.mean(x[:n]), fs_real, 60.0 * shaft_hz, orders=ENVELOPE_ORDERS, band=rel,
+                             normalise="unit_sum")[0] for x in (real, sim))
     out["envelope_distance"] = float(0.5 * np.abs(er - es).sum())
     if fault_hz:
         fr, sr = squared_envelope_spectrum(real[:n] - real[:n].mean(), fs_real, band=band)

@@ -9,6 +9,10 @@ Pure functions on arrays, batched over leading axes ``(..., n)``. The two input 
     frequency axis [Hz] onto a fixed shaft-order axis ``order = f / f_shaft`` with ``f_shaft = speed_rpm / 60``,
     then z-scored: ``(..., n_orders)``. Fault frequencies are (nearly) fixed multiples of the shaft speed, so one
     model sees BPFO/BPFI/2xBSF at the same positions whatever the speed and sample rate.
+
+``envelope_order`` is the project's one envelope-order spectrum: the simulated-vs-measured comparison
+(``training.compare``) calls it too, on its own order axis and normalised to unit sum (``normalise="unit_sum"``)
+instead of z-scored.
 """
 
 from __future__ import annotations
@@ -17,11 +21,12 @@ import numpy as np
 
 from acbb_sim.spectra import crest_factor, harmonic_energy, kurtosis, prewhiten, rms, squared_envelope_spectrum
 
-__all__ = ["REPRESENTATIONS", "WHITEN_MODES", "zscore", "order_axis", "envelope_order", "represent", "FEATURE_NAMES",
-           "classical_features"]
+__all__ = ["REPRESENTATIONS", "WHITEN_MODES", "NORMALISATIONS", "zscore", "order_axis", "envelope_order", "represent",
+           "FEATURE_NAMES", "classical_features"]
 
 REPRESENTATIONS = ("raw", "envelope_order")
 WHITEN_MODES = ("none", "whitened", "both")  # not on/off: YAML reads those as booleans
+NORMALISATIONS = ("zscore", "unit_sum")  # envelope_order: the model input; the comparison's distribution
 
 
 def zscore(x: np.ndarray) -> np.ndarray:
@@ -43,8 +48,9 @@ def order_axis(max_order: float, n_orders: int) -> np.ndarray:
 
 def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_order: float = 32.0,
                    n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False,
-                   whiten: bool = False) -> np.ndarray:
-    """Squared-envelope spectrum on a shaft-order axis, z-scored.
+                   whiten: bool = False, *, orders: np.ndarray | None = None, normalise: str = "zscore",
+                   min_order: float = 0.5) -> np.ndarray:
+    """Squared-envelope spectrum on a shaft-order axis, z-scored (the model input) or normalised to unit sum.
 
     Parameters
     ----------
@@ -67,18 +73,29 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     whiten : bool
         Cepstrum pre-whitening (``acbb_sim.spectra.prewhiten``, Borghesani et al. 2013) of each window before the
         band-pass: the envelope then sees impulse timing, not the transfer path's resonances or discrete lines.
+    orders : ndarray, shape (L,), optional
+        The order axis [-]; None: ``order_axis(max_order, n_orders)`` (the model input's).
+    normalise : {"zscore", "unit_sum"}
+        ``"zscore"``: each spectrum z-scored, float32 (the model input). ``"unit_sum"``: the orders below
+        ``min_order`` (the DC region) set to 0, then each spectrum divided by its sum (left as is where that is 0),
+        float64: a distribution over orders (``training.compare``'s envelope distance).
+    min_order : float
+        ``"unit_sum"`` only: the lowest order kept [-].
 
     Returns
     -------
-    ndarray, shape (B, n_orders), float32
+    ndarray, shape (B, n_orders) or (B, L)
+        float32 (``"zscore"``) or float64 (``"unit_sum"``).
     """
+    if normalise not in NORMALISATIONS:
+        raise ValueError(f"normalise: must be one of {', '.join(NORMALISATIONS)}, got {normalise!r}")
     x = np.atleast_2d(np.asarray(x, dtype=np.float64))
     fs_hz = np.broadcast_to(np.asarray(fs_hz, dtype=np.float64), x.shape[:1])
     speed_rpm = np.broadcast_to(np.asarray(speed_rpm, dtype=np.float64), x.shape[:1])
     if whiten:
         x = prewhiten(x)
-    orders = order_axis(max_order, n_orders)
-    out = np.empty((x.shape[0], n_orders))
+    orders = order_axis(max_order, n_orders) if orders is None else np.asarray(orders, dtype=np.float64)
+    out = np.empty((x.shape[0], orders.size))
     for fs in np.unique(fs_hz):  # one SES call per sample rate, batched over its windows
         idx = np.flatnonzero(fs_hz == fs)
         if isinstance(band, str):
@@ -91,6 +108,10 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     if log:
         med = np.median(out, axis=-1, keepdims=True)
         out = np.log1p(np.divide(out, med, out=np.zeros_like(out), where=med > 0))
+    if normalise == "unit_sum":
+        out[:, orders < min_order] = 0.0
+        total = out.sum(axis=-1, keepdims=True)
+        return np.divide(out, total, out=out.copy(), where=total > 0)
     return zscore(out).astype(np.float32)
 
 
