@@ -270,7 +270,7 @@ def _cmd_simulate(args) -> int:
     from pathlib import Path
 
     from .checks import check_output_file
-    from .simulate import write_rows
+    from .generate import write_rows
 
     if args.from_row is not None:
         given = [flag for dest, (flag, default) in args.simulation_options.items() if getattr(args, dest) != default]

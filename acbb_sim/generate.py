@@ -61,6 +61,8 @@ __all__ = [
     "config_from_row",
     "rebuild_row",
     "shard_schema",
+    "rows_to_table",
+    "write_rows",
     "generate",
     "dry_run",
     "estimate",
@@ -758,6 +760,38 @@ def _atomic_write_bytes(path: Path, write) -> None:
 
 def _atomic_write_text(path: Path, text: str) -> None:
     _atomic_write_bytes(path, lambda f: f.write(text.encode()))
+
+
+def rows_to_table(rows: list[dict], metadata: dict | None = None):
+    """Rows -> pyarrow Table with float32 list signals and the project's key-value metadata."""
+    import pyarrow as pa
+
+    cols = {}
+    for name in ROW_COLUMNS:
+        vals = [r.get(name) for r in rows]
+        if name.startswith("accel_"):
+            cols[name] = pa.array([None if v is None else v for v in vals], type=pa.list_(pa.float32()))
+        else:
+            cols[name] = pa.array(vals)
+    extra = [k for k in (rows[0] if rows else {}) if k not in ROW_COLUMNS]
+    for name in extra:
+        cols[name] = pa.array([r.get(name) for r in rows])
+    table = pa.table(cols)
+    meta = {"acbb_sim_version": __version__}
+    meta.update(metadata or {})
+    return table.replace_schema_metadata({k: json.dumps(v) if not isinstance(v, str) else v
+                                          for k, v in meta.items()})
+
+
+def write_rows(path, rows: list[dict], metadata: dict | None = None) -> None:
+    """Write simulated rows (``acbb simulate --out``) to one Parquet file, through the shards' atomic writer
+    (``_atomic_write_bytes``: a temporary name, fsync, then rename; removed on failure)."""
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    table = rows_to_table(rows, metadata)
+    _atomic_write_bytes(path, lambda f: pq.write_table(table, f))
 
 
 def stored_schema(grid: GridConfig):

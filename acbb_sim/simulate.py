@@ -30,8 +30,7 @@ from .kinematics import kinematic_frequencies
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
-__all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row",
-           "write_rows"]
+__all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
 
 FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
@@ -420,46 +419,3 @@ def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> li
 def simulate(config: SimulationConfig) -> dict:
     """Simulate one configuration and return its row (see ``ROW_COLUMNS``)."""
     return simulate_batch([config])[0]
-
-
-def rows_to_table(rows: list[dict], metadata: dict | None = None):
-    """Rows -> pyarrow Table with float32 list signals and the project's key-value metadata."""
-    import json
-
-    import pyarrow as pa
-
-    cols = {}
-    for name in ROW_COLUMNS:
-        vals = [r.get(name) for r in rows]
-        if name.startswith("accel_"):
-            cols[name] = pa.array([None if v is None else v for v in vals], type=pa.list_(pa.float32()))
-        else:
-            cols[name] = pa.array(vals)
-    extra = [k for k in (rows[0] if rows else {}) if k not in ROW_COLUMNS]
-    for name in extra:
-        cols[name] = pa.array([r.get(name) for r in rows])
-    table = pa.table(cols)
-    meta = {"acbb_sim_version": __version__}
-    meta.update(metadata or {})
-    return table.replace_schema_metadata({k: json.dumps(v) if not isinstance(v, str) else v
-                                          for k, v in meta.items()})
-
-
-def write_rows(path, rows: list[dict], metadata: dict | None = None) -> None:
-    """Write rows to a Parquet file atomically (temporary name, then rename; the temporary file is removed on
-    failure)."""
-    import os
-    from pathlib import Path
-
-    import pyarrow.parquet as pq
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        pq.write_table(rows_to_table(rows, metadata), tmp)
-        os.replace(tmp, path)
-    except BaseException:  # nothing half-written stays behind
-        tmp.unlink(missing_ok=True)
-        raise
-
