@@ -49,7 +49,7 @@ def test_benchmark_on_a_manifest(tiny_model, tmp_path, capsys):
     rows = []
     for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
         np.save(tmp_path / f"r{i}.npy", rng.normal(size=6000))
-        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{'' if label == 'healthy' else 0.356}")
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
     (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
                                     + "\n".join(rows) + "\n")
     out = tmp_path / "report"
@@ -62,6 +62,10 @@ def test_benchmark_on_a_manifest(tiny_model, tmp_path, capsys):
     assert np.sum(m["confusion_matrix"]) == m["n_windows"]
     assert (out / "confusion_matrix.png").is_file() and (out / "summary.md").is_file()
     assert (out / "envelope_outer_race.png").is_file()
+    # the size yardstick: the training mean (0.356 mm, the tiny grid's one size) for every faulty window
+    assert m["size_mean_mm_train"] == pytest.approx(0.356, abs=1e-6)
+    assert m["size_mae_mm_constant"] == pytest.approx((0.178 + 0.0 + 0.177) / 3, abs=1e-6)
+    assert "one constant, the training mean 0.356 mm" in (out / "summary.md").read_text()
 
 
 def test_adabn_changes_only_batchnorm_statistics(tiny_model):
@@ -181,7 +185,7 @@ def _manifest(tmp_path, n=6000):
     rows = []
     for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
         np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
-        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{'' if label == 'healthy' else 0.356}")
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
     (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
                                     + "\n".join(rows) + "\n")
     return f"manifest:{tmp_path / 'm.csv'}"

@@ -169,6 +169,10 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     if np.any(known & (y_true != 0)):
         mk = report(y_true[known], y_pred[known], s_true[known], s_pred[known], labels, prefix="sized")
         m["size_mae_mm"] = mk["sized_size_mae_mm"]
+        # The yardstick of a size model: one constant, the training windows' mean size, for every faulty window
+        # (on CWRU's three equally represented sizes about 0.12 mm); a size head is informative only below it.
+        faulty = known & (y_true != labels.index("healthy"))
+        m["size_mae_mm_constant"] = float(np.mean(np.abs(s_true[faulty] - norm["size_mean_mm"])))
     b = report(y_true, y_base, None, None, labels, prefix="baseline")
     counts = np.bincount(y_true, minlength=len(labels))
     consistent = np.array(consistent, bool)
@@ -182,6 +186,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "per_class_recall": {k: v["recall"] for k, v in m["real_per_class"].items()},
         "per_class": m["real_per_class"], "confusion_matrix": m["confusion_matrix"], "labels": labels,
         "size_mae_mm": m.get("size_mae_mm"),
+        "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],
         "recording_majority_accuracy": float(np.mean([r["majority_vote"] == r["label"] for r in per_rec])),
         "baseline_envelope_accuracy": b["baseline_accuracy"], "baseline_envelope_macro_f1": b["baseline_macro_f1"],
         "baseline_envelope_per_class_recall": {k: v["recall"] for k, v in b["baseline_per_class"].items()},
@@ -285,7 +290,9 @@ def _summary(m: dict) -> str:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"
                      f" | {m['per_class'][lab]['support']} |")
     lines += ["", f"Recording-level majority vote accuracy: {m['recording_majority_accuracy']:.3f}.",
-              f"Size MAE where known: {m['size_mae_mm']}." if m.get("size_mae_mm") is not None else "", "",
+              f"Size MAE where known: {m['size_mae_mm']:.3f} mm (one constant, the training mean "
+              f"{m['size_mean_mm_train']:.3f} mm, for every window: {m['size_mae_mm_constant']:.3f} mm)."
+              if m.get("size_mae_mm") is not None else "", "",
               *([f"Left out, shorter than one window: {', '.join(d['recording'] for d in m['dropped_recordings'])}.",
                  ""] if m.get("dropped_recordings") else []),
               "![confusion matrix](confusion_matrix.png)", ""]

@@ -135,6 +135,7 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
         "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
         "per_class_recall": m["per_class_recall"], "size_mae_mm": m.get("size_mae_mm"),
+        "size_mae_mm_constant": m.get("size_mae_mm_constant"),
     }
 
 
