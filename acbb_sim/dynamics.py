@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -63,6 +63,7 @@ from .quasi_static import QuasiStaticSolution, ball_force_table, static_rigid_ri
 
 __all__ = [
     "MODELS",
+    "RingParams",
     "SimulationSetup",
     "build_setup",
     "integrate",
@@ -97,11 +98,6 @@ RING_DOWN_TIME_CONSTANTS = 5.0
 # 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).
 FORCE_TOLERANCE = 1e-5
 
-# Indices into the per-simulation parameter vector.
-(I_M, I_C, I_WX, I_WY, I_WZ, I_A10, I_A20, I_BD, I_K, I_Z, I_MODEL, I_DKIND, I_PHOFF, I_PHRATE, I_THD,
- I_BALL, I_SPIN, I_SPIN0, I_COUPLE, I_T1MIN, I_T1D, I_T2MIN, I_T2D, I_CR, I_FC, I_X0, I_Y0, I_Z0, I_VX0,
- I_VY0, I_VZ0, I_NTAB, I_N1, I_N2, I_FIT, I_FC1, I_FH1, I_FC2, I_FH2, I_FOFF) = range(40)
-N_PARAMS = 40
 # Degrees (+1) of the polynomial force fit in A1 and A2 (``_force_fit``); fixed, so the kernel's Horner is unrolled.
 FIT_N1, FIT_N2 = 4, 12
 _FIT_NC = 3 * FIT_N2  # coefficients per A1 power: u, sin(alpha_i), cos(alpha_i), each a polynomial in A2
@@ -109,14 +105,149 @@ _FIT_NC = 3 * FIT_N2  # coefficients per A1 power: u, sin(alpha_i), cos(alpha_i)
 # balls; no flag that assumes finite values ('nnan', 'ninf'), so the non-finite checks stay.
 _FASTMATH = {"reassoc", "contract"}
 
+# Slots of the float64 vector the compiled kernel reads (``RingParams.to_vector``): private to this module, which
+# alone reads it by position; everything else uses the names of ``RingParams``.
+(_I_M, _I_C, _I_WX, _I_WY, _I_WZ, _I_A10, _I_A20, _I_BD, _I_K, _I_Z, _I_MODEL, _I_DKIND, _I_PHOFF, _I_PHRATE, _I_THD,
+ _I_BALL, _I_SPIN, _I_SPIN0, _I_COUPLE, _I_T1MIN, _I_T1D, _I_T2MIN, _I_T2D, _I_CR, _I_FC, _I_X0, _I_Y0, _I_Z0, _I_VX0,
+ _I_VY0, _I_VZ0, _I_NTAB, _I_N1, _I_N2, _I_FIT, _I_FC1, _I_FH1, _I_FC2, _I_FH2, _I_FOFF) = range(40)
+_N_PARAMS = 40
+
 
 @dataclass(frozen=True)
-class SimulationSetup:
-    """Everything one simulation needs, as plain arrays (the compiled kernel's input).
+class RingParams:
+    """The scalar parameters of one ring simulation, by name (what the compiled kernel reads as a vector).
+
+    ``to_vector`` packs them into the (40,) float64 vector of the kernel (``from_vector`` unpacks one); the slot of
+    each field is a private constant of this module. Change a field with ``dataclasses.replace``, e.g.
+    ``replace(setup.params, y0=(0.0, y + 2e-7, z, 0.0, 0.0, 0.0))``.
 
     Attributes
     ----------
-    params : (N_PARAMS,) float64
+    ring_mass : float  m, inner ring and shaft [kg]
+    damping : float  c, ring support damping, the same for each DOF [N s/m]
+    load_x, load_y, load_z : float  external load W on the ring [N] (y: radial load, z: axial load)
+    groove_separation_axial, groove_separation_radial : float  A10 = BD sin(a0), A20 = BD cos(a0) - c_r, the
+        unloaded groove-centre separation at zero ring displacement [m] (Eq. (4))
+    groove_centre_distance : float  BD = (f_i + f_o - 1) D, their distance with both contacts just touching [m]
+    contact_stiffness : float  K of the ring's Hertz law: K_i (``qin2020_as_printed``) or the series K [N/m^1.5]
+    n_balls : int  z
+    model : str  one of MODELS
+    defect_kind : str  ``"none"``, ``"outer_race"``, ``"inner_race"`` or ``"ball"``
+    defect_phase_offset : float  race defect: the ball phase of the defect entry relative to the cage angle [rad]
+    defect_phase_rate : float  race defect: its rate, -omega on the inner race, 0 on the outer [rad/s] (Eq. (16))
+    defect_arc : float  angular extent of the defect on its track (race) or on the ball [rad]
+    defect_ball : int  ball defect: the index of the faulty ball
+    spin_rate : float  ball defect: ball spin rate [rad/s]
+    spin_angle0 : float  ball defect: spin angle of the defect entry at t = 0 [rad]
+    coupling : bool  the paper's coupling of the drops of neighbouring balls (Eq. (16), second line)
+    radial_clearance : float  c_r [m] (``qin2020_as_printed``)
+    centrifugal_force : float  F_c added to every loaded ball's force (``qin2020_as_printed``) [N]
+    y0 : (6,) tuple of float  initial state x, y, z [m], vx, vy, vz [m/s]
+    n_table : int  points of each defect drop table (``SimulationSetup.defect_tables``)
+    table_a1_start, table_a1_step, table_a2_start, table_a2_step : float  the force table's (A1, A2) grid [m]
+    table_shape : (2,) tuple of int  (n1, n2), the force table's shape
+    fit_used : bool  ``high_speed``: the polynomial force fit serves inside its box (``_force_fit``)
+    fit_a1_centre, fit_a2_centre : float  centre of the fit's box [m]
+    fit_a1_inv_half_width, fit_a2_inv_half_width : float  1 / its half-widths [1/m]
+    fit_offset : int  where the fit's coefficients start in ``SimulationSetup.force_poly``
+    """
+
+    ring_mass: float
+    damping: float
+    load_x: float
+    load_y: float
+    load_z: float
+    groove_separation_axial: float
+    groove_separation_radial: float
+    groove_centre_distance: float
+    contact_stiffness: float
+    n_balls: int
+    model: str
+    radial_clearance: float
+    y0: tuple[float, float, float, float, float, float]
+    n_table: int
+    defect_kind: str = "none"
+    defect_phase_offset: float = 0.0
+    defect_phase_rate: float = 0.0
+    defect_arc: float = 0.0
+    defect_ball: int = 0
+    spin_rate: float = 0.0
+    spin_angle0: float = 0.0
+    coupling: bool = False
+    centrifugal_force: float = 0.0
+    table_a1_start: float = 0.0
+    table_a1_step: float = 1.0
+    table_a2_start: float = 0.0
+    table_a2_step: float = 1.0
+    table_shape: tuple[int, int] = (2, 2)
+    fit_used: bool = False
+    fit_a1_centre: float = 0.0
+    fit_a1_inv_half_width: float = 0.0
+    fit_a2_centre: float = 0.0
+    fit_a2_inv_half_width: float = 0.0
+    fit_offset: int = 0
+
+    def __post_init__(self):
+        if self.model not in _MODEL_CODE:
+            raise ValueError(f"model: must be one of {MODELS}, got {self.model!r}")
+        if self.defect_kind not in _DEFECT_CODE:
+            raise ValueError(f"defect_kind: must be one of {tuple(_DEFECT_CODE)}, got {self.defect_kind!r}")
+        if len(self.y0) != 6:
+            raise ValueError(f"y0: must hold 6 numbers (x, y, z, vx, vy, vz), got {len(self.y0)}")
+
+    def to_vector(self) -> np.ndarray:
+        """The kernel's parameter vector: (40,) float64."""
+        p = np.zeros(_N_PARAMS)
+        p[_I_M], p[_I_C] = self.ring_mass, self.damping
+        p[_I_WX], p[_I_WY], p[_I_WZ] = self.load_x, self.load_y, self.load_z
+        p[_I_A10], p[_I_A20], p[_I_BD] = (self.groove_separation_axial, self.groove_separation_radial,
+                                          self.groove_centre_distance)
+        p[_I_K], p[_I_Z], p[_I_MODEL] = self.contact_stiffness, self.n_balls, _MODEL_CODE[self.model]
+        p[_I_DKIND] = _DEFECT_CODE[self.defect_kind]
+        p[_I_PHOFF], p[_I_PHRATE], p[_I_THD] = self.defect_phase_offset, self.defect_phase_rate, self.defect_arc
+        p[_I_BALL], p[_I_SPIN], p[_I_SPIN0] = self.defect_ball, self.spin_rate, self.spin_angle0
+        p[_I_COUPLE] = 1.0 if self.coupling else 0.0
+        p[_I_T1MIN], p[_I_T1D] = self.table_a1_start, self.table_a1_step
+        p[_I_T2MIN], p[_I_T2D] = self.table_a2_start, self.table_a2_step
+        p[_I_CR], p[_I_FC] = self.radial_clearance, self.centrifugal_force
+        p[_I_X0:_I_VZ0 + 1] = self.y0
+        p[_I_NTAB], (p[_I_N1], p[_I_N2]) = self.n_table, self.table_shape
+        p[_I_FIT] = 1.0 if self.fit_used else 0.0
+        p[_I_FC1], p[_I_FH1] = self.fit_a1_centre, self.fit_a1_inv_half_width
+        p[_I_FC2], p[_I_FH2] = self.fit_a2_centre, self.fit_a2_inv_half_width
+        p[_I_FOFF] = self.fit_offset
+        return p
+
+    @classmethod
+    def from_vector(cls, p: np.ndarray) -> RingParams:
+        """The record of a kernel parameter vector p (40,) (the inverse of ``to_vector``)."""
+        p = np.asarray(p, dtype=np.float64)
+        if p.shape != (_N_PARAMS,):
+            raise ValueError(f"p: must have shape ({_N_PARAMS},), got {p.shape}")
+        models, kinds = {v: k for k, v in _MODEL_CODE.items()}, {v: k for k, v in _DEFECT_CODE.items()}
+        f = [float(v) for v in p]
+        return cls(
+            ring_mass=f[_I_M], damping=f[_I_C], load_x=f[_I_WX], load_y=f[_I_WY], load_z=f[_I_WZ],
+            groove_separation_axial=f[_I_A10], groove_separation_radial=f[_I_A20], groove_centre_distance=f[_I_BD],
+            contact_stiffness=f[_I_K], n_balls=int(f[_I_Z]), model=models[int(f[_I_MODEL])],
+            radial_clearance=f[_I_CR], y0=tuple(f[_I_X0:_I_VZ0 + 1]), n_table=int(f[_I_NTAB]),
+            defect_kind=kinds[int(f[_I_DKIND])], defect_phase_offset=f[_I_PHOFF], defect_phase_rate=f[_I_PHRATE],
+            defect_arc=f[_I_THD], defect_ball=int(f[_I_BALL]), spin_rate=f[_I_SPIN], spin_angle0=f[_I_SPIN0],
+            coupling=f[_I_COUPLE] > 0.5, centrifugal_force=f[_I_FC], table_a1_start=f[_I_T1MIN],
+            table_a1_step=f[_I_T1D], table_a2_start=f[_I_T2MIN], table_a2_step=f[_I_T2D],
+            table_shape=(int(f[_I_N1]), int(f[_I_N2])), fit_used=f[_I_FIT] > 0.5, fit_a1_centre=f[_I_FC1],
+            fit_a1_inv_half_width=f[_I_FH1], fit_a2_centre=f[_I_FC2], fit_a2_inv_half_width=f[_I_FH2],
+            fit_offset=int(f[_I_FOFF]))
+
+
+@dataclass(frozen=True)
+class SimulationSetup:
+    """Everything one simulation needs: its named parameters and the arrays of the compiled kernel's input.
+
+    Attributes
+    ----------
+    params : RingParams  the scalar parameters, by name
+    vector : (40,) float64  ``params.to_vector()``, what the kernel reads (packed once, derived: not an argument)
     grid : (n_steps + 1,) float64  step boundaries [s], starting at 0
     record : (n_steps + 1,) bool  True at the coarse (uniform, internal-rate) boundaries
     edge : (n_steps + 1,) bool  True at defect-window entries and exits (where the drop may jump)
@@ -129,13 +260,13 @@ class SimulationSetup:
     force_table : (n1, n2, 2) float64  high-speed ball force (F1, F2) [N] on the (A1, A2) grid
     force_poly : (n1 n2 16 [+ FIT_N1 3 FIT_N2],) float64  ``_force_poly(force_table)``, the kernel's per-cell
         interpolation coefficients, followed by the coefficients of ``_force_fit`` where the fit is used
-        (``params[I_FIT]``; they start at ``params[I_FOFF]``)
+        (``params.fit_used``; they start at ``params.fit_offset``)
     alpha_table : (n_alpha,) float64  alpha_i(psi) over one revolution for ``qin2020_as_printed`` [rad]
     dt_coarse : float  [s];  settle_time : float  [s] (dropped from the output)
     model : str;  windows : (n_w, 2) defect windows [s] (for plots and tests)
     """
 
-    params: np.ndarray
+    params: RingParams
     grid: np.ndarray
     record: np.ndarray
     edge: np.ndarray
@@ -151,6 +282,10 @@ class SimulationSetup:
     settle_time: float
     model: str
     windows: np.ndarray
+    vector: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        object.__setattr__(self, "vector", self.params.to_vector())
 
     @property
     def n_steps(self) -> int:
@@ -196,17 +331,17 @@ def _kinematics(t, p, ct, cp, ptr, dtab, gate, ck, sk, cb, sb, hb):
     They depend on t only, so an RK4 step needs them three times (start, middle, end), not four.
     """
     psi_c, ptr = _cage_angle(t, ct, cp, ptr)
-    zb = int(p[I_Z])
-    kind = int(p[I_DKIND])
+    zb = int(p[_I_Z])
+    kind = int(p[_I_DKIND])
     dpsi = 2.0 * math.pi / zb
     two_pi = 2.0 * math.pi
-    ntab = int(p[I_NTAB])
+    ntab = int(p[_I_NTAB])
     for k in range(zb):
         hb[k] = 0.0
     # Defect drop of every ball, Eq. (16) (phase of ball k relative to the defect entry).
     if kind == 1 or kind == 2:
-        thd = p[I_THD]
-        th0 = psi_c + p[I_PHOFF] + p[I_PHRATE] * t
+        thd = p[_I_THD]
+        th0 = psi_c + p[_I_PHOFF] + p[_I_PHRATE] * t
         if thd < dpsi:
             # At most one ball is inside the defect: the first ball at or past the entry, k = ceil(r / dpsi) with
             # r = mod(-th0, 2 pi) the angle ball 0 still has to travel to the entry.
@@ -225,8 +360,8 @@ def _kinematics(t, p, ct, cp, ptr, dtab, gate, ck, sk, cb, sb, hb):
                 if th < thd:
                     hb[k] = _interp_table(dtab[0], th / thd * (ntab - 1))
     elif kind == 3:
-        thd = p[I_THD]
-        th = p[I_SPIN0] + p[I_SPIN] * t
+        thd = p[_I_THD]
+        th = p[_I_SPIN0] + p[_I_SPIN] * t
         n_half = math.floor(th / math.pi)
         ph = th - math.pi * n_half
         if ph < thd:
@@ -234,8 +369,8 @@ def _kinematics(t, p, ct, cp, ptr, dtab, gate, ck, sk, cb, sb, hb):
             g = 1.0  # the defect's share of this contact (spin-axis wander, ``_ball_gate``); none: every contact
             if gate.shape[0] > 0:
                 g = gate[min(max(int(n_half), 0), gate.shape[0] - 1)]
-            hb[int(p[I_BALL])] = g * _interp_table(dtab[row], ph / thd * (ntab - 1))
-    if p[I_COUPLE] > 0.5:  # the paper's doubtful coupling term, Eq. (16) second line
+            hb[int(p[_I_BALL])] = g * _interp_table(dtab[row], ph / thd * (ntab - 1))
+    if p[_I_COUPLE] > 0.5:  # the paper's doubtful coupling term, Eq. (16) second line
         hi, ii = 0.0, -1
         for k in range(zb):
             if hb[k] > hi:
@@ -264,9 +399,9 @@ def _table_ball(fpoly, p, a1, a2, inv1, inv2):
 
     inv1, inv2 : 1 / (table steps in A1, A2) [1/m], computed once per force evaluation by the caller
     """
-    n1, n2 = int(p[I_N1]), int(p[I_N2])
-    u = min(max((a1 - p[I_T1MIN]) * inv1, 0.0), n1 - 1.000001)
-    v = min(max((a2 - p[I_T2MIN]) * inv2, 1.0), n2 - 2.000001)
+    n1, n2 = int(p[_I_N1]), int(p[_I_N2])
+    u = min(max((a1 - p[_I_T1MIN]) * inv1, 0.0), n1 - 1.000001)
+    v = min(max((a2 - p[_I_T2MIN]) * inv2, 1.0), n2 - 2.000001)
     i = int(u)
     j = int(v)
     wu = u - i
@@ -295,11 +430,11 @@ def _fit_ball(fpoly, p, a1, a2, cf):
 
     cf : (_FIT_NC,) scratch (overwritten)
     """
-    t1 = (a1 - p[I_FC1]) * p[I_FH1]
-    t2 = (a2 - p[I_FC2]) * p[I_FH2]
+    t1 = (a1 - p[_I_FC1]) * p[_I_FH1]
+    t2 = (a2 - p[_I_FC2]) * p[_I_FH2]
     if not (abs(t1) <= 1.0 and abs(t2) <= 1.0):
         return 0.0, 0.0, False
-    _fit_collapse(fpoly, int(p[I_FOFF]), t1, cf)
+    _fit_collapse(fpoly, int(p[_I_FOFF]), t1, cf)
     uu = _h12(cf, 0, t2)
     q = uu * math.sqrt(max(uu, 0.0))
     return q * _h12(cf, FIT_N2, t2), q * _h12(cf, 2 * FIT_N2, t2), True
@@ -312,14 +447,14 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
     cf, cf2 : (_FIT_NC,) scratch for the force fit's coefficients collapsed at the stage's A1 and at a defect ball's
     a2s : (z,) scratch: A2 of every ball [m]
     """
-    zb = int(p[I_Z])
-    model = int(p[I_MODEL])
+    zb = int(p[_I_Z])
+    model = int(p[_I_MODEL])
     two_pi = 2.0 * math.pi
     x, y, z = s[0], s[1], s[2]
     fx = 0.0
     fy = 0.0
     fz = 0.0
-    K, BD = p[I_K], p[I_BD]
+    K, BD = p[_I_K], p[_I_BD]
     if model == 2:
         # Qin 2020 Eqs. (17), (19) as printed: 2 DOF, K = K_i, F_c added, alpha_ik from the QS solution.
         na = atab.shape[0]
@@ -327,14 +462,14 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
             ang = math.atan2(sb[k], cb[k]) - 0.5 * math.pi  # QS load direction (psi = 0) is +y here
             ang = ang - two_pi * math.floor(ang / two_pi)
             ca = math.cos(_interp_table(atab, ang / two_pi * (na - 1)))
-            d = (x * cb[k] + y * sb[k] - hb[k] - p[I_CR]) * ca
+            d = (x * cb[k] + y * sb[k] - hb[k] - p[_I_CR]) * ca
             if d > 0.0:
-                f = K * d * math.sqrt(d) * ca + p[I_FC]
+                f = K * d * math.sqrt(d) * ca + p[_I_FC]
                 fx += f * cb[k]
                 fy += f * sb[k]
     else:
-        a1 = p[I_A10] + z
-        a20 = p[I_A20]
+        a1 = p[_I_A10] + z
+        a20 = p[_I_A20]
         if model == 1:
             for k in range(zb):
                 a2 = a20 + x * cb[k] + y * sb[k]
@@ -353,14 +488,14 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
             # evaluated for all of them in one branch-free loop (SIMD); the rest are redone one by one below.
             all_rest = True
             n_rest = 1.0
-            if p[I_FIT] > 0.5:
-                t1 = (a1 - p[I_FC1]) * p[I_FH1]
+            if p[_I_FIT] > 0.5:
+                t1 = (a1 - p[_I_FC1]) * p[_I_FH1]
                 if abs(t1) <= 1.0:
                     all_rest = False
-                    _fit_collapse(fpoly, int(p[I_FOFF]), t1, cf)
+                    _fit_collapse(fpoly, int(p[_I_FOFF]), t1, cf)
                     for k in range(zb):
                         a2s[k] = a20 + x * cb[k] + y * sb[k]
-                    c2, ih2 = p[I_FC2], p[I_FH2]
+                    c2, ih2 = p[_I_FC2], p[_I_FH2]
                     n_rest = 0.0
                     for k in range(zb):  # branch-free: the compiler vectorises it
                         t2 = (a2s[k] - c2) * ih2
@@ -375,13 +510,13 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
                         fz += q * _h12(cf, FIT_N2, t2)
                         n_rest += 1.0 if bad else 0.0
             if n_rest > 0.0:  # the balls the loop above left out (in a defect or off the fit's box), or all of them
-                inv1, inv2 = 1.0 / p[I_T1D], 1.0 / p[I_T2D]
+                inv1, inv2 = 1.0 / p[_I_T1D], 1.0 / p[_I_T2D]
                 for k in range(zb):
                     if all_rest:
                         a2 = a20 + x * cb[k] + y * sb[k]
                     else:
                         a2 = a2s[k]
-                        if not (hb[k] != 0.0 or abs((a2 - p[I_FC2]) * p[I_FH2]) > 1.0):
+                        if not (hb[k] != 0.0 or abs((a2 - p[_I_FC2]) * p[_I_FH2]) > 1.0):
                             continue
                     b1, b2 = a1, a2
                     if hb[k] != 0.0:
@@ -390,24 +525,24 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
                         b1, b2 = a1 * scale, a2 * scale
                     inside = False
                     f1, f2 = 0.0, 0.0
-                    if p[I_FIT] > 0.5:
+                    if p[_I_FIT] > 0.5:
                         f1, f2, inside = _fit_ball(fpoly, p, b1, b2, cf2)
                     if not inside:
                         f1, f2 = _table_ball(fpoly, p, b1, b2, inv1, inv2)
                     fx += f2 * cb[k]
                     fy += f2 * sb[k]
                     fz += f1
-    m, c = p[I_M], p[I_C]
+    m, c = p[_I_M], p[_I_C]
     out[0] = s[3]
     out[1] = s[4]
     out[2] = s[5]
-    out[3] = (p[I_WX] - c * s[3] - fx) / m
-    out[4] = (p[I_WY] - c * s[4] - fy) / m
+    out[3] = (p[_I_WX] - c * s[3] - fx) / m
+    out[4] = (p[_I_WY] - c * s[4] - fy) / m
     if model == 2:
         out[2] = 0.0
         out[5] = 0.0
     else:
-        out[5] = (p[I_WZ] - c * s[5] - fz) / m
+        out[5] = (p[_I_WZ] - c * s[5] - fz) / m
 
 
 @numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
@@ -453,7 +588,7 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
         (``_nrt=False``), the loop makes no allocation and no reference-count update (each inlined call used to
         increment and decrement the counts of its array arguments, 1.2-1.5x of the run time)
     """
-    zb = int(p[I_Z])
+    zb = int(p[_I_Z])
     s = work[0:6]
     k1 = work[6:12]
     k2 = work[12:18]
@@ -470,8 +605,8 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
     for k in range(zb):
         ck[k] = math.cos(k * (2.0 * math.pi / zb))
         sk[k] = math.sin(k * (2.0 * math.pi / zb))
-    s[0], s[1], s[2] = p[I_X0], p[I_Y0], p[I_Z0]
-    s[3], s[4], s[5] = p[I_VX0], p[I_VY0], p[I_VZ0]
+    s[0], s[1], s[2] = p[_I_X0], p[_I_Y0], p[_I_Z0]
+    s[3], s[4], s[5] = p[_I_VX0], p[_I_VY0], p[_I_VZ0]
     ptr = 0
     # Step boundaries sit on defect entries and exits (flag bit 1), where a profile without the cap jumps. There the
     # first stage is evaluated just inside the step (t + eps h) and the last just before its end (t + h - eps h), so
@@ -552,12 +687,12 @@ def _work_size(zb):
 @numba.njit(cache=True, inline="always")
 def _integrate_member(b, P, grids, goff, flags, cts, cps, coff, dtabs, doff, ftabs, foff, atabs, aoff, rec_out, roff):
     # simulation b of a packed batch: its slices of the concatenated arrays, and its own zeroed scratch
-    ntab = int(P[b, I_NTAB])
+    ntab = int(P[b, _I_NTAB])
     dt = dtabs[doff[b]:doff[b] + 2 * ntab].reshape((2, ntab))
     gate = dtabs[doff[b] + 2 * ntab:doff[b + 1]]  # the ball gate follows the defect tables (may be empty)
     return _integrate_one(P[b], grids[goff[b]:goff[b + 1]], flags[goff[b]:goff[b + 1]], cts[coff[b]:coff[b + 1]],
                           cps[coff[b]:coff[b + 1]], dt, gate, ftabs[foff[b]:foff[b + 1]], atabs[aoff[b]:aoff[b + 1]],
-                          rec_out[roff[b]:roff[b + 1]], np.empty(_work_size(int(P[b, I_Z]))))
+                          rec_out[roff[b]:roff[b + 1]], np.empty(_work_size(int(P[b, _I_Z]))))
 
 
 @numba.njit(cache=True, parallel=True, nogil=True)
@@ -614,7 +749,7 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
     """
     if not setups:
         return []
-    P = np.stack([s.params for s in setups])
+    P = np.stack([s.vector for s in setups])
     grids = [s.grid for s in setups]
     recs = [s.record for s in setups]
     flags = [s.record.astype(np.int8) | (s.edge.astype(np.int8) << 1) | (s.dense.astype(np.int8) << 2)
@@ -1014,18 +1149,18 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     else:
         spin = abs(float(np.mean(qs.balls.spin_ratio))) * omega
 
-    p = np.zeros(N_PARAMS)
-    p[I_M], p[I_C] = bearing.ring_mass, bearing.damping
-    p[I_WX], p[I_WY], p[I_WZ] = 0.0, qs.radial_load, qs.axial_load
-    p[I_A10], p[I_A20], p[I_BD] = a10, a20, bearing.BD
-    p[I_Z], p[I_MODEL] = z, _MODEL_CODE[model]
-    p[I_K] = hz.k_inner if model == "qin2020_as_printed" else hz.k_total
-    p[I_CR] = bearing.radial_clearance
-    p[I_NTAB] = n_table
+    p = np.zeros(_N_PARAMS)
+    p[_I_M], p[_I_C] = bearing.ring_mass, bearing.damping
+    p[_I_WX], p[_I_WY], p[_I_WZ] = 0.0, qs.radial_load, qs.axial_load
+    p[_I_A10], p[_I_A20], p[_I_BD] = a10, a20, bearing.BD
+    p[_I_Z], p[_I_MODEL] = z, _MODEL_CODE[model]
+    p[_I_K] = hz.k_inner if model == "qin2020_as_printed" else hz.k_total
+    p[_I_CR] = bearing.radial_clearance
+    p[_I_NTAB] = n_table
 
     # Defect kinematics: phase of ball k relative to the defect entry, Eq. (16).
     kind = "none" if defect.is_healthy else defect.location
-    p[I_DKIND] = _DEFECT_CODE[kind]
+    p[_I_DKIND] = _DEFECT_CODE[kind]
     tables = np.zeros((2, n_table))
     cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, rng)
     windows = np.zeros((0, 2))
@@ -1037,19 +1172,19 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         thd = defect.length / r_track  # defect angle; reference (16): track radius, not R_m
         rx, ry = contact_radii(D, dm, alpha_mean, groove, race)
         tables[0] = excitation_table(defect, rx, ry, rng, n_table)
-        p[I_THD] = thd
-        p[I_PHOFF] = -defect.angle + thd / 2
-        p[I_PHRATE] = -omega if kind == "inner_race" else 0.0
-        rate = omega_c + p[I_PHRATE]
+        p[_I_THD] = thd
+        p[_I_PHOFF] = -defect.angle + thd / 2
+        p[_I_PHRATE] = -omega if kind == "inner_race" else 0.0
+        rate = omega_c + p[_I_PHRATE]
         transit = thd / abs(rate) if rate != 0 else math.inf
         # Every ball k over every linear piece i of the cage angle: theta = psi_c + 2 pi k / z + offset + rate t.
         n_seg = min(int(np.searchsorted(cage_t, t_end)), len(cage_t) - 1)  # pieces starting before t_end
         ta = cage_t[:n_seg]
         tb = np.minimum(cage_t[1:n_seg + 1], t_end)
         slope = (cage_psi[1:n_seg + 1] - cage_psi[:n_seg]) / (cage_t[1:n_seg + 1] - ta)
-        off = (2 * math.pi * np.arange(z) / z + p[I_PHOFF])[:, None]
-        tha = cage_psi[:n_seg] + off + p[I_PHRATE] * ta
-        thb = cage_psi[:n_seg] + slope * (tb - ta) + off + p[I_PHRATE] * tb
+        off = (2 * math.pi * np.arange(z) / z + p[_I_PHOFF])[:, None]
+        tha = cage_psi[:n_seg] + off + p[_I_PHRATE] * ta
+        thb = cage_psi[:n_seg] + slope * (tb - ta) + off + p[_I_PHRATE] * tb
         seg_a, seg_b = np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel()
         windows = _windows_linear(seg_a, seg_b, tha.ravel(), thb.ravel(), thd, 2 * math.pi)
         halves = [_windows_linear(seg_a, seg_b, tha.ravel() - c, thb.ravel() - c, thd / 2, 2 * math.pi)
@@ -1061,16 +1196,16 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         tables[0] = excitation_table(defect, *ro, rng, n_table)
         tables[1] = excitation_table(defect, ri[0], ri[1], np.random.default_rng(rng.integers(2**63)), n_table) \
             if defect.excitation == "spline" else excitation_table(defect, *ri, rng, n_table)
-        p[I_THD], p[I_BALL], p[I_SPIN] = thd, 0, spin
-        p[I_SPIN0] = defect.angle + thd / 2
+        p[_I_THD], p[_I_BALL], p[_I_SPIN] = thd, 0, spin
+        p[_I_SPIN0] = defect.angle + thd / 2
         transit = thd / spin if spin > 0 else math.inf
-        windows = _windows_linear(0.0, t_end, p[I_SPIN0], p[I_SPIN0] + spin * t_end, thd, math.pi)
-        halves = [_windows_linear(0.0, t_end, p[I_SPIN0] - c, p[I_SPIN0] + spin * t_end - c, thd / 2, math.pi)
+        windows = _windows_linear(0.0, t_end, p[_I_SPIN0], p[_I_SPIN0] + spin * t_end, thd, math.pi)
+        halves = [_windows_linear(0.0, t_end, p[_I_SPIN0] - c, p[_I_SPIN0] + spin * t_end - c, thd / 2, math.pi)
                   for c in (0.0, thd / 2)]
-    p[I_COUPLE] = 1.0 if defect.coupling else 0.0
+    p[_I_COUPLE] = 1.0 if defect.coupling else 0.0
     gate = np.zeros(0)
     if kind == "ball" and ball_track_fraction < 1.0:
-        n_gate = int(math.floor((p[I_SPIN0] + spin * t_end) / math.pi)) + 2
+        n_gate = int(math.floor((p[_I_SPIN0] + spin * t_end) / math.pi)) + 2
         gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, rng)
 
     # Force tables / aux.
@@ -1082,29 +1217,29 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
         fpoly = _force_poly(ftab)
     if fit is not None and use_fit:  # the fit's coefficients follow the table's in the kernel's one array
-        p[I_FIT], p[I_FOFF] = 1.0, len(fpoly)
-        p[I_FC1], p[I_FH1], p[I_FC2], p[I_FH2] = fit[1:5]
+        p[_I_FIT], p[_I_FOFF] = 1.0, len(fpoly)
+        p[_I_FC1], p[_I_FH1], p[_I_FC2], p[_I_FH2] = fit[1:5]
         fpoly = np.concatenate([fpoly, fit[0]])
-    p[I_T1MIN], p[I_T1D], p[I_T2MIN], p[I_T2D] = t1min, t1d, t2min, t2d
-    p[I_N1], p[I_N2] = ftab.shape[0], ftab.shape[1]
+    p[_I_T1MIN], p[_I_T1D], p[_I_T2MIN], p[_I_T2D] = t1min, t1d, t2min, t2d
+    p[_I_N1], p[_I_N2] = ftab.shape[0], ftab.shape[1]
     if model == "qin2020_as_printed":
         # alpha_i(psi) over one revolution from the QS solution (load at psi = 0), periodic.
         psi = np.mod(qs.azimuth, 2 * math.pi)
         order = np.argsort(psi)
         grid_a = np.linspace(0, 2 * math.pi, 361)
         atab = np.interp(grid_a, psi[order], qs.balls.alpha_i[order], period=2 * math.pi)
-        p[I_FC] = float(np.mean(qs.balls.F_c))
+        p[_I_FC] = float(np.mean(qs.balls.F_c))
     else:
         atab = np.zeros(2)
 
     # Initial state: quasi-static equilibrium (load along +y, axial along +z).
     if model == "high_speed":
-        p[I_Y0], p[I_Z0] = qs.radial_displacement, qs.axial_displacement
+        p[_I_Y0], p[_I_Z0] = qs.radial_displacement, qs.axial_displacement
     elif model == "original":
         da, dr = static_rigid_ring(bearing, qs.axial_load, qs.radial_load)
-        p[I_Y0], p[I_Z0] = dr, da
+        p[_I_Y0], p[_I_Z0] = dr, da
     else:
-        p[I_X0], p[I_Y0] = 1e-7, 1e-7  # Qin 2020, Section 2.4: x0 = y0 = 1e-7 m
+        p[_I_X0], p[_I_Y0] = 1e-7, 1e-7  # Qin 2020, Section 2.4: x0 = y0 = 1e-7 m
 
     # Step boundaries.
     if uniform_dt is not None:
@@ -1130,12 +1265,13 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         split = np.concatenate(halves) if len(windows) else windows
         m_long, t_ring = 1, 0.0
         if step_rule == "long":
-            rule = long_step_rule(p, cage_t, cage_psi, fpoly, atab, dt_coarse, impacts=len(windows) > 0)
+            rule = long_step_rule(RingParams.from_vector(p), cage_t, cage_psi, fpoly, atab, dt_coarse,
+                                  impacts=len(windows) > 0)
             m_long = rule[0] if long_step is None else int(long_step)
             t_ring = rule[1] if ring_down is None else float(ring_down)
         grid, record, edge, dense = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots, m_long, t_ring)
-    return SimulationSetup(params=p, grid=grid, record=record, edge=edge, dense=dense, cage_t=cage_t,
-                           cage_psi=cage_psi,
+    return SimulationSetup(params=RingParams.from_vector(p), grid=grid, record=record, edge=edge, dense=dense,
+                           cage_t=cage_t, cage_psi=cage_psi,
                            defect_tables=tables, ball_gate=gate, force_table=np.ascontiguousarray(ftab),
                            force_poly=fpoly, alpha_table=atab,
                            dt_coarse=dt_coarse, settle_time=settle, model=model,
@@ -1145,7 +1281,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
 @numba.njit(cache=True)
 def _rhs_at_start(p, ct, cp, fpoly, atab, states, out):
     """The kernel's right-hand side at t = 0, without a defect, for each row of ``states`` (n, 6), into ``out``."""
-    zb = int(p[I_Z])
+    zb = int(p[_I_Z])
     ck, sk = np.empty(zb), np.empty(zb)
     for k in range(zb):
         ck[k] = math.cos(k * (2.0 * math.pi / zb))
@@ -1153,13 +1289,13 @@ def _rhs_at_start(p, ct, cp, fpoly, atab, states, out):
     cb, sb, hb, a2s = np.empty(zb), np.empty(zb), np.empty(zb), np.empty(zb)
     cf, cf2 = np.empty(_FIT_NC), np.empty(_FIT_NC)
     q = p.copy()
-    q[I_DKIND], q[I_COUPLE] = 0.0, 0.0  # no defect: the kinematics read no table
+    q[_I_DKIND], q[_I_COUPLE] = 0.0, 0.0  # no defect: the kinematics read no table
     _kinematics(0.0, q, ct, cp, 0, np.zeros((2, 2)), np.zeros(0), ck, sk, cb, sb, hb)
     for i in range(states.shape[0]):
         _forces(states[i], q, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out[i])
 
 
-def ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab) -> np.ndarray:
+def ring_eigenvalues(params: RingParams, cage_t, cage_psi, fpoly, atab) -> np.ndarray:
     """Eigenvalues [1/s] of the ring's equations of motion linearised about the initial (quasi-static) state.
 
     The Jacobian of the kernel's right-hand side (without the defect) by central differences of 1 nm and 1 um/s at
@@ -1167,7 +1303,8 @@ def ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab) -> np.ndarray:
     and real for the overdamped ones. Arguments as in ``SimulationSetup`` (params, cage_t, cage_psi, force_poly,
     alpha_table). Returns (6,) complex128.
     """
-    s0 = np.array([p[I_X0], p[I_Y0], p[I_Z0], p[I_VX0], p[I_VY0], p[I_VZ0]])
+    p = params.to_vector()
+    s0 = np.array(params.y0)
     step = np.array([1e-9, 1e-9, 1e-9, 1e-6, 1e-6, 1e-6])
     states = np.concatenate([s0 + np.diag(step), s0 - np.diag(step)])
     out = np.empty_like(states)
@@ -1176,7 +1313,8 @@ def ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab) -> np.ndarray:
     return np.linalg.eigvals(J)
 
 
-def long_step_rule(p, cage_t, cage_psi, fpoly, atab, dt_coarse: float, impacts: bool = True) -> tuple[int, float]:
+def long_step_rule(params: RingParams, cage_t, cage_psi, fpoly, atab, dt_coarse: float,
+                   impacts: bool = True) -> tuple[int, float]:
     """The long-step rule: (recording intervals per long step, ring-down time [s]).
 
     Between impacts the ring's motion is its smooth forced response to the rolling balls, and the free vibration an
@@ -1186,7 +1324,7 @@ def long_step_rule(p, cage_t, cage_psi, fpoly, atab, dt_coarse: float, impacts: 
     passed since the last defect window, sigma the slowest decay rate of an oscillating mode (c / 2m for the ring's
     uniform damping). Without an oscillating mode: no ring-down.
     """
-    lam = ring_eigenvalues(p, cage_t, cage_psi, fpoly, atab)
+    lam = ring_eigenvalues(params, cage_t, cage_psi, fpoly, atab)
     lam_max = float(np.max(np.abs(lam)))
     theta = LONG_STEP_LAMBDA_H if impacts else HEALTHY_LAMBDA_H
     m = max(1, int(math.floor(theta / (lam_max * dt_coarse)))) if lam_max > 0 else 1
@@ -1243,19 +1381,17 @@ class ReferenceRHS:
     def __init__(self, setup: SimulationSetup):
         self.setup = setup
         p = self.p = setup.params
-        self.z = int(p[I_Z])
+        self.z = p.n_balls
         self.offsets = 2 * np.pi * np.arange(self.z) / self.z
         self.s_axis = np.linspace(0.0, 1.0, setup.defect_tables.shape[1])
-        self.model = int(p[I_MODEL])
-        self.kind = int(p[I_DKIND])
-        if self.model == 0:
-            n1, n2 = int(p[I_N1]), int(p[I_N2])
-            self.g1 = p[I_T1MIN] + p[I_T1D] * np.arange(n1)
-            self.g2 = p[I_T2MIN] + p[I_T2D] * np.arange(n2)
+        if p.model == "high_speed":
+            n1, n2 = p.table_shape
+            self.g1 = p.table_a1_start + p.table_a1_step * np.arange(n1)
+            self.g2 = p.table_a2_start + p.table_a2_step * np.arange(n2)
         self.alpha_axis = np.linspace(0, 2 * np.pi, len(setup.alpha_table))
         self.fit = None
-        if self.model == 0 and p[I_FIT] > 0.5:
-            fo = int(p[I_FOFF])
+        if p.model == "high_speed" and p.fit_used:
+            fo = p.fit_offset
             self.fit = setup.force_poly[fo:fo + FIT_N1 * _FIT_NC].reshape(FIT_N1, 3, FIT_N2)
 
     def _fit(self, t1, t2):
@@ -1282,44 +1418,46 @@ class ReferenceRHS:
         p, setup, z = self.p, self.setup, self.z
         psi = np.interp(t, setup.cage_t, setup.cage_psi) + self.offsets
         h = np.zeros(z)
-        if self.kind in (1, 2):  # race defect: phase of each ball relative to the defect entry, Eq. (16)
-            th = np.mod(psi + p[I_PHOFF] + p[I_PHRATE] * t, 2 * np.pi)
-            inside = th < p[I_THD]
-            h[inside] = np.interp(th[inside] / p[I_THD], self.s_axis, setup.defect_tables[0])
-        elif self.kind == 3:  # ball defect: meets the outer and the inner race once per spin revolution each
-            th = p[I_SPIN0] + p[I_SPIN] * t
+        thd = p.defect_arc
+        if p.defect_kind in ("outer_race", "inner_race"):  # phase of each ball relative to the defect entry, Eq. (16)
+            th = np.mod(psi + p.defect_phase_offset + p.defect_phase_rate * t, 2 * np.pi)
+            inside = th < thd
+            h[inside] = np.interp(th[inside] / thd, self.s_axis, setup.defect_tables[0])
+        elif p.defect_kind == "ball":  # meets the outer and the inner race once per spin revolution each
+            th = p.spin_angle0 + p.spin_rate * t
             ph = np.mod(th, np.pi)
-            if ph < p[I_THD]:
+            if ph < thd:
                 n_half = int(np.floor(th / np.pi))
                 g = setup.ball_gate[min(max(n_half, 0), len(setup.ball_gate) - 1)] if len(setup.ball_gate) else 1.0
-                h[int(p[I_BALL])] = g * np.interp(ph / p[I_THD], self.s_axis, setup.defect_tables[n_half % 2])
-        if p[I_COUPLE] > 0.5 and h.max() > 0:
+                h[p.defect_ball] = g * np.interp(ph / thd, self.s_axis, setup.defect_tables[n_half % 2])
+        if p.coupling and h.max() > 0:
             i = int(np.argmax(h))
             hk = h[i] * np.cos(2 * np.pi * (i - np.arange(z)) / z)
             hk[i] = h[i]
             h = hk
         x, y, zz, vx, vy, vz = state
         cp, sp = np.cos(psi), np.sin(psi)
-        m, c = p[I_M], p[I_C]
-        if self.model == 2:  # Qin 2020 Eqs. (17), (19) as printed
+        m, c, K = p.ring_mass, p.damping, p.contact_stiffness
+        if p.model == "qin2020_as_printed":  # Qin 2020 Eqs. (17), (19) as printed
             ang = np.mod(psi - np.pi / 2, 2 * np.pi)
             ca = np.cos(np.interp(ang, self.alpha_axis, setup.alpha_table))
-            d = (x * cp + y * sp - h - p[I_CR]) * ca
-            f = np.where(d > 0, p[I_K] * np.clip(d, 0, None) ** 1.5 * ca + p[I_FC], 0.0)
+            d = (x * cp + y * sp - h - p.radial_clearance) * ca
+            f = np.where(d > 0, K * np.clip(d, 0, None) ** 1.5 * ca + p.centrifugal_force, 0.0)
             fx, fy = np.sum(f * cp), np.sum(f * sp)
-            return np.array([vx, vy, 0.0, (p[I_WX] - c * vx - fx) / m, (p[I_WY] - c * vy - fy) / m, 0.0])
-        A1 = np.full(z, p[I_A10] + zz)
-        A2 = p[I_A20] + x * cp + y * sp
+            return np.array([vx, vy, 0.0, (p.load_x - c * vx - fx) / m, (p.load_y - c * vy - fy) / m, 0.0])
+        A1 = np.full(z, p.groove_separation_axial + zz)
+        A2 = p.groove_separation_radial + x * cp + y * sp
         A = np.hypot(A1, A2)
-        rho = A - p[I_BD] - h
-        F = p[I_K] * np.clip(rho, 0, None) ** 1.5 * (self.model == 1)  # static series Hertz, line of centres
+        rho = A - p.groove_centre_distance - h
+        F = K * np.clip(rho, 0, None) ** 1.5 * (p.model == "original")  # static series Hertz, line of centres
         F1, F2 = F * A1 / A, F * A2 / A
-        if self.model == 0:  # high-speed ball-force table (not gated on rho > 0)
+        if p.model == "high_speed":  # high-speed ball-force table (not gated on rho > 0)
             sc = (A - h) / A
             b1, b2 = A1 * sc, A2 * sc
             inside = np.zeros(z, bool)
             if self.fit is not None:  # inside the fit's box the fit, elsewhere the table (as the kernel)
-                t1, t2 = (b1 - p[I_FC1]) * p[I_FH1], (b2 - p[I_FC2]) * p[I_FH2]
+                t1 = (b1 - p.fit_a1_centre) * p.fit_a1_inv_half_width
+                t2 = (b2 - p.fit_a2_centre) * p.fit_a2_inv_half_width
                 inside = (np.abs(t1) <= 1.0) & (np.abs(t2) <= 1.0)
             dF = np.empty((z, 2))
             if np.any(inside):
@@ -1330,8 +1468,8 @@ class ReferenceRHS:
                                                 np.clip(b2[out], self.g2[0], self.g2[-1])], axis=-1))
             F1, F2 = F1 + dF[:, 0], F2 + dF[:, 1]
         fx, fy, fz = np.sum(F2 * cp), np.sum(F2 * sp), np.sum(F1)
-        return np.array([vx, vy, vz, (p[I_WX] - c * vx - fx) / m, (p[I_WY] - c * vy - fy) / m,
-                         (p[I_WZ] - c * vz - fz) / m])
+        return np.array([vx, vy, vz, (p.load_x - c * vx - fx) / m, (p.load_y - c * vy - fy) / m,
+                         (p.load_z - c * vz - fz) / m])
 
 
 def solve_ivp_reference(setup: SimulationSetup, rtol: float = 1e-6, max_step: float | None = None,
@@ -1339,8 +1477,7 @@ def solve_ivp_reference(setup: SimulationSetup, rtol: float = 1e-6, max_step: fl
     """The same simulation with ``scipy.integrate.solve_ivp`` (adaptive), sampled at the coarse boundaries."""
     from scipy.integrate import solve_ivp
 
-    p = setup.params
-    y0 = np.array([p[I_X0], p[I_Y0], p[I_Z0], p[I_VX0], p[I_VY0], p[I_VZ0]])
+    y0 = np.array(setup.params.y0)
     t_rec = setup.grid[setup.record]
     sol = solve_ivp(ReferenceRHS(setup), (0.0, t_rec[-1]), y0, method=method, t_eval=t_rec, rtol=rtol,
                     atol=1e-12, max_step=max_step if max_step is not None else np.inf)

@@ -76,15 +76,6 @@ import scipy.signal
 
 from acbb_sim.bearing import get_preset
 from acbb_sim.dynamics import (
-    I_A10,
-    I_A20,
-    I_BD,
-    I_CR,
-    I_FC,
-    I_K,
-    I_PHOFF,
-    I_PHRATE,
-    I_THD,
     STATUS_NAMES,
     build_setup,
     integrate_batch,
@@ -172,8 +163,8 @@ def low_level_run(cfg: SimulationConfig, *, no_hs: bool = False, profile_seeds=(
                             dt_coarse=dt, settle_time=settle, steps_per_transit=cfg.steps_per_transit,
                             cage_angle0=cage_angle0, rng=rng)
         if no_hs:  # the paper's equations without F_c and with static contact angles
-            setup.params[I_FC] = 0.0
-            setup = dataclasses.replace(setup, alpha_table=_static_alpha_table(cfg.radial_load_n))
+            setup = dataclasses.replace(setup, params=dataclasses.replace(setup.params, centrifugal_force=0.0),
+                                        alpha_table=_static_alpha_table(cfg.radial_load_n))
         setups.append(setup)
     trajs = integrate_batch(setups)
     n_out = int(round(cfg.duration_s * cfg.fs_hz))
@@ -355,12 +346,12 @@ def per_pass_emulation(settings: Settings) -> dict:
 def _ball0_drop(setup, t: np.ndarray) -> np.ndarray:
     p = setup.params
     psi = np.interp(t, setup.cage_t, setup.cage_psi)
-    th = np.mod(psi + p[I_PHOFF] + p[I_PHRATE] * t, 2 * math.pi)
+    th = np.mod(psi + p.defect_phase_offset + p.defect_phase_rate * t, 2 * math.pi)
     h = np.zeros_like(t)
-    inside = th < p[I_THD]
-    if p[I_THD] > 0:
+    inside = th < p.defect_arc
+    if p.defect_arc > 0:
         tab = setup.defect_tables[0]
-        h[inside] = np.interp(th[inside] / p[I_THD], np.linspace(0, 1, len(tab)), tab)
+        h[inside] = np.interp(th[inside] / p.defect_arc, np.linspace(0, 1, len(tab)), tab)
     return h
 
 
@@ -375,16 +366,16 @@ def ball_force(setup, traj, model: str, qs) -> dict:
     if model == "qin2020_as_printed":
         ang = np.mod(psi - math.pi / 2, 2 * math.pi)
         ca = np.cos(np.interp(ang, np.linspace(0, 2 * math.pi, len(setup.alpha_table)), setup.alpha_table))
-        d = (x * np.cos(psi) + y * np.sin(psi) - h - p[I_CR]) * ca
-        q = p[I_K] * np.clip(d, 0, None) ** 1.5
+        d = (x * np.cos(psi) + y * np.sin(psi) - h - p.radial_clearance) * ca
+        q = p.contact_stiffness * np.clip(d, 0, None) ** 1.5
         out["Q"] = q
-        out["Q_plus_Fc"] = np.where(d > 0, q + p[I_FC], 0.0)
+        out["Q_plus_Fc"] = np.where(d > 0, q + p.centrifugal_force, 0.0)
         return out
-    A1 = p[I_A10] + zz
-    A2 = p[I_A20] + x * np.cos(psi) + y * np.sin(psi)
+    A1 = p.groove_separation_axial + zz
+    A2 = p.groove_separation_radial + x * np.cos(psi) + y * np.sin(psi)
     A = np.hypot(A1, A2)
     if model == "original":
-        out["Q"] = p[I_K] * np.clip(A - p[I_BD] - h, 0, None) ** 1.5
+        out["Q"] = p.contact_stiffness * np.clip(A - p.groove_centre_distance - h, 0, None) ** 1.5
         return out
     sc = (A - h) / A
     balls = ball_equilibrium(BEARING, A1 * sc, A2 * sc, qs.speed_rpm)

@@ -220,9 +220,8 @@ def test_observed_order_of_fixed_step_rk4(qin, qs10):
 
     def run(m):
         s = _setup(qin, qs10, d, duration=0.002, uniform_dt=dt / m, settle_time=dt)
-        p = s.params.copy()
-        p[26] += 0.2e-6  # I_Y0: start off equilibrium
-        return integrate(replace(s, params=p)).state[:, 1]
+        x, y, *rest = s.params.y0
+        return integrate(replace(s, params=replace(s.params, y0=(x, y + 0.2e-6, *rest)))).state[:, 1]  # off equilibrium
 
     sol = {m: run(m) for m in (1, 2, 16)}
     e1 = np.max(np.abs(sol[1] - sol[16]))
@@ -260,13 +259,45 @@ def test_rectangular_without_cap_repeats_exactly(qin, qs10):
     assert np.std(dips) / np.ptp(y) < 0.02
 
 
+def test_ring_params_pack_every_slot_once(qin, qs10):
+    # The named record packs into the kernel's vector: one slot per number, every slot used, and back.
+    from dataclasses import fields, replace
+
+    from acbb_sim.dynamics import RingParams
+
+    s = _setup(qin, qs10, DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3, coupling=True), duration=0.001)
+    base = s.params.to_vector()
+    assert base.shape == (40,) and np.array_equal(base, s.vector)
+    assert RingParams.from_vector(base) == s.params
+    used = []
+    for f in fields(RingParams):
+        v = getattr(s.params, f.name)
+        if f.name == "model":
+            new = "original" if v != "original" else "high_speed"
+        elif f.name == "defect_kind":
+            new = "outer_race"
+        elif isinstance(v, tuple):
+            new = tuple(x + 1 for x in v)
+        elif isinstance(v, bool):
+            new = not v
+        else:
+            new = v + 1
+        changed = np.flatnonzero(replace(s.params, **{f.name: new}).to_vector() != base)
+        assert len(changed) == (len(v) if isinstance(v, tuple) else 1), f.name
+        used.extend(changed)
+    assert sorted(used) == list(range(40))
+    # a setup repacks its vector from the record it is given
+    moved = replace(s, params=replace(s.params, ring_mass=2.0))
+    assert moved.vector[np.flatnonzero(moved.vector != s.vector)].tolist() == [2.0]
+    with pytest.raises(ValueError, match="model: must be one of"):
+        replace(s.params, model="paper")
+
+
 def test_divergence_is_a_status(qin, qs10):
     s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.001)
-    p = s.params.copy()
-    p[0] = -1.0  # negative mass: the state blows up
     from dataclasses import replace
 
-    tr = integrate(replace(s, params=p))
+    tr = integrate(replace(s, params=replace(s.params, ring_mass=-1.0)))  # negative mass: the state blows up
     assert tr.status in (2, 3)
 
 
@@ -308,7 +339,7 @@ def _reference_rk4(s):
     """The kernel's RK4 over the setup's step grid, built from the independent NumPy RHS: final state (6,)."""
     from acbb_sim.dynamics import ReferenceRHS
 
-    rhs, y, g = ReferenceRHS(s), np.array(s.params[25:31]), s.grid  # params[25:31]: I_X0 .. I_VZ0
+    rhs, y, g = ReferenceRHS(s), np.array(s.params.y0), s.grid
     for n in range(len(g) - 1):
         t, h = g[n], g[n + 1] - g[n]
         k1 = rhs(t + 1e-7 * h, y)  # the kernel's one-sided stage times at the step ends
@@ -350,8 +381,6 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     # step grid; a 0/1 gate gives the ungated response up to the first skipped contact and differs after it.
     from dataclasses import replace
 
-    from acbb_sim.dynamics import I_SPIN, I_SPIN0
-
     d = DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)
     s = _setup(qin, qs10, d, duration=0.01, ball_track_fraction=0.5, ball_track_memory=0.5)
     n = len(s.ball_gate)
@@ -366,9 +395,9 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     gated = integrate(s)
     # The first contact the gate skips starts spin half-turn k (theta = SPIN0 + SPIN t from t = 0, settling
     # included); the gate is indexed from the half-turn the run starts in.
-    first = int(np.floor(s.params[I_SPIN0] / np.pi))
+    first = int(np.floor(s.params.spin_angle0 / np.pi))
     k = first + int(np.flatnonzero(s.ball_gate[first:] == 0)[0])
-    t_skip = (k * np.pi - s.params[I_SPIN0]) / s.params[I_SPIN] - s.settle_time
+    t_skip = (k * np.pi - s.params.spin_angle0) / s.params.spin_rate - s.settle_time
     before = gated.t < t_skip - 1e-5
     assert before.sum() > 10
     assert np.array_equal(gated.accel[before], full[before])
@@ -429,12 +458,12 @@ def test_force_fit_matches_ball_equilibrium(qin, rpm):
 def test_force_fit_refused_where_contact_is_lost(qin):
     # Radial load four times the axial one at 10 krpm: the unloaded balls lose inner contact inside the box,
     # where no polynomial is accurate; no fit, and the simulation uses the table alone.
-    from acbb_sim.dynamics import I_FIT, _force_fit
+    from acbb_sim.dynamics import _force_fit
 
     qs = solve_quasi_static(qin, 10000, 200, 2000)
     assert _force_fit(qin, qs) is None
     s = _setup(qin, qs, _outer(0.3e-3), duration=0.002)
-    assert s.params[I_FIT] == 0.0
+    assert not s.params.fit_used
     assert integrate(s).status == 0
 
 
