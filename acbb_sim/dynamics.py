@@ -1082,6 +1082,279 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_st
     return pts, flag, edge, dense
 
 
+@dataclass(frozen=True)
+class DefectKinematics:
+    """Where the balls are and what the defect does to them (``defect_kinematics``).
+
+    Attributes
+    ----------
+    cage_t, cage_psi : (n_knots,) piecewise-linear cage angle psi_c(t) [s], [rad]
+    defect_tables : (2, n_table) float64  drop h_eff(s) [m] (as ``SimulationSetup``)
+    ball_gate : (n_gate,) float64  share of a ball defect's drop per spin half-turn; empty: every contact
+    windows : (n_w, 2) float64  defect windows [s], the intervals a ball spends over the defect
+    halves : (n_h, 2) float64  the windows split on the defect's centre line, each half one window [s]
+    transit : float  time a ball takes over the defect [s]; inf without a defect
+    fields : dict  the ``RingParams`` fields of the defect (``defect_kind``, ``defect_arc``, phases, spin, coupling)
+    """
+
+    cage_t: np.ndarray
+    cage_psi: np.ndarray
+    defect_tables: np.ndarray
+    ball_gate: np.ndarray
+    windows: np.ndarray
+    halves: np.ndarray
+    transit: float
+    fields: dict
+
+
+@dataclass(frozen=True)
+class ForceModel:
+    """The ball forces on the ring as the kernel evaluates them (``force_model``).
+
+    Attributes
+    ----------
+    force_table : (n1, n2, 2) float64  high-speed ball force (F1, F2) [N] on the (A1, A2) grid ((2, 2, 2) zeros for the
+        other models)
+    force_poly : (n1 n2 16 [+ FIT_N1 3 FIT_N2],) float64  the table's per-cell coefficients, then the fit's if used
+    alpha_table : (n_alpha,) float64  alpha_i(psi) over a revolution [rad] (``qin2020_as_printed``; else zeros(2))
+    fields : dict  the ``RingParams`` fields of the force model (stiffness, F_c, table grid, fit box)
+    """
+
+    force_table: np.ndarray
+    force_poly: np.ndarray
+    alpha_table: np.ndarray
+    fields: dict
+
+
+@dataclass(frozen=True)
+class StepGrid:
+    """The kernel's step boundaries and their flags (``step_grid``).
+
+    Attributes
+    ----------
+    grid : (n + 1,) float64  step boundaries [s], from 0
+    record, edge, dense : (n + 1,) bool  recorded points, defect-window edges, recorded points inside a long step
+    """
+
+    grid: np.ndarray
+    record: np.ndarray
+    edge: np.ndarray
+    dense: np.ndarray
+
+
+def _run_length(model: str, duration: float, dt_coarse: float, settle_time: float | None) -> tuple[float, float]:
+    """(settle time, end of the run) [s], both whole recording intervals; the default settle time is 2 ms, 5 ms for
+    ``qin2020_as_printed``."""
+    settle = (0.005 if model == "qin2020_as_printed" else 0.002) if settle_time is None else settle_time
+    settle = max(1, round(settle / dt_coarse)) * dt_coarse
+    return settle, settle + round(duration / dt_coarse) * dt_coarse
+
+
+def _mean_contact_angle(bearing: Bearing, qs: QuasiStaticSolution, model: str) -> float:
+    """The contact angle the defect geometry uses [rad]: the mean outer one of ``qs``, the nominal one (original)."""
+    return float(np.mean(qs.balls.alpha_o)) if model != "original" else bearing.contact_angle
+
+
+def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str, t_end: float,
+                      slip_std: float, cage_angle0: float, n_table: int, ball_track_fraction: float,
+                      ball_track_memory: float, rng: np.random.Generator) -> DefectKinematics:
+    """The cage angle, the defect's drop tables, its windows and its phase parameters (first step of ``build_setup``).
+
+    Parameters
+    ----------
+    bearing, qs, defect, model : as ``build_setup``
+    t_end : float  end of the run, settling included [s]
+    slip_std, cage_angle0, n_table, ball_track_fraction, ball_track_memory : as ``build_setup``
+    rng : Generator  draws, in this order, the cage slip, the spline profiles and the ball gate
+
+    Returns
+    -------
+    DefectKinematics
+
+    Notes
+    -----
+    Ball k is at psi_k = psi_c(t) + 2 pi k / z; a race defect sees the phase theta = psi_k + offset + rate t relative
+    to its entry (Eq. (16) in Qin et al. 2020), a ball defect the spin angle theta = spin0 + spin t, which meets a race
+    once per half-turn. The windows are where theta lies over the defect, solved exactly on each linear piece of the
+    cage angle.
+    """
+    z = bearing.n_balls
+    omega = qs.speed_rpm * 2 * math.pi / 60
+    cage_ratio = qs.cage_speed_ratio if model != "original" else _static_cage_ratio(bearing)
+    omega_c = omega * cage_ratio
+    D, dm = bearing.ball_diameter, bearing.pitch_diameter
+    alpha_mean = _mean_contact_angle(bearing, qs, model)
+    if model == "original":  # kinematic ball spin, 2 pi BSF = omega dm/(2D) (1 - (D cos a0/dm)^2)
+        spin = omega * dm / (2 * D) * (1 - (D * math.cos(bearing.contact_angle) / dm) ** 2)
+    else:
+        spin = abs(float(np.mean(qs.balls.spin_ratio))) * omega
+
+    kind = "none" if defect.is_healthy else defect.location
+    fields = {"defect_kind": kind}
+    tables = np.zeros((2, n_table))
+    cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, rng)
+    windows = np.zeros((0, 2))
+    halves = windows
+    transit = math.inf
+    if kind in ("outer_race", "inner_race"):
+        race = "outer" if kind == "outer_race" else "inner"
+        groove = bearing.outer_groove_radius if race == "outer" else bearing.inner_groove_radius
+        r_track = (dm + D * math.cos(alpha_mean)) / 2 if race == "outer" else (dm - D * math.cos(alpha_mean)) / 2
+        thd = defect.length / r_track  # defect angle; reference (16): track radius, not R_m
+        rx, ry = contact_radii(D, dm, alpha_mean, groove, race)
+        tables[0] = excitation_table(defect, rx, ry, rng, n_table)
+        phase_offset = -defect.angle + thd / 2
+        phase_rate = -omega if kind == "inner_race" else 0.0
+        fields.update(defect_arc=thd, defect_phase_offset=phase_offset, defect_phase_rate=phase_rate)
+        rate = omega_c + phase_rate
+        transit = thd / abs(rate) if rate != 0 else math.inf
+        # Every ball k over every linear piece i of the cage angle: theta = psi_c + 2 pi k / z + offset + rate t.
+        n_seg = min(int(np.searchsorted(cage_t, t_end)), len(cage_t) - 1)  # pieces starting before t_end
+        ta = cage_t[:n_seg]
+        tb = np.minimum(cage_t[1:n_seg + 1], t_end)
+        slope = (cage_psi[1:n_seg + 1] - cage_psi[:n_seg]) / (cage_t[1:n_seg + 1] - ta)
+        off = (2 * math.pi * np.arange(z) / z + phase_offset)[:, None]
+        tha = cage_psi[:n_seg] + off + phase_rate * ta
+        thb = cage_psi[:n_seg] + slope * (tb - ta) + off + phase_rate * tb
+        seg_a, seg_b = np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel()
+        windows = _windows_linear(seg_a, seg_b, tha.ravel(), thb.ravel(), thd, 2 * math.pi)
+        halves = [_windows_linear(seg_a, seg_b, tha.ravel() - c, thb.ravel() - c, thd / 2, 2 * math.pi)
+                  for c in (0.0, thd / 2)]
+        halves = np.concatenate(halves) if len(windows) else windows
+    elif kind == "ball":
+        thd = defect.length / (D / 2)
+        ro = contact_radii(D, dm, alpha_mean, bearing.outer_groove_radius, "outer")
+        ri = contact_radii(D, dm, alpha_mean, bearing.inner_groove_radius, "inner")
+        tables[0] = excitation_table(defect, *ro, rng, n_table)
+        tables[1] = excitation_table(defect, ri[0], ri[1], np.random.default_rng(rng.integers(2**63)), n_table) \
+            if defect.excitation == "spline" else excitation_table(defect, *ri, rng, n_table)
+        spin0 = defect.angle + thd / 2
+        fields.update(defect_arc=thd, defect_ball=0, spin_rate=spin, spin_angle0=spin0)
+        transit = thd / spin if spin > 0 else math.inf
+        windows = _windows_linear(0.0, t_end, spin0, spin0 + spin * t_end, thd, math.pi)
+        halves = [_windows_linear(0.0, t_end, spin0 - c, spin0 + spin * t_end - c, thd / 2, math.pi)
+                  for c in (0.0, thd / 2)]
+        halves = np.concatenate(halves) if len(windows) else windows
+    fields["coupling"] = bool(defect.coupling)
+    gate = np.zeros(0)
+    if kind == "ball" and ball_track_fraction < 1.0:
+        n_gate = int(math.floor((fields["spin_angle0"] + spin * t_end) / math.pi)) + 2
+        gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, rng)
+    return DefectKinematics(cage_t=cage_t, cage_psi=cage_psi, defect_tables=tables, ball_gate=gate, windows=windows,
+                            halves=halves, transit=transit, fields=fields)
+
+
+def force_model(bearing: Bearing, qs: QuasiStaticSolution, *, model: str, use_fit: bool = True,
+                force_tolerance: float = 0.0) -> ForceModel:
+    """The ball-force tables of a model (second step of ``build_setup``).
+
+    Parameters
+    ----------
+    bearing, qs, model, use_fit, force_tolerance : as ``build_setup``
+
+    Returns
+    -------
+    ForceModel
+        ``high_speed``: the quasi-static ball force over an (A1, A2) box (``_force_table``) and, where ``use_fit``
+        and one passes its check, the polynomial fit (``_force_fit``), its coefficients after the table's in
+        ``force_poly``. ``qin2020_as_printed``: alpha_i(psi) of the quasi-static solution over one revolution and the
+        mean centrifugal force (Qin 2020 Eqs. (17), (19)). The contact stiffness: K_i for ``qin2020_as_printed``, the
+        series K of inner and outer contact otherwise (Harris & Kotzalas 2007).
+    """
+    hz = bearing_hertz_constants(bearing)
+    fields = {"contact_stiffness": hz.k_inner if model == "qin2020_as_printed" else hz.k_total}
+    fit = None
+    if model == "high_speed":
+        lattice = force_speed_lattice(qs, force_tolerance)
+        ftab, fpoly, t1min, t1d, t2min, t2d, fit = _force_table(bearing, qs, lattice=lattice)
+    else:
+        ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
+        fpoly = _force_poly(ftab)
+    if fit is not None and use_fit:  # the fit's coefficients follow the table's in the kernel's one array
+        fields.update(fit_used=True, fit_offset=len(fpoly), fit_a1_centre=fit[1], fit_a1_inv_half_width=fit[2],
+                      fit_a2_centre=fit[3], fit_a2_inv_half_width=fit[4])
+        fpoly = np.concatenate([fpoly, fit[0]])
+    fields.update(table_a1_start=t1min, table_a1_step=t1d, table_a2_start=t2min, table_a2_step=t2d,
+                  table_shape=(ftab.shape[0], ftab.shape[1]))
+    if model == "qin2020_as_printed":
+        # alpha_i(psi) over one revolution from the QS solution (load at psi = 0), periodic.
+        psi = np.mod(qs.azimuth, 2 * math.pi)
+        order = np.argsort(psi)
+        grid_a = np.linspace(0, 2 * math.pi, 361)
+        atab = np.interp(grid_a, psi[order], qs.balls.alpha_i[order], period=2 * math.pi)
+        fields["centrifugal_force"] = float(np.mean(qs.balls.F_c))
+    else:
+        atab = np.zeros(2)
+    return ForceModel(force_table=np.ascontiguousarray(ftab), force_poly=fpoly, alpha_table=atab, fields=fields)
+
+
+def initial_state(bearing: Bearing, qs: QuasiStaticSolution, model: str) -> tuple[float, ...]:
+    """The ring's state at t = 0 (third step of ``build_setup``): (x, y, z [m], vx, vy, vz [m/s]).
+
+    The equilibrium of each model under the loads (radial along +y, axial along +z), at rest: the quasi-static
+    solution (``high_speed``), the rigid-ring static solution (``original``); ``qin2020_as_printed`` starts at
+    x0 = y0 = 1e-7 m as in Qin et al. 2020, Section 2.4, and settles from there.
+    """
+    if model == "high_speed":
+        return (0.0, float(qs.radial_displacement), float(qs.axial_displacement), 0.0, 0.0, 0.0)
+    if model == "original":
+        da, dr = static_rigid_ring(bearing, qs.axial_load, qs.radial_load)
+        return (0.0, float(dr), float(da), 0.0, 0.0, 0.0)
+    return (1e-7, 1e-7, 0.0, 0.0, 0.0, 0.0)  # Qin 2020, Section 2.4: x0 = y0 = 1e-7 m
+
+
+def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceModel, *, t_end: float,
+              dt_coarse: float, dt_fine: float | None = None, steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT,
+              uniform_dt: float | None = None, substeps: int = 1, step_rule: str = "fixed",
+              long_step: int | None = None, ring_down: float | None = None) -> StepGrid:
+    """The step boundaries and their record, edge and dense flags (last step of ``build_setup``).
+
+    Parameters
+    ----------
+    params : RingParams  of the run (the long-step rule linearises the ring about ``params.y0``)
+    kinematics, forces : the other steps' results (windows and cage knots; the force model for the long-step rule)
+    t_end : float  end of the run [s];  the other parameters as ``build_setup``
+
+    Returns
+    -------
+    StepGrid
+        ``uniform_dt``: the paper's fixed-step RK4, the edges falling inside steps. Otherwise the coarse grid at the
+        recording interval with every defect window, split on its centre line, filled with steps of ``dt_fine``
+        (default min(dt_coarse / substeps, transit / steps_per_transit)), and the cage-slip knots as boundaries
+        (``_time_grid``); ``step_rule="long"`` joins recording intervals into long steps (``long_step_rule``).
+    """
+    if uniform_dt is not None:
+        ratio = dt_coarse / uniform_dt
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError("uniform_dt must divide dt_coarse")
+        coarse = _coarse_points(t_end, dt_coarse)
+        n_sub = int(round(ratio))
+        fine = (np.arange(n_sub * (len(coarse) - 1) + 1) / n_sub + 0.5) * dt_coarse
+        grid = np.concatenate([[0.0], fine])
+        record = np.zeros(len(grid), bool)
+        record[1::n_sub] = True
+        edge = np.zeros(len(grid), bool)  # defect edges fall inside steps
+        dense = np.zeros(len(grid), bool)
+        return StepGrid(grid=grid, record=record, edge=edge, dense=dense)
+    transit = kinematics.transit
+    if dt_fine is None:
+        dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) else dt_coarse
+    cage_t = kinematics.cage_t
+    knots = cage_t[1:-1] if len(cage_t) > 2 else ()
+    # Each window is filled as two halves, so a step boundary sits on the defect's centre line: the geometric cap
+    # min(s, L - s)^2 / (2 R) has a kink there, and a step across it costs RK4 its order (error ~ dt_fine^2: 0.1-1 %
+    # at 10-20 steps per transit whenever the step count came out odd, e.g. under cage slip).
+    m_long, t_ring = 1, 0.0
+    if step_rule == "long":
+        rule = long_step_rule(params, cage_t, kinematics.cage_psi, forces.force_poly, forces.alpha_table, dt_coarse,
+                              impacts=len(kinematics.windows) > 0)
+        m_long = rule[0] if long_step is None else int(long_step)
+        t_ring = rule[1] if ring_down is None else float(ring_down)
+    grid, record, edge, dense = _time_grid(t_end, dt_coarse, kinematics.halves, dt_fine, substeps, knots, m_long,
+                                           t_ring)
+    return StepGrid(grid=grid, record=record, edge=edge, dense=dense)
+
+
 def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str = "high_speed",
                 duration: float, dt_coarse: float, settle_time: float | None = None, dt_fine: float | None = None,
                 steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
@@ -1089,7 +1362,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                 substeps: int = 1, n_table: int = 257, use_fit: bool = True, ball_track_fraction: float = 1.0,
                 ball_track_memory: float = 2.0, step_rule: str = "fixed", long_step: int | None = None,
                 ring_down: float | None = None, force_tolerance: float = 0.0) -> SimulationSetup:
-    """Assemble the arrays of one simulation.
+    """Assemble the arrays of one simulation: ``defect_kinematics``, ``force_model``, ``initial_state`` and
+    ``step_grid`` in turn, composed into one ``RingParams`` and its arrays.
 
     Parameters
     ----------
@@ -1133,149 +1407,25 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     if not (duration > 0 and dt_coarse > 0):
         raise ValueError("duration and dt_coarse must be > 0")
     rng = np.random.default_rng(0) if rng is None else rng
-    z = bearing.n_balls
-    settle = (0.005 if model == "qin2020_as_printed" else 0.002) if settle_time is None else settle_time
-    settle = max(1, round(settle / dt_coarse)) * dt_coarse
-    t_end = settle + round(duration / dt_coarse) * dt_coarse
-    omega = qs.speed_rpm * 2 * math.pi / 60
-    cage_ratio = qs.cage_speed_ratio if model != "original" else _static_cage_ratio(bearing)
-    omega_c = omega * cage_ratio
-    hz = bearing_hertz_constants(bearing)
+    settle, t_end = _run_length(model, duration, dt_coarse, settle_time)
+    kin = defect_kinematics(bearing, qs, defect, model=model, t_end=t_end, slip_std=slip_std, cage_angle0=cage_angle0,
+                            n_table=n_table, ball_track_fraction=ball_track_fraction,
+                            ball_track_memory=ball_track_memory, rng=rng)
+    forces = force_model(bearing, qs, model=model, use_fit=use_fit, force_tolerance=force_tolerance)
     a10, a20 = qs.groove_separation
-    D, dm = bearing.ball_diameter, bearing.pitch_diameter
-    alpha_mean = float(np.mean(qs.balls.alpha_o)) if model != "original" else bearing.contact_angle
-    if model == "original":  # kinematic ball spin, 2 pi BSF = omega dm/(2D) (1 - (D cos a0/dm)^2)
-        spin = omega * dm / (2 * D) * (1 - (D * math.cos(bearing.contact_angle) / dm) ** 2)
-    else:
-        spin = abs(float(np.mean(qs.balls.spin_ratio))) * omega
-
-    p = np.zeros(_N_PARAMS)
-    p[_I_M], p[_I_C] = bearing.ring_mass, bearing.damping
-    p[_I_WX], p[_I_WY], p[_I_WZ] = 0.0, qs.radial_load, qs.axial_load
-    p[_I_A10], p[_I_A20], p[_I_BD] = a10, a20, bearing.BD
-    p[_I_Z], p[_I_MODEL] = z, _MODEL_CODE[model]
-    p[_I_K] = hz.k_inner if model == "qin2020_as_printed" else hz.k_total
-    p[_I_CR] = bearing.radial_clearance
-    p[_I_NTAB] = n_table
-
-    # Defect kinematics: phase of ball k relative to the defect entry, Eq. (16).
-    kind = "none" if defect.is_healthy else defect.location
-    p[_I_DKIND] = _DEFECT_CODE[kind]
-    tables = np.zeros((2, n_table))
-    cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, rng)
-    windows = np.zeros((0, 2))
-    transit = math.inf
-    if kind in ("outer_race", "inner_race"):
-        race = "outer" if kind == "outer_race" else "inner"
-        groove = bearing.outer_groove_radius if race == "outer" else bearing.inner_groove_radius
-        r_track = (dm + D * math.cos(alpha_mean)) / 2 if race == "outer" else (dm - D * math.cos(alpha_mean)) / 2
-        thd = defect.length / r_track  # defect angle; reference (16): track radius, not R_m
-        rx, ry = contact_radii(D, dm, alpha_mean, groove, race)
-        tables[0] = excitation_table(defect, rx, ry, rng, n_table)
-        p[_I_THD] = thd
-        p[_I_PHOFF] = -defect.angle + thd / 2
-        p[_I_PHRATE] = -omega if kind == "inner_race" else 0.0
-        rate = omega_c + p[_I_PHRATE]
-        transit = thd / abs(rate) if rate != 0 else math.inf
-        # Every ball k over every linear piece i of the cage angle: theta = psi_c + 2 pi k / z + offset + rate t.
-        n_seg = min(int(np.searchsorted(cage_t, t_end)), len(cage_t) - 1)  # pieces starting before t_end
-        ta = cage_t[:n_seg]
-        tb = np.minimum(cage_t[1:n_seg + 1], t_end)
-        slope = (cage_psi[1:n_seg + 1] - cage_psi[:n_seg]) / (cage_t[1:n_seg + 1] - ta)
-        off = (2 * math.pi * np.arange(z) / z + p[_I_PHOFF])[:, None]
-        tha = cage_psi[:n_seg] + off + p[_I_PHRATE] * ta
-        thb = cage_psi[:n_seg] + slope * (tb - ta) + off + p[_I_PHRATE] * tb
-        seg_a, seg_b = np.broadcast_to(ta, tha.shape).ravel(), np.broadcast_to(tb, tha.shape).ravel()
-        windows = _windows_linear(seg_a, seg_b, tha.ravel(), thb.ravel(), thd, 2 * math.pi)
-        halves = [_windows_linear(seg_a, seg_b, tha.ravel() - c, thb.ravel() - c, thd / 2, 2 * math.pi)
-                  for c in (0.0, thd / 2)]
-    elif kind == "ball":
-        thd = defect.length / (D / 2)
-        ro = contact_radii(D, dm, alpha_mean, bearing.outer_groove_radius, "outer")
-        ri = contact_radii(D, dm, alpha_mean, bearing.inner_groove_radius, "inner")
-        tables[0] = excitation_table(defect, *ro, rng, n_table)
-        tables[1] = excitation_table(defect, ri[0], ri[1], np.random.default_rng(rng.integers(2**63)), n_table) \
-            if defect.excitation == "spline" else excitation_table(defect, *ri, rng, n_table)
-        p[_I_THD], p[_I_BALL], p[_I_SPIN] = thd, 0, spin
-        p[_I_SPIN0] = defect.angle + thd / 2
-        transit = thd / spin if spin > 0 else math.inf
-        windows = _windows_linear(0.0, t_end, p[_I_SPIN0], p[_I_SPIN0] + spin * t_end, thd, math.pi)
-        halves = [_windows_linear(0.0, t_end, p[_I_SPIN0] - c, p[_I_SPIN0] + spin * t_end - c, thd / 2, math.pi)
-                  for c in (0.0, thd / 2)]
-    p[_I_COUPLE] = 1.0 if defect.coupling else 0.0
-    gate = np.zeros(0)
-    if kind == "ball" and ball_track_fraction < 1.0:
-        n_gate = int(math.floor((p[_I_SPIN0] + spin * t_end) / math.pi)) + 2
-        gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, rng)
-
-    # Force tables / aux.
-    fit = None
-    if model == "high_speed":
-        lattice = force_speed_lattice(qs, force_tolerance)
-        ftab, fpoly, t1min, t1d, t2min, t2d, fit = _force_table(bearing, qs, lattice=lattice)
-    else:
-        ftab, t1min, t1d, t2min, t2d = np.zeros((2, 2, 2)), 0.0, 1.0, 0.0, 1.0
-        fpoly = _force_poly(ftab)
-    if fit is not None and use_fit:  # the fit's coefficients follow the table's in the kernel's one array
-        p[_I_FIT], p[_I_FOFF] = 1.0, len(fpoly)
-        p[_I_FC1], p[_I_FH1], p[_I_FC2], p[_I_FH2] = fit[1:5]
-        fpoly = np.concatenate([fpoly, fit[0]])
-    p[_I_T1MIN], p[_I_T1D], p[_I_T2MIN], p[_I_T2D] = t1min, t1d, t2min, t2d
-    p[_I_N1], p[_I_N2] = ftab.shape[0], ftab.shape[1]
-    if model == "qin2020_as_printed":
-        # alpha_i(psi) over one revolution from the QS solution (load at psi = 0), periodic.
-        psi = np.mod(qs.azimuth, 2 * math.pi)
-        order = np.argsort(psi)
-        grid_a = np.linspace(0, 2 * math.pi, 361)
-        atab = np.interp(grid_a, psi[order], qs.balls.alpha_i[order], period=2 * math.pi)
-        p[_I_FC] = float(np.mean(qs.balls.F_c))
-    else:
-        atab = np.zeros(2)
-
-    # Initial state: quasi-static equilibrium (load along +y, axial along +z).
-    if model == "high_speed":
-        p[_I_Y0], p[_I_Z0] = qs.radial_displacement, qs.axial_displacement
-    elif model == "original":
-        da, dr = static_rigid_ring(bearing, qs.axial_load, qs.radial_load)
-        p[_I_Y0], p[_I_Z0] = dr, da
-    else:
-        p[_I_X0], p[_I_Y0] = 1e-7, 1e-7  # Qin 2020, Section 2.4: x0 = y0 = 1e-7 m
-
-    # Step boundaries.
-    if uniform_dt is not None:
-        ratio = dt_coarse / uniform_dt
-        if abs(ratio - round(ratio)) > 1e-9:
-            raise ValueError("uniform_dt must divide dt_coarse")
-        coarse = _coarse_points(t_end, dt_coarse)
-        n_sub = int(round(ratio))
-        fine = (np.arange(n_sub * (len(coarse) - 1) + 1) / n_sub + 0.5) * dt_coarse
-        grid = np.concatenate([[0.0], fine])
-        record = np.zeros(len(grid), bool)
-        record[1::n_sub] = True
-        edge = np.zeros(len(grid), bool)  # defect edges fall inside steps
-        dense = np.zeros(len(grid), bool)
-    else:
-        if dt_fine is None:
-            dt_fine = min(dt_coarse / substeps, transit / steps_per_transit) if math.isfinite(transit) \
-                else dt_coarse
-        knots = cage_t[1:-1] if len(cage_t) > 2 else ()
-        # Each window is filled as two halves, so a step boundary sits on the defect's centre line: the geometric
-        # cap min(s, L - s)^2 / (2 R) has a kink there, and a step across it costs RK4 its order (error ~ dt_fine^2:
-        # 0.1-1 % at 10-20 steps per transit whenever the step count came out odd, e.g. under cage slip).
-        split = np.concatenate(halves) if len(windows) else windows
-        m_long, t_ring = 1, 0.0
-        if step_rule == "long":
-            rule = long_step_rule(RingParams.from_vector(p), cage_t, cage_psi, fpoly, atab, dt_coarse,
-                                  impacts=len(windows) > 0)
-            m_long = rule[0] if long_step is None else int(long_step)
-            t_ring = rule[1] if ring_down is None else float(ring_down)
-        grid, record, edge, dense = _time_grid(t_end, dt_coarse, split, dt_fine, substeps, knots, m_long, t_ring)
-    return SimulationSetup(params=RingParams.from_vector(p), grid=grid, record=record, edge=edge, dense=dense,
-                           cage_t=cage_t, cage_psi=cage_psi,
-                           defect_tables=tables, ball_gate=gate, force_table=np.ascontiguousarray(ftab),
-                           force_poly=fpoly, alpha_table=atab,
-                           dt_coarse=dt_coarse, settle_time=settle, model=model,
-                           windows=np.array(windows).reshape(-1, 2))
+    params = RingParams(ring_mass=bearing.ring_mass, damping=bearing.damping, load_x=0.0, load_y=qs.radial_load,
+                        load_z=qs.axial_load, groove_separation_axial=a10, groove_separation_radial=a20,
+                        groove_centre_distance=bearing.BD, n_balls=bearing.n_balls, model=model,
+                        radial_clearance=bearing.radial_clearance, y0=initial_state(bearing, qs, model),
+                        n_table=n_table, **kin.fields, **forces.fields)
+    steps = step_grid(params, kin, forces, t_end=t_end, dt_coarse=dt_coarse, dt_fine=dt_fine,
+                      steps_per_transit=steps_per_transit, uniform_dt=uniform_dt, substeps=substeps,
+                      step_rule=step_rule, long_step=long_step, ring_down=ring_down)
+    return SimulationSetup(params=params, grid=steps.grid, record=steps.record, edge=steps.edge, dense=steps.dense,
+                           cage_t=kin.cage_t, cage_psi=kin.cage_psi, defect_tables=kin.defect_tables,
+                           ball_gate=kin.ball_gate, force_table=forces.force_table, force_poly=forces.force_poly,
+                           alpha_table=forces.alpha_table, dt_coarse=dt_coarse, settle_time=settle, model=model,
+                           windows=np.array(kin.windows).reshape(-1, 2))
 
 
 @numba.njit(cache=True)

@@ -526,3 +526,61 @@ def test_varying_compliance_force_from_the_ball_equilibrium(qin):
 
     assert ptp(500, 500) < 1e-6
     assert ptp(0, 500) > 1.0
+
+
+# --- the setup's named steps ----------------------------------------------------------------------------------
+
+def test_defect_kinematics_windows_halves_and_transit(qin, qs10):
+    # Race defect: the windows are where a ball is over the defect, the halves split each on its centre line, and
+    # a window lasts one transit (no slip: the cage turns uniformly).
+    from acbb_sim.dynamics import _run_length, defect_kinematics
+
+    kw = dict(model="high_speed", slip_std=0.0, cage_angle0=0.4, n_table=65, ball_track_fraction=1.0,
+              ball_track_memory=2.0)
+    _, t_end = _run_length("high_speed", 0.01, 1 / (4 * FS), None)
+    k = defect_kinematics(qin, qs10, _outer(0.3e-3), t_end=t_end, rng=np.random.default_rng(0), **kw)
+    w, hv = k.windows, k.halves
+    assert len(w) > 10 and np.all((w[:, 0] >= 0) & (w[:, 1] <= t_end))
+    inner = (w[:, 0] > 0) & (w[:, 1] < t_end)  # whole windows, not cut by the run's ends
+    assert_allclose(w[inner, 1] - w[inner, 0], k.transit, rtol=1e-9)
+    assert len(hv) == 2 * len(w) and np.sum(hv[:, 1] - hv[:, 0]) == pytest.approx(np.sum(w[:, 1] - w[:, 0]))
+    omega_c = qs10.speed_rpm * 2 * np.pi / 60 * qs10.cage_speed_ratio
+    assert k.transit == pytest.approx(k.fields["defect_arc"] / omega_c, rel=1e-12)
+    assert k.fields["defect_kind"] == "outer_race" and k.defect_tables[0].max() > 0
+    healthy = defect_kinematics(qin, qs10, DefectSpec("none", 0, 0, 0), t_end=t_end, rng=np.random.default_rng(0),
+                                **kw)
+    assert len(healthy.windows) == 0 and healthy.transit == np.inf and not healthy.defect_tables.any()
+
+
+def test_force_model_per_model(qin, qs30):
+    from acbb_sim.dynamics import _force_poly, force_model
+    from acbb_sim.hertz import bearing_hertz_constants
+
+    hz = bearing_hertz_constants(qin)
+    hs = force_model(qin, qs30, model="high_speed")
+    assert hs.fields["fit_used"] and hs.fields["fit_offset"] == len(_force_poly(hs.force_table))
+    assert hs.fields["contact_stiffness"] == hz.k_total
+    table_only = force_model(qin, qs30, model="high_speed", use_fit=False)
+    assert "fit_used" not in table_only.fields and len(table_only.force_poly) == hs.fields["fit_offset"]
+    printed = force_model(qin, qs30, model="qin2020_as_printed")
+    assert printed.fields["contact_stiffness"] == hz.k_inner and len(printed.alpha_table) == 361
+    assert printed.fields["centrifugal_force"] == pytest.approx(np.mean(qs30.balls.F_c))
+    assert not force_model(qin, qs30, model="original").force_table.any()
+
+
+@pytest.mark.parametrize("model", ["high_speed", "original"])
+def test_initial_state_is_the_equilibrium(qin, qs10, model):
+    # The ring starts at rest at its model's equilibrium: the accelerations there are a vanishing share of W / m.
+    from acbb_sim.dynamics import ReferenceRHS, initial_state
+
+    s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.001, model=model)
+    assert s.params.y0 == initial_state(qin, qs10, model)
+    acc = ReferenceRHS(s)(0.0, np.array(s.params.y0))[3:]
+    assert np.max(np.abs(acc)) < 1e-5 * 500.0 / qin.ring_mass
+
+
+def test_step_grid_refuses_a_uniform_step_that_does_not_divide():
+    import acbb_sim.dynamics as dyn
+
+    with pytest.raises(ValueError, match="uniform_dt must divide dt_coarse"):
+        dyn.step_grid(None, None, None, t_end=1e-3, dt_coarse=1e-5, uniform_dt=0.3e-5)
