@@ -69,6 +69,9 @@ __all__ = [
     "integrate",
     "integrate_batch",
     "ReferenceRHS",
+    "ButcherTableau",
+    "RK4",
+    "explicit_rk_step",
     "solve_ivp_reference",
     "STATUS_OK",
     "STATUS_NON_FINITE",
@@ -545,6 +548,60 @@ def _forces(s, p, fpoly, atab, cb, sb, hb, cf, cf2, a2s, out):
         out[5] = (p[_I_WZ] - c * s[5] - fz) / m
 
 
+@dataclass(frozen=True)
+class ButcherTableau:
+    """An explicit Runge-Kutta method as data: stage i at t + c_i h from y + h sum_j a_ij k_j, then
+    y + h sum_i b_i k_i (Hairer, Norsett & Wanner, Solving ODEs I, 2nd ed. 1993, Sec. II.1).
+
+    Attributes
+    ----------
+    a : tuple of tuples  the strictly lower triangle, row i holding a_i0 .. a_i(i-1)
+    b : tuple  weights;  c : tuple  nodes (fractions of the step)
+    order : int  the declared order (tests/test_dynamics.py measures it)
+    """
+
+    a: tuple[tuple[float, ...], ...]
+    b: tuple[float, ...]
+    c: tuple[float, ...]
+    order: int
+
+    def __post_init__(self):
+        s = len(self.b)
+        if len(self.c) != s or len(self.a) != s or any(len(row) != i for i, row in enumerate(self.a)):
+            raise ValueError("a tableau of s stages needs s weights, s nodes and rows a_i of length i")
+
+
+RK4 = ButcherTableau(a=((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0)), b=(1 / 6, 1 / 3, 1 / 3, 1 / 6),
+                     c=(0.0, 0.5, 0.5, 1.0), order=4)
+"""The classical fourth-order Runge-Kutta method (Hairer et al. 1993, Table II.1.1): the integrator of the kernel
+(``_integrate_one`` unrolls it, with its stage times c = 1/2 shared by stages 2 and 3 and its end stage reused as the
+next step's first)."""
+
+
+def explicit_rk_step(rhs, t: float, y: np.ndarray, h: float, tableau: ButcherTableau = RK4,
+                     eps: float = 0.0) -> np.ndarray:
+    """One step of an explicit Runge-Kutta method, read off its tableau: the reference the kernel's unrolled RK4 is
+    tested against.
+
+    Parameters
+    ----------
+    rhs : callable  f(t, y) -> dy/dt, y (n,)
+    t : float  [s];  y : (n,) state at t;  h : float  step [s]
+    tableau : ButcherTableau
+    eps : float  the stage times are t + min(max(c_i, eps), 1 - eps) h: with the kernel's 1e-7, the one-sided
+        evaluation at step ends that sit on a defect edge (``_integrate_one``); 0: the tableau's nodes
+
+    Returns
+    -------
+    (n,) the state at t + h
+    """
+    k = []
+    for c_i, a_i in zip(tableau.c, tableau.a, strict=True):
+        yi = y + h * sum((a * kj for a, kj in zip(a_i, k, strict=True) if a != 0.0), np.zeros_like(y))
+        k.append(np.asarray(rhs(t + min(max(c_i, eps), 1.0 - eps) * h, yi)))
+    return y + h * sum(b * ki for b, ki in zip(tableau.b, k, strict=True))
+
+
 @numba.njit(cache=True, inline="always", fastmath=_FASTMATH)
 def _hermite_state(s0, a0, s1, a1, h, th, out):
     """Ring state at t0 + th h inside a step from the step's end values: quintic Hermite interpolation of the
@@ -578,7 +635,9 @@ def _hermite_state(s0, a0, s1, a1, h, th, out):
 
 @numba.njit(cache=True, fastmath=_FASTMATH, _nrt=False)
 def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, work):
-    """Classical RK4 over the step boundaries in ``grid``; stores the state where ``flags`` bit 0 is set.
+    """Classical RK4 (``RK4``, unrolled: its nodes and weights are written out, 1/6 (k1 + 2 k2 + 2 k3 + k4), and the
+    end stage's kinematics are the next step's first) over the step boundaries in ``grid``; stores the state where
+    ``flags`` bit 0 is set.
 
     flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge; bit 2: not a step
         boundary but a recorded point inside a long step (``_time_grid``'s ``long_step``): its state is the quintic

@@ -336,22 +336,18 @@ def test_reference_table_interpolation(qin, qs30):
 
 
 def _reference_rk4(s):
-    """The kernel's RK4 over the setup's step grid, built from the independent NumPy RHS: final state (6,)."""
-    from acbb_sim.dynamics import ReferenceRHS
+    """The tableau-driven RK4 step (``explicit_rk_step(RK4)``) over the setup's step grid on the independent NumPy
+    RHS: final state (6,)."""
+    from acbb_sim.dynamics import RK4, ReferenceRHS, explicit_rk_step
 
     rhs, y, g = ReferenceRHS(s), np.array(s.params.y0), s.grid
-    for n in range(len(g) - 1):
-        t, h = g[n], g[n + 1] - g[n]
-        k1 = rhs(t + 1e-7 * h, y)  # the kernel's one-sided stage times at the step ends
-        k2 = rhs(t + h / 2, y + h / 2 * k1)
-        k3 = rhs(t + h / 2, y + h / 2 * k2)
-        k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    for n in range(len(g) - 1):  # eps: the kernel's one-sided stage times at the step ends
+        y = explicit_rk_step(rhs, g[n], y, g[n + 1] - g[n], RK4, eps=1e-7)
     return y
 
 
 def test_kernel_rhs_matches_reference_rhs(qin, qs30):
-    # One RK4 step of the compiled kernel against one RK4 step built from the independent NumPy RHS.
+    # The compiled kernel's unrolled RK4 steps against the tableau-driven steps on the independent NumPy RHS.
     for d in (_outer(0.5e-3, "rectangular"), DefectSpec("inner_race", 0.3e-3, 0.1e-3, 0.1e-3),
               DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)):
         for model, use_fit in (("high_speed", True), ("high_speed", False), ("original", True),
@@ -584,3 +580,43 @@ def test_step_grid_refuses_a_uniform_step_that_does_not_divide():
 
     with pytest.raises(ValueError, match="uniform_dt must divide dt_coarse"):
         dyn.step_grid(None, None, None, t_end=1e-3, dt_coarse=1e-5, uniform_dt=0.3e-5)
+
+
+# --- the integrator as data ---------------------------------------------------------------------------------
+
+def _observed_order(tableau, n_steps=(20, 40, 80)):
+    """log2 of the error ratios of ``explicit_rk_step`` with ``tableau`` on a damped oscillator (exact solution)."""
+    from acbb_sim.dynamics import explicit_rk_step
+
+    w, zeta, t_end = 2 * np.pi, 0.1, 1.0
+    wd = w * np.sqrt(1 - zeta**2)
+
+    def exact(t):  # x(0) = 1, v(0) = 0
+        x = np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t))
+        v = -np.exp(-zeta * w * t) * (w**2 / wd) * np.sin(wd * t)
+        return np.array([x, v])
+
+    def rhs(t, y):
+        return np.array([y[1], -w**2 * y[0] - 2 * zeta * w * y[1]])
+
+    err = []
+    for n in n_steps:
+        y, h = np.array([1.0, 0.0]), t_end / n
+        for i in range(n):
+            y = explicit_rk_step(rhs, i * h, y, h, tableau)
+        err.append(np.max(np.abs(y - exact(t_end))))
+    return np.log2(np.array(err[:-1]) / np.array(err[1:]))
+
+
+def test_tableau_observed_order_matches_declared():
+    # The error of a tableau's step on a smooth problem falls like h^order; the measurement tells RK4 from a
+    # second-order method (Heun's), so it checks the declared order, not just convergence.
+    from acbb_sim.dynamics import RK4, ButcherTableau
+
+    assert RK4.order == 4 and sum(RK4.b) == pytest.approx(1.0)
+    assert_allclose(_observed_order(RK4), RK4.order, atol=0.1)
+    heun = ButcherTableau(a=((), (1.0,)), b=(0.5, 0.5), c=(0.0, 1.0), order=2)
+    assert_allclose(_observed_order(heun), heun.order, atol=0.1)
+    with pytest.raises(ValueError, match="s stages"):
+        ButcherTableau(a=((), (1.0,)), b=(0.5, 0.5), c=(0.0,), order=2)
+
