@@ -39,6 +39,9 @@ __all__ = [
     "GYRO_SIGNS",
     "ball_equilibrium",
     "solve_quasi_static",
+    "quasi_static_result",
+    "QuasiStaticResult",
+    "RING_STATUSES",
     "static_rigid_ring",
     "ball_force_table",
     "gyroscopic_torque_balance",
@@ -59,6 +62,10 @@ MAX_NDM = 1e7
 """Largest speed factor n dm [rev/min x mm] solved: about 3x the fastest ball bearings (hybrid spindle and jet-engine
 bearings reach 3.5e6); beyond it F_c is so large that the continuation (steps of 2500 rpm) takes minutes and the
 quasi-static model no longer describes a bearing."""
+
+
+# Ring-equilibrium status of ``quasi_static_result`` (the outer Newton on the ring unknowns).
+RING_STATUSES = ("converged", "max_iterations", "singular_jacobian", "non_finite")
 
 
 class QuasiStaticError(RuntimeError):
@@ -328,6 +335,36 @@ class QuasiStaticSolution:
         return [STATUS_NAMES[int(s)] for s in self.balls.status]
 
 
+@dataclass(frozen=True)
+class QuasiStaticResult:
+    """What ``quasi_static_result`` found: a status, and the solution where it converged.
+
+    Attributes
+    ----------
+    status : str  one of RING_STATUSES: ``"converged"``; ``"max_iterations"`` (the ring Newton ran out of
+        iterations at a step of the speed continuation); ``"singular_jacobian"`` (its Jacobian was singular with a
+        ball in inner contact); ``"non_finite"`` (a ring residual was not finite)
+    message : str  where it stopped and what was asked for ("" when converged): the ``QuasiStaticError`` message
+    iterations : int  outer Newton iterations taken
+    solution : QuasiStaticSolution or None  None unless converged
+    """
+
+    status: str
+    message: str
+    iterations: int
+    solution: QuasiStaticSolution | None = None
+
+    @property
+    def converged(self) -> bool:
+        return self.status == "converged"
+
+    def unwrap(self) -> QuasiStaticSolution:
+        """The solution; raises QuasiStaticError with ``message`` unless converged."""
+        if not self.converged:
+            raise QuasiStaticError(self.message)
+        return self.solution
+
+
 def _groove_separation(bearing: Bearing, psi, q):
     delta_a, delta_r, theta = q
     A1 = bearing.BD * math.sin(bearing.contact_angle) + delta_a + bearing.inner_centre_radius * theta * np.cos(psi)
@@ -405,6 +442,20 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
                        moment: float | None = None, race_control: str = "outer", gyro_sign: str = "harris",
                        first_ball_azimuth: float = 0.0, tol: float = 1e-9, max_iter: int = 50,
                        ) -> QuasiStaticSolution:
+    """The converged high-speed quasi-static state: ``quasi_static_result(...).unwrap()``.
+
+    Parameters as ``quasi_static_result``. Returns the QuasiStaticSolution; raises QuasiStaticError (with the
+    result's message) if the ring equilibrium was not found.
+    """
+    return quasi_static_result(bearing, speed_rpm, axial_load, radial_load, moment=moment, race_control=race_control,
+                               gyro_sign=gyro_sign, first_ball_azimuth=first_ball_azimuth, tol=tol,
+                               max_iter=max_iter).unwrap()
+
+
+def quasi_static_result(bearing: Bearing, speed_rpm: float, axial_load: float, radial_load: float, *,
+                        moment: float | None = None, race_control: str = "outer", gyro_sign: str = "harris",
+                        first_ball_azimuth: float = 0.0, tol: float = 1e-9, max_iter: int = 50,
+                        ) -> QuasiStaticResult:
     """Solve the high-speed quasi-static state (Qin 2020 Eqs. (1)-(14), corrected; reference §3.3).
 
     Parameters
@@ -422,10 +473,14 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
     first_ball_azimuth : float  psi_0 [rad]
     tol : float
         Stop when every ring residual is below tol * max(F_a, F_r) [N].
+    max_iter : int
+        Outer Newton iterations per step of the speed continuation.
 
     Returns
     -------
-    QuasiStaticSolution; raises QuasiStaticError if the ring equilibrium is not found.
+    QuasiStaticResult
+        Its status says whether the ring equilibrium was found (failures are values: nothing is raised for them;
+        invalid arguments raise ValueError).
     """
     for name, v in (("speed_rpm", speed_rpm), ("axial_load", axial_load), ("radial_load", radial_load)):
         if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -472,6 +527,7 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
                 f"{bearing.name})")
 
     iterations = 0
+    failure = None  # (status, message): where the ring Newton stopped short
     for omega in speeds:
         if omega > 0:
             A1, A2 = _groove_separation(bearing, psi, q)
@@ -481,6 +537,9 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
             X1, X2 = np.where(free, g1, X1), np.where(free, g2, X2)
         r, X1, X2, terms, status = ring_residual(q, omega, X1, X2)
         for _ in range(max_iter):
+            if not np.all(np.isfinite(r[active])):
+                failure = ("non_finite", f"non-finite ring residual at {where(omega)}")
+                break
             if np.max(np.abs(r[active[:2]])) < res_tol and (not free_tilt or abs(r[2]) < res_tol * 1e-2):
                 break
             iterations += 1
@@ -495,7 +554,8 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
                 step_a = -np.linalg.solve(Ja, r[active])
             except np.linalg.LinAlgError:
                 if np.any(np.asarray(terms["Q_i"]) > 0):
-                    raise QuasiStaticError(f"singular ring Jacobian at {where(omega)}") from None
+                    failure = ("singular_jacobian", f"singular ring Jacobian at {where(omega)}")
+                    break
                 # No ball touches the inner ring: a small load that F_c has lifted off. Move the ring towards the
                 # load by 1 um and look again (the Newton step above is undefined without a contact).
                 q = q + np.array([1e-6 if axial_load > 0 else 0.0, 1e-6 if radial_load > 0 else 0.0, 0.0])
@@ -515,9 +575,10 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
                 t *= 0.5
             q, r, X1, X2, terms, status = q + t * step, rn, X1n, X2n, tn, stn
         else:
-            raise QuasiStaticError(
-                f"ring equilibrium not found at {where(omega)} after {max_iter} iterations "
-                f"(residual {np.max(np.abs(r[active])):.3g} N)")
+            failure = ("max_iterations", f"ring equilibrium not found at {where(omega)} after {max_iter} iterations "
+                                         f"(residual {np.max(np.abs(r[active])):.3g} N)")
+        if failure is not None:
+            return QuasiStaticResult(status=failure[0], message=failure[1], iterations=iterations)
     balls = BallState(X1=X1, X2=X2, status=status, **terms)
     cp = np.cos(psi)
     reaction_moment = float(np.sum((balls.F1 * Ri + lam_i * f_i * balls.M_g) * cp))
@@ -538,14 +599,14 @@ def solve_quasi_static(bearing: Bearing, speed_rpm: float, axial_load: float, ra
     if race_control == "outer" and speed_rpm > 0 and np.any(rc[balls.Q_i > 0] <= 1):
         notes.append("Harris' criterion does not support outer-raceway control at every loaded ball; "
                      "consider race_control='equal'")
-    return QuasiStaticSolution(
+    return QuasiStaticResult(status="converged", message="", iterations=iterations, solution=QuasiStaticSolution(
         bearing=bearing, speed_rpm=float(speed_rpm), axial_load=float(axial_load), radial_load=float(radial_load),
         race_control=race_control, gyro_sign=gyro_sign, axial_displacement=float(q[0]),
         radial_displacement=float(q[1]), tilt=float(q[2]), moment=float(moment) if free_tilt else reaction_moment,
         azimuth=psi, balls=balls, cage_speed_ratio=cage, frequencies_hz=freqs, race_control_ratio=rc,
         gyro_slip_ratio=slip, residual_n=float(np.max(np.abs(r[active[:2]]))), iterations=iterations,
         notes=tuple(notes),
-    )
+    ))
 
 
 def ball_force_table(bearing: Bearing, speed_rpm: float, A1_grid, A2_grid, *, race_control: str = "outer",

@@ -27,7 +27,7 @@ from .dynamics import (
     key_lock,
 )
 from .kinematics import kinematic_frequencies
-from .quasi_static import solve_quasi_static
+from .quasi_static import quasi_static_result
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
 __all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row",
@@ -177,8 +177,8 @@ class SimulationConfig:
 @functools.lru_cache(maxsize=256)
 def _quasi_static_cached(bearing: Bearing, speed_rpm: float, axial_load_n: float, radial_load_n: float,
                          race_control: str, gyro_sign: str):
-    return solve_quasi_static(bearing, speed_rpm, axial_load_n, radial_load_n, race_control=race_control,
-                              gyro_sign=gyro_sign)
+    return quasi_static_result(bearing, speed_rpm, axial_load_n, radial_load_n, race_control=race_control,
+                               gyro_sign=gyro_sign)
 
 
 def _quasi_static(*key):
@@ -190,8 +190,9 @@ def _quasi_static(*key):
 
 def _prepare(cfg: SimulationConfig):
     rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
-    qs = _quasi_static(cfg.bearing, float(cfg.speed_rpm), float(cfg.axial_load_n), float(cfg.radial_load_n),
-                       cfg.race_control, cfg.gyro_sign)
+    result = _quasi_static(cfg.bearing, float(cfg.speed_rpm), float(cfg.axial_load_n), float(cfg.radial_load_n),
+                           cfg.race_control, cfg.gyro_sign)
+    qs = result.unwrap()  # a status other than converged: QuasiStaticError with its message (``acbb``: one line)
     dt_rec = 1.0 / (oversample_factor(cfg.fs_hz) * cfg.fs_hz)
     settle = math.ceil(cfg.settle_s * cfg.fs_hz) / cfg.fs_hz  # whole output periods: t = 0 on a sample
     setup = build_setup(cfg.bearing, qs, cfg.defect(), model=cfg.model, duration=cfg.duration_s, dt_coarse=dt_rec,

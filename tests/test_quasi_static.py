@@ -225,3 +225,53 @@ def test_bad_arguments(qin, kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         solve_quasi_static(qin, args.pop("speed_rpm"), args.pop("axial_load"), args.pop("radial_load"), **args)
+
+
+# --- failures are values ----------------------------------------------------------------------------------------
+
+def test_result_carries_the_status_and_solve_raises_from_it(qin, skf):
+    # Converged: the same solution as solve_quasi_static. An axial load far beyond the static rating (1e6 N on a
+    # 6205) finds no ring equilibrium on the speed continuation: a status and a message, nothing raised.
+    from acbb_sim.quasi_static import QuasiStaticError, quasi_static_result
+
+    ok = quasi_static_result(qin, 10000, 500.0, 500.0)
+    assert ok.converged and ok.status == "converged" and ok.message == ""
+    assert ok.solution.radial_displacement == solve_quasi_static(qin, 10000, 500.0, 500.0).radial_displacement
+    bad = quasi_static_result(skf, 30000, 1e6, 0.0)
+    assert not bad.converged and bad.solution is None
+    assert bad.status in ("max_iterations", "singular_jacobian", "non_finite")
+    assert "on the way to 30000 rpm" in bad.message and "Fa = 1e+06 N" in bad.message
+    with pytest.raises(QuasiStaticError, match="on the way to 30000 rpm"):
+        bad.unwrap()
+    with pytest.raises(QuasiStaticError, match="on the way to 30000 rpm"):
+        solve_quasi_static(skf, 30000, 1e6, 0.0)
+
+
+def test_singular_jacobian_and_non_finite_residual_are_statuses(qin, monkeypatch):
+    from acbb_sim import quasi_static as qsm
+
+    A0 = qsm._groove_separation(qin, qsm._azimuths(qin, 0.0), np.array([17e-6, 2e-6, 0.0]))
+    # The ring's position no longer moves the balls: a zero Jacobian with every ball in contact.
+    monkeypatch.setattr(qsm, "_groove_separation", lambda bearing, psi, q: A0)
+    r = qsm.quasi_static_result(qin, 0, 500.0, 500.0)
+    assert r.status == "singular_jacobian" and "singular ring Jacobian at the static (0 rpm) start" in r.message
+    monkeypatch.undo()
+    newton = qsm._newton_balls
+
+    def nan_forces(*args, **kw):
+        X1, X2, t, st = newton(*args, **kw)
+        return X1, X2, dict(t, F1=t["F1"] * np.nan), st
+
+    monkeypatch.setattr(qsm, "_newton_balls", nan_forces)
+    r = qsm.quasi_static_result(qin, 10000, 500.0, 500.0)
+    assert r.status == "non_finite" and r.solution is None and "non-finite ring residual" in r.message
+
+
+def test_simulate_turns_a_failed_status_into_the_error(skf):
+    # What ``acbb simulate`` reports (cli.main: "the quasi-static solver found no equilibrium: ..."), as before.
+    from acbb_sim.quasi_static import QuasiStaticError
+    from acbb_sim.simulate import SimulationConfig, simulate
+
+    cfg = SimulationConfig(bearing=skf, speed_rpm=30000, radial_load_n=0.0, axial_load_n=1e6, duration_s=0.001)
+    with pytest.raises(QuasiStaticError, match="on the way to 30000 rpm"):
+        simulate(cfg)
