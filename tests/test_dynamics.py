@@ -620,3 +620,25 @@ def test_tableau_observed_order_matches_declared():
     with pytest.raises(ValueError, match="s stages"):
         ButcherTableau(a=((), (1.0,)), b=(0.5, 0.5), c=(0.0,), order=2)
 
+
+
+@pytest.mark.parametrize("model", ["high_speed", "original"])
+def test_kernel_observed_order_is_the_declared_order(qin, qs10, model):
+    # The compiled kernel on a smooth problem (healthy, every ball loaded, the force fit or the static Hertz law, a
+    # free transient from a 0.2 um offset), fixed steps dt, dt/2, dt/4 against dt/64: the error falls like dt^4,
+    # RK4's declared order (measured 4.02-4.04).
+    from dataclasses import replace
+
+    from acbb_sim.dynamics import RK4
+
+    dt = 1 / (4 * FS)
+
+    def run(m):
+        s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.002, uniform_dt=dt / m, settle_time=dt,
+                   model=model)
+        x, y, *rest = s.params.y0
+        return integrate(replace(s, params=replace(s.params, y0=(x, y + 0.2e-6, *rest)))).state[:, 1]
+
+    sol = {m: run(m) for m in (1, 2, 4, 64)}
+    err = np.array([np.max(np.abs(sol[m] - sol[64])) for m in (1, 2, 4)])
+    assert_allclose(np.log2(err[:-1] / err[1:]), RK4.order, atol=0.15)
