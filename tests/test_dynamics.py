@@ -220,9 +220,8 @@ def test_observed_order_of_fixed_step_rk4(qin, qs10):
 
     def run(m):
         s = _setup(qin, qs10, d, duration=0.002, uniform_dt=dt / m, settle_time=dt)
-        p = s.params.copy()
-        p[26] += 0.2e-6  # I_Y0: start off equilibrium
-        return integrate(replace(s, params=p)).state[:, 1]
+        x, y, *rest = s.params.y0
+        return integrate(replace(s, params=replace(s.params, y0=(x, y + 0.2e-6, *rest)))).state[:, 1]  # off equilibrium
 
     sol = {m: run(m) for m in (1, 2, 16)}
     e1 = np.max(np.abs(sol[1] - sol[16]))
@@ -260,13 +259,45 @@ def test_rectangular_without_cap_repeats_exactly(qin, qs10):
     assert np.std(dips) / np.ptp(y) < 0.02
 
 
+def test_ring_params_pack_every_slot_once(qin, qs10):
+    # The named record packs into the kernel's vector: one slot per number, every slot used, and back.
+    from dataclasses import fields, replace
+
+    from acbb_sim.dynamics import RingParams
+
+    s = _setup(qin, qs10, DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3, coupling=True), duration=0.001)
+    base = s.params.to_vector()
+    assert base.shape == (40,) and np.array_equal(base, s.vector)
+    assert RingParams.from_vector(base) == s.params
+    used = []
+    for f in fields(RingParams):
+        v = getattr(s.params, f.name)
+        if f.name == "model":
+            new = "original" if v != "original" else "high_speed"
+        elif f.name == "defect_kind":
+            new = "outer_race"
+        elif isinstance(v, tuple):
+            new = tuple(x + 1 for x in v)
+        elif isinstance(v, bool):
+            new = not v
+        else:
+            new = v + 1
+        changed = np.flatnonzero(replace(s.params, **{f.name: new}).to_vector() != base)
+        assert len(changed) == (len(v) if isinstance(v, tuple) else 1), f.name
+        used.extend(changed)
+    assert sorted(used) == list(range(40))
+    # a setup repacks its vector from the record it is given
+    moved = replace(s, params=replace(s.params, ring_mass=2.0))
+    assert moved.vector[np.flatnonzero(moved.vector != s.vector)].tolist() == [2.0]
+    with pytest.raises(ValueError, match="model: must be one of"):
+        replace(s.params, model="paper")
+
+
 def test_divergence_is_a_status(qin, qs10):
     s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.001)
-    p = s.params.copy()
-    p[0] = -1.0  # negative mass: the state blows up
     from dataclasses import replace
 
-    tr = integrate(replace(s, params=p))
+    tr = integrate(replace(s, params=replace(s.params, ring_mass=-1.0)))  # negative mass: the state blows up
     assert tr.status in (2, 3)
 
 
@@ -305,22 +336,18 @@ def test_reference_table_interpolation(qin, qs30):
 
 
 def _reference_rk4(s):
-    """The kernel's RK4 over the setup's step grid, built from the independent NumPy RHS: final state (6,)."""
-    from acbb_sim.dynamics import ReferenceRHS
+    """The tableau-driven RK4 step (``explicit_rk_step(RK4)``) over the setup's step grid on the independent NumPy
+    RHS: final state (6,)."""
+    from acbb_sim.dynamics import RK4, ReferenceRHS, explicit_rk_step
 
-    rhs, y, g = ReferenceRHS(s), np.array(s.params[25:31]), s.grid  # params[25:31]: I_X0 .. I_VZ0
-    for n in range(len(g) - 1):
-        t, h = g[n], g[n + 1] - g[n]
-        k1 = rhs(t + 1e-7 * h, y)  # the kernel's one-sided stage times at the step ends
-        k2 = rhs(t + h / 2, y + h / 2 * k1)
-        k3 = rhs(t + h / 2, y + h / 2 * k2)
-        k4 = rhs(t + (1 - 1e-7) * h, y + h * k3)
-        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    rhs, y, g = ReferenceRHS(s), np.array(s.params.y0), s.grid
+    for n in range(len(g) - 1):  # eps: the kernel's one-sided stage times at the step ends
+        y = explicit_rk_step(rhs, g[n], y, g[n + 1] - g[n], RK4, eps=1e-7)
     return y
 
 
 def test_kernel_rhs_matches_reference_rhs(qin, qs30):
-    # One RK4 step of the compiled kernel against one RK4 step built from the independent NumPy RHS.
+    # The compiled kernel's unrolled RK4 steps against the tableau-driven steps on the independent NumPy RHS.
     for d in (_outer(0.5e-3, "rectangular"), DefectSpec("inner_race", 0.3e-3, 0.1e-3, 0.1e-3),
               DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)):
         for model, use_fit in (("high_speed", True), ("high_speed", False), ("original", True),
@@ -350,8 +377,6 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     # step grid; a 0/1 gate gives the ungated response up to the first skipped contact and differs after it.
     from dataclasses import replace
 
-    from acbb_sim.dynamics import I_SPIN, I_SPIN0
-
     d = DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3)
     s = _setup(qin, qs10, d, duration=0.01, ball_track_fraction=0.5, ball_track_memory=0.5)
     n = len(s.ball_gate)
@@ -366,9 +391,9 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     gated = integrate(s)
     # The first contact the gate skips starts spin half-turn k (theta = SPIN0 + SPIN t from t = 0, settling
     # included); the gate is indexed from the half-turn the run starts in.
-    first = int(np.floor(s.params[I_SPIN0] / np.pi))
+    first = int(np.floor(s.params.spin_angle0 / np.pi))
     k = first + int(np.flatnonzero(s.ball_gate[first:] == 0)[0])
-    t_skip = (k * np.pi - s.params[I_SPIN0]) / s.params[I_SPIN] - s.settle_time
+    t_skip = (k * np.pi - s.params.spin_angle0) / s.params.spin_rate - s.settle_time
     before = gated.t < t_skip - 1e-5
     assert before.sum() > 10
     assert np.array_equal(gated.accel[before], full[before])
@@ -429,12 +454,12 @@ def test_force_fit_matches_ball_equilibrium(qin, rpm):
 def test_force_fit_refused_where_contact_is_lost(qin):
     # Radial load four times the axial one at 10 krpm: the unloaded balls lose inner contact inside the box,
     # where no polynomial is accurate; no fit, and the simulation uses the table alone.
-    from acbb_sim.dynamics import I_FIT, _force_fit
+    from acbb_sim.dynamics import _force_fit
 
     qs = solve_quasi_static(qin, 10000, 200, 2000)
     assert _force_fit(qin, qs) is None
     s = _setup(qin, qs, _outer(0.3e-3), duration=0.002)
-    assert s.params[I_FIT] == 0.0
+    assert not s.params.fit_used
     assert integrate(s).status == 0
 
 
@@ -497,3 +522,123 @@ def test_varying_compliance_force_from_the_ball_equilibrium(qin):
 
     assert ptp(500, 500) < 1e-6
     assert ptp(0, 500) > 1.0
+
+
+# --- the setup's named steps ----------------------------------------------------------------------------------
+
+def test_defect_kinematics_windows_halves_and_transit(qin, qs10):
+    # Race defect: the windows are where a ball is over the defect, the halves split each on its centre line, and
+    # a window lasts one transit (no slip: the cage turns uniformly).
+    from acbb_sim.dynamics import _run_length, defect_kinematics
+
+    kw = dict(model="high_speed", slip_std=0.0, cage_angle0=0.4, n_table=65, ball_track_fraction=1.0,
+              ball_track_memory=2.0)
+    _, t_end = _run_length("high_speed", 0.01, 1 / (4 * FS), None)
+    k = defect_kinematics(qin, qs10, _outer(0.3e-3), t_end=t_end, rng=np.random.default_rng(0), **kw)
+    w, hv = k.windows, k.halves
+    assert len(w) > 10 and np.all((w[:, 0] >= 0) & (w[:, 1] <= t_end))
+    inner = (w[:, 0] > 0) & (w[:, 1] < t_end)  # whole windows, not cut by the run's ends
+    assert_allclose(w[inner, 1] - w[inner, 0], k.transit, rtol=1e-9)
+    assert len(hv) == 2 * len(w) and np.sum(hv[:, 1] - hv[:, 0]) == pytest.approx(np.sum(w[:, 1] - w[:, 0]))
+    omega_c = qs10.speed_rpm * 2 * np.pi / 60 * qs10.cage_speed_ratio
+    assert k.transit == pytest.approx(k.fields["defect_arc"] / omega_c, rel=1e-12)
+    assert k.fields["defect_kind"] == "outer_race" and k.defect_tables[0].max() > 0
+    healthy = defect_kinematics(qin, qs10, DefectSpec("none", 0, 0, 0), t_end=t_end, rng=np.random.default_rng(0),
+                                **kw)
+    assert len(healthy.windows) == 0 and healthy.transit == np.inf and not healthy.defect_tables.any()
+
+
+def test_force_model_per_model(qin, qs30):
+    from acbb_sim.dynamics import _force_poly, force_model
+    from acbb_sim.hertz import bearing_hertz_constants
+
+    hz = bearing_hertz_constants(qin)
+    hs = force_model(qin, qs30, model="high_speed")
+    assert hs.fields["fit_used"] and hs.fields["fit_offset"] == len(_force_poly(hs.force_table))
+    assert hs.fields["contact_stiffness"] == hz.k_total
+    table_only = force_model(qin, qs30, model="high_speed", use_fit=False)
+    assert "fit_used" not in table_only.fields and len(table_only.force_poly) == hs.fields["fit_offset"]
+    printed = force_model(qin, qs30, model="qin2020_as_printed")
+    assert printed.fields["contact_stiffness"] == hz.k_inner and len(printed.alpha_table) == 361
+    assert printed.fields["centrifugal_force"] == pytest.approx(np.mean(qs30.balls.F_c))
+    assert not force_model(qin, qs30, model="original").force_table.any()
+
+
+@pytest.mark.parametrize("model", ["high_speed", "original"])
+def test_initial_state_is_the_equilibrium(qin, qs10, model):
+    # The ring starts at rest at its model's equilibrium: the accelerations there are a vanishing share of W / m.
+    from acbb_sim.dynamics import ReferenceRHS, initial_state
+
+    s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.001, model=model)
+    assert s.params.y0 == initial_state(qin, qs10, model)
+    acc = ReferenceRHS(s)(0.0, np.array(s.params.y0))[3:]
+    assert np.max(np.abs(acc)) < 1e-5 * 500.0 / qin.ring_mass
+
+
+def test_step_grid_refuses_a_uniform_step_that_does_not_divide():
+    import acbb_sim.dynamics as dyn
+
+    with pytest.raises(ValueError, match="uniform_dt must divide dt_coarse"):
+        dyn.step_grid(None, None, None, t_end=1e-3, dt_coarse=1e-5, uniform_dt=0.3e-5)
+
+
+# --- the integrator as data ---------------------------------------------------------------------------------
+
+def _observed_order(tableau, n_steps=(20, 40, 80)):
+    """log2 of the error ratios of ``explicit_rk_step`` with ``tableau`` on a damped oscillator (exact solution)."""
+    from acbb_sim.dynamics import explicit_rk_step
+
+    w, zeta, t_end = 2 * np.pi, 0.1, 1.0
+    wd = w * np.sqrt(1 - zeta**2)
+
+    def exact(t):  # x(0) = 1, v(0) = 0
+        x = np.exp(-zeta * w * t) * (np.cos(wd * t) + zeta * w / wd * np.sin(wd * t))
+        v = -np.exp(-zeta * w * t) * (w**2 / wd) * np.sin(wd * t)
+        return np.array([x, v])
+
+    def rhs(t, y):
+        return np.array([y[1], -w**2 * y[0] - 2 * zeta * w * y[1]])
+
+    err = []
+    for n in n_steps:
+        y, h = np.array([1.0, 0.0]), t_end / n
+        for i in range(n):
+            y = explicit_rk_step(rhs, i * h, y, h, tableau)
+        err.append(np.max(np.abs(y - exact(t_end))))
+    return np.log2(np.array(err[:-1]) / np.array(err[1:]))
+
+
+def test_tableau_observed_order_matches_declared():
+    # The error of a tableau's step on a smooth problem falls like h^order; the measurement tells RK4 from a
+    # second-order method (Heun's), so it checks the declared order, not just convergence.
+    from acbb_sim.dynamics import RK4, ButcherTableau
+
+    assert RK4.order == 4 and sum(RK4.b) == pytest.approx(1.0)
+    assert_allclose(_observed_order(RK4), RK4.order, atol=0.1)
+    heun = ButcherTableau(a=((), (1.0,)), b=(0.5, 0.5), c=(0.0, 1.0), order=2)
+    assert_allclose(_observed_order(heun), heun.order, atol=0.1)
+    with pytest.raises(ValueError, match="s stages"):
+        ButcherTableau(a=((), (1.0,)), b=(0.5, 0.5), c=(0.0,), order=2)
+
+
+
+@pytest.mark.parametrize("model", ["high_speed", "original"])
+def test_kernel_observed_order_is_the_declared_order(qin, qs10, model):
+    # The compiled kernel on a smooth problem (healthy, every ball loaded, the force fit or the static Hertz law, a
+    # free transient from a 0.2 um offset), fixed steps dt, dt/2, dt/4 against dt/64: the error falls like dt^4,
+    # RK4's declared order (measured 4.02-4.04).
+    from dataclasses import replace
+
+    from acbb_sim.dynamics import RK4
+
+    dt = 1 / (4 * FS)
+
+    def run(m):
+        s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.002, uniform_dt=dt / m, settle_time=dt,
+                   model=model)
+        x, y, *rest = s.params.y0
+        return integrate(replace(s, params=replace(s.params, y0=(x, y + 0.2e-6, *rest)))).state[:, 1]
+
+    sol = {m: run(m) for m in (1, 2, 4, 64)}
+    err = np.array([np.max(np.abs(sol[m] - sol[64])) for m in (1, 2, 4)])
+    assert_allclose(np.log2(err[:-1] / err[1:]), RK4.order, atol=0.15)
