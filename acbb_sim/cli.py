@@ -203,7 +203,6 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
 
 
 def _register_simulate(sub) -> None:
-    from .defects import CAP_MODES, EXCITATIONS
     from .dynamics import MODELS
     from .simulate import FAULTS
 
@@ -226,32 +225,12 @@ def _register_simulate(sub) -> None:
     p.add_argument("--fault", choices=FAULTS, help="fault class")
     p.add_argument("--defect-length-mm", type=_nonneg("--defect-length-mm"), default=0.0,
                    help="defect length along the rolling direction [mm] (0 for healthy)")
-    p.add_argument("--defect-width-mm", type=_nonneg("--defect-width-mm"), default=0.1, help="defect width [mm]")
-    p.add_argument("--defect-depth-mm", type=_nonneg("--defect-depth-mm"), default=0.1, help="defect depth [mm]")
-    p.add_argument("--defect-angle-deg", type=float, default=90.0,
-                   help="outer-race defect centre (90 = load direction) or initial angle on the ball [deg]")
-    p.add_argument("--excitation", choices=EXCITATIONS, default="spline", help="defect depth profile")
-    p.add_argument("--cap", choices=CAP_MODES, default="rolling", help="rigid-ball geometric cap (none = paper)")
-    p.add_argument("--coupling", action="store_true", help="the paper's coupling term (off by default)")
     p.add_argument("--duration-s", type=_nonneg("--duration-s"), help="recorded duration [s]")
     p.add_argument("--fs-hz", type=_nonneg("--fs-hz"), help="output sample rate [Hz]")
-    p.add_argument("--snr-db", type=float, default=None,
-                   help="white (or pink) noise at this signal-to-noise ratio [dB]; default: no SNR noise")
-    p.add_argument("--noise-rms", type=_nonneg("--noise-rms"), default=None,
-                   help="absolute noise floor added after the SNR noise [m/s^2]")
-    p.add_argument("--noise-structural", type=float, default=0.0,
-                   help="share of that floor's power that is machine background through the transfer path, "
-                        "in [0, 1] [-]")
-    p.add_argument("--slip-std", type=_nonneg("--slip-std"), default=0.0,
-                   help="relative std of each ball-pass period, e.g. 0.01-0.02 [-]")
-    p.add_argument("--ball-track-fraction", type=float, default=1.0,
-                   help="ball fault: share of race contacts that meet the defect as the spin axis wanders, "
-                        "in (0, 1] [-]")
-    p.add_argument("--ball-track-memory", type=float, default=2.0,
-                   help="ball fault: correlation of that wander [contacts]")
+    _add_option_flags(p)
     p.add_argument("--random-transfer-path", action="store_true",
-                   help="pass through 1-3 random structural modes (2-15 kHz, 2-8 %% damping)")
-    _add_solver_options(p)
+                   help="pass through 1-3 random structural modes (2-15 kHz, 2-8 %% damping) drawn from --seed "
+                        "(= --transfer-path random)")
     p.add_argument("--seed", type=int, default=0,
                    help="simulator seed (a dataset row: --from-row takes its seed and every other value)")
     options = {a.dest: (a.option_strings[0], a.default) for a in p._actions
@@ -259,6 +238,32 @@ def _register_simulate(sub) -> None:
     p.add_argument("--out", required=True, help="output .parquet file")
     p.add_argument("--plot", help="optional PNG: time signal, spectrum, envelope spectrum")
     p.set_defaults(func=_cmd_simulate, simulation_options=options)
+
+
+def _add_option_flags(p: argparse.ArgumentParser) -> None:
+    """One flag per option column of the row (``acbb_sim.options.OPTIONS``): its type, default and help from the
+    table; the values are checked where every SimulationConfig is (``options.check_simulation``)."""
+    from .options import column_options, parse_flag
+
+    for opt in column_options():
+        unit = f" [{opt.unit}]" if opt.unit and opt.unit != "-" else " [-]" if opt.unit == "-" else ""
+        text = opt.column_doc if unit.strip() in opt.column_doc else f"{opt.column_doc}{unit}"
+        text = text.replace("%", "%%")
+        if opt.column_kind == "bool":
+            p.add_argument(opt.flag, dest=opt.attr, action="store_true", help=f"{text} (off by default)")
+        elif opt.column_kind == "str":
+            p.add_argument(opt.flag, dest=opt.attr, choices=opt.choices, default=opt.off, help=text)
+        else:
+            def conv(t, opt=opt):
+                try:
+                    return parse_flag(opt, t)
+                except ValueError as exc:
+                    raise argparse.ArgumentTypeError(str(exc)) from None
+
+            shown = " [default: none]" if opt.column_kind in ("tones", "modes") else ""
+            metavar = "F:D,..." if opt.column_kind == "tones" else "none|random|JSON" \
+                if opt.column_kind == "modes" else None
+            p.add_argument(opt.flag, dest=opt.attr, type=conv, default=opt.off, metavar=metavar, help=text + shown)
 
 
 _SIMULATE_REQUIRED = ("--speed-rpm", "--radial-load-n", "--axial-load-n", "--fault", "--duration-s", "--fs-hz")
@@ -349,18 +354,18 @@ def _rebuild_from_row(spec: str) -> tuple[dict, dict, str]:
 def _simulate_from_flags(args) -> dict:
     """The row of the configuration the flags describe."""
     from .checks import check_memory, simulation_bytes
+    from .options import column_options
     from .simulate import SimulationConfig, simulate
 
+    if args.random_transfer_path and args.transfer_modes != ():
+        raise UserError("--random-transfer-path: give it or --transfer-path, not both")
+    values = {o.attr: getattr(args, o.attr) for o in column_options()}
+    if args.random_transfer_path:
+        values["transfer_modes"] = None
     cfg = SimulationConfig(
         bearing=_bearing_from_args(args), speed_rpm=args.speed_rpm, radial_load_n=args.radial_load_n,
-        axial_load_n=args.axial_load_n, fault=args.fault, defect_length_mm=args.defect_length_mm,
-        defect_width_mm=args.defect_width_mm, defect_depth_mm=args.defect_depth_mm,
-        defect_angle_deg=args.defect_angle_deg, excitation=args.excitation, cap=args.cap, coupling=args.coupling,
-        model=args.model, duration_s=args.duration_s, fs_hz=args.fs_hz, snr_db=args.snr_db,
-        noise_rms_m_s2=args.noise_rms, noise_structural=args.noise_structural, slip_std=args.slip_std,
-        ball_track_fraction=args.ball_track_fraction, ball_track_memory=args.ball_track_memory,
-        transfer_modes=None if args.random_transfer_path else (), seed=args.seed, race_control=args.race_control,
-        gyro_sign=args.gyro_sign)
+        axial_load_n=args.axial_load_n, fault=args.fault, defect_length_mm=args.defect_length_mm, model=args.model,
+        duration_s=args.duration_s, fs_hz=args.fs_hz, seed=args.seed, **values)
     _warn_operating_point(cfg.bearing, cfg.radial_load_n, cfg.axial_load_n, cfg.speed_rpm, cfg.fs_hz, cfg.fault,
                           cfg.defect_length_mm)
     check_memory(simulation_bytes(cfg.duration_s, cfg.fs_hz), f"--duration-s {cfg.duration_s:g} at --fs-hz "

@@ -44,6 +44,7 @@ import numpy as np
 from . import DATA_FORMAT_VERSION, __version__
 from .checks import check_output_folder
 from .grid import CHANNELS, DATASET_FORMAT, GRID_AXES, GridConfig
+from .options import arrow_kind, column_docs, option
 from .sensor import random_modes
 from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate_batch
 
@@ -91,42 +92,13 @@ COLUMN_DOCS = {
     "duration_s": "duration [s]",
     "fault": "class label: " + ", ".join(FAULTS),
     "defect_length_mm": "defect length along the rolling direction [mm] (0 for healthy)",
-    "defect_width_mm": "defect width [mm]",
-    "defect_depth_mm": "defect depth [mm]",
-    "excitation": "defect depth profile",
-    "cap": "rigid-ball geometric cap of the defect drop: rolling | full | none",
-    "coupling": "the paper's coupling term (true) or not",
     "speed_rpm": "shaft speed of this sample [rpm] (nominal + jitter)",
     "radial_load_n": "radial load [N]",
     "axial_load_n": "axial load [N]",
     "bearing": "bearing name",
     "model": "dynamic model",
     "seed": "simulator seed: with the other columns, `acbb simulate --from-row DATASET:SAMPLE_ID` rebuilds the row",
-    "snr_db": "realised signal-to-noise ratio [dB] (null: no noise)",
-    "noise_color": "spectrum of the SNR noise and of the floor: white | pink",
-    "noise_rms_m_s2": "absolute noise floor added after the SNR noise [m/s^2] (null: none)",
-    "noise_structural": "share of the floor's power that is background through the structural path [-] (0: none; "
-                        "no effect without a floor)",
-    "shaft_am": "depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
-    "shaft_power": "power of the raised-cosine once-per-revolution pulse of the shaft AM [-] (0: the cosine law)",
-    "random_am": "log-amplitude std of the slow random AM of the bearing signal [-] (0: none)",
-    "random_am_hz": "bandwidth of that random AM [Hz]",
-    "line_hz": "mains frequency [Hz]: the floor's AM is at 2x and 4x it",
-    "line_am": "depth of the 2x mains amplitude modulation of the noise floor [-] (0: none, or left out by "
-               "interference.clear_orders)",
-    "tones": "JSON [[frequency_hz, depth], ...]: amplitude-modulation tones of the noise floor (other machinery; "
-             "they modulate nothing without a floor; those on a fault line left out by interference.clear_orders)",
-    "slip_std": "relative std of the ball-pass period [-]",
-    "ball_track_fraction": "ball fault: share of race contacts that meet the defect (spin-axis wander) [-] (1: all; "
-                           "drawn for every sample, used by ball faults only)",
-    "ball_track_memory": "correlation length of that wander [contacts]",
-    "defect_angle_deg": "defect angle [deg]",
-    "transfer_path": "none | random (sensor.random_modes defaults, drawn from seed) | "
-                     "JSON [[frequency_hz, damping_ratio, weight], ...]",
-    "race_control": "quasi-static solver: raceway that controls the ball spin, outer | equal",
-    "gyro_sign": "quasi-static solver: gyroscopic moment, harris (signed) | absolute",
-    "steps_per_transit": "integrator steps per defect transit (the step refinement inside a defect window)",
-    "settle_s": "simulated time discarded before the recording starts [s]",
+    **column_docs(),  # the per-sample options (acbb_sim.options.OPTIONS)
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
     "bpfi_hz": "ball-pass frequency, inner race [Hz]",
     "bsf_hz": "ball spin frequency [Hz]",
@@ -174,10 +146,8 @@ TASK_CATEGORIES = ("tabular-classification", "tabular-regression")
 """Hugging Face task categories: the fault class from a row, and the defect size (``defect_length_mm``). The Hub's
 list has no time-series classification category; the card's tags say ``time-series-classification``."""
 
-_STRING_COLUMNS = {"fault", "excitation", "cap", "bearing", "model", "status", "acbb_sim_version", "split",
-                   "transfer_path", "tones", "noise_color", "race_control", "gyro_sign", "background_recording"}
-_INT_COLUMNS = {"seed", "sample_id", "condition_id", "steps_per_transit"}
-_BOOL_COLUMNS = {"coupling"}
+_STRING_COLUMNS = {"fault", "bearing", "model", "status", "acbb_sim_version", "split", "background_recording"}
+_INT_COLUMNS = {"seed", "sample_id", "condition_id"}
 
 
 class DatasetFolderError(ValueError):
@@ -425,7 +395,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     tp = grid.transfer_path
     if not tp.enabled:
         modes = ()
-    elif tp.simulator_default:
+    elif all(getattr(tp, k) == option(f"transfer_path.{k}").default for k in ("n_modes", "frequency_hz",
+                                                                               "damping_ratio")):
         modes = None  # drawn by the simulator from the seed
     else:
         modes = random_modes(rng, tp.n_modes, (tp.frequency_hz.low, tp.frequency_hz.high),
@@ -437,7 +408,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
             grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n)
     itf = grid.interference
     shaft_am, line_am = (float(itf.shaft_am.draw(rng.random())), float(itf.line_am.draw(rng.random()))) \
-        if itf.enabled else (0.0, 0.0)
+        if itf.shaft_am.high > 0 or itf.line_am.high > 0 or itf.random_am is not None else (0.0, 0.0)
     # Drawn last, and only where configured, so that earlier grids keep their random streams.
     shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
     random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
@@ -708,12 +679,13 @@ def _arrow_type(name: str):
 
     if name.startswith("accel_"):
         return pa.list_(pa.float32())
+    kind = arrow_kind(name)  # an option column: by its table entry
+    if kind is not None:
+        return {"string": pa.string(), "int64": pa.int64(), "bool": pa.bool_(), "float64": pa.float64()}[kind]
     if name in _STRING_COLUMNS:
         return pa.string()
     if name in _INT_COLUMNS:
         return pa.int64()
-    if name in _BOOL_COLUMNS:
-        return pa.bool_()
     return pa.float64()
 
 
@@ -801,7 +773,7 @@ def _write_shard(path: Path, plan: Plan, shard: Shard, rows: list[dict]) -> dict
     table = _table(grid, ok, {"acbb_sim_version": __version__, "acbb_dataset": _dataset_meta(plan),
                               "acbb_shard": summary, "acbb_grid": grid.to_dict()})
     # Dictionary encoding only for the label strings: on float signals it costs ~50 % more disk for nothing.
-    labels = [c for c in table.column_names if c in _STRING_COLUMNS]
+    labels = [f.name for f in table.schema if str(f.type) == "string"]
     _atomic_write_bytes(path, lambda f: pq.write_table(table, f, use_dictionary=labels))
     return summary
 

@@ -32,57 +32,11 @@ Schema (``schema_version: 1``); defaults in brackets::
     realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,
                                       #   variation and a recommended training band) scaled to fs, the speeds and
                                       #   line_hz (realism_sections); keys given below override it one by one [none]
-    defect:
-      width_mm: 0.1                   #   >= 0 [0.1]
-      depth_mm: 0.1                   #   >= 0 [0.1]
-      excitation: spline              #   spline | rectangular | half_sine | triangular [spline]
-      cap: rolling                    #   rolling | full | none [rolling]
-      coupling: false                 #   the paper's coupling term [false]
-      angle_deg: 90                   #   fixed, or [low, high] uniform per sample [90]
-    noise:
-      snr_db: null                    #   null (no noise), fixed, or [low, high] uniform per sample [null]
-      rms_m_s2: null                  #   absolute noise floor [m/s^2]: null, fixed or [low, high] [null]
-      color: white                    #   white | pink [white]
-      floor_rel: null                 #   the floor instead as a share of the RMS of a reference fault of the grid
-                                      #   at the sample's condition (generate.reference_level_m_s2): null, fixed
-                                      #   or [low, high]; exclusive with rms_m_s2 [null]
-      structural: null                #   share of the floor's power that is machine background reaching the
-                                      #   sensor through the transfer path, fixed or [low, high] in [0, 1];
-                                      #   needs rms_m_s2; null: none [null]
-    interference:
-      shaft_am: 0.0                   #   1x (and up to 0.5x that at 2x) shaft-rate AM depth of the bearing
-                                      #   signal, fixed or [low, high], 0..0.6 [0]; with shaft_power 0..1
-      shaft_power: null               #   null: that cosine law; a number or [low, high] in (0, 32]: a
-                                      #   once-per-revolution raised-cosine pulse of that power [null]
-      random_am: null                 #   log-amplitude std of a slow random AM of the bearing signal, fixed or
-                                      #   [low, high] in [0, 1.5]; null: none [null]
-      random_am_hz: 60                #   its bandwidth [Hz], < fs_hz / 2 [60]
-      line_hz: 60                     #   mains frequency [Hz] [60]
-      line_am: 0.0                    #   2x (and 4x) mains AM depth of the noise floor, 0..0.6 [0]
-      tone_count: null                #   [low, high] AM tones of the floor per sample (other machinery: lines
-                                      #   that belong to no fault); null: none [null]
-      tone_hz: [5, 600]               #   their frequencies, log-uniform, < fs_hz / 2 [Hz] [5, 600]
-      tone_am: [0, 0.2]               #   depth of each; tone_count high x tone_am high <= 0.9 [0, 0.2]
-      line_harmonics: null            #   multiples of line_hz that modulate the floor too, e.g. [1, 3, 6]
-                                      #   (the motor's electrical lines); null: none [null]
-      line_harmonic_am: [0, 0.2]      #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
-      shaft_harmonics: null           #   multiples of the sample's shaft rate that modulate the floor (a healthy
-                                      #   machine's runout / unbalance lines in every class), e.g. [1, 2, 3, 4] [null]
-      shaft_harmonic_am: [0, 0.2]     #   depth of each, drawn independently; with the tones <= 0.9 [0, 0.2]
-      clear_orders: 0                 #   floor lines (mains AM, tones) within this many shaft orders of a
-                                      #   fault line (1-3 x BPFO, BPFI, 2xBSF at the sample's speed) are left
-                                      #   out of that sample, in [0, 1); 0: none are [0]
-    transfer_path:
-      enabled: false                  #   random structural modes per sample [false]
-      n_modes: [1, 3]                 #   inclusive integer range [1, 3]
-      frequency_hz: [2000, 15000]     #   log-uniform range [2000, 15000], high < 2 fs_hz
-      damping_ratio: [0.02, 0.08]     #   uniform range, 0 < low <= high < 1 [0.02, 0.08]
-    variation:
-      slip_std: 0.0                   #   relative ball-pass period jitter, fixed or [low, high] [0]
-      ball_track_fraction: null       #   ball faults: share of race contacts that meet the defect as the spin
-                                      #   axis wanders, fixed or [low, high] in (0, 1]; null: every contact
-      ball_track_memory: 2.0          #   correlation of that wander [contacts], fixed or [low, high] [2]
-      speed_jitter_rpm: 0.0           #   half-width of a uniform speed offset per sample [0]
+    defect:                           # the defect's options (acbb_sim.options.OPTIONS)
+    noise:                            # the noise's options (acbb_sim.options.OPTIONS)
+    interference:                     # the interference's options (acbb_sim.options.OPTIONS)
+    transfer_path:                    # the transfer path's options (acbb_sim.options.OPTIONS)
+    variation:                        # the variation's options (acbb_sim.options.OPTIONS)
     splits:
       fractions: {train: 0.8, validation: 0.1, test: 0.1}   # > 0 each, sum 1
       group_by: [speed_rpm, radial_load_n, axial_load_n, fault, defect_length_mm]
@@ -103,15 +57,14 @@ Schema (``schema_version: 1``); defaults in brackets::
     training:                         # recommended `acbb train` keys (TrainConfig's), written to dataset_info.json
                                       #   and applied by `acbb train` under --config / --set [{}]
       envelope_band: [0.15, 0.45]     #   e.g. the demodulation band, in fractions of fs
-    solver:
-      race_control: outer             #   outer | equal [outer]
-      gyro_sign: harris               #   harris | absolute [harris]
-      steps_per_transit: 20           #   integer >= 4 [20]
-      settle_s: 0.002                 #   >= 0 [0.002]
+    solver:                           # the solver's options (acbb_sim.options.OPTIONS)
 
-A range ``[low, high]`` is drawn uniformly per sample from the sample's own stream; a single number is a
-fixed value. ``splits.group_by`` names the grid keys that define a group of conditions kept together in one
-split (default: all five, i.e. one grid point; ``[speed_rpm]`` keeps every speed in a single split).
+The keys of ``defect``, ``noise``, ``interference``, ``transfer_path``, ``variation`` and ``solver`` are the
+per-sample options, each declared once in :data:`acbb_sim.options.OPTIONS` with its unit, default, bounds, how it is
+drawn and the row column it gives (the README's grid-key table lists them). A range ``[low, high]`` is drawn per
+sample from the option's own stream; a single number is a fixed value. ``splits.group_by`` names the grid keys
+that define a group of conditions kept together in one split (default: all five, i.e. one grid point;
+``[speed_rpm]`` keeps every speed in a single split).
 """
 
 from __future__ import annotations
@@ -127,11 +80,10 @@ import yaml
 
 from . import DATA_FORMAT_VERSION, __version__
 from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
-from .defects import CAP_MODES, EXCITATIONS
-from .dynamics import DEFAULT_STEPS_PER_TRANSIT, MODELS
-from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
-from .sensor import NOISE_COLORS
-from .simulate import FAULTS, MAX_TRACK_MEMORY
+from .dynamics import MODELS
+from .options import MAX_TONES_AM, Option, Range, option, section_options
+from .options import default as _default
+from .simulate import FAULTS
 
 try:  # the simulator's recording rate is k * fs_hz, k >= 4
     from .simulate import oversample_factor as _oversample_factor
@@ -173,11 +125,6 @@ GRID_AXES = ("speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_leng
 
 DEFAULT_SHARD_SIZE = 256
 DEFAULT_SPLITS = (("train", 0.8), ("validation", 0.1), ("test", 0.1))
-# The ranges of acbb_sim.sensor.random_modes; with exactly these the simulator draws the modes itself from
-# the sample seed, so `acbb simulate --random-transfer-path --seed S` reproduces the sample.
-DEFAULT_N_MODES = (1, 3)
-DEFAULT_MODE_FREQUENCY_HZ = (2e3, 15e3)
-DEFAULT_MODE_DAMPING = (0.02, 0.08)
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 _SPLIT_RE = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
@@ -189,26 +136,6 @@ class GridError(ValueError):
 
 # ----------------------------------------------------------------------------------------------
 # Typed configuration
-
-
-@dataclass(frozen=True)
-class Range:
-    """A per-sample value: fixed (``low == high``) or uniform in ``[low, high]``."""
-
-    low: float
-    high: float
-
-    @property
-    def fixed(self) -> bool:
-        return self.low == self.high
-
-    def draw(self, u: float) -> float:
-        """Map a uniform number ``u`` in [0, 1) into the range (exactly ``low`` when fixed)."""
-        return self.low + (self.high - self.low) * u
-
-    def to_plain(self):
-        """The YAML form: a number when fixed, else ``[low, high]``."""
-        return self.low if self.fixed else [self.low, self.high]
 
 
 @dataclass(frozen=True)
@@ -240,70 +167,61 @@ class GridAxes:
     defect_length_mm: tuple[float, ...]
 
 
+# The sections of per-sample options: their fields are the keys of acbb_sim.options.OPTIONS, which gives each its
+# default, bounds, draw and docs (tests/test_options.py checks that the fields and the table agree).
+
+
 @dataclass(frozen=True)
 class DefectOptions:
-    width_mm: float = 0.1
-    depth_mm: float = 0.1
-    excitation: str = "spline"
-    cap: str = "rolling"
-    coupling: bool = False
-    angle_deg: Range = Range(90.0, 90.0)
+    width_mm: float = _default("defect.width_mm")
+    depth_mm: float = _default("defect.depth_mm")
+    excitation: str = _default("defect.excitation")
+    cap: str = _default("defect.cap")
+    coupling: bool = _default("defect.coupling")
+    angle_deg: Range = _default("defect.angle_deg")
 
 
 @dataclass(frozen=True)
 class NoiseOptions:
-    snr_db: Range | None = None  # None: no noise
-    color: str = "white"
-    rms_m_s2: Range | None = None  # absolute noise floor; None: none
-    structural: Range | None = None  # share of the floor's power through the structural path; None: none
-    # the floor as a share of the RMS of the grid's reference fault at the sample's condition
-    # (acbb_sim.generate.reference_level_m_s2); exclusive with rms_m_s2; None: none
-    floor_rel: Range | None = None
+    snr_db: Range | None = _default("noise.snr_db")
+    rms_m_s2: Range | None = _default("noise.rms_m_s2")
+    color: str = _default("noise.color")
+    floor_rel: Range | None = _default("noise.floor_rel")
+    structural: Range | None = _default("noise.structural")
 
 
 @dataclass(frozen=True)
 class InterferenceOptions:
-    shaft_am: Range = Range(0.0, 0.0)
-    shaft_power: Range | None = None  # None: the 1x + 2x cosine law; else the raised-cosine pulse's power
-    random_am: Range | None = None  # None: none; else the log-amplitude std of a slow random AM
-    random_am_hz: float = 60.0
-    line_hz: float = 60.0
-    line_am: Range = Range(0.0, 0.0)
-    tone_count: tuple[int, int] | None = None  # None: no tones; else how many AM tones of the floor per sample
-    tone_hz: Range = Range(5.0, 600.0)  # their frequencies, log-uniform [Hz]
-    tone_am: Range = Range(0.0, 0.2)  # the depth of each
-    line_harmonics: tuple[int, ...] = ()  # multiples of line_hz that modulate the floor as tones too
-    line_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
-    shaft_harmonics: tuple[int, ...] = ()  # multiples of the sample's shaft rate that modulate the floor as tones
-    shaft_harmonic_am: Range = Range(0.0, 0.2)  # the depth of each, drawn independently
-    clear_orders: float = 0.0  # floor lines this close to a fault line [shaft orders] are left out; 0: none
-
-    @property
-    def enabled(self) -> bool:
-        return self.shaft_am.high > 0 or self.line_am.high > 0 or self.random_am is not None
+    shaft_am: Range = _default("interference.shaft_am")
+    shaft_power: Range | None = _default("interference.shaft_power")
+    random_am: Range | None = _default("interference.random_am")
+    random_am_hz: float = _default("interference.random_am_hz")
+    line_hz: float = _default("interference.line_hz")
+    line_am: Range = _default("interference.line_am")
+    tone_count: tuple[int, int] | None = _default("interference.tone_count")
+    tone_hz: Range = _default("interference.tone_hz")
+    tone_am: Range = _default("interference.tone_am")
+    line_harmonics: tuple[int, ...] = _default("interference.line_harmonics")
+    line_harmonic_am: Range = _default("interference.line_harmonic_am")
+    shaft_harmonics: tuple[int, ...] = _default("interference.shaft_harmonics")
+    shaft_harmonic_am: Range = _default("interference.shaft_harmonic_am")
+    clear_orders: float = _default("interference.clear_orders")
 
 
 @dataclass(frozen=True)
 class TransferPathOptions:
-    enabled: bool = False
-    n_modes: tuple[int, int] = DEFAULT_N_MODES
-    frequency_hz: Range = Range(*DEFAULT_MODE_FREQUENCY_HZ)
-    damping_ratio: Range = Range(*DEFAULT_MODE_DAMPING)
-
-    @property
-    def simulator_default(self) -> bool:
-        """True when the ranges are those of ``sensor.random_modes`` (the simulator then draws the modes)."""
-        return (self.n_modes == DEFAULT_N_MODES
-                and (self.frequency_hz.low, self.frequency_hz.high) == DEFAULT_MODE_FREQUENCY_HZ
-                and (self.damping_ratio.low, self.damping_ratio.high) == DEFAULT_MODE_DAMPING)
+    enabled: bool = _default("transfer_path.enabled")
+    n_modes: tuple[int, int] = _default("transfer_path.n_modes")
+    frequency_hz: Range = _default("transfer_path.frequency_hz")
+    damping_ratio: Range = _default("transfer_path.damping_ratio")
 
 
 @dataclass(frozen=True)
 class VariationOptions:
-    slip_std: Range = Range(0.0, 0.0)
-    speed_jitter_rpm: float = 0.0
-    ball_track_fraction: Range | None = None  # None: a ball defect meets the races at every contact
-    ball_track_memory: Range = Range(2.0, 2.0)
+    slip_std: Range = _default("variation.slip_std")
+    speed_jitter_rpm: float = _default("variation.speed_jitter_rpm")
+    ball_track_fraction: Range | None = _default("variation.ball_track_fraction")
+    ball_track_memory: Range = _default("variation.ball_track_memory")
 
 
 @dataclass(frozen=True)
@@ -341,10 +259,10 @@ class SplitOptions:
 
 @dataclass(frozen=True)
 class SolverOptions:
-    race_control: str = "outer"
-    gyro_sign: str = "harris"
-    steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT
-    settle_s: float = 0.002
+    race_control: str = _default("solver.race_control")
+    gyro_sign: str = _default("solver.gyro_sign")
+    steps_per_transit: int = _default("solver.steps_per_transit")
+    settle_s: float = _default("solver.settle_s")
 
 
 @dataclass(frozen=True)
@@ -384,7 +302,6 @@ class GridConfig:
         """The resolved grid: every default filled in, the bearing written out in full, a background's manifest by
         its absolute path (JSON-able). A grid file itself: ``grid_from_dict`` (and ``generate-dataset --grid``,
         given it as a file) accepts it as it is and gives a grid of the same :meth:`fingerprint`."""
-        tp = self.transfer_path
         return {
             "schema_version": self.schema_version,
             "dataset_id": self.dataset_id,
@@ -397,46 +314,8 @@ class GridConfig:
             "grid": {k: list(v) for k, v in asdict(self.grid).items()},
             "samples_per_condition": self.samples_per_condition,
             "shard_size": self.shard_size,
-            "defect": {"width_mm": self.defect.width_mm, "depth_mm": self.defect.depth_mm,
-                       "excitation": self.defect.excitation, "cap": self.defect.cap,
-                       "coupling": self.defect.coupling, "angle_deg": self.defect.angle_deg.to_plain()},
-            "noise": {"snr_db": None if self.noise.snr_db is None else self.noise.snr_db.to_plain(),
-                      "color": self.noise.color,
-                      "rms_m_s2": None if self.noise.rms_m_s2 is None else self.noise.rms_m_s2.to_plain(),
-                      # only when set: grids without it keep their fingerprint
-                      **({} if self.noise.structural is None
-                         else {"structural": self.noise.structural.to_plain()}),
-                      **({} if self.noise.floor_rel is None else {"floor_rel": self.noise.floor_rel.to_plain()})},
-            "interference": {"shaft_am": self.interference.shaft_am.to_plain(),
-                             "shaft_power": None if self.interference.shaft_power is None
-                             else self.interference.shaft_power.to_plain(), "line_hz": self.interference.line_hz,
-                             "random_am": None if self.interference.random_am is None
-                             else self.interference.random_am.to_plain(),
-                             "random_am_hz": self.interference.random_am_hz,
-                             "line_am": self.interference.line_am.to_plain(),
-                             # only when set: grids without tones keep their fingerprint
-                             **({} if self.interference.tone_count is None else
-                                {"tone_count": list(self.interference.tone_count),
-                                 "tone_hz": self.interference.tone_hz.to_plain(),
-                                 "tone_am": self.interference.tone_am.to_plain()}),
-                             **({} if not self.interference.line_harmonics else
-                                {"line_harmonics": list(self.interference.line_harmonics),
-                                 "line_harmonic_am": self.interference.line_harmonic_am.to_plain()}),
-                             **({} if not self.interference.shaft_harmonics else
-                                {"shaft_harmonics": list(self.interference.shaft_harmonics),
-                                 "shaft_harmonic_am": self.interference.shaft_harmonic_am.to_plain()}),
-                             **({} if not self.interference.clear_orders else
-                                {"clear_orders": self.interference.clear_orders})},
-            "transfer_path": {"enabled": tp.enabled, "n_modes": list(tp.n_modes),
-                              "frequency_hz": [tp.frequency_hz.low, tp.frequency_hz.high],
-                              "damping_ratio": [tp.damping_ratio.low, tp.damping_ratio.high]},
-            "variation": {"slip_std": self.variation.slip_std.to_plain(),
-                          "speed_jitter_rpm": self.variation.speed_jitter_rpm,
-                          "ball_track_fraction": None if self.variation.ball_track_fraction is None
-                          else self.variation.ball_track_fraction.to_plain(),
-                          "ball_track_memory": self.variation.ball_track_memory.to_plain()},
+            **{section: _section_dict(getattr(self, section), section) for section in OPTION_SECTIONS},
             "splits": {"fractions": dict(self.splits.fractions), "group_by": list(self.splits.group_by)},
-            "solver": asdict(self.solver),
             # only when set: grids without them keep their fingerprint
             **({} if self.realism is None else {"realism": self.realism}),
             **({} if not self.training else {"training": dict(self.training)}),
@@ -619,105 +498,101 @@ def _axes(d, key="grid") -> GridAxes:
     return GridAxes(speed, radial, axial, fault, lengths)
 
 
-def _defect(d, key="defect") -> DefectOptions:
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("width_mm", "depth_mm", "excitation", "cap", "coupling", "angle_deg"))
-    base = DefectOptions()
-    return DefectOptions(
-        width_mm=_real(d["width_mm"], f"{key}.width_mm", ge=0) if "width_mm" in d else base.width_mm,
-        depth_mm=_real(d["depth_mm"], f"{key}.depth_mm", ge=0) if "depth_mm" in d else base.depth_mm,
-        excitation=_choice(d["excitation"], f"{key}.excitation", EXCITATIONS) if "excitation" in d
-        else base.excitation,
-        cap=_choice(d["cap"], f"{key}.cap", CAP_MODES) if "cap" in d else base.cap,
-        coupling=_bool(d["coupling"], f"{key}.coupling") if "coupling" in d else base.coupling,
-        angle_deg=_range(d["angle_deg"], f"{key}.angle_deg") if "angle_deg" in d else base.angle_deg,
-    )
+OPTION_SECTIONS = ("defect", "noise", "interference", "transfer_path", "variation", "solver")
+"""The sections whose keys are all per-sample options (``acbb_sim.options.OPTIONS``)."""
 
 
-def _noise(d, key="noise") -> NoiseOptions:
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("snr_db", "color", "rms_m_s2", "floor_rel", "structural"))
-    snr = d.get("snr_db")
-    rms_ = d.get("rms_m_s2")
-    rel = d.get("floor_rel")
-    structural = d.get("structural")
-    if rms_ is not None and rel is not None:
+def _option_value(opt: Option, v, key: str, fs_hz: float, other_set):
+    """One option's grid value, parsed as its entry says (``Option.given``) within its bounds."""
+    bounds = opt.bounds.resolve(fs_hz, other_set)
+    if opt.given == "number":
+        return _real(v, key, **bounds)
+    if opt.given == "integer":
+        return _int(v, key, ge=None if bounds["ge"] is None else int(bounds["ge"]))
+    if opt.given == "bool":
+        return _bool(v, key)
+    if opt.given == "choice":
+        return _choice(v, key, opt.choices)
+    if opt.given == "range":
+        return _range(v, key, **bounds)
+    if opt.given == "pair":
+        return _pair(v, key, **bounds)
+    if opt.given == "int_range":
+        return _int_pair(v, key)
+    if opt.given == "multiples":
+        if not isinstance(v, list) or not v:
+            _fail(key, f"must be a non-empty list of integers >= 1, got {_describe(v)}")
+        return tuple(_int(h, f"{key}[{i}]", ge=1) for i, h in enumerate(v))
+    raise AssertionError(opt.given)
+
+
+def _options(d, section: str, signal: SignalSpec) -> dict:
+    """The keys of an option section, validated by their table entries (absent or null: the entry's default)."""
+    d = _mapping(d, section)
+    entries = section_options(section)
+    _check_keys(d, section, (), tuple(o.key for o in entries))
+    for o in entries:  # a key that qualifies another (tone_am: tone_count) needs it
+        if o.qualifies is not None and o.key in d and d.get(o.qualifies) is None:
+            given = [q.key for q in entries if q.qualifies == o.qualifies and q.key in d]
+            _fail(f"{section}.{o.qualifies}", f"required with {' / '.join(given)}")
+    out = {}
+    for o in entries:
+        v = d.get(o.key)
+        nullable = o.default is None or o.given == "multiples"
+        if o.key not in d or (v is None and nullable):
+            out[o.key] = o.default
+        else:
+            out[o.key] = _option_value(o, v, f"{section}.{o.key}", signal.fs_hz, lambda k: d.get(k) is not None)
+    return out
+
+
+def _section_dict(obj, section: str) -> dict:
+    """An option section in the grid file's form: every key, except those the table writes only when set (so that
+    a grid without them keeps its fingerprint)."""
+    out = {}
+    for o in section_options(section):
+        v = getattr(obj, o.key)
+        if o.write == "if_set" and v == o.default:
+            continue
+        if o.qualifies is not None and getattr(obj, o.qualifies) == option(f"{section}.{o.qualifies}").default:
+            continue
+        if isinstance(v, Range):
+            v = [v.low, v.high] if o.given == "pair" else v.to_plain()
+        elif isinstance(v, tuple):
+            v = list(v)
+        out[o.key] = v
+    return out
+
+
+def _defect(d, signal: SignalSpec) -> DefectOptions:
+    return DefectOptions(**_options(d, "defect", signal))
+
+
+def _noise(d, signal: SignalSpec, key="noise") -> NoiseOptions:
+    out = NoiseOptions(**_options(d, key, signal))
+    if out.rms_m_s2 is not None and out.floor_rel is not None:
         _fail(f"{key}.floor_rel", f"give the floor either absolutely ({key}.rms_m_s2) or relative to the reference "
                                   f"fault ({key}.floor_rel), not both")
-    if structural is not None and rms_ is None and rel is None:
+    if out.structural is not None and out.rms_m_s2 is None and out.floor_rel is None:
         _fail(f"{key}.structural", f"needs {key}.rms_m_s2 or {key}.floor_rel (it shares out the floor's power)")
-    return NoiseOptions(
-        floor_rel=None if rel is None else _range(rel, f"{key}.floor_rel", ge=0.0),
-        structural=None if structural is None else _range(structural, f"{key}.structural", ge=0.0, le=1.0),
-        snr_db=None if snr is None else _range(snr, f"{key}.snr_db"),
-        rms_m_s2=None if rms_ is None else _range(rms_, f"{key}.rms_m_s2", ge=0.0),
-        color=_choice(d["color"], f"{key}.color", NOISE_COLORS) if "color" in d else "white",
-    )
+    return out
 
 
 def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOptions:
-    from .simulate import MAX_AM_DEPTH, MAX_RANDOM_AM, MAX_SHAFT_POWER, MAX_TONES_AM
-
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("shaft_am", "shaft_power", "random_am", "random_am_hz", "line_hz", "line_am",
-                             "tone_count", "tone_hz", "tone_am", "line_harmonics", "line_harmonic_am",
-                             "shaft_harmonics", "shaft_harmonic_am", "clear_orders"))
-    base = InterferenceOptions()
-    power = _range(d["shaft_power"], f"{key}.shaft_power", gt=0.0, le=MAX_SHAFT_POWER) \
-        if d.get("shaft_power") is not None else None
-    line_hz = _real(d["line_hz"], f"{key}.line_hz", gt=0.0) if "line_hz" in d else base.line_hz
-    harmonics = _multiples(d, key, "line_harmonics", "line_hz")
-    if harmonics and max(harmonics) * line_hz >= signal.fs_hz / 2:
-        _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * line_hz:g} Hz must be "
+    out = InterferenceOptions(**_options(d, key, signal))
+    harmonics = out.line_harmonics
+    if harmonics and max(harmonics) * out.line_hz >= signal.fs_hz / 2:
+        _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * out.line_hz:g} Hz must be "
                                        f"< fs_hz / 2")
-    shaft_harmonics = _multiples(d, key, "shaft_harmonics", "the shaft rate")  # Nyquist: grid_from_dict (speeds)
-    out = InterferenceOptions(
-        shaft_harmonics=shaft_harmonics,
-        shaft_harmonic_am=_range(d["shaft_harmonic_am"], f"{key}.shaft_harmonic_am", ge=0.0)
-        if "shaft_harmonic_am" in d else base.shaft_harmonic_am,
-        shaft_am=_range(d["shaft_am"], f"{key}.shaft_am", ge=0.0, le=MAX_AM_DEPTH if power is None else 1.0)
-        if "shaft_am" in d else base.shaft_am,
-        shaft_power=power,
-        random_am=_range(d["random_am"], f"{key}.random_am", ge=0.0, le=MAX_RANDOM_AM)
-        if d.get("random_am") is not None else None,
-        random_am_hz=_real(d["random_am_hz"], f"{key}.random_am_hz", gt=0.0, lt=signal.fs_hz / 2)
-        if "random_am_hz" in d else base.random_am_hz,
-        line_hz=line_hz,
-        line_am=_range(d["line_am"], f"{key}.line_am", ge=0.0, le=MAX_AM_DEPTH) if "line_am" in d else base.line_am,
-        tone_count=_int_pair(d["tone_count"], f"{key}.tone_count") if d.get("tone_count") is not None else None,
-        tone_hz=_range(d["tone_hz"], f"{key}.tone_hz", gt=0.0, lt=signal.fs_hz / 2) if "tone_hz" in d
-        else base.tone_hz,
-        tone_am=_range(d["tone_am"], f"{key}.tone_am", ge=0.0) if "tone_am" in d else base.tone_am,
-        line_harmonics=harmonics,
-        line_harmonic_am=_range(d["line_harmonic_am"], f"{key}.line_harmonic_am", ge=0.0)
-        if "line_harmonic_am" in d else base.line_harmonic_am,
-        clear_orders=_real(d["clear_orders"], f"{key}.clear_orders", ge=0.0, lt=1.0) if "clear_orders" in d
-        else base.clear_orders,
-    )
+    # shaft_harmonics against Nyquist: grid_from_dict (it needs the speeds)
     worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) \
-        + len(harmonics) * out.line_harmonic_am.high + len(shaft_harmonics) * out.shaft_harmonic_am.high
+        + len(harmonics) * out.line_harmonic_am.high + len(out.shaft_harmonics) * out.shaft_harmonic_am.high
     if worst > MAX_TONES_AM:
         _fail(f"{key}.tone_am" if not harmonics else f"{key}.line_harmonic_am",
               f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high + shaft "
               f"harmonics x shaft_harmonic_am high = "
               f"{worst:g}) may sum past {MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower them")
-    if any(k in d for k in ("tone_hz", "tone_am")) and out.tone_count is None:
-        _fail(f"{key}.tone_count", "required with tone_hz / tone_am (how many tones per sample)")
     return out
-
-
-def _multiples(d: dict, key: str, name: str, of: str) -> tuple[int, ...]:
-    """``key.name``: a non-empty list of integers >= 1 (multiples of ``of``), or () when absent; its depth range
-    ``<name minus s>_am`` alone is an error."""
-    am = name.removesuffix("s") + "_am"
-    if d.get(name) is None:
-        if am in d:
-            _fail(f"{key}.{name}", f"required with {am} (which multiples of {of})")
-        return ()
-    v = d[name]
-    if not isinstance(v, list) or not v:
-        _fail(f"{key}.{name}", f"must be a non-empty list of integers >= 1, got {_describe(v)}")
-    return tuple(_int(h, f"{key}.{name}[{i}]", ge=1) for i, h in enumerate(v))
 
 
 def _int_pair(v, key: str) -> tuple[int, int]:
@@ -733,36 +608,20 @@ def _int_pair(v, key: str) -> tuple[int, int]:
 
 
 def _transfer_path(d, signal: SignalSpec, key="transfer_path") -> TransferPathOptions:
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("enabled", "n_modes", "frequency_hz", "damping_ratio"))
-    base = TransferPathOptions()
-    n_modes = _int_pair(d["n_modes"], f"{key}.n_modes") if "n_modes" in d else base.n_modes
-    freq = _pair(d["frequency_hz"], f"{key}.frequency_hz", gt=0) if "frequency_hz" in d else base.frequency_hz
+    out = TransferPathOptions(**_options(d, key, signal))
     nyquist = signal.internal_rate_hz / 2  # the path is applied at the simulator's internal rate
-    if freq.high >= nyquist:
+    if out.frequency_hz.high >= nyquist:
         _fail(f"{key}.frequency_hz", f"high must be < {nyquist:g} Hz (Nyquist of the simulator's internal rate "
-                                     f"for signal.fs_hz {signal.fs_hz:g}), got {freq.high:g}")
-    damp = base.damping_ratio
-    if "damping_ratio" in d:
-        damp = _pair(d["damping_ratio"], f"{key}.damping_ratio", gt=0, lt=1)
-    enabled = _bool(d["enabled"], f"{key}.enabled") if "enabled" in d else base.enabled
-    return TransferPathOptions(enabled, n_modes, freq, damp)
+                                     f"for signal.fs_hz {signal.fs_hz:g}), got {out.frequency_hz.high:g}")
+    return out
 
 
-def _variation(d, min_speed: float, key="variation") -> VariationOptions:
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("slip_std", "speed_jitter_rpm", "ball_track_fraction", "ball_track_memory"))
-    slip = _range(d["slip_std"], f"{key}.slip_std", ge=0, lt=0.5) if "slip_std" in d else Range(0.0, 0.0)
-    jitter = 0.0
-    if "speed_jitter_rpm" in d:
-        jitter = _real(d["speed_jitter_rpm"], f"{key}.speed_jitter_rpm", ge=0)
-        if jitter >= min_speed:
-            _fail(f"{key}.speed_jitter_rpm", f"must be < the smallest grid.speed_rpm ({min_speed:g}), got {jitter:g}")
-    track = _range(d["ball_track_fraction"], f"{key}.ball_track_fraction", gt=0, le=1) \
-        if d.get("ball_track_fraction") is not None else None
-    memory = _range(d["ball_track_memory"], f"{key}.ball_track_memory", gt=0, le=MAX_TRACK_MEMORY) \
-        if "ball_track_memory" in d else VariationOptions.ball_track_memory
-    return VariationOptions(slip, jitter, track, memory)
+def _variation(d, signal: SignalSpec, min_speed: float, key="variation") -> VariationOptions:
+    out = VariationOptions(**_options(d, key, signal))
+    if out.speed_jitter_rpm >= min_speed:
+        _fail(f"{key}.speed_jitter_rpm", f"must be < the smallest grid.speed_rpm ({min_speed:g}), got "
+                                         f"{out.speed_jitter_rpm:g}")
+    return out
 
 
 def _splits(d, key="splits") -> SplitOptions:
@@ -790,18 +649,8 @@ def _splits(d, key="splits") -> SplitOptions:
     return SplitOptions(fractions, group_by)
 
 
-def _solver(d, key="solver") -> SolverOptions:
-    d = _mapping(d, key)
-    _check_keys(d, key, (), ("race_control", "gyro_sign", "steps_per_transit", "settle_s"))
-    base = SolverOptions()
-    return SolverOptions(
-        race_control=_choice(d["race_control"], f"{key}.race_control", RACE_CONTROLS) if "race_control" in d
-        else base.race_control,
-        gyro_sign=_choice(d["gyro_sign"], f"{key}.gyro_sign", GYRO_SIGNS) if "gyro_sign" in d else base.gyro_sign,
-        steps_per_transit=_int(d["steps_per_transit"], f"{key}.steps_per_transit", ge=4) if "steps_per_transit" in d
-        else base.steps_per_transit,
-        settle_s=_real(d["settle_s"], f"{key}.settle_s", ge=0) if "settle_s" in d else base.settle_s,
-    )
+def _solver(d, signal: SignalSpec) -> SolverOptions:
+    return SolverOptions(**_options(d, "solver", signal))
 
 
 def _bearing(v, base_dir: Path | None, key="bearing") -> tuple[Bearing, str]:
@@ -1042,14 +891,13 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
         schema_version=version, dataset_id=dataset_id, seed=seed, bearing=bearing, bearing_spec=bearing_spec,
         model=model, signal=signal, grid=axes, samples_per_condition=spc, shard_size=shard_size,
         description=description,
-        defect=_defect(d["defect"]) if "defect" in d else DefectOptions(),
-        noise=_noise(d["noise"]) if "noise" in d else NoiseOptions(),
-        interference=_interference(d["interference"], signal) if "interference" in d else InterferenceOptions(),
-        transfer_path=_transfer_path(d["transfer_path"], signal) if "transfer_path" in d
-        else _transfer_path({}, signal),
-        variation=_variation(d["variation"], min(axes.speed_rpm)) if "variation" in d else VariationOptions(),
+        defect=_defect(d.get("defect", {}), signal),
+        noise=_noise(d.get("noise", {}), signal),
+        interference=_interference(d.get("interference", {}), signal),
+        transfer_path=_transfer_path(d.get("transfer_path", {}), signal),
+        variation=_variation(d.get("variation", {}), signal, min(axes.speed_rpm)),
         splits=_splits(d["splits"]) if "splits" in d else SplitOptions(),
-        solver=_solver(d["solver"]) if "solver" in d else SolverOptions(),
+        solver=_solver(d.get("solver", {}), signal),
         realism=realism,
         training=_training(d["training"]) if "training" in d else {},
     )
@@ -1060,30 +908,7 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
     if d.get("background") is not None:
         cfg = replace(cfg, background=_background(d["background"], None if base_dir is None else Path(base_dir),
                                                   cfg))
-    _check_with_simulator(cfg)
     return cfg
-
-
-def _check_with_simulator(cfg: GridConfig) -> None:
-    """Backstop: let the simulator's own validation see one configuration of every grid value."""
-    from .simulate import SimulationConfig
-
-    g = cfg.grid
-    for fault in g.fault:
-        for length in (g.defect_length_mm if fault != "healthy" else (0.0,)):
-            try:
-                sc = SimulationConfig(
-                    bearing=cfg.bearing, speed_rpm=g.speed_rpm[0], radial_load_n=max(g.radial_load_n),
-                    axial_load_n=max(g.axial_load_n), fault=fault, defect_length_mm=length,
-                    defect_width_mm=cfg.defect.width_mm, defect_depth_mm=cfg.defect.depth_mm,
-                    excitation=cfg.defect.excitation, cap=cfg.defect.cap, coupling=cfg.defect.coupling,
-                    defect_angle_deg=cfg.defect.angle_deg.low, model=cfg.model, duration_s=cfg.signal.duration_s,
-                    fs_hz=cfg.signal.fs_hz, noise_color=cfg.noise.color, race_control=cfg.solver.race_control,
-                    gyro_sign=cfg.solver.gyro_sign, steps_per_transit=cfg.solver.steps_per_transit,
-                    settle_s=cfg.solver.settle_s)
-                sc.defect()
-            except ValueError as exc:
-                _fail("grid", f"the simulator rejects fault {fault!r} with defect_length_mm {length:g}: {exc}")
 
 
 # ----------------------------------------------------------------------------------------------

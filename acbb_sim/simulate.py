@@ -8,7 +8,6 @@ frequencies of the quasi-static solution that was used.
 from __future__ import annotations
 
 import functools
-import json
 import math
 from dataclasses import dataclass, field
 
@@ -16,9 +15,8 @@ import numpy as np
 
 from . import __version__
 from .bearing import Bearing
-from .defects import CAP_MODES, EXCITATIONS, DefectSpec
+from .defects import DefectSpec
 from .dynamics import (
-    DEFAULT_STEPS_PER_TRANSIT,
     FORCE_TOLERANCE,
     MODELS,
     STATUS_NAMES,
@@ -27,6 +25,7 @@ from .dynamics import (
     key_lock,
 )
 from .kinematics import kinematic_frequencies
+from .options import check_simulation, column_options, config_values, row_values, sim_default
 from .quasi_static import solve_quasi_static
 from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
@@ -35,12 +34,10 @@ __all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLU
 
 FAULTS = ("healthy", "outer_race", "inner_race", "ball")
 ROW_COLUMNS = (
-    "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "defect_width_mm",
-    "defect_depth_mm", "excitation", "cap", "coupling", "speed_rpm", "radial_load_n", "axial_load_n", "bearing",
-    "model", "seed", "snr_db", "noise_color", "noise_rms_m_s2", "noise_structural", "shaft_am", "shaft_power",
-    "random_am", "random_am_hz", "line_hz", "line_am", "tones", "slip_std", "ball_track_fraction",
-    "ball_track_memory", "defect_angle_deg", "transfer_path", "race_control", "gyro_sign", "steps_per_transit",
-    "settle_s", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
+    "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "speed_rpm", "radial_load_n",
+    "axial_load_n", "bearing", "model", "seed",
+    *(o.column for o in column_options()),  # the per-sample options (acbb_sim.options.OPTIONS), in table order
+    "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
 )
 """The columns of a row, in order. With the bearing's definition they hold every field of the
 :class:`SimulationConfig` the row was simulated from, as it was given (:func:`config_from_row` inverts them)."""
@@ -49,12 +46,8 @@ ROW_COLUMNS = (
 # decimation to fs (dynamics module docstring), with k >= MIN_OVERSAMPLE and the interval <= MAX_RECORD_DT, which
 # is also the largest RK4 step: the ring-on-contacts resonance (~5-8 kHz) needs omega dt <~ 0.25.
 MIN_OVERSAMPLE = 4
-MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
-MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
-MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_RECORD_DT = 5e-6  # [s]
-MAX_TRACK_MEMORY = 1000.0  # largest ball_track_memory [contacts]
-MAX_TONES_AM = 0.9  # largest sum of the tone depths: 1 - sum > 0
+
 
 
 def oversample_factor(fs_hz: float) -> int:
@@ -72,42 +65,44 @@ class SimulationConfig:
     axial_load_n: float
     fault: str = "healthy"
     defect_length_mm: float = 0.0
-    defect_width_mm: float = 0.1
-    defect_depth_mm: float = 0.1
-    excitation: str = "spline"
-    cap: str = "rolling"
-    defect_angle_deg: float = 90.0  # 90 deg = +y, the direction of the radial load: centre of the load zone
     model: str = "high_speed"
     duration_s: float = 0.1
     fs_hz: float = 51200.0
-    snr_db: float | None = None
-    noise_color: str = "white"
-    noise_rms_m_s2: float | None = None  # absolute noise floor (sensor + background), added after the SNR noise
-    noise_structural: float = 0.0  # share of the floor's power that is background through the structural path
-    shaft_am: float = 0.0  # depth of the 1x shaft-rate amplitude modulation of the bearing signal (2x: up to half)
-    shaft_power: float = 0.0  # > 0: shaft AM as a raised-cosine pulse of this power (depth up to 1); 0: 1x + 2x cosine
-    random_am: float = 0.0  # std of the log of a slow random amplitude modulation of the bearing signal [-]
-    random_am_hz: float = 60.0  # its bandwidth [Hz]
-    line_hz: float = 60.0  # mains frequency [Hz]
-    line_am: float = 0.0  # depth of the 2x mains amplitude modulation of the noise floor (4x: up to half)
-    tones: tuple[tuple[float, float], ...] = ()  # (frequency_hz, depth) AM tones of the floor: other machinery
-    slip_std: float = 0.0
-    ball_track_fraction: float = 1.0  # ball fault: share of race contacts that meet the defect (spin-axis wander)
-    ball_track_memory: float = 2.0  # its correlation length [contacts]
-    transfer_modes: tuple[Mode, ...] | None = ()  # () none; None: random modes drawn from the seed
     seed: int = 0
-    race_control: str = "outer"
-    gyro_sign: str = "harris"
-    coupling: bool = False
-    steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT
-    settle_s: float = 0.002
+    # The per-sample options: one field per row column of acbb_sim.options.OPTIONS (defaults, bounds and docs there;
+    # tests/test_options.py checks that they agree).
+    defect_width_mm: float = sim_default("defect_width_mm")
+    defect_depth_mm: float = sim_default("defect_depth_mm")
+    excitation: str = sim_default("excitation")
+    cap: str = sim_default("cap")
+    coupling: bool = sim_default("coupling")
+    defect_angle_deg: float = sim_default("defect_angle_deg")  # 90 deg = +y, the radial load: centre of the load zone
+    snr_db: float | None = sim_default("snr_db")
+    noise_rms_m_s2: float | None = sim_default("noise_rms_m_s2")  # absolute floor, added after the SNR noise
+    noise_color: str = sim_default("noise_color")
+    noise_structural: float = sim_default("noise_structural")
+    shaft_am: float = sim_default("shaft_am")
+    shaft_power: float = sim_default("shaft_power")  # > 0: a raised-cosine pulse of this power; 0: 1x + 2x cosine
+    random_am: float = sim_default("random_am")
+    random_am_hz: float = sim_default("random_am_hz")
+    line_hz: float = sim_default("line_hz")
+    line_am: float = sim_default("line_am")
+    tones: tuple[tuple[float, float], ...] = sim_default("tones")  # (frequency_hz, depth) AM tones of the floor
+    transfer_modes: tuple[Mode, ...] | None = sim_default("transfer_modes")  # () none; None: drawn from the seed
+    slip_std: float = sim_default("slip_std")
+    ball_track_fraction: float = sim_default("ball_track_fraction")
+    ball_track_memory: float = sim_default("ball_track_memory")
+    race_control: str = sim_default("race_control")
+    gyro_sign: str = sim_default("gyro_sign")
+    steps_per_transit: int = sim_default("steps_per_transit")
+    settle_s: float = sim_default("settle_s")
     extra: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         def bad(name, msg):
             raise ValueError(f"{name}: {msg}")
 
-        for name in ("speed_rpm", "radial_load_n", "axial_load_n", "duration_s", "fs_hz"):
+        for name in ("speed_rpm", "radial_load_n", "axial_load_n", "duration_s", "fs_hz", "defect_length_mm"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v)) or v < 0:
                 bad(name, f"must be a finite number >= 0, got {v!r}")
@@ -121,50 +116,10 @@ class SimulationConfig:
             bad("fault", f"must be one of {', '.join(FAULTS)}, got {self.fault!r}")
         if self.model not in MODELS:
             bad("model", f"must be one of {', '.join(MODELS)}, got {self.model!r}")
-        if self.excitation not in EXCITATIONS:
-            bad("excitation", f"must be one of {', '.join(EXCITATIONS)}, got {self.excitation!r}")
-        if self.cap not in CAP_MODES:
-            bad("cap", f"must be one of {', '.join(CAP_MODES)}, got {self.cap!r}")
-        for name in ("defect_length_mm", "defect_width_mm", "defect_depth_mm", "slip_std"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v)) or v < 0:
-                bad(name, f"must be a finite number >= 0, got {v!r}")
         if self.fault != "healthy" and self.defect_length_mm <= 0:
             bad("defect_length_mm", f"must be > 0 for fault {self.fault!r}")
-        if self.snr_db is not None and not math.isfinite(self.snr_db):
-            bad("snr_db", f"must be a finite number, got {self.snr_db!r}")
-        if self.noise_rms_m_s2 is not None and not (math.isfinite(self.noise_rms_m_s2) and self.noise_rms_m_s2 >= 0):
-            bad("noise_rms_m_s2", f"must be a finite number >= 0, got {self.noise_rms_m_s2!r}")
-        if not (isinstance(self.noise_structural, int | float) and 0 <= self.noise_structural <= 1):
-            bad("noise_structural", f"must be a share of the floor's power in [0, 1], got {self.noise_structural!r}")
-        if not (isinstance(self.shaft_power, int | float) and 0 <= self.shaft_power <= MAX_SHAFT_POWER):
-            bad("shaft_power", f"must be a number in [0, {MAX_SHAFT_POWER}] (0: the cosine law), "
-                               f"got {self.shaft_power!r}")
-        for name in ("shaft_am", "line_am"):
-            v = getattr(self, name)
-            top = 1.0 if name == "shaft_am" and self.shaft_power > 0 else MAX_AM_DEPTH
-            if not (isinstance(v, int | float) and 0 <= v <= top):
-                bad(name, f"must be a modulation depth in [0, {top:g}] (the envelope stays >= 0), got {v!r}")
-        if not (isinstance(self.random_am, int | float) and 0 <= self.random_am <= MAX_RANDOM_AM):
-            bad("random_am", f"must be a log-amplitude std in [0, {MAX_RANDOM_AM}], got {self.random_am!r}")
-        if not (isinstance(self.random_am_hz, int | float) and 0 < self.random_am_hz < self.fs_hz / 2):
-            bad("random_am_hz", f"must be a bandwidth in (0, fs_hz / 2) [Hz], got {self.random_am_hz!r}")
-        if not (isinstance(self.ball_track_fraction, int | float) and 0 < self.ball_track_fraction <= 1):
-            bad("ball_track_fraction", f"must be a share of contacts in (0, 1], got {self.ball_track_fraction!r}")
-        if not (isinstance(self.ball_track_memory, int | float) and 0 < self.ball_track_memory <= MAX_TRACK_MEMORY):
-            bad("ball_track_memory", f"must be a number of contacts in (0, {MAX_TRACK_MEMORY:g}], "
-                                     f"got {self.ball_track_memory!r}")
-        try:
-            tones = tuple((float(f), float(d)) for f, d in self.tones)
-        except (TypeError, ValueError):
-            bad("tones", f"must be (frequency_hz, depth) pairs, got {self.tones!r}")
-        if any(not (0 < f < self.fs_hz / 2) or not (d >= 0) for f, d in tones) \
-                or sum(d for _, d in tones) > MAX_TONES_AM:
-            bad("tones", f"need frequencies in (0, fs_hz / 2) and depths >= 0 summing to <= {MAX_TONES_AM:g} "
-                         f"(the envelope stays > 0), got {self.tones!r}")
-        object.__setattr__(self, "tones", tones)
-        if not (isinstance(self.line_hz, int | float) and math.isfinite(self.line_hz) and self.line_hz > 0):
-            bad("line_hz", f"must be a frequency > 0 [Hz], got {self.line_hz!r}")
+        for name, value in check_simulation(self).items():  # the options: by their table entries
+            object.__setattr__(self, name, value)
 
     def defect(self) -> DefectSpec:
         loc = "none" if self.fault == "healthy" else self.fault
@@ -189,11 +144,11 @@ def _quasi_static(*key):
 
 
 def _prepare(cfg: SimulationConfig):
-    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
     qs = _quasi_static(cfg.bearing, float(cfg.speed_rpm), float(cfg.axial_load_n), float(cfg.radial_load_n),
                        cfg.race_control, cfg.gyro_sign)
     dt_rec = 1.0 / (oversample_factor(cfg.fs_hz) * cfg.fs_hz)
     settle = math.ceil(cfg.settle_s * cfg.fs_hz) / cfg.fs_hz  # whole output periods: t = 0 on a sample
+    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
     setup = build_setup(cfg.bearing, qs, cfg.defect(), model=cfg.model, duration=cfg.duration_s, dt_coarse=dt_rec,
                         settle_time=settle, steps_per_transit=cfg.steps_per_transit, slip_std=cfg.slip_std,
                         cage_angle0=float(rng.uniform(0, 2 * math.pi)), rng=rng,
@@ -215,11 +170,13 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         both = resample(both, fs_int, cfg.fs_hz)[:, :n_out]
         t = np.arange(both.shape[1]) / cfg.fs_hz
         if cfg.shaft_am and cfg.shaft_power > 0:
-            both = both * _pulse_modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, cfg.shaft_power, rng)
+            both = both * _pulse_modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, cfg.shaft_power,
+                                            rng)
         elif cfg.shaft_am:
             both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
         if cfg.random_am:
-            both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am, rng)
+            both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am,
+                                             rng)
         line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
         if cfg.tones:
             tones = _tone_modulation(t, cfg.tones, rng)
@@ -247,38 +204,14 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "duration_s": float(cfg.duration_s),
         "fault": cfg.fault,
         "defect_length_mm": float(cfg.defect_length_mm if cfg.fault != "healthy" else 0.0),
-        "defect_width_mm": float(cfg.defect_width_mm),
-        "defect_depth_mm": float(cfg.defect_depth_mm),
-        "excitation": cfg.excitation,
-        "cap": cfg.cap,
-        "coupling": bool(cfg.coupling),
         "speed_rpm": float(cfg.speed_rpm),
         "radial_load_n": float(cfg.radial_load_n),
         "axial_load_n": float(cfg.axial_load_n),
         "bearing": cfg.bearing.name,
         "model": cfg.model,
         "seed": int(cfg.seed),
-        "snr_db": None if cfg.snr_db is None else float(cfg.snr_db),
-        "noise_color": cfg.noise_color,
-        "noise_rms_m_s2": None if cfg.noise_rms_m_s2 is None else float(cfg.noise_rms_m_s2),
         # As given, also where they have no effect (no floor, not a ball fault): the row determines the simulation.
-        "noise_structural": float(cfg.noise_structural),
-        "shaft_am": float(cfg.shaft_am),
-        "shaft_power": float(cfg.shaft_power),
-        "random_am": float(cfg.random_am),
-        "random_am_hz": float(cfg.random_am_hz),
-        "line_hz": float(cfg.line_hz),
-        "line_am": float(cfg.line_am),
-        "tones": json.dumps([[f, d] for f, d in cfg.tones]),  # repr of each float: read back exactly
-        "slip_std": float(cfg.slip_std),
-        "ball_track_fraction": float(cfg.ball_track_fraction),
-        "ball_track_memory": float(cfg.ball_track_memory),
-        "defect_angle_deg": float(cfg.defect_angle_deg),
-        "transfer_path": _transfer_path_label(cfg.transfer_modes),
-        "race_control": cfg.race_control,
-        "gyro_sign": cfg.gyro_sign,
-        "steps_per_transit": int(cfg.steps_per_transit),
-        "settle_s": float(cfg.settle_s),
+        **row_values(cfg),
         "bpfo_hz": float(freqs["bpfo"]),
         "bpfi_hz": float(freqs["bpfi"]),
         "bsf_hz": float(freqs["bsf"]),
@@ -287,16 +220,6 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         "status": STATUS_NAMES[traj.status],
         "acbb_sim_version": __version__,
     }
-
-
-def _transfer_path_label(modes: tuple[Mode, ...] | None) -> str:
-    """The row's ``transfer_path``: ``none`` (no path), ``random`` (modes drawn from the seed by
-    ``sensor.random_modes`` with its defaults) or the modes as JSON ``[[frequency_hz, damping_ratio, weight], ...]``."""
-    if modes is None:
-        return "random"
-    if not modes:
-        return "none"
-    return json.dumps([[m.frequency_hz, m.damping_ratio, m.weight] for m in modes])
 
 
 def config_from_row(row: dict, bearing: Bearing) -> SimulationConfig:
@@ -326,21 +249,11 @@ def config_from_row(row: dict, bearing: Bearing) -> SimulationConfig:
                          f"be rebuilt from its columns")
     if row["bearing"] != bearing.name:
         raise ValueError(f"the row is of bearing {row['bearing']!r}, not {bearing.name!r}")
-    path = row["transfer_path"]
-    modes = None if path == "random" else () if path == "none" else tuple(Mode(*m) for m in json.loads(path))
     return SimulationConfig(
         bearing=bearing, speed_rpm=row["speed_rpm"], radial_load_n=row["radial_load_n"],
         axial_load_n=row["axial_load_n"], fault=row["fault"], defect_length_mm=row["defect_length_mm"],
-        defect_width_mm=row["defect_width_mm"], defect_depth_mm=row["defect_depth_mm"], excitation=row["excitation"],
-        cap=row["cap"], coupling=bool(row["coupling"]), defect_angle_deg=row["defect_angle_deg"], model=row["model"],
-        duration_s=row["duration_s"], fs_hz=row["fs_hz"], snr_db=row["snr_db"], noise_color=row["noise_color"],
-        noise_rms_m_s2=row["noise_rms_m_s2"], noise_structural=row["noise_structural"], shaft_am=row["shaft_am"],
-        shaft_power=row["shaft_power"], random_am=row["random_am"], random_am_hz=row["random_am_hz"],
-        line_hz=row["line_hz"], line_am=row["line_am"], tones=tuple(tuple(t) for t in json.loads(row["tones"])),
-        slip_std=row["slip_std"], ball_track_fraction=row["ball_track_fraction"],
-        ball_track_memory=row["ball_track_memory"], transfer_modes=modes, seed=int(row["seed"]),
-        race_control=row["race_control"], gyro_sign=row["gyro_sign"],
-        steps_per_transit=int(row["steps_per_transit"]), settle_s=row["settle_s"])
+        model=row["model"], duration_s=row["duration_s"], fs_hz=row["fs_hz"], seed=int(row["seed"]),
+        **config_values(row))
 
 
 def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:

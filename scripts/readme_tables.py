@@ -9,7 +9,9 @@ Two marked blocks:
   shards (``acbb_sim.generate.stored_schema`` of the quick grid: its types as a Parquet reader sees them) with its
   line of ``acbb_sim.generate.COLUMN_DOCS``;
 - ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->``: every grid key, parsed from the schema block of the
-  ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's end).
+  ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's end), with the keys
+  of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and stream, meaning, bounds,
+  row column and ``acbb simulate`` flag).
 
 ``tests/test_newcomer.py`` fails when either block differs from what this script writes.
 """
@@ -45,7 +47,8 @@ def columns_table() -> str:
 
 
 def grid_keys() -> list[tuple[str, str, str]]:
-    """``(dotted key, example, default, meaning)`` for every key of the grid schema in ``acbb_sim.grid.__doc__``."""
+    """``(dotted key, example, default, meaning)`` for every key of the grid schema in ``acbb_sim.grid.__doc__``; for
+    a per-sample option (``acbb_sim.options.OPTIONS``) the example column says how it is drawn."""
     import acbb_sim.grid
 
     doc = acbb_sim.grid.__doc__
@@ -66,8 +69,17 @@ def grid_keys() -> list[tuple[str, str, str]]:
         key = ".".join([k for _, k in stack] + [m["key"]])
         stack.append((indent, m["key"]))
         rows.append([key, (m["comment"] or "").strip(), m["value"].strip()])
+    from acbb_sim.grid import OPTION_SECTIONS
+    from acbb_sim.options import keys_table
+
     out = []
+    options = keys_table()
     for key, comment, example in rows:
+        if key in OPTION_SECTIONS:  # its keys: the table's
+            out.append((key, "", "", comment))
+            out.extend((name, draw, default, what) for name, default, draw, what in options
+                       if name.startswith(f"{key}."))
+            continue
         default = "required" if comment.startswith("required") else ""
         # the default: the last "[...]" that ends the comment or a clause of it ("... [0]; with ...")
         for m in reversed(list(re.finditer(r"\[([^\[\]]*)\]", comment))):
@@ -80,7 +92,7 @@ def grid_keys() -> list[tuple[str, str, str]]:
 
 
 def grid_keys_table() -> str:
-    lines = ["| key | example | default | meaning |", "|---|---|---|---|"]
+    lines = ["| key | example or draw | default | meaning |", "|---|---|---|---|"]
     for key, example, default, comment in grid_keys():
         ex = f"`{example}`" if example else ""
         lines.append(f"| `{key}` | {_cell(ex)} | {_cell(default)} | {_cell(comment)} |")

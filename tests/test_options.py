@@ -1,0 +1,110 @@
+"""The table of per-sample options (acbb_sim.options.OPTIONS) and everything derived from it agree."""
+
+import dataclasses
+
+import pytest
+
+from acbb_sim import grid as grid_module
+from acbb_sim.generate import COLUMN_DOCS, shard_schema
+from acbb_sim.grid import OPTION_SECTIONS, grid_from_dict
+from acbb_sim.options import OPTIONS, SECTIONS, column_options, section_options
+from acbb_sim.simulate import ROW_COLUMNS, SimulationConfig
+
+BASE = {
+    "schema_version": 1, "dataset_id": "t", "seed": 1, "bearing": "skf6205", "model": "high_speed",
+    "signal": {"fs_hz": 12000, "duration_s": 0.02},
+    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0], "fault": ["healthy", "outer_race"],
+             "defect_length_mm": [0.178]},
+    "samples_per_condition": 2,
+}
+_SECTION_CLASSES = {"defect": grid_module.DefectOptions, "noise": grid_module.NoiseOptions,
+                    "interference": grid_module.InterferenceOptions,
+                    "transfer_path": grid_module.TransferPathOptions, "variation": grid_module.VariationOptions,
+                    "solver": grid_module.SolverOptions}
+
+
+def test_every_option_section_of_the_grid_is_the_table():
+    assert SECTIONS == OPTION_SECTIONS == tuple(_SECTION_CLASSES)
+    for section, cls in _SECTION_CLASSES.items():
+        fields = {f.name: f.default for f in dataclasses.fields(cls)}
+        assert list(fields) == [o.key for o in section_options(section)], section
+        assert fields == {o.key: o.default for o in section_options(section)}, section
+
+
+def test_simulation_config_fields_row_columns_and_docs_agree_with_the_table():
+    fields = {f.name: f for f in dataclasses.fields(SimulationConfig)}
+    owners = column_options()
+    for o in owners:
+        assert o.attr in fields, o.name
+        assert fields[o.attr].default == o.off, o.name  # the default is the table's, not a copy
+        assert o.column in ROW_COLUMNS and COLUMN_DOCS[o.column] == o.column_doc and o.column_doc, o.name
+    # the option columns stand together in ROW_COLUMNS, in table order; the other fields are the base columns
+    cols = [o.column for o in owners]
+    start = ROW_COLUMNS.index(cols[0])
+    assert list(ROW_COLUMNS[start:start + len(cols)]) == cols
+    base = set(fields) - {o.attr for o in owners} - {"extra"}
+    assert base == {"bearing", "speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm", "model",
+                    "duration_s", "fs_hz", "seed"}
+    assert base <= set(ROW_COLUMNS)
+    assert len({o.column for o in owners}) == len(owners) and len({o.flag for o in owners}) == len(owners)
+
+
+def test_stream_keys_are_unique_and_every_drawn_option_has_one():
+    keys = [o.stream for o in OPTIONS if o.stream is not None]
+    assert len(keys) == len(set(keys))
+    for o in OPTIONS:
+        # the transfer path's ranges share the stream of transfer_path.enabled (one draw of sensor.random_modes)
+        if o.draw not in ("fixed", "list") and o.section != "transfer_path":
+            assert o.stream is not None, o.name
+        if o.draw == "fixed" and o.stream is not None:
+            assert o.name == "transfer_path.enabled"
+
+
+def test_arrow_types_follow_the_column_kinds():
+    schema = shard_schema(grid_from_dict(BASE))
+    want = {"str": "string", "tones": "string", "modes": "string", "int": "int64", "bool": "bool",
+            "float": "double", "float_or_null": "double"}
+    for o in column_options():
+        assert str(schema.field(o.column).type) == want[o.column_kind], o.name
+
+
+def test_every_option_column_has_an_acbb_simulate_flag():
+    from acbb_sim.cli import _Parser, _register_simulate
+
+    parser = _Parser(prog="acbb")
+    _register_simulate(parser.add_subparsers())
+    sim = parser._subparsers._group_actions[0].choices["simulate"]
+    flags = {a.option_strings[0]: a for a in sim._actions if a.option_strings}
+    for o in column_options():
+        assert o.flag in flags and flags[o.flag].dest == o.attr, o.name
+        if o.column_kind != "bool":
+            assert flags[o.flag].default == o.off, o.name
+
+
+@pytest.mark.parametrize(("field", "value", "match"), [
+    ("slip_std", 0.5, r"slip_std: must be a relative std in \[0, 0.5\), got 0.5"),
+    ("shaft_power", -1.0, r"shaft_power: must be a number in \[0, 32"),
+    ("shaft_am", 0.7, r"shaft_am: must be a modulation depth in \[0, 0.6\] \(the envelope stays >= 0\)"),
+    ("steps_per_transit", 3, r"steps_per_transit: must be an integer >= 4"),
+    ("noise_color", "blue", r"noise_color: must be one of white, pink"),
+    ("random_am_hz", 7000.0, r"random_am_hz: must be a bandwidth in \(0, fs_hz / 2\) \[Hz\]"),
+])
+def test_a_simulation_config_is_checked_by_the_table(field, value, match):
+    from acbb_sim.bearing import load_bearing
+
+    kw = {"bearing": load_bearing("skf6205"), "speed_rpm": 1797, "radial_load_n": 300, "axial_load_n": 0,
+          "fs_hz": 12000}
+    SimulationConfig(**kw)  # the defaults pass
+    with pytest.raises(ValueError, match=match):
+        SimulationConfig(**kw, **{field: value})
+
+
+def test_grid_errors_keep_the_dotted_key_style():
+    from acbb_sim.grid import GridError
+
+    with pytest.raises(GridError, match=r"^variation\.slip_std\[1\]: must be < 0.5, got 0.6$"):
+        grid_from_dict(BASE | {"variation": {"slip_std": [0, 0.6]}})
+    with pytest.raises(GridError, match=r"^solver\.steps_per_transit: must be >= 4, got 2$"):
+        grid_from_dict(BASE | {"solver": {"steps_per_transit": 2}})
+    with pytest.raises(GridError, match=r"^noise\.snr: unknown key \(did you mean 'snr_db'\?\)|^noise\.snr: unknown"):
+        grid_from_dict(BASE | {"noise": {"snr": 3}})
