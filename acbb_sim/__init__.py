@@ -1,10 +1,12 @@
 __version__ = "0.1.0"
 
-DATA_FORMAT_VERSION = 4
+DATA_FORMAT_VERSION = 5
 """Version of what the generator writes: bumped whenever the rows of a given grid and seed change (the simulator's
 output, a column, the random streams). It is part of every grid fingerprint, so a dataset folder made by another
 format version is never resumed, and ``tests/test_format_version.py`` fails when a fixed seed's output changes while
 it stays the same. 1: up to the hybrid datasets; 2: ``background:`` columns, the version in the fingerprint; 3: every
 value of a sample's simulation in its row (``cap``, ``coupling``, ``noise_color``, ``random_am_hz``, ``line_hz``,
 ``ball_track_memory``, the solver settings; ``transfer_path`` from the simulator; ``tones``, ``noise_structural``
-and ``ball_track_fraction`` as drawn), the resolved grid loadable as a grid file."""
+and ``ball_track_fraction`` as drawn), the resolved grid loadable as a grid file; 5: one random stream per option
+of a sample (``acbb_sim.options``) and per stage of the simulator (``simulate.STAGES``), the transfer path always
+drawn by the generator, the option columns in table order."""

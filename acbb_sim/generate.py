@@ -9,8 +9,10 @@ One sample is followed from the grid to a row like this:
    shards of balanced size. Nothing here depends on ``n_jobs`` or the backend.
 2. :func:`sample_config` turns one ``sample_id`` into its :class:`~acbb_sim.simulate.SimulationConfig`. The
    sample's simulator seed is ``SeedSequence(seed, spawn_key=(sample_id,)).generate_state(1, uint64)[0] >> 1``
-   (63 bits, so it fits Parquet int64 and ``acbb simulate --seed``); its randomised parameters (speed jitter,
-   defect angle, SNR, slip, custom transfer path) come from ``SeedSequence(seed, spawn_key=(sample_id, 0))``.
+   (63 bits, so it fits Parquet int64 and ``acbb simulate --seed``); each of its randomised options (speed jitter,
+   defect angle, SNR, floor, modulation, tones, slip, transfer path, ...) draws from its own stream
+   ``SeedSequence(seed, spawn_key=(sample_id, 0, k))``, ``k`` the option's fixed key in
+   :data:`acbb_sim.options.OPTIONS`, so adding an option never changes another's draws.
 3. Workers (joblib: threads or loky processes locally, or a Dask cluster) simulate chunks of a shard, one thread each;
    the parent assembles each shard in sample order and writes it atomically (temporary name, fsync,
    rename). A rerun skips the shards already on disk, so an interrupted run resumes to the same bytes.
@@ -44,7 +46,7 @@ import numpy as np
 from . import DATA_FORMAT_VERSION, __version__
 from .checks import check_output_folder
 from .grid import CHANNELS, DATASET_FORMAT, GRID_AXES, GridConfig
-from .options import arrow_kind, column_docs, option
+from .options import arrow_kind, column_docs, column_options, option, option_rng
 from .sensor import random_modes
 from .simulate import FAULTS, ROW_COLUMNS, SimulationConfig, simulate_batch
 
@@ -388,71 +390,71 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         ``sample_id``, ``condition_id``, ``split``, ``nominal_speed_rpm`` (and a hybrid grid's background columns).
     """
     cond = conditions[sample_id // grid.samples_per_condition]
-    rng = np.random.default_rng(np.random.SeedSequence(grid.seed, spawn_key=(sample_id, 0)))
-    u = rng.random(4)  # fixed draw order, whatever is randomised: speed, defect angle, SNR, slip
-    speed = cond.speed_rpm + grid.variation.speed_jitter_rpm * (2.0 * u[0] - 1.0)
-    snr = None if grid.noise.snr_db is None else grid.noise.snr_db.draw(u[2])
+
+    def rng(name: str) -> np.random.Generator:  # the option's own stream
+        return option_rng(grid.seed, sample_id, option(name))
+
+    values = {}  # the SimulationConfig fields of the option columns
+    for o in column_options():
+        v = getattr(getattr(grid, o.section), o.key)
+        if o.draw == "fixed" and o.column_kind != "modes":
+            values[o.attr] = v
+        elif o.draw == "uniform":  # a Range, or None: the column's off value
+            values[o.attr] = o.off if v is None else float(v.draw(rng(o.name).random()))
+    jitter = grid.variation.speed_jitter_rpm
+    speed = cond.speed_rpm + jitter * (2.0 * rng("variation.speed_jitter_rpm").random() - 1.0)
+    if grid.noise.floor_rel is not None:  # the floor as a share of the reference fault at this condition
+        values["noise_rms_m_s2"] = float(grid.noise.floor_rel.draw(rng("noise.floor_rel").random())) \
+            * reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n)
     tp = grid.transfer_path
-    if not tp.enabled:
-        modes = ()
-    elif all(getattr(tp, k) == option(f"transfer_path.{k}").default for k in ("n_modes", "frequency_hz",
-                                                                               "damping_ratio")):
-        modes = None  # drawn by the simulator from the seed
-    else:
-        modes = random_modes(rng, tp.n_modes, (tp.frequency_hz.low, tp.frequency_hz.high),
-                             (tp.damping_ratio.low, tp.damping_ratio.high))
-    # Drawn after everything else so that grids without a noise floor keep their earlier random streams.
-    floor = None if grid.noise.rms_m_s2 is None else float(grid.noise.rms_m_s2.draw(rng.random()))
-    if grid.noise.floor_rel is not None:  # the same draw, as a share of the reference fault at this condition
-        floor = float(grid.noise.floor_rel.draw(rng.random())) * reference_level_m_s2(
-            grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n)
+    values["transfer_modes"] = random_modes(rng("transfer_path.enabled"), tp.n_modes, (tp.frequency_hz.low,
+                                            tp.frequency_hz.high), (tp.damping_ratio.low, tp.damping_ratio.high)) \
+        if tp.enabled else ()
+    values["tones"] = _tones(grid, sample_id, speed)
     itf = grid.interference
-    shaft_am, line_am = (float(itf.shaft_am.draw(rng.random())), float(itf.line_am.draw(rng.random()))) \
-        if itf.shaft_am.high > 0 or itf.line_am.high > 0 or itf.random_am is not None else (0.0, 0.0)
-    # Drawn last, and only where configured, so that earlier grids keep their random streams.
-    shaft_power = 0.0 if itf.shaft_power is None else float(itf.shaft_power.draw(rng.random()))
-    random_am = 0.0 if itf.random_am is None else float(itf.random_am.draw(rng.random()))
-    var = grid.variation
-    structural = 0.0 if grid.noise.structural is None else float(grid.noise.structural.draw(rng.random()))
-    track, memory = (1.0, 2.0) if var.ball_track_fraction is None else \
-        (float(var.ball_track_fraction.draw(rng.random())), float(var.ball_track_memory.draw(rng.random())))
-    tones = ()
-    if itf.tone_count is not None:  # drawn last, and only where configured: earlier grids keep their streams
-        k = int(rng.integers(itf.tone_count[0], itf.tone_count[1], endpoint=True))
-        f = np.exp(rng.uniform(math.log(itf.tone_hz.low), math.log(itf.tone_hz.high), size=k))
-        depth = rng.uniform(itf.tone_am.low, itf.tone_am.high, size=k)
-        tones = tuple((float(a), float(b)) for a, b in zip(f, depth, strict=True))
-    if itf.line_harmonics:  # after the random tones, and only where configured
-        depth = rng.uniform(itf.line_harmonic_am.low, itf.line_harmonic_am.high, size=len(itf.line_harmonics))
-        tones += tuple((float(h * itf.line_hz), float(b)) for h, b in zip(itf.line_harmonics, depth, strict=True))
-    if itf.shaft_harmonics:  # after the mains harmonics, and only where configured
-        depth = rng.uniform(itf.shaft_harmonic_am.low, itf.shaft_harmonic_am.high, size=len(itf.shaft_harmonics))
-        tones += tuple((float(h * speed / 60.0), float(b)) for h, b in zip(itf.shaft_harmonics, depth, strict=True))
-    if itf.clear_orders > 0:  # after every draw: clearing changes values, never another option's stream
+    if itf.clear_orders > 0:  # after the draws: clearing changes values, never a stream
         lines = fault_line_orders(grid.bearing, speed)
-        if line_am and min_distance(np.array([2.0, 4.0]) * itf.line_hz / (speed / 60.0), lines) < itf.clear_orders:
-            line_am = 0.0
-        tones = tuple(t for t in tones if min_distance(np.array([t[0] / (speed / 60.0)]), lines) >= itf.clear_orders)
+        orders = np.array([2.0, 4.0]) * itf.line_hz / (speed / 60.0)
+        if values["line_am"] and min_distance(orders, lines) < itf.clear_orders:
+            values["line_am"] = 0.0
+        values["tones"] = tuple(t for t in values["tones"]
+                                if min_distance(np.array([t[0] / (speed / 60.0)]), lines) >= itf.clear_orders)
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
-        axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm,
-        defect_width_mm=grid.defect.width_mm, defect_depth_mm=grid.defect.depth_mm,
-        excitation=grid.defect.excitation, cap=grid.defect.cap, coupling=grid.defect.coupling,
-        defect_angle_deg=float(grid.defect.angle_deg.draw(u[1])), model=grid.model,
-        duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, snr_db=None if snr is None else float(snr),
-        noise_color=grid.noise.color, noise_rms_m_s2=floor, noise_structural=structural, shaft_am=shaft_am,
-        shaft_power=shaft_power,
-        random_am=random_am, random_am_hz=itf.random_am_hz, line_hz=itf.line_hz, line_am=line_am, tones=tones,
-        slip_std=float(grid.variation.slip_std.draw(u[3])), ball_track_fraction=track, ball_track_memory=memory,
-        transfer_modes=modes,
-        seed=sample_seed(grid.seed, sample_id), race_control=grid.solver.race_control,
-        gyro_sign=grid.solver.gyro_sign, steps_per_transit=grid.solver.steps_per_transit,
-        settle_s=grid.solver.settle_s)
+        axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm, model=grid.model,
+        duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, seed=sample_seed(grid.seed, sample_id),
+        **values)
     labels = {"sample_id": sample_id, "condition_id": cond.condition_id, "split": cond.split,
               "nominal_speed_rpm": cond.speed_rpm}
     if grid.background is not None:
         labels |= _background_labels(grid, cond, sample_id, float(speed))
     return config, labels
+
+
+def _tones(grid: GridConfig, sample_id: int, speed_rpm: float) -> tuple[tuple[float, float], ...]:
+    """The floor's AM tones of a sample, ``((frequency_hz, depth), ...)``: the random tones (count, frequencies and
+    depths, each from its option's stream), then the mains and the shaft harmonics (their depths likewise)."""
+    itf = grid.interference
+
+    def rng(key: str) -> np.random.Generator:
+        return option_rng(grid.seed, sample_id, option(f"interference.{key}"))
+
+    tones = ()
+    if itf.tone_count is not None:
+        k = int(rng("tone_count").integers(itf.tone_count[0], itf.tone_count[1], endpoint=True))
+        f = np.exp(rng("tone_hz").uniform(math.log(itf.tone_hz.low), math.log(itf.tone_hz.high), size=k))
+        depth = rng("tone_am").uniform(itf.tone_am.low, itf.tone_am.high, size=k)
+        tones = tuple((float(a), float(b)) for a, b in zip(f, depth, strict=True))
+    if itf.line_harmonics:
+        depth = rng("line_harmonic_am").uniform(itf.line_harmonic_am.low, itf.line_harmonic_am.high,
+                                                size=len(itf.line_harmonics))
+        tones += tuple((float(h * itf.line_hz), float(b)) for h, b in zip(itf.line_harmonics, depth, strict=True))
+    if itf.shaft_harmonics:
+        depth = rng("shaft_harmonic_am").uniform(itf.shaft_harmonic_am.low, itf.shaft_harmonic_am.high,
+                                                 size=len(itf.shaft_harmonics))
+        tones += tuple((float(h * speed_rpm / 60.0), float(b)) for h, b in zip(itf.shaft_harmonics, depth,
+                                                                              strict=True))
+    return tones
 
 
 def _background_labels(grid: GridConfig, cond: Condition, sample_id: int, speed_rpm: float) -> dict:
@@ -839,7 +841,8 @@ def _info(plan: Plan, summaries: dict[str, dict], state: str) -> dict:
         "schema": [{"name": f.name, "type": str(f.type), "description": COLUMN_DOCS.get(f.name, "")}
                    for f in stored_schema(grid)],
         "seeding": "sample i: simulator seed = SeedSequence(seed, spawn_key=(i,)).generate_state(1, uint64)[0] >> 1; "
-                   "randomised parameters from SeedSequence(seed, spawn_key=(i, 0)); a background segment "
+                   "each randomised option from SeedSequence(seed, spawn_key=(i, 0, k)), k its stream in "
+                   "acbb_sim.options.OPTIONS; a background segment "
                    "(hybrid grids) from SeedSequence(seed, spawn_key=(i, 1)); split shuffle from SeedSequence(seed)",
         "notes": list(plan.notes),
         "conditions": [c.as_dict() for c in plan.conditions],

@@ -48,6 +48,12 @@ ROW_COLUMNS = (
 MIN_OVERSAMPLE = 4
 MAX_RECORD_DT = 5e-6  # [s]
 
+STAGES = {"cage_angle": 0, "dynamics": 1, "transfer_path": 2, "shaft_am": 3, "random_am": 4, "line_am": 5,
+          "tones": 6, "noise": 7, "floor": 8}
+"""The simulator's own random stages: stage ``k`` of a simulation draws from ``SeedSequence(seed, spawn_key=(k,))``
+(a signal channel ``c`` of the noise stages from ``spawn_key=(k, c)``), so a stage that is switched on or off never
+changes what another draws. ``dynamics``: the spline peaks, the slip and the ball-track gate of
+``dynamics.build_setup``, which draws them from one stream."""
 
 
 def oversample_factor(fs_hz: float) -> int:
@@ -143,24 +149,29 @@ def _quasi_static(*key):
         return _quasi_static_cached(*key)
 
 
+def _stage_rng(cfg: SimulationConfig, stage: str, *sub: int) -> np.random.Generator:
+    """The random stream of one of the simulator's stages (``STAGES``)."""
+    return np.random.default_rng(np.random.SeedSequence(cfg.seed, spawn_key=(STAGES[stage], *sub)))
+
+
 def _prepare(cfg: SimulationConfig):
     qs = _quasi_static(cfg.bearing, float(cfg.speed_rpm), float(cfg.axial_load_n), float(cfg.radial_load_n),
                        cfg.race_control, cfg.gyro_sign)
     dt_rec = 1.0 / (oversample_factor(cfg.fs_hz) * cfg.fs_hz)
     settle = math.ceil(cfg.settle_s * cfg.fs_hz) / cfg.fs_hz  # whole output periods: t = 0 on a sample
-    rng = np.random.default_rng(np.random.SeedSequence(cfg.seed))
+    cage_angle0 = float(_stage_rng(cfg, "cage_angle").uniform(0, 2 * math.pi))
     setup = build_setup(cfg.bearing, qs, cfg.defect(), model=cfg.model, duration=cfg.duration_s, dt_coarse=dt_rec,
                         settle_time=settle, steps_per_transit=cfg.steps_per_transit, slip_std=cfg.slip_std,
-                        cage_angle0=float(rng.uniform(0, 2 * math.pi)), rng=rng,
+                        cage_angle0=cage_angle0, rng=_stage_rng(cfg, "dynamics"),
                         ball_track_fraction=cfg.ball_track_fraction, ball_track_memory=cfg.ball_track_memory,
                         step_rule="long", force_tolerance=FORCE_TOLERANCE)
-    return qs, setup, rng
+    return qs, setup
 
 
-def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
+def _finish(cfg: SimulationConfig, qs, traj) -> dict:
     fs_int = traj.fs
     n_out = int(round(cfg.duration_s * cfg.fs_hz))
-    modes = cfg.transfer_modes if cfg.transfer_modes is not None else random_modes(rng)
+    modes = cfg.transfer_modes if cfg.transfer_modes is not None else random_modes(_stage_rng(cfg, "transfer_path"))
     signals = {}
     if traj.status == 0:
         both = traj.accel[:, [1, 0]].T  # (2, n): y, x; the path and the resampling filter both rows at once
@@ -171,21 +182,22 @@ def _finish(cfg: SimulationConfig, qs, traj, rng) -> dict:
         t = np.arange(both.shape[1]) / cfg.fs_hz
         if cfg.shaft_am and cfg.shaft_power > 0:
             both = both * _pulse_modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, cfg.shaft_power,
-                                            rng)
+                                            _stage_rng(cfg, "shaft_am"))
         elif cfg.shaft_am:
-            both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, rng)
+            both = both * _modulation(t, cfg.speed_rpm / 60.0, cfg.shaft_am, _stage_rng(cfg, "shaft_am"))
         if cfg.random_am:
             both = both * _random_modulation(len(t), cfg.fs_hz, cfg.random_am_hz, cfg.random_am,
-                                             rng)
-        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, rng) if cfg.line_am else None
+                                             _stage_rng(cfg, "random_am"))
+        line = _modulation(t, 2.0 * cfg.line_hz, cfg.line_am, _stage_rng(cfg, "line_am")) if cfg.line_am else None
         if cfg.tones:
-            tones = _tone_modulation(t, cfg.tones, rng)
+            tones = _tone_modulation(t, cfg.tones, _stage_rng(cfg, "tones"))
             line = tones if line is None else line * tones
-        for a, name in zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True):
-            a = add_noise(a, cfg.snr_db, rng, cfg.noise_color)
+        for c, (a, name) in enumerate(zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True)):
+            a = add_noise(a, cfg.snr_db, _stage_rng(cfg, "noise", c), cfg.noise_color)
             if cfg.noise_rms_m_s2:
                 # An absolute floor: unlike an SNR it keeps amplitude information, so a healthy bearing's tiny
                 # vibration drowns in it while a fault's impacts stand out (reference §5 item 5).
+                rng = _stage_rng(cfg, "floor", c)
                 if cfg.noise_structural:
                     floor = structural_floor(len(a), cfg.noise_rms_m_s2, cfg.noise_structural, modes, cfg.fs_hz,
                                              rng, cfg.noise_color)
@@ -327,7 +339,7 @@ def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> li
     the calling thread without the GIL (for callers that are parallel themselves)."""
     prepared = [_prepare(c) for c in configs]
     trajs = integrate_batch([p[1] for p in prepared], parallel=parallel)
-    return [_finish(c, p[0], t, p[2]) for c, p, t in zip(configs, prepared, trajs, strict=True)]
+    return [_finish(c, p[0], t) for c, p, t in zip(configs, prepared, trajs, strict=True)]
 
 
 def simulate(config: SimulationConfig) -> dict:

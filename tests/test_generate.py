@@ -219,14 +219,15 @@ def test_row_is_reproducible_alone(reference, tmp_path):
     cfg, _ = sample_config(g, make_plan(g).conditions, row["sample_id"])
     again = simulate(cfg)
     np.testing.assert_array_equal(np.asarray(again["accel_y_m_s2"]), np.asarray(row["accel_y_m_s2"], np.float32))
-    # and from the command line, with the row's own values
+    # and from the command line, with the row's own values (the transfer path the generator drew, as JSON)
+    assert row["transfer_path"].startswith("[[")
     one = tmp_path / "one.parquet"
     argv = ["simulate", "--preset", row["bearing"], "--speed-rpm", repr(row["speed_rpm"]),
             "--radial-load-n", repr(row["radial_load_n"]), "--axial-load-n", repr(row["axial_load_n"]),
             "--fault", row["fault"], "--defect-length-mm", repr(row["defect_length_mm"]),
             "--defect-angle-deg", repr(row["defect_angle_deg"]), "--duration-s", repr(row["duration_s"]),
             "--fs-hz", repr(row["fs_hz"]), "--snr-db", repr(row["snr_db"]), "--slip-std", repr(row["slip_std"]),
-            "--random-transfer-path", "--seed", str(row["seed"]), "--out", str(one)]
+            "--transfer-path", row["transfer_path"], "--seed", str(row["seed"]), "--out", str(one)]
     assert main(argv) == 0
     np.testing.assert_array_equal(pq.read_table(one).column("accel_y_m_s2").to_pylist()[0], row["accel_y_m_s2"])
     # and from the row itself, without retyping it
