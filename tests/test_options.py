@@ -108,3 +108,36 @@ def test_grid_errors_keep_the_dotted_key_style():
         grid_from_dict(BASE | {"solver": {"steps_per_transit": 2}})
     with pytest.raises(GridError, match=r"^noise\.snr: unknown key \(did you mean 'snr_db'\?\)|^noise\.snr: unknown"):
         grid_from_dict(BASE | {"noise": {"snr": 3}})
+
+
+def _configs(d: dict) -> list:
+    from acbb_sim.generate import make_plan, sample_config
+
+    g = grid_from_dict(d)
+    plan = make_plan(g)
+    return [sample_config(g, plan.conditions, i)[0] for i in range(plan.n_samples)]
+
+
+@pytest.mark.parametrize(("section", "extra", "changed"), [
+    ("interference", {"random_am": [0.1, 0.8]}, {"random_am"}),
+    ("interference", {"tone_count": [1, 3]}, {"tones"}),
+    ("interference", {"line_harmonics": [1, 3], "line_harmonic_am": [0, 0.1]}, {"tones"}),
+    ("noise", {"structural": [0.2, 0.9]}, {"noise_structural"}),
+    ("variation", {"ball_track_fraction": [0.3, 0.9]}, {"ball_track_fraction"}),
+    ("variation", {"speed_jitter_rpm": 9.0}, {"speed_rpm"}),
+    ("transfer_path", {"enabled": True}, {"transfer_modes"}),
+])
+def test_adding_an_option_does_not_shift_any_other_draw(section, extra, changed):
+    """Each option draws from its own stream: a grid with one more option draws every other column as before."""
+    d = BASE | {"samples_per_condition": 4,
+                "defect": {"angle_deg": [0, 360]}, "noise": {"snr_db": [0, 20], "rms_m_s2": [0.5, 2.0]},
+                "interference": {"shaft_am": [0, 0.5], "line_am": [0, 0.5], "shaft_power": [0.5, 8]},
+                "variation": {"slip_std": [0, 0.02], "ball_track_memory": [0.5, 4]}}
+    plain = _configs(d)
+    more = _configs(d | {section: d.get(section, {}) | extra})
+    fields = [f.name for f in dataclasses.fields(SimulationConfig) if f.name not in ("bearing", "extra")]
+    for a, b in zip(plain, more, strict=True):
+        assert {f for f in fields if getattr(a, f) != getattr(b, f)} <= changed
+    assert any(getattr(a, f) != getattr(b, f) for a, b in zip(plain, more, strict=True) for f in changed)
+    if section != "transfer_path":  # the draws are draws: they differ between the samples
+        assert len({c.slip_std for c in more}) == len(more)
