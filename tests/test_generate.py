@@ -125,7 +125,8 @@ def test_sample_streams_and_fixed_values():
     cfg, labels = sample_config(g, plan.conditions, 5)
     assert cfg.seed == sample_seed(42, 5) and labels["sample_id"] == 5 and labels["condition_id"] == 2
     assert 0 <= cfg.snr_db <= 20 and 60 <= cfg.defect_angle_deg <= 120 and 0 <= cfg.slip_std <= 0.02
-    assert cfg.transfer_modes is None  # drawn by the simulator from the seed (row column transfer_path: random)
+    # the transfer path is drawn by the generator from its option's stream, default ranges or not (1-3 modes)
+    assert 1 <= len(cfg.transfer_modes) <= 3 and all(2e3 <= m.frequency_hz <= 15e3 for m in cfg.transfer_modes)
     assert sample_config(g, plan.conditions, 5) == (cfg, labels)
     fixed = tiny(noise={"snr_db": 7.5}, defect={"angle_deg": 90}, variation={})
     cfg, _ = sample_config(fixed, make_plan(fixed).conditions, 5)
