@@ -188,6 +188,7 @@ class NoiseOptions:
     color: str = _default("noise.color")
     floor_rel: Range | None = _default("noise.floor_rel")
     structural: Range | None = _default("noise.structural")
+    gain_error: Range = _default("noise.gain_error")
 
 
 @dataclass(frozen=True)

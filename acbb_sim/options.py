@@ -234,6 +234,13 @@ OPTIONS: tuple[Option, ...] = (
            column="noise_structural", off=0.0, quantity="a share of the floor's power", flag="--noise-structural",
            column_doc="share of the floor's power that is background through the structural path [-] (0: none; "
                       "no effect without a floor)", write="if_set"),
+    Option("noise", "gain_error", "-", _R0, "range", "uniform", "relative error of the sensor's sensitivity: the "
+           "recorded signal is (1 + gain_error) times the acceleration, fixed or [low, high] (a calibrated "
+           "accelerometer's sensitivity is known to a few per cent, ISO 16063-21)",
+           Bounds(gt=-0.5, lt=0.5, reason="the gain stays within a factor 2 of 1"), stream=22,
+           column="gain_error", off=0.0, quantity="a relative gain error", flag="--gain-error",
+           column_doc="relative sensor gain error: the signals are (1 + gain_error) x the acceleration [-] (0: none)",
+           write="if_set"),
     # --- interference -------------------------------------------------------------------------------------------
     Option("interference", "shaft_am", "-", _R0, "range", "uniform", "1x (and up to 0.5x that at 2x) shaft-rate AM "
            "depth of the bearing signal, fixed or [low, high]; up to 1 with shaft_power",

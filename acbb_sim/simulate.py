@@ -87,6 +87,7 @@ class SimulationConfig:
     noise_rms_m_s2: float | None = sim_default("noise_rms_m_s2")  # absolute floor, added after the SNR noise
     noise_color: str = sim_default("noise_color")
     noise_structural: float = sim_default("noise_structural")
+    gain_error: float = sim_default("gain_error")  # the recorded signal is (1 + gain_error) x the acceleration
     shaft_am: float = sim_default("shaft_am")
     shaft_power: float = sim_default("shaft_power")  # > 0: a raised-cosine pulse of this power; 0: 1x + 2x cosine
     random_am: float = sim_default("random_am")
@@ -204,7 +205,9 @@ def _finish(cfg: SimulationConfig, qs, traj) -> dict:
                 else:
                     floor = noise_floor(len(a), cfg.noise_rms_m_s2, rng, cfg.noise_color)
                 a = a + (floor if line is None else floor * line)
-            signals[name] = a.astype(np.float32)
+            # The sensor's sensitivity error scales everything it records (ISO 16063-21: calibration of the
+            # accelerometer's sensitivity); exact for 0.
+            signals[name] = (a * (1.0 + cfg.gain_error)).astype(np.float32)
     if cfg.model == "original":
         freqs = kinematic_frequencies(cfg.bearing, cfg.speed_rpm)
     else:

@@ -141,3 +141,23 @@ def test_adding_an_option_does_not_shift_any_other_draw(section, extra, changed)
     assert any(getattr(a, f) != getattr(b, f) for a, b in zip(plain, more, strict=True) for f in changed)
     if section != "transfer_path":  # the draws are draws: they differ between the samples
         assert len({c.slip_std for c in more}) == len(more)
+
+
+def test_a_sensor_gain_error_scales_the_recorded_signal_and_is_drawn_per_sample():
+    """noise.gain_error, added through the table alone: drawn per sample, in the row, exact for 0."""
+    import numpy as np
+
+    from acbb_sim.bearing import load_bearing
+    from acbb_sim.simulate import config_from_row, simulate
+
+    cfgs = _configs(BASE | {"noise": {"gain_error": [-0.05, 0.05]}})
+    assert all(-0.05 <= c.gain_error <= 0.05 for c in cfgs) and len({c.gain_error for c in cfgs}) == len(cfgs)
+    assert "gain_error" not in grid_from_dict(BASE).to_dict()["noise"]  # grids without it keep their fingerprint
+    kw = {"bearing": load_bearing("skf6205"), "speed_rpm": 1797, "radial_load_n": 300, "axial_load_n": 0,
+          "fault": "outer_race", "defect_length_mm": 0.178, "duration_s": 0.01, "fs_hz": 12000, "seed": 3}
+    plain, scaled = simulate(SimulationConfig(**kw)), simulate(SimulationConfig(**kw, gain_error=0.1))
+    np.testing.assert_allclose(scaled["accel_y_m_s2"], 1.1 * np.asarray(plain["accel_y_m_s2"], np.float64),
+                               rtol=1e-6)
+    assert scaled["gain_error"] == 0.1 and config_from_row(scaled, kw["bearing"]).gain_error == 0.1
+    with pytest.raises(ValueError, match=r"gain_error: must be a relative gain error in \(-0.5, 0.5\)"):
+        SimulationConfig(**kw, gain_error=0.5)
