@@ -125,7 +125,8 @@ def test_sample_streams_and_fixed_values():
     cfg, labels = sample_config(g, plan.conditions, 5)
     assert cfg.seed == sample_seed(42, 5) and labels["sample_id"] == 5 and labels["condition_id"] == 2
     assert 0 <= cfg.snr_db <= 20 and 60 <= cfg.defect_angle_deg <= 120 and 0 <= cfg.slip_std <= 0.02
-    assert cfg.transfer_modes is None  # drawn by the simulator from the seed (row column transfer_path: random)
+    # the transfer path is drawn by the generator from its option's stream, default ranges or not (1-3 modes)
+    assert 1 <= len(cfg.transfer_modes) <= 3 and all(2e3 <= m.frequency_hz <= 15e3 for m in cfg.transfer_modes)
     assert sample_config(g, plan.conditions, 5) == (cfg, labels)
     fixed = tiny(noise={"snr_db": 7.5}, defect={"angle_deg": 90}, variation={})
     cfg, _ = sample_config(fixed, make_plan(fixed).conditions, 5)
@@ -219,14 +220,15 @@ def test_row_is_reproducible_alone(reference, tmp_path):
     cfg, _ = sample_config(g, make_plan(g).conditions, row["sample_id"])
     again = simulate(cfg)
     np.testing.assert_array_equal(np.asarray(again["accel_y_m_s2"]), np.asarray(row["accel_y_m_s2"], np.float32))
-    # and from the command line, with the row's own values
+    # and from the command line, with the row's own values (the transfer path the generator drew, as JSON)
+    assert row["transfer_path"].startswith("[[")
     one = tmp_path / "one.parquet"
     argv = ["simulate", "--preset", row["bearing"], "--speed-rpm", repr(row["speed_rpm"]),
             "--radial-load-n", repr(row["radial_load_n"]), "--axial-load-n", repr(row["axial_load_n"]),
             "--fault", row["fault"], "--defect-length-mm", repr(row["defect_length_mm"]),
             "--defect-angle-deg", repr(row["defect_angle_deg"]), "--duration-s", repr(row["duration_s"]),
             "--fs-hz", repr(row["fs_hz"]), "--snr-db", repr(row["snr_db"]), "--slip-std", repr(row["slip_std"]),
-            "--random-transfer-path", "--seed", str(row["seed"]), "--out", str(one)]
+            "--transfer-path", row["transfer_path"], "--seed", str(row["seed"]), "--out", str(one)]
     assert main(argv) == 0
     np.testing.assert_array_equal(pq.read_table(one).column("accel_y_m_s2").to_pylist()[0], row["accel_y_m_s2"])
     # and from the row itself, without retyping it
