@@ -7,6 +7,7 @@ format version is never resumed, and ``tests/test_format_version.py`` fails when
 it stays the same. 1: up to the hybrid datasets; 2: ``background:`` columns, the version in the fingerprint; 3: every
 value of a sample's simulation in its row (``cap``, ``coupling``, ``noise_color``, ``random_am_hz``, ``line_hz``,
 ``ball_track_memory``, the solver settings; ``transfer_path`` from the simulator; ``tones``, ``noise_structural``
-and ``ball_track_fraction`` as drawn), the resolved grid loadable as a grid file; 5: one random stream per option
+and ``ball_track_fraction`` as drawn), the resolved grid loadable as a grid file; 4: long RK4 steps between the
+defect windows (``dynamics.long_step_rule``; signals change at the 1e-4 level); 5: one random stream per option
 of a sample (``acbb_sim.options``) and per stage of the simulator (``simulate.STAGES``), the transfer path always
-drawn by the generator, the option columns in table order."""
+drawn by the generator, the option columns in table order, the ``gain_error`` column."""

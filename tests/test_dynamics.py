@@ -406,21 +406,26 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
 def test_ball_track_fraction_scales_impact_energy_and_blurs_the_2bsf_line():
     # SKF 6205 at the CWRU speed: when the defect meets the races at 30 % of its contacts, the impact energy
     # (rms^2 over a small floor) falls to about 30 % and the 2xBSF line stands out far less above its floor.
+    # The share is a random draw per contact, in runs: one record's energy ratio scatters widely (seeds 1-4 of
+    # data format 5: 0.41, 0.10, 0.40, 0.34), so the ratio is taken over eight records (seeds 1-8) pooled (0.29).
     from acbb_sim.bearing import get_preset
 
     skf = get_preset("skf6205")
-    out = {}
-    for frac in (1.0, 0.3):
-        r = simulate(SimulationConfig(bearing=skf, speed_rpm=1797.0, radial_load_n=300.0, axial_load_n=0.0,
-                                      fault="ball", defect_length_mm=0.356, duration_s=1.0, fs_hz=12000.0,
-                                      noise_rms_m_s2=0.5, seed=1, ball_track_fraction=frac, ball_track_memory=3.0))
-        y = np.asarray(r["accel_y_m_s2"], float)
-        f, ses = squared_envelope_spectrum(y, 12000.0, band=(1800.0, 5400.0))
-        near = np.abs(f - 2 * r["bsf_hz"]) <= 2 * (f[1] - f[0])
-        out[frac] = (y.var() - 0.5**2, ses[near].max() / np.median(ses[1:]))
-        assert r["ball_track_fraction"] == frac
-    assert 0.2 < out[0.3][0] / out[1.0][0] < 0.4
-    assert out[0.3][1] < out[1.0][1] / 3
+    energy, line = {1.0: 0.0, 0.3: 0.0}, {1.0: 0.0, 0.3: 0.0}
+    for seed in range(1, 9):
+        for frac in (1.0, 0.3):
+            r = simulate(SimulationConfig(bearing=skf, speed_rpm=1797.0, radial_load_n=300.0, axial_load_n=0.0,
+                                          fault="ball", defect_length_mm=0.356, duration_s=1.0, fs_hz=12000.0,
+                                          noise_rms_m_s2=0.5, seed=seed, ball_track_fraction=frac,
+                                          ball_track_memory=3.0))
+            y = np.asarray(r["accel_y_m_s2"], float)
+            f, ses = squared_envelope_spectrum(y, 12000.0, band=(1800.0, 5400.0))
+            near = np.abs(f - 2 * r["bsf_hz"]) <= 2 * (f[1] - f[0])
+            energy[frac] += y.var() - 0.5**2
+            line[frac] += ses[near].max() / np.median(ses[1:]) / 8
+            assert r["ball_track_fraction"] == frac
+    assert 0.2 < energy[0.3] / energy[1.0] < 0.4
+    assert line[0.3] < line[1.0] / 3
 
 
 # --- the polynomial force fit -------------------------------------------------------------------------------
