@@ -81,8 +81,7 @@ import yaml
 from . import DATA_FORMAT_VERSION, __version__
 from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from .dynamics import MODELS
-from .options import MAX_TONES_AM, Option, Range, option, section_options
-from .options import default as _default
+from .options import MAX_TONES_AM, Option, Range, make_record, option, section_fields, section_options
 from .simulate import FAULTS
 from .spectra import DEMODULATION_BAND
 
@@ -168,62 +167,21 @@ class GridAxes:
     defect_length_mm: tuple[float, ...]
 
 
-# The sections of per-sample options: their fields are the keys of acbb_sim.options.OPTIONS, which gives each its
-# default, bounds, draw and docs (tests/test_options.py checks that the fields and the table agree).
+# The sections of per-sample options are made from acbb_sim.options.OPTIONS: one field per entry of the section, in
+# table order, with its default (a new option is one table entry; tests/test_options.py checks the agreement).
 
 
-@dataclass(frozen=True)
-class DefectOptions:
-    width_mm: float = _default("defect.width_mm")
-    depth_mm: float = _default("defect.depth_mm")
-    excitation: str = _default("defect.excitation")
-    cap: str = _default("defect.cap")
-    coupling: bool = _default("defect.coupling")
-    angle_deg: Range = _default("defect.angle_deg")
+def _section(name: str, section: str) -> type:
+    return make_record(name, __name__, f"The grid's ``{section}:`` section: one field per ``{section}.*`` entry of "
+                       "``acbb_sim.options.OPTIONS`` (its default, bounds and docs there).", section_fields(section))
 
 
-@dataclass(frozen=True)
-class NoiseOptions:
-    snr_db: Range | None = _default("noise.snr_db")
-    rms_m_s2: Range | None = _default("noise.rms_m_s2")
-    color: str = _default("noise.color")
-    floor_rel: Range | None = _default("noise.floor_rel")
-    structural: Range | None = _default("noise.structural")
-    gain_error: Range = _default("noise.gain_error")
-
-
-@dataclass(frozen=True)
-class InterferenceOptions:
-    shaft_am: Range = _default("interference.shaft_am")
-    shaft_power: Range | None = _default("interference.shaft_power")
-    random_am: Range | None = _default("interference.random_am")
-    random_am_hz: float = _default("interference.random_am_hz")
-    line_hz: float = _default("interference.line_hz")
-    line_am: Range = _default("interference.line_am")
-    tone_count: tuple[int, int] | None = _default("interference.tone_count")
-    tone_hz: Range = _default("interference.tone_hz")
-    tone_am: Range = _default("interference.tone_am")
-    line_harmonics: tuple[int, ...] = _default("interference.line_harmonics")
-    line_harmonic_am: Range = _default("interference.line_harmonic_am")
-    shaft_harmonics: tuple[int, ...] = _default("interference.shaft_harmonics")
-    shaft_harmonic_am: Range = _default("interference.shaft_harmonic_am")
-    clear_orders: float = _default("interference.clear_orders")
-
-
-@dataclass(frozen=True)
-class TransferPathOptions:
-    enabled: bool = _default("transfer_path.enabled")
-    n_modes: tuple[int, int] = _default("transfer_path.n_modes")
-    frequency_hz: Range = _default("transfer_path.frequency_hz")
-    damping_ratio: Range = _default("transfer_path.damping_ratio")
-
-
-@dataclass(frozen=True)
-class VariationOptions:
-    slip_std: Range = _default("variation.slip_std")
-    speed_jitter_rpm: float = _default("variation.speed_jitter_rpm")
-    ball_track_fraction: Range | None = _default("variation.ball_track_fraction")
-    ball_track_memory: Range = _default("variation.ball_track_memory")
+DefectOptions = _section("DefectOptions", "defect")
+NoiseOptions = _section("NoiseOptions", "noise")
+InterferenceOptions = _section("InterferenceOptions", "interference")
+TransferPathOptions = _section("TransferPathOptions", "transfer_path")
+VariationOptions = _section("VariationOptions", "variation")
+SolverOptions = _section("SolverOptions", "solver")
 
 
 @dataclass(frozen=True)
@@ -257,14 +215,6 @@ class SplitOptions:
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(name for name, _ in self.fractions)
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    race_control: str = _default("solver.race_control")
-    gyro_sign: str = _default("solver.gyro_sign")
-    steps_per_transit: int = _default("solver.steps_per_transit")
-    settle_s: float = _default("solver.settle_s")
 
 
 @dataclass(frozen=True)

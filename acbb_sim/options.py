@@ -28,6 +28,7 @@ functions at the end of this module and in :mod:`acbb_sim.grid`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -41,7 +42,8 @@ from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from .sensor import NOISE_COLORS
 
 __all__ = ["Range", "Bounds", "Option", "OPTIONS", "SECTIONS", "option", "section_options", "column_options",
-           "option_rng", "check_simulation", "check_tones", "row_values", "config_values", "column_docs",
+           "section_fields", "config_fields", "make_record", "option_rng", "check_simulation", "check_tones",
+           "row_values", "config_values", "column_docs",
            "arrow_kind", "parse_flag", "keys_table", "MAX_AM_DEPTH", "MAX_RANDOM_AM", "MAX_SHAFT_POWER",
            "MAX_TRACK_MEMORY", "MAX_TONES_AM"]
 
@@ -356,14 +358,31 @@ def column_options() -> tuple[Option, ...]:
     return tuple(o for o in OPTIONS if o.column is not None)
 
 
-def default(name: str):
-    """The grid default of ``section.key`` (for the section dataclasses of :mod:`acbb_sim.grid`)."""
-    return _BY_NAME[name].default
+_GRID_TYPES = {"number": "float", "integer": "int", "bool": "bool", "choice": "str", "range": "Range", "pair": "Range",
+               "int_range": "tuple[int, int]", "multiples": "tuple[int, ...]"}
+_CONFIG_TYPES = {"float": "float", "float_or_null": "float | None", "int": "int", "bool": "bool", "str": "str",
+                 "tones": "tuple[tuple[float, float], ...]", "modes": "tuple[Mode, ...] | None"}
 
 
-def sim_default(field: str):
-    """The ``SimulationConfig`` default of a column's field (its ``off`` value)."""
-    return next(o.off for o in column_options() if o.attr == field)
+def section_fields(section: str) -> list[tuple[str, str, dataclasses.Field]]:
+    """The fields of a grid section's dataclass (:mod:`acbb_sim.grid`), for ``dataclasses.make_dataclass``: one per
+    entry of the section, in table order, typed by how the grid gives it, defaulting to the entry's ``default``."""
+    return [(o.key, _GRID_TYPES[o.given] + (" | None" if o.default is None else ""),
+             dataclasses.field(default=o.default)) for o in section_options(section)]
+
+
+def config_fields() -> list[tuple[str, str, dataclasses.Field]]:
+    """The option fields of :class:`~acbb_sim.simulate.SimulationConfig`, for ``dataclasses.make_dataclass``: one
+    per column-owning entry, in column order, typed by its column kind, defaulting to its ``off`` value."""
+    return [(o.attr, _CONFIG_TYPES[o.column_kind], dataclasses.field(default=o.off)) for o in column_options()]
+
+
+def make_record(name: str, module: str, doc: str, fields: list, bases: tuple = ()) -> type:
+    """A frozen dataclass named ``name`` with ``fields`` (``make_dataclass`` form) whose home is ``module`` (so that it
+    pickles, for the process pool) and whose docstring is ``doc``."""
+    cls = dataclasses.make_dataclass(name, fields, bases=bases, frozen=True)
+    cls.__module__, cls.__qualname__, cls.__doc__ = module, name, doc
+    return cls
 
 
 def option_rng(seed: int, sample_id: int, opt: Option) -> np.random.Generator:

@@ -25,9 +25,9 @@ from .dynamics import (
     key_lock,
 )
 from .kinematics import kinematic_frequencies
-from .options import check_simulation, column_options, config_values, row_values, sim_default
+from .options import check_simulation, column_options, config_fields, config_values, make_record, row_values
 from .quasi_static import quasi_static_result
-from .sensor import Mode, add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
+from .sensor import add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
 __all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
 
@@ -51,8 +51,8 @@ STAGES = {"cage_angle": 0, "dynamics": 1, "transfer_path": 2, "shaft_am": 3, "ra
           "tones": 6, "noise": 7, "floor": 8}
 """The simulator's own random stages: stage ``k`` of a simulation draws from ``SeedSequence(seed, spawn_key=(k,))``
 (a signal channel ``c`` of the noise stages from ``spawn_key=(k, c)``), so a stage that is switched on or off never
-changes what another draws. ``dynamics``: the spline peaks, the slip and the ball-track gate of
-``dynamics.build_setup``, which draws them from one stream."""
+changes what another draws. ``dynamics``: the slip, the spline peaks (one stream per contact) and the ball-track
+gate of ``dynamics.defect_kinematics``, each from its own child of that stage's stream."""
 
 
 def oversample_factor(fs_hz: float) -> int:
@@ -61,8 +61,9 @@ def oversample_factor(fs_hz: float) -> int:
 
 
 @dataclass(frozen=True)
-class SimulationConfig:
-    """A single simulation, validated. Units are in the names; see ``acbb simulate --help``."""
+class _Condition:
+    """The fields of a :class:`SimulationConfig` that are not per-sample options: bearing, condition, label,
+    model, signal and seed; and the validation of the whole config."""
 
     bearing: Bearing
     speed_rpm: float
@@ -74,35 +75,6 @@ class SimulationConfig:
     duration_s: float = 0.1
     fs_hz: float = 51200.0
     seed: int = 0
-    # The per-sample options: one field per row column of acbb_sim.options.OPTIONS (defaults, bounds and docs there;
-    # tests/test_options.py checks that they agree).
-    defect_width_mm: float = sim_default("defect_width_mm")
-    defect_depth_mm: float = sim_default("defect_depth_mm")
-    excitation: str = sim_default("excitation")
-    cap: str = sim_default("cap")
-    coupling: bool = sim_default("coupling")
-    defect_angle_deg: float = sim_default("defect_angle_deg")  # 90 deg = +y, the radial load: centre of the load zone
-    snr_db: float | None = sim_default("snr_db")
-    noise_rms_m_s2: float | None = sim_default("noise_rms_m_s2")  # absolute floor, added after the SNR noise
-    noise_color: str = sim_default("noise_color")
-    noise_structural: float = sim_default("noise_structural")
-    gain_error: float = sim_default("gain_error")  # the recorded signal is (1 + gain_error) x the acceleration
-    shaft_am: float = sim_default("shaft_am")
-    shaft_power: float = sim_default("shaft_power")  # > 0: a raised-cosine pulse of this power; 0: 1x + 2x cosine
-    random_am: float = sim_default("random_am")
-    random_am_hz: float = sim_default("random_am_hz")
-    line_hz: float = sim_default("line_hz")
-    line_am: float = sim_default("line_am")
-    tones: tuple[tuple[float, float], ...] = sim_default("tones")  # (frequency_hz, depth) AM tones of the floor
-    transfer_modes: tuple[Mode, ...] | None = sim_default("transfer_modes")  # () none; None: drawn from the seed
-    slip_std: float = sim_default("slip_std")
-    ball_track_fraction: float = sim_default("ball_track_fraction")
-    ball_track_memory: float = sim_default("ball_track_memory")
-    race_control: str = sim_default("race_control")
-    gyro_sign: str = sim_default("gyro_sign")
-    steps_per_transit: int = sim_default("steps_per_transit")
-    settle_s: float = sim_default("settle_s")
-    extra: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
         def bad(name, msg):
@@ -133,6 +105,17 @@ class SimulationConfig:
         return DefectSpec(loc, length, self.defect_width_mm * 1e-3, self.defect_depth_mm * 1e-3,
                           excitation=self.excitation, angle=math.radians(self.defect_angle_deg), cap=self.cap,
                           coupling=self.coupling)
+
+
+SimulationConfig = make_record(
+    "SimulationConfig", __name__,
+    """A single simulation, validated. Units are in the names; see ``acbb simulate --help``.
+
+    Fields: those of the condition (``bearing``, ``speed_rpm``, ``radial_load_n``, ``axial_load_n``, ``fault``,
+    ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``), then one per row column of
+    :data:`acbb_sim.options.OPTIONS` in column order (``defect_width_mm`` ... ``settle_s``; default, bounds and docs
+    there), then ``extra`` (labels carried into the row, not compared).""",
+    [*config_fields(), ("extra", dict, field(default_factory=dict, compare=False))], bases=(_Condition,))
 
 
 @functools.lru_cache(maxsize=256)

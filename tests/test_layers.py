@@ -4,8 +4,8 @@ Every module of ``acbb_sim`` and ``training`` is parsed with ``ast`` (imports in
 lazy import cannot hide an upward dependency) and placed in exactly one layer of ``LAYERS``, lowest first:
 
 physics
-    the signal chain: bearing, contact, quasi-static, defects, dynamics, sensor / interference, spectra, and
-    ``simulate`` which runs them as named stages for one sample.
+    the signal chain: bearing, contact, quasi-static, defects, dynamics, sensor / interference, spectra, the table
+    of per-sample options (``acbb_sim.options``) and ``simulate`` which runs them as named stages for one sample.
 dataset
     grid, plan, generation and the Parquet shards; the pure I/O of measured recordings (``acbb_sim.recordings``),
     which the hybrid datasets' backgrounds read; run-folder and input checks.
@@ -30,8 +30,8 @@ PACKAGES = ("acbb_sim", "training")
 
 LAYERS = {
     "physics": ("acbb_sim", "acbb_sim.bearing", "acbb_sim.hertz", "acbb_sim.kinematics", "acbb_sim.quasi_static",
-                "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.simulate",
-                "acbb_sim.plotting"),
+                "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.options",
+                "acbb_sim.simulate", "acbb_sim.plotting"),
     "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
                 "acbb_sim.generate", "acbb_sim.shipped"),
     "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",

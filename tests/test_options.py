@@ -26,6 +26,7 @@ _SECTION_CLASSES = {"defect": grid_module.DefectOptions, "noise": grid_module.No
 def test_every_option_section_of_the_grid_is_the_table():
     assert SECTIONS == OPTION_SECTIONS == tuple(_SECTION_CLASSES)
     for section, cls in _SECTION_CLASSES.items():
+        assert cls.__module__ == "acbb_sim.grid" and cls.__dataclass_params__.frozen, section
         fields = {f.name: f.default for f in dataclasses.fields(cls)}
         assert list(fields) == [o.key for o in section_options(section)], section
         assert fields == {o.key: o.default for o in section_options(section)}, section
@@ -47,6 +48,21 @@ def test_simulation_config_fields_row_columns_and_docs_agree_with_the_table():
                     "duration_s", "fs_hz", "seed"}
     assert base <= set(ROW_COLUMNS)
     assert len({o.column for o in owners}) == len(owners) and len({o.flag for o in owners}) == len(owners)
+
+
+def test_records_made_from_the_table_pickle_and_stay_frozen():
+    """The process pool pickles configs and grids; the table-made classes must round-trip and refuse assignment."""
+    import pickle
+
+    from acbb_sim.bearing import load_bearing
+
+    cfg = SimulationConfig(load_bearing("skf6205"), 1797.0, 300.0, 0.0, "ball", 0.178, gain_error=0.02)
+    again = pickle.loads(pickle.dumps(cfg))
+    assert again == cfg and again.gain_error == 0.02 and hash(again) == hash(cfg)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.gain_error = 0.0
+    grid = grid_from_dict(BASE | {"noise": {"gain_error": [-0.01, 0.01]}})
+    assert pickle.loads(pickle.dumps(grid)) == grid
 
 
 def test_stream_keys_are_unique_and_every_drawn_option_has_one():
