@@ -152,6 +152,7 @@ list has no time-series classification category; the card's tags say ``time-seri
 
 _STRING_COLUMNS = {"fault", "bearing", "model", "status", "acbb_sim_version", "split", "background_recording"}
 _INT_COLUMNS = {"seed", "sample_id", "condition_id"}
+_KNOWN_COLUMNS = {*ROW_COLUMNS, *EXTRA_COLUMNS, *BACKGROUND_COLUMNS}
 
 
 class DatasetFolderError(ValueError):
@@ -679,6 +680,7 @@ def _columns(grid: GridConfig) -> list[str]:
 
 
 def _arrow_type(name: str):
+    """The Arrow type of a known column (the row's, the generator's extras, the background's); None for another."""
     import pyarrow as pa
 
     if name.startswith("accel_"):
@@ -690,7 +692,9 @@ def _arrow_type(name: str):
         return pa.string()
     if name in _INT_COLUMNS:
         return pa.int64()
-    return pa.float64()
+    if name in _KNOWN_COLUMNS:
+        return pa.float64()
+    return None
 
 
 def shard_schema(grid: GridConfig):
@@ -700,21 +704,40 @@ def shard_schema(grid: GridConfig):
     return pa.schema([pa.field(c, _arrow_type(c)) for c in _columns(grid)])
 
 
-def _table(grid: GridConfig, rows: list[dict], metadata: dict):
+def _rows_schema(rows: list[dict]):
+    """The schema of rows that no grid describes (``acbb simulate``): ``ROW_COLUMNS`` by their known types, then any
+    other keys of the first row, typed from their values."""
     import pyarrow as pa
 
+    extra = [k for k in (rows[0] if rows else {}) if k not in ROW_COLUMNS]
+    return pa.schema([pa.field(c, _arrow_type(c) or pa.array([r.get(c) for r in rows]).type)
+                      for c in (*ROW_COLUMNS, *extra)])
+
+
+def rows_to_table(rows: list[dict], metadata: dict | None = None, schema=None):
+    """Rows -> pyarrow Table: the one table builder of the shards and of ``acbb simulate --out``.
+
+    Signals become float32 lists, every other column the type of ``schema`` (a grid's :func:`shard_schema`; None: the
+    row columns' known types, see :func:`_rows_schema`); a column a row lacks is null. The key-value metadata is
+    ``acbb_sim_version`` and ``metadata`` (values that are not strings as JSON).
+    """
+    import pyarrow as pa
+
+    schema = _rows_schema(rows) if schema is None else schema
     arrays = []
-    for field in shard_schema(grid):
-        if field.name.startswith("accel_"):
-            signals = [np.asarray(r[field.name], dtype=np.float32) for r in rows]
+    for fld in schema:
+        values = [r.get(fld.name) for r in rows]
+        if fld.name.startswith("accel_") and all(v is not None for v in values):
+            signals = [np.asarray(v, dtype=np.float32) for v in values]
             offsets = np.zeros(len(rows) + 1, dtype=np.int32)
-            offsets[1:] = np.cumsum([len(s) for s in signals])
-            values = np.concatenate(signals) if signals else np.zeros(0, np.float32)
-            arrays.append(pa.ListArray.from_arrays(pa.array(offsets), pa.array(values, type=pa.float32())))
+            offsets[1:] = np.cumsum([len(v) for v in signals])
+            flat = np.concatenate(signals) if signals else np.zeros(0, np.float32)
+            arrays.append(pa.ListArray.from_arrays(pa.array(offsets), pa.array(flat, type=pa.float32())))
         else:
-            arrays.append(pa.array([r.get(field.name) for r in rows], type=field.type))
-    meta = {k: v if isinstance(v, str) else json.dumps(v, sort_keys=True) for k, v in metadata.items()}
-    return pa.Table.from_arrays(arrays, schema=shard_schema(grid).with_metadata(meta))
+            arrays.append(pa.array(values, type=fld.type))
+    meta = {"acbb_sim_version": __version__, **(metadata or {})}
+    meta = {k: v if isinstance(v, str) else json.dumps(v, sort_keys=True) for k, v in meta.items()}
+    return pa.Table.from_arrays(arrays, schema=schema.with_metadata(meta))
 
 
 def _atomic_write_bytes(path: Path, write) -> None:
@@ -734,27 +757,6 @@ def _atomic_write_bytes(path: Path, write) -> None:
 
 def _atomic_write_text(path: Path, text: str) -> None:
     _atomic_write_bytes(path, lambda f: f.write(text.encode()))
-
-
-def rows_to_table(rows: list[dict], metadata: dict | None = None):
-    """Rows -> pyarrow Table with float32 list signals and the project's key-value metadata."""
-    import pyarrow as pa
-
-    cols = {}
-    for name in ROW_COLUMNS:
-        vals = [r.get(name) for r in rows]
-        if name.startswith("accel_"):
-            cols[name] = pa.array([None if v is None else v for v in vals], type=pa.list_(pa.float32()))
-        else:
-            cols[name] = pa.array(vals)
-    extra = [k for k in (rows[0] if rows else {}) if k not in ROW_COLUMNS]
-    for name in extra:
-        cols[name] = pa.array([r.get(name) for r in rows])
-    table = pa.table(cols)
-    meta = {"acbb_sim_version": __version__}
-    meta.update(metadata or {})
-    return table.replace_schema_metadata({k: json.dumps(v) if not isinstance(v, str) else v
-                                          for k, v in meta.items()})
 
 
 def write_rows(path, rows: list[dict], metadata: dict | None = None) -> None:
@@ -806,8 +808,8 @@ def _write_shard(path: Path, plan: Plan, shard: Shard, rows: list[dict]) -> dict
         "counts_by_fault": {f: n for f, n in sorted(Counter(r["fault"] for r in ok).items())},
         "failed_samples": failed,
     }
-    table = _table(grid, ok, {"acbb_sim_version": __version__, "acbb_dataset": _dataset_meta(plan),
-                              "acbb_shard": summary, "acbb_grid": grid.to_dict()})
+    table = rows_to_table(ok, {"acbb_sim_version": __version__, "acbb_dataset": _dataset_meta(plan),
+                              "acbb_shard": summary, "acbb_grid": grid.to_dict()}, shard_schema(grid))
     # Dictionary encoding only for the label strings: on float signals it costs ~50 % more disk for nothing.
     labels = [f.name for f in table.schema if str(f.type) == "string"]
     _atomic_write_bytes(path, lambda f: pq.write_table(table, f, use_dictionary=labels))

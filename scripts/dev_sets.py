@@ -79,8 +79,8 @@ def main(argv=None) -> int:
 
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
           f"{'one model' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow")
-    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'env.base':>9s} {'windows':>8s} {'size MAE':>9s} {'constant':>9s}  "
-          f"recall healthy / OR / IR / ball")
+    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'env.base':>9s} {'windows':>8s} {'size MAE':>9s} "
+          f"{'constant':>9s}  recall healthy / OR / IR / ball")
 
     def fmt(v):
         return f"{v:9.3f}" if isinstance(v, float) else f"{'-':>9s}"
@@ -88,7 +88,8 @@ def main(argv=None) -> int:
     for r in rows:
         recall = " / ".join(f"{v:.2f}" for v in r["per_class_recall"].values()) if r.get("per_class_recall") else ""
         print(f"{r['set']:34s} {fmt(r['accuracy'])} {fmt(r['macro_f1'])} {fmt(r['baseline_envelope_accuracy'])} "
-              f"{r['n_windows'] if r['n_windows'] is not None else '-':>8} {fmt(r.get('size_mae_mm'))} {fmt(r.get('size_mae_mm_constant'))}  {recall}")
+              f"{r['n_windows'] if r['n_windows'] is not None else '-':>8} {fmt(r.get('size_mae_mm'))} "
+              f"{fmt(r.get('size_mae_mm_constant'))}  {recall}")
     dev = [r["accuracy"] for r in rows if r["set"] in DEV_SETS]
     if len(dev) == len(DEV_SETS):
         print(f"{'mean over the four development sets':34s} {sum(dev) / len(dev):9.3f}")
