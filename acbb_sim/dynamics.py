@@ -1224,7 +1224,9 @@ def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectS
     bearing, qs, defect, model : as ``build_setup``
     t_end : float  end of the run, settling included [s]
     slip_std, cage_angle0, n_table, ball_track_fraction, ball_track_memory : as ``build_setup``
-    rng : Generator  draws, in this order, the cage slip, the spline profiles and the ball gate
+    rng : Generator  the stage's generator: four children of it (``rng.spawn(4)``) draw the cage slip, the drop
+        profile of the outer (race defect: the race's) contact, that of the inner contact (ball defect) and the ball
+        gate, each from its own stream, so that none of them depends on whether or how much another draws
 
     Returns
     -------
@@ -1251,7 +1253,8 @@ def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectS
     kind = "none" if defect.is_healthy else defect.location
     fields = {"defect_kind": kind}
     tables = np.zeros((2, n_table))
-    cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, rng)
+    slip_rng, outer_rng, inner_rng, gate_rng = rng.spawn(4)
+    cage_t, cage_psi = _cage_knots(omega_c, t_end, cage_angle0, slip_std, z, slip_rng)
     windows = np.zeros((0, 2))
     halves = windows
     transit = math.inf
@@ -1261,7 +1264,7 @@ def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectS
         r_track = (dm + D * math.cos(alpha_mean)) / 2 if race == "outer" else (dm - D * math.cos(alpha_mean)) / 2
         thd = defect.length / r_track  # defect angle; reference (16): track radius, not R_m
         rx, ry = contact_radii(D, dm, alpha_mean, groove, race)
-        tables[0] = excitation_table(defect, rx, ry, rng, n_table)
+        tables[0] = excitation_table(defect, rx, ry, outer_rng, n_table)
         phase_offset = -defect.angle + thd / 2
         phase_rate = -omega if kind == "inner_race" else 0.0
         fields.update(defect_arc=thd, defect_phase_offset=phase_offset, defect_phase_rate=phase_rate)
@@ -1284,9 +1287,8 @@ def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectS
         thd = defect.length / (D / 2)
         ro = contact_radii(D, dm, alpha_mean, bearing.outer_groove_radius, "outer")
         ri = contact_radii(D, dm, alpha_mean, bearing.inner_groove_radius, "inner")
-        tables[0] = excitation_table(defect, *ro, rng, n_table)
-        tables[1] = excitation_table(defect, ri[0], ri[1], np.random.default_rng(rng.integers(2**63)), n_table) \
-            if defect.excitation == "spline" else excitation_table(defect, *ri, rng, n_table)
+        tables[0] = excitation_table(defect, *ro, outer_rng, n_table)
+        tables[1] = excitation_table(defect, *ri, inner_rng, n_table)
         spin0 = defect.angle + thd / 2
         fields.update(defect_arc=thd, defect_ball=0, spin_rate=spin, spin_angle0=spin0)
         transit = thd / spin if spin > 0 else math.inf
@@ -1298,7 +1300,7 @@ def defect_kinematics(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectS
     gate = np.zeros(0)
     if kind == "ball" and ball_track_fraction < 1.0:
         n_gate = int(math.floor((fields["spin_angle0"] + spin * t_end) / math.pi)) + 2
-        gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, rng)
+        gate = _ball_gate(n_gate, ball_track_fraction, ball_track_memory, gate_rng)
     return DefectKinematics(cage_t=cage_t, cage_psi=cage_psi, defect_tables=tables, ball_gate=gate, windows=windows,
                             halves=halves, transit=transit, fields=fields)
 
@@ -1448,7 +1450,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
     slip_std : float  relative std of each ball-pass period (cage slip jitter), e.g. 0.01-0.02
     cage_angle0 : float  cage angle at t = 0 [rad]
     uniform_dt : float, optional  fixed-step RK4 everywhere (the paper's scheme); must divide dt_coarse
-    rng : Generator  draws the spline peaks and the slip
+    rng : Generator  its children draw the slip, the spline peaks and the ball gate (``defect_kinematics``)
     use_fit : bool  ``high_speed``: evaluate the ball force from ``_force_fit`` inside its box (default) or
         from the table everywhere
     ball_track_fraction, ball_track_memory : float  ball defect only: the share of its race contacts at which the

@@ -388,18 +388,21 @@ def test_ball_gate_limits_in_the_kernel(qin, qs10):
     assert np.array_equal(off, integrate(replace(healthy, grid=s.grid, record=s.record, edge=s.edge,
                                                  dense=s.dense)).accel)
     assert not np.allclose(full, off)
-    gated = integrate(s)
-    # The first contact the gate skips starts spin half-turn k (theta = SPIN0 + SPIN t from t = 0, settling
-    # included); the gate is indexed from the half-turn the run starts in.
-    first = int(np.floor(s.params.spin_angle0 / np.pi))
-    k = first + int(np.flatnonzero(s.ball_gate[first:] == 0)[0])
-    t_skip = (k * np.pi - s.params.spin_angle0) / s.params.spin_rate - s.settle_time
-    before = gated.t < t_skip - 1e-5
+    # One skipped contact, the first half-turn k that starts 3 ms into the recording (theta = SPIN0 + SPIN t from
+    # t = 0, settling included; the gate is indexed from the half-turn the run starts in): the response is the
+    # ungated one before it and differs after it.
+    t_k = (np.arange(n) * np.pi - s.params.spin_angle0) / s.params.spin_rate - s.settle_time
+    k = int(np.flatnonzero(t_k > 3e-3)[0])
+    assert k < n - 1
+    one_skip = np.ones(n)
+    one_skip[k] = 0.0
+    skipped = integrate(replace(s, ball_gate=one_skip))
+    before = skipped.t < t_k[k] - 1e-5
     assert before.sum() > 10
-    assert np.array_equal(gated.accel[before], full[before])
-    assert not np.allclose(gated.accel, full)
-    # The independent NumPy right-hand side applies the same gate: one RK4 replica over the whole run.
-
+    assert np.array_equal(skipped.accel[before], full[before])
+    assert not np.allclose(skipped.accel, full)
+    # The independent NumPy right-hand side applies the setup's own random gate: one RK4 replica over the whole run.
+    gated = integrate(s)
     assert_allclose(_reference_rk4(s)[:3], gated.state[-1, :3], rtol=1e-9, atol=1e-15)
 
 

@@ -72,8 +72,14 @@ def test_successive_impulses(summary):
         "one_profile_energy_cv"]
     assert emu["cap_rolling|H0.1mm"]["profile_per_pass_energy_cv"] == pytest.approx(
         emu["cap_rolling|H0.1mm"]["one_profile_energy_cv"], abs=1e-12)
-    assert abs(emu["cap_none|H0.1mm"]["profile_per_pass_energy_cv"]
-               - emu["cap_none|H0.1mm"]["one_profile_energy_cv"]) < 0.01
+    # Uncapped at H = 0.1 mm the profile only grazes the ball: a new profile per pass adds a few per cent of spread
+    # at most, against 15-35 % at H = 5 um. (Measured on the quick setting, profile seeds from SEED, SEED + 100 and
+    # SEED + 200 at data format 6: H = 0.1 mm adds 0.024, 0.004, 0.004 to the energy CV; H = 5 um adds 0.26, 0.14,
+    # 0.33. Format 5's one draw had added under 0.01, the bound this test held before.)
+    deep = emu["cap_none|H0.1mm"]["profile_per_pass_energy_cv"] - emu["cap_none|H0.1mm"]["one_profile_energy_cv"]
+    shallow = (emu["cap_none|H0.005mm"]["profile_per_pass_energy_cv"]
+               - emu["cap_none|H0.005mm"]["one_profile_energy_cv"])
+    assert deep < 0.05 and deep < shallow / 5
 
 
 def test_high_speed_effect_lowers_amplitude(summary):
