@@ -56,12 +56,12 @@ def test_records_made_from_the_table_pickle_and_stay_frozen():
 
     from acbb_sim.bearing import load_bearing
 
-    cfg = SimulationConfig(load_bearing("skf6205"), 1797.0, 300.0, 0.0, "ball", 0.178, gain_error=0.02)
+    cfg = SimulationConfig(load_bearing("skf6205"), 1797.0, 300.0, 0.0, "ball", 0.178, slip_std=0.02)
     again = pickle.loads(pickle.dumps(cfg))
-    assert again == cfg and again.gain_error == 0.02 and hash(again) == hash(cfg)
+    assert again == cfg and again.slip_std == 0.02 and hash(again) == hash(cfg)
     with pytest.raises(dataclasses.FrozenInstanceError):
-        cfg.gain_error = 0.0
-    grid = grid_from_dict(BASE | {"noise": {"gain_error": [-0.01, 0.01]}})
+        cfg.slip_std = 0.0
+    grid = grid_from_dict(BASE | {"variation": {"slip_std": [0.0, 0.01]}})
     assert pickle.loads(pickle.dumps(grid)) == grid
 
 
