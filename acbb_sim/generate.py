@@ -350,7 +350,8 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
             defect_angle_deg=0.5 * (d.angle_deg.low + d.angle_deg.high), model=grid.model,
             duration_s=max(0.05, 8 * 60.0 / speed_rpm), fs_hz=grid.signal.fs_hz, transfer_modes=modes, seed=0,
             race_control=grid.solver.race_control, gyro_sign=grid.solver.gyro_sign,
-            steps_per_transit=grid.solver.steps_per_transit, settle_s=grid.solver.settle_s)
+            steps_per_transit=grid.solver.steps_per_transit, settle_s=grid.solver.settle_s,
+            channels=("accel_y_m_s2",))
         x = np.asarray(simulate(cfg)["accel_y_m_s2"], dtype=np.float64)
         _REFERENCE_LEVELS[key] = float(x.std())
     return _REFERENCE_LEVELS[key]
@@ -426,7 +427,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
         axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm, model=grid.model,
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, seed=sample_seed(grid.seed, sample_id),
-        **values)
+        channels=grid.signal.channels, **values)
     labels = {"sample_id": sample_id, "condition_id": cond.condition_id, "split": cond.split,
               "nominal_speed_rpm": cond.speed_rpm}
     if grid.background is not None:

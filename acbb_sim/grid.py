@@ -20,7 +20,7 @@ Schema (``schema_version: 1``); defaults in brackets::
     signal:                           # required
       fs_hz: 51200                    #   output sample rate [Hz], > 0
       duration_s: 0.1                 #   recorded duration [s], > 0
-      channels: [accel_y_m_s2, accel_x_m_s2]   # which signal columns to keep [both]
+      channels: [accel_y_m_s2, accel_x_m_s2]   # signal columns to make and keep [both]; others are not simulated
     grid:                             # required; the cartesian product of these non-empty lists
       speed_rpm: [10000, 20000]       #   > 0
       radial_load_n: [500]            #   >= 0
@@ -82,7 +82,7 @@ from . import DATA_FORMAT_VERSION, __version__
 from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from .dynamics import MODELS
 from .options import MAX_TONES_AM, Option, Range, make_record, option, section_fields, section_options
-from .simulate import FAULTS
+from .simulate import CHANNELS, FAULTS
 from .spectra import DEMODULATION_BAND
 
 try:  # the simulator's recording rate is k * fs_hz, k >= 4
@@ -118,8 +118,7 @@ SCHEMA_VERSION = 1
 DATASET_FORMAT = "acbb-sim dataset"
 """The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.generate.FORMAT``): given as the grid
 file, its ``grid`` is the grid."""
-CHANNELS = ("accel_y_m_s2", "accel_x_m_s2")
-"""Signal columns a grid may keep (``signal.channels``)."""
+# CHANNELS (acbb_sim.simulate): the signal columns a grid may keep and make (``signal.channels``).
 GRID_AXES = ("speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm")
 """Keys of the ``grid`` section, in the order of the cartesian product (first = slowest)."""
 

@@ -29,9 +29,11 @@ from .options import check_simulation, column_options, config_fields, config_val
 from .quasi_static import quasi_static_result
 from .sensor import add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
-__all__ = ["FAULTS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
+__all__ = ["FAULTS", "CHANNELS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
 
 FAULTS = ("healthy", "outer_race", "inner_race", "ball")
+CHANNELS = ("accel_y_m_s2", "accel_x_m_s2")
+"""The signal columns: the ring's acceleration along the radial load (y) and across it (x)."""
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "speed_rpm", "radial_load_n",
     "axial_load_n", "bearing", "model", "seed",
@@ -75,6 +77,7 @@ class _Condition:
     duration_s: float = 0.1
     fs_hz: float = 51200.0
     seed: int = 0
+    channels: tuple[str, ...] = CHANNELS  # the signals to make (the others are None in the row)
 
     def __post_init__(self):
         def bad(name, msg):
@@ -96,6 +99,10 @@ class _Condition:
             bad("model", f"must be one of {', '.join(MODELS)}, got {self.model!r}")
         if self.fault != "healthy" and self.defect_length_mm <= 0:
             bad("defect_length_mm", f"must be > 0 for fault {self.fault!r}")
+        if not self.channels or any(c not in CHANNELS for c in self.channels) \
+                or len(set(self.channels)) != len(self.channels):
+            bad("channels", f"must be distinct names of {', '.join(CHANNELS)}, got {self.channels!r}")
+        object.__setattr__(self, "channels", tuple(self.channels))
         for name, value in check_simulation(self).items():  # the options: by their table entries
             object.__setattr__(self, name, value)
 
@@ -112,7 +119,7 @@ SimulationConfig = make_record(
     """A single simulation, validated. Units are in the names; see ``acbb simulate --help``.
 
     Fields: those of the condition (``bearing``, ``speed_rpm``, ``radial_load_n``, ``axial_load_n``, ``fault``,
-    ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``), then one per row column of
+    ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``, ``channels``), then one per row column of
     :data:`acbb_sim.options.OPTIONS` in column order (``defect_width_mm`` ... ``settle_s``; default, bounds and docs
     there), then ``extra`` (labels carried into the row, not compared).""",
     [*config_fields(), ("extra", dict, field(default_factory=dict, compare=False))], bases=(_Condition,))
@@ -158,7 +165,10 @@ def _finish(cfg: SimulationConfig, qs, traj) -> dict:
     modes = cfg.transfer_modes if cfg.transfer_modes is not None else random_modes(_stage_rng(cfg, "transfer_path"))
     signals = {}
     if traj.status == 0:
-        both = traj.accel[:, [1, 0]].T  # (2, n): y, x; the path and the resampling filter both rows at once
+        # (c, n): the channels asked for (y is state 1, x state 0); the path and the resampling filter all rows at
+        # once, row by row, so a channel's signal does not depend on which others are made
+        made = [c for c in CHANNELS if c in cfg.channels]
+        both = traj.accel[:, [1 if c == "accel_y_m_s2" else 0 for c in made]].T
         both = both - both.mean(axis=1, keepdims=True)  # an accelerometer does not see the static mean
         if modes:
             both = transfer_path(both, fs_int, modes)
@@ -176,7 +186,8 @@ def _finish(cfg: SimulationConfig, qs, traj) -> dict:
         if cfg.tones:
             tones = _tone_modulation(t, cfg.tones, _stage_rng(cfg, "tones"))
             line = tones if line is None else line * tones
-        for c, (a, name) in enumerate(zip(both, ("accel_y_m_s2", "accel_x_m_s2"), strict=True)):
+        for a, name in zip(both, made, strict=True):
+            c = CHANNELS.index(name)  # the channel's own noise streams, whichever others are made
             a = add_noise(a, cfg.snr_db, _stage_rng(cfg, "noise", c), cfg.noise_color)
             if cfg.noise_rms_m_s2:
                 # An absolute floor: unlike an SNR it keeps amplitude information, so a healthy bearing's tiny
@@ -251,7 +262,7 @@ def config_from_row(row: dict, bearing: Bearing) -> SimulationConfig:
         bearing=bearing, speed_rpm=row["speed_rpm"], radial_load_n=row["radial_load_n"],
         axial_load_n=row["axial_load_n"], fault=row["fault"], defect_length_mm=row["defect_length_mm"],
         model=row["model"], duration_s=row["duration_s"], fs_hz=row["fs_hz"], seed=int(row["seed"]),
-        **config_values(row))
+        channels=tuple(c for c in CHANNELS if row.get(c) is not None) or CHANNELS, **config_values(row))
 
 
 def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator) -> np.ndarray:

@@ -25,6 +25,7 @@ realism: standard
 signal:
   fs_hz: 12000
   duration_s: 1.0            # 12 000 samples; 29-30 revolutions (five or six 5-revolution windows)
+  channels: [accel_y_m_s2]   # the one radial channel a real accelerometer gives and the trainer reads; x is not simulated
 grid:
   speed_rpm: [1730, 1747, 1764, 1780, 1797]   # the CWRU speed range 1730-1797 rpm (motor loads 3-0 hp)
   radial_load_n: [200, 600]

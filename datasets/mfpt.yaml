@@ -21,6 +21,7 @@ realism: standard
 signal:
   fs_hz: 48828
   duration_s: 1.0
+  channels: [accel_y_m_s2]   # the one radial channel a real accelerometer gives and the trainer reads; x is not simulated
 grid:
   speed_rpm: [1500]
   radial_load_n: [111, 445, 1334]

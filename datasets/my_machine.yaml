@@ -31,6 +31,7 @@ realism: standard
 signal:
   fs_hz: 51200
   duration_s: 1.5
+  channels: [accel_y_m_s2]   # the one radial channel a real accelerometer gives and the trainer reads; x is not simulated
 grid:
   speed_rpm: [600, 700, 800, 900, 1000, 1100, 1200]
   radial_load_n: [200, 600]

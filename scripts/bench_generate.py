@@ -14,7 +14,8 @@ copies of the grids (written to a temporary folder, their relative paths made ab
 
 Each run is N:BACKEND (``acbb generate --n-jobs N --backend BACKEND``); the default backend ``auto`` means threads
 for these job counts, so the default runs are the default command at 1 and 2 jobs, then loky processes at 2 jobs
-for comparison. Scaling is relative to the first run.
+for comparison. Scaling is relative to the first run. A configuration given twice (``--runs 2:auto 2:auto``) runs
+twice, each into a fresh folder, and keeps its faster run.
 
 Each configuration runs `acbb generate` in a fresh subprocess (cold caches, as a user would see it) into a
 temporary folder; memory is the peak resident set size of the process tree sampled every 0.1 s with psutil
@@ -233,10 +234,13 @@ def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dic
     print(f"numba cache warm-up (one sample, own process): {time.perf_counter() - t0:.1f} s")
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for j, b in runs:
+        for i, (j, b) in enumerate(runs):
             key = (j, resolve_backend(b, j))
-            results[key] = _run(Path(grid_path), Path(tmp) / f"jobs{j}-{b}", j, b, code)
-            r = results[key]
+            # each run into a folder of its own (a repeated N:BACKEND is a fresh run, not a resume); a repeated
+            # configuration keeps its fastest run
+            r = _run(Path(grid_path), Path(tmp) / f"run{i}-jobs{j}-{b}", j, b, code)
+            if key not in results or r["wall_s"] < results[key]["wall_s"]:
+                results[key] = r
             print(f"  n_jobs {j} backend {b} ({key[1]}): {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
     print(f"load average after {os.getloadavg()[0]:.2f}")
     print()

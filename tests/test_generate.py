@@ -269,8 +269,9 @@ def test_from_row_rebuilds_rows_of_every_class_of_the_cwru_grid_bit_for_bit(cwru
         assert main(["simulate", "--from-row", f"{out}:{row['sample_id']}", "--out", str(one)]) == 0
         assert "identical to the stored row" in capsys.readouterr().out
         again = pq.read_table(one).to_pylist()[0]
-        for name in ("accel_y_m_s2", "accel_x_m_s2"):
-            assert np.array_equal(np.asarray(again[name], np.float32), np.asarray(row[name], np.float32))
+        assert "accel_x_m_s2" not in row and again["accel_x_m_s2"] is None  # the grid keeps (and makes) y only
+        assert np.array_equal(np.asarray(again["accel_y_m_s2"], np.float32),
+                              np.asarray(row["accel_y_m_s2"], np.float32))
         assert {k: v for k, v in again.items() if not k.startswith("accel_")} == \
             {k: v for k, v in row.items() if not k.startswith("accel_")}
 
@@ -283,8 +284,9 @@ def test_every_simulation_value_of_a_cwru_row_is_in_its_columns(cwru):
     out, grid = cwru
     plan = make_plan(grid)
     fields = {f.name for f in dataclasses.fields(SimulationConfig)} - {"extra"}  # extra: no input of the simulation
-    # one column per field; the bearing by name (its definition is in dataset_info.json), the modes as transfer_path
-    assert fields - {"transfer_modes"} <= set(ROW_COLUMNS) and "transfer_path" in ROW_COLUMNS
+    # one column per field; the bearing by name (its definition is in dataset_info.json), the modes as transfer_path,
+    # the channels made as the signal columns that hold a signal
+    assert fields - {"transfer_modes", "channels"} <= set(ROW_COLUMNS) and "transfer_path" in ROW_COLUMNS
     for row in pq.read_table(out / "data").to_pylist():
         want, labels = sample_config(grid, plan.conditions, row["sample_id"])
         got = config_from_row(row, grid.bearing)
@@ -569,3 +571,27 @@ def test_hugging_face_datasets_loads_the_folder(reference):
     out, info = reference
     ds = load_dataset("parquet", data_dir=str(out))
     assert {k: v.num_rows for k, v in ds.items()} == {k: v["samples_written"] for k, v in info["splits"].items()}
+
+
+def test_a_channel_left_out_is_not_simulated_and_the_kept_one_is_unchanged():
+    """signal.channels: the generator makes only the channels a grid keeps; y is the same bit for bit, with its own
+    noise and floor streams, whether or not x is made beside it."""
+    from acbb_sim.bearing import load_bearing
+    from acbb_sim.simulate import SimulationConfig, config_from_row
+
+    kw = {"bearing": load_bearing("skf6205"), "speed_rpm": 1797, "radial_load_n": 300, "axial_load_n": 0,
+          "fault": "inner_race", "defect_length_mm": 0.178, "duration_s": 0.02, "fs_hz": 12000, "seed": 5,
+          "snr_db": 10.0, "noise_rms_m_s2": 0.3, "transfer_modes": None}
+    both = simulate(SimulationConfig(**kw))
+    y_only = simulate(SimulationConfig(**kw, channels=("accel_y_m_s2",)))
+    np.testing.assert_array_equal(y_only["accel_y_m_s2"], both["accel_y_m_s2"])
+    assert y_only["accel_x_m_s2"] is None and both["accel_x_m_s2"] is not None
+    x_only = simulate(SimulationConfig(**kw, channels=("accel_x_m_s2",)))
+    np.testing.assert_array_equal(x_only["accel_x_m_s2"], both["accel_x_m_s2"])
+    assert config_from_row(y_only, kw["bearing"]).channels == ("accel_y_m_s2",)
+    for bad in ((), ("accel_z_m_s2",), ("accel_y_m_s2", "accel_y_m_s2")):
+        with pytest.raises(ValueError, match="channels: must be distinct names of accel_y_m_s2, accel_x_m_s2"):
+            SimulationConfig(**kw, channels=bad)
+    g = tiny(signal={"fs_hz": 12000, "duration_s": 0.02, "channels": ["accel_y_m_s2"]})
+    cfg, _ = sample_config(g, make_plan(g).conditions, 0)
+    assert cfg.channels == ("accel_y_m_s2",)

@@ -43,7 +43,7 @@ def test_simulation_config_fields_row_columns_and_docs_agree_with_the_table():
     cols = [o.column for o in owners]
     start = ROW_COLUMNS.index(cols[0])
     assert list(ROW_COLUMNS[start:start + len(cols)]) == cols
-    base = set(fields) - {o.attr for o in owners} - {"extra"}
+    base = set(fields) - {o.attr for o in owners} - {"extra", "channels"}  # channels: the signal columns made
     assert base == {"bearing", "speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm", "model",
                     "duration_s", "fs_hz", "seed"}
     assert base <= set(ROW_COLUMNS)
