@@ -1,5 +1,6 @@
 """The diagnosis trainer: data streaming, representations, model, training loop, evaluation, CLI."""
 
+import dataclasses
 import json
 import shutil
 
@@ -694,3 +695,27 @@ def test_select_on_is_validated_and_class_loss_is_reported(fixture_dataset, tmp_
     assert all(r["val_ce"] <= r["val_loss"] for r in h)
     with pytest.raises(ValueError, match="select_on: must be one of total, class"):
         load_config(None, {"select_on": "accuracy"})
+
+
+def test_group_norm_normalises_each_window_by_itself():
+    """model.norm: group: no batch norm left, and a window's output (even in training mode) does not depend on the
+    other windows of its batch, as it does under batch norm; an unknown norm is a clear error."""
+    import torch
+
+    from training.model import MODEL_PRESETS, WDCNN
+    from training.train import load_config
+
+    torch.manual_seed(0)
+    x = torch.randn(6, 1, 512)
+    out = {}
+    for norm in ("batch", "group"):
+        model = WDCNN(dataclasses.replace(MODEL_PRESETS["envelope_order"], norm=norm, dropout=0.0)).train()
+        has_bn = any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for m in model.modules())
+        assert has_bn == (norm == "batch")
+        with torch.no_grad():
+            alone = model(x[:2])[0]
+            shared = model(torch.cat([x[:2], 5 * x[2:] + 3]))[0][:2]
+        out[norm] = float((alone - shared).abs().max())
+    assert out["group"] < 1e-5 < out["batch"]
+    with pytest.raises(ValueError, match="config.model.norm: must be one of batch, group"):
+        load_config(None, {"data": "x", "out": "y", "model": {"norm": "layer"}})

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
-__all__ = ["ModelConfig", "MODEL_PRESETS", "WDCNN", "reestimate_batchnorm"]
+__all__ = ["ModelConfig", "MODEL_PRESETS", "NORMS", "WDCNN", "reestimate_batchnorm"]
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,7 @@ class ModelConfig:
     pooled_length: int = 4  # positions kept by the adaptive pool: keeps coarse location (order axis)
     hidden: int = 100
     dropout: float = 0.1
+    norm: str = "batch"  # batch: batch norm (WDCNN); group: group norm (Wu & He, ECCV 2018) and layer norm in the trunk
 
 
 MODEL_PRESETS = {
@@ -38,9 +39,24 @@ MODEL_PRESETS = {
 }
 
 
-def _block(c_in: int, c_out: int, kernel: int, stride: int) -> nn.Sequential:
+NORMS = ("batch", "group")
+GROUP_CHANNELS = 4  # channels per group of the group norm (16-64 channels: 4-16 groups)
+
+
+def _norm(kind: str, channels: int, conv: bool) -> nn.Module:
+    """Batch norm, or a normalisation of each window by itself: group norm over groups of ``GROUP_CHANNELS``
+    channels (Wu & He, "Group normalization", ECCV 2018) after a convolution, layer norm after the dense layer. The
+    per-window norms use no batch statistics, so a real recording is normalised by its own, in training and test."""
+    if kind == "batch":
+        return nn.BatchNorm1d(channels)
+    if kind == "group":
+        return nn.GroupNorm(max(1, channels // GROUP_CHANNELS), channels) if conv else nn.LayerNorm(channels)
+    raise ValueError(f"model.norm: must be one of {', '.join(NORMS)}, got {kind!r}")
+
+
+def _block(c_in: int, c_out: int, kernel: int, stride: int, norm: str = "batch") -> nn.Sequential:
     return nn.Sequential(nn.Conv1d(c_in, c_out, kernel, stride, padding=kernel // 2, bias=False),
-                         nn.BatchNorm1d(c_out), nn.ReLU(inplace=True), nn.MaxPool1d(2, ceil_mode=True))
+                         _norm(norm, c_out, conv=True), nn.ReLU(inplace=True), nn.MaxPool1d(2, ceil_mode=True))
 
 
 class WDCNN(nn.Module):
@@ -50,12 +66,12 @@ class WDCNN(nn.Module):
         super().__init__()
         self.cfg = cfg
         w = cfg.widths
-        layers = [_block(cfg.in_channels, w[0], cfg.first_kernel, cfg.first_stride)]
-        layers += [_block(a, b, 3, 1) for a, b in zip(w[:-1], w[1:], strict=True)]
+        layers = [_block(cfg.in_channels, w[0], cfg.first_kernel, cfg.first_stride, cfg.norm)]
+        layers += [_block(a, b, 3, 1, cfg.norm) for a, b in zip(w[:-1], w[1:], strict=True)]
         self.backbone = nn.Sequential(*layers, nn.AdaptiveAvgPool1d(cfg.pooled_length), nn.Flatten())
         n_feat = w[-1] * cfg.pooled_length
-        self.trunk = nn.Sequential(nn.Linear(n_feat, cfg.hidden), nn.BatchNorm1d(cfg.hidden), nn.ReLU(inplace=True),
-                                   nn.Dropout(cfg.dropout))
+        self.trunk = nn.Sequential(nn.Linear(n_feat, cfg.hidden), _norm(cfg.norm, cfg.hidden, conv=False),
+                                   nn.ReLU(inplace=True), nn.Dropout(cfg.dropout))
         self.class_head = nn.Linear(cfg.hidden, cfg.n_classes)
         self.size_head = nn.Linear(cfg.hidden, 1)
 
@@ -73,6 +89,9 @@ def reestimate_batchnorm(model: nn.Module, batches) -> None:
     of input tensors ``(B, C, L)``), then leave the model in eval mode. Used for the weight average of training
     (``average_from``; Izmailov et al., UAI 2018) and for AdaBN on unlabelled real windows (Li et al., 2018)."""
     bns = [m for m in model.modules() if isinstance(m, nn.modules.batchnorm._BatchNorm)]
+    if not bns:  # per-window norms (``norm: group``): nothing to estimate
+        model.eval()
+        return
     for m in bns:
         m.reset_running_stats()
         m.momentum = None  # cumulative average over all batches

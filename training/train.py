@@ -26,7 +26,7 @@ from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
-from .model import MODEL_PRESETS, WDCNN, reestimate_batchnorm
+from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
 __all__ = ["TrainConfig", "load_config", "train"]
 
@@ -186,6 +186,8 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         if not hasattr(preset, k) or k in ("in_channels", "n_classes"):
             raise ValueError(f"config.model.{k}: unknown key")
         _coerce(k, v, getattr(preset, k), "config.model.")
+    if cfg.model.get("norm", "batch") not in NORMS:
+        raise ValueError(f"config.model.norm: must be one of {', '.join(NORMS)}, got {cfg.model['norm']!r}")
     if cfg.device not in ("auto", "cpu", "cuda"):
         raise ValueError(f"config.device: must be auto, cpu or cuda, got {cfg.device!r}")
     if cfg.order_masks < 0 or not cfg.order_mask_width > 0:
