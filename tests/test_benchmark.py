@@ -68,13 +68,15 @@ def test_benchmark_on_a_manifest(tiny_model, tmp_path, capsys):
     assert "one constant, the training mean 0.356 mm" in (out / "summary.md").read_text()
 
 
-def test_adabn_changes_only_batchnorm_statistics(tiny_model):
+def test_adabn_changes_only_batchnorm_statistics():
+    import dataclasses
+
     import torch
 
     from training.benchmark import adapt_batchnorm
-    from training.evaluate import load_checkpoint
+    from training.model import MODEL_PRESETS, WDCNN
 
-    model, _ = load_checkpoint(tiny_model)
+    model = WDCNN(dataclasses.replace(MODEL_PRESETS["envelope_order"], norm="batch")).eval()
     before = {k: v.clone() for k, v in model.state_dict().items()}
     x = np.random.default_rng(1).normal(size=(32, 1, 512)).astype(np.float32)
     adapt_batchnorm(model, [x])
@@ -82,6 +84,16 @@ def test_adabn_changes_only_batchnorm_statistics(tiny_model):
     changed = {k for k in before if not torch.equal(before[k], after[k])}
     assert changed and all(("running_" in k or "num_batches" in k) for k in changed)
     assert not model.training
+
+
+def test_adabn_on_a_model_without_batch_norm_is_a_clear_error(tiny_model, tmp_path, capsys):
+    # the trainer's default envelope-order model normalises each window by itself (model.norm: group)
+    np.save(tmp_path / "r.npy", np.random.default_rng(0).normal(size=6000))
+    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing\nr.npy,healthy,12000,1797,skf6205\n")
+    assert main(["benchmark", "--model", str(tiny_model), "--real", f"manifest:{tmp_path / 'm.csv'}",
+                 "--out", str(tmp_path / "report"), "--adabn"]) == 2
+    assert "--adabn: the model has no batch norm to adapt" in capsys.readouterr().err
+    assert not (tmp_path / "report" / "metrics.json").exists()
 
 
 @pytest.mark.skipif(not CWRU.is_dir(), reason=f"real CWRU data not found at {CWRU}")

@@ -656,9 +656,10 @@ def test_training_beats_chance_on_a_separable_fixture(tmp_path):
 
 def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(fixture_dataset, tmp_path):
     """average_from=k: every epoch runs (no early stop), the kept weights are the mean of those after epochs
-    k..epochs, and the batch-norm statistics are re-estimated for them (they differ from the last epoch's)."""
+    k..epochs, and the batch-norm statistics are re-estimated for them (they differ from the last epoch's); with
+    batch norm, which the default envelope-order model no longer has (model.norm: group)."""
     cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "patience": 1,
-           "baseline": False}
+           "baseline": False, "model": {"norm": "batch"}}
     last = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "average_from": 5}))  # > epochs: the last
     both = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "average_from": 2}))
     assert last["best_epoch"] == both["best_epoch"] == 3 and len(both["history"]) == 3

@@ -114,6 +114,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     sources = list(model_path) if isinstance(model_path, list | tuple) else [model_path]
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=sources)  # a bad --out fails at once
     models, ckpt, members_ckpts = _load_members(model_path)
+    if adabn and not any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for mod in models for m in mod.modules()):
+        raise ValueError("--adabn: the model has no batch norm to adapt (model.norm: group normalises each window by "
+                         "itself); train with --set 'model={norm: batch}' to use AdaBN")
     labels = list(ckpt["labels"])
     # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
     # fixed number of samples and the envelope band a fraction of fs, so another rate would be another input.

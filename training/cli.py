@@ -77,7 +77,8 @@ def register(subparsers) -> None:
                         "[,...]; `acbb grids` lists the shipped ones)")
     p.add_argument("--out", required=True, help="report folder (metrics.json, PNGs, summary.md)")
     p.add_argument("--adabn", action="store_true",
-                   help="re-estimate batch-norm statistics on the unlabelled real windows (AdaBN)")
+                   help="re-estimate batch-norm statistics on the unlabelled real windows (AdaBN; models trained "
+                        "with --set 'model={norm: batch}' only)")
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_benchmark)
 
