@@ -809,8 +809,8 @@ def _write_shard(path: Path, plan: Plan, shard: Shard, rows: list[dict]) -> dict
         "counts_by_fault": {f: n for f, n in sorted(Counter(r["fault"] for r in ok).items())},
         "failed_samples": failed,
     }
-    table = rows_to_table(ok, {"acbb_sim_version": __version__, "acbb_dataset": _dataset_meta(plan),
-                              "acbb_shard": summary, "acbb_grid": grid.to_dict()}, shard_schema(grid))
+    table = rows_to_table(ok, {"acbb_dataset": _dataset_meta(plan), "acbb_shard": summary,
+                               "acbb_grid": grid.to_dict()}, shard_schema(grid))  # acbb_sim_version: added there
     # Dictionary encoding only for the label strings: on float signals it costs ~50 % more disk for nothing.
     labels = [f.name for f in table.schema if str(f.type) == "string"]
     _atomic_write_bytes(path, lambda f: pq.write_table(table, f, use_dictionary=labels))
