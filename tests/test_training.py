@@ -358,6 +358,46 @@ def test_augmentation_adds_the_stated_noise_delay_and_gain(fixture_dataset):
     assert len(set(delays)) > 3 and max(delays) <= 64
 
 
+def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_dataset):
+    """With ``speed_error`` e, a row's windows are cut and order-tracked at its speed x (1 + eps), eps from
+    U(-e, e) drawn from (seed, epoch, sample_id): its inputs are those of the clean reader at that speed, every row
+    at its own eps, and e = 0 leaves the clean inputs untouched."""
+    from training.data import Augment
+
+    files = split_files(fixture_dataset, "train")
+    spec = WindowSpec(representation="envelope_order", window_revolutions=2.0, envelope_log=True)
+
+    def inputs(augment, epoch=0):
+        ds = ShardWindows(files, spec, augment=augment, seed=3)
+        ds.set_epoch(epoch)
+        return [(int(item[3]), item[0].numpy()) for item in ds]
+
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(inputs(None), inputs(Augment(speed_error=0.0)),
+                                                              strict=True))
+    got = inputs(Augment(speed_error=0.05))
+    eps_seen = set()
+    for f in files:
+        for rg in range(pq.ParquetFile(f).num_row_groups):
+            for sig, meta in iter_rows(f, rg, spec.channels):
+                sid = int(meta["sample_id"])
+                rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(0, sid)))
+                eps = 0.05 * (2.0 * rng.random() - 1.0)
+                rpm = meta["speed_rpm"] * (1.0 + eps)
+                w = spec.cut(sig, meta["fs_hz"], rpm)
+                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), rpm))
+                mine = np.stack([x for i, x in got if i == sid])
+                np.testing.assert_allclose(mine, want, atol=1e-6)
+                clean = spec.inputs(spec.cut(sig, meta["fs_hz"], meta["speed_rpm"]),
+                                    np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
+                assert np.abs(mine - clean).max() > 1e-2  # the offset moves the spectrum
+                eps_seen.add(round(eps, 6))
+    assert len(eps_seen) > 3 and max(abs(e) for e in eps_seen) <= 0.05
+    assert not all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, inputs(Augment(speed_error=0.05), epoch=1),
+                                                                  strict=True))
+    with pytest.raises(ValueError, match="speed_error"):
+        load_config(None, {"data": str(fixture_dataset), "out": "x", "speed_error": 0.5})
+
+
 def test_amplitude_input_run_and_checkpoint(fixture_dataset, tmp_path):
     from training.evaluate import window_spec
 

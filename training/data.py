@@ -165,10 +165,14 @@ class Augment:
     noise_std: float = 0.0  # additive white noise, relative to the window's standard deviation
     gain: float = 0.0  # gain drawn from U(1 - gain, 1 + gain); matters only together with noise
     max_shift: int = 0  # random delay of every window start by 0..max_shift samples
+    # relative error of the shaft speed a row's windows are cut and order-tracked with, from U(-e, e) per row:
+    # a real recording's fault lines sit off their kinematic orders by the tachometer's error and the bearing's
+    # slip (1-2 %, Randall & Antoni 2011, MSSP 25, sec. 2.1), which the simulated rows' exact speed never shows
+    speed_error: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.noise_std > 0 or self.gain > 0 or self.max_shift > 0
+        return self.noise_std > 0 or self.gain > 0 or self.max_shift > 0 or self.speed_error > 0
 
 
 @dataclass(frozen=True)
@@ -343,14 +347,17 @@ class ShardWindows(IterableDataset):
                 rng = np.random.default_rng(np.random.SeedSequence(
                     self.seed, spawn_key=(self.epoch, int(meta["sample_id"]))))
             shift = int(rng.integers(0, aug.max_shift + 1)) if rng is not None and aug.max_shift else 0
-            w = spec.cut(sig, meta["fs_hz"], meta["speed_rpm"], shift)  # (W, C, n)
+            rpm = meta["speed_rpm"]  # [rev/min]: the speed the windows are cut and order-tracked with
+            if rng is not None and aug.speed_error:
+                rpm = rpm * (1.0 + aug.speed_error * (2.0 * rng.random() - 1.0))
+            w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
-                w = spec.cut(sig, meta["fs_hz"], meta["speed_rpm"])
+                w = spec.cut(sig, meta["fs_hz"], rpm)
             if rng is not None:
                 sd = w.std(axis=-1, keepdims=True)
                 w = w * rng.uniform(1 - aug.gain, 1 + aug.gain, size=(w.shape[0], 1, 1))
                 w = w + aug.noise_std * sd * rng.standard_normal(w.shape)
-            xs.append(spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"])))
+            xs.append(spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), rpm)))
             k = w.shape[0]
             labels += [self.label_id[meta["fault"]]] * k
             sizes += [meta["defect_length_mm"] if meta["fault"] != "healthy" else 0.0] * k

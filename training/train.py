@@ -75,6 +75,7 @@ class TrainConfig:
     noise_std: float = 0.0  # augmentation (training only): white noise relative to the window's std
     gain: float = 0.0  # augmentation: gain from U(1 - gain, 1 + gain)
     max_shift: int = 0  # augmentation: random delay of the window grid [samples]
+    speed_error: float = 0.0  # augmentation: relative error of the speed each row is order-tracked with, U(-e, e)
     # augmentation of the model input (envelope_order only): order_masks spans per window, each up to
     # order_mask_width shaft orders wide at a uniform position, set to the z-scored spectrum's mean (0); frequency
     # masking (SpecAugment, Park et al., Interspeech 2019): no single line may carry the decision
@@ -195,6 +196,8 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
                          f"{cfg.order_mask_width}")
     if cfg.order_masks and cfg.representation != "envelope_order":
         raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
+    if not 0.0 <= cfg.speed_error < 0.5:
+        raise ValueError(f"config.speed_error: must be a relative error in [0, 0.5), got {cfg.speed_error}")
     if cfg.average_from < 0:
         raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
@@ -301,7 +304,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     size_mean, size_std = splits["train"].size_mean_mm, splits["train"].size_std_mm  # size-head standardisation
     counts = torch.tensor([splits["train"].class_counts[lab] for lab in LABELS], dtype=torch.float32)
     class_weight = (counts.sum() / (len(LABELS) * counts.clamp(min=1))).to(device) if cfg.balance_classes else None
-    augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift)
+    augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift, cfg.speed_error)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
                             augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20)
     batch_size = cfg.batch_size

@@ -24,6 +24,7 @@ balance_classes: true
 noise_std: 0.0
 gain: 0.0
 max_shift: 0
+speed_error: 0.0                 # augmentation: each row order-tracked at its speed x U(1 - e, 1 + e)
 order_masks: 0                   # envelope_order input: spans per window set to 0 while training
 order_mask_width: 1.0            # the widest span [shaft orders]
 average_from: 3                  # train all epochs, keep the weight average of epochs 3.. (SWA); 0: early stopping
