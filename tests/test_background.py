@@ -234,7 +234,7 @@ def test_benchmark_refuses_the_background_and_scores_the_rest(folder, tmp_path, 
     generate(load_grid(folder / "g.yaml"), folder / "ds", n_jobs=1, progress=False)
     sets = ["--set=representation=envelope_order", "--set=window_length=512", "--set=train_hop=256",
             "--set=epochs=1", "--set=batch_size=8", "--set=threads=1", "--set=baseline=false",
-            "--set=window_revolutions=null"]
+            "--set=window_revolutions=null", "--set=envelope_whiten=none"]
     assert main(["train", "--data", str(folder / "ds"), "--out", str(folder / "run"), *sets]) == 0
     import torch
 

@@ -39,7 +39,8 @@ def tiny_model(tmp_path_factory):
     generate(load_grid(grid), d / "ds", n_jobs=1)
     # windows of 512 samples (not shaft revolutions: 5 turns would not fit in these 0.1 s rows), which the tests count
     train(load_config(None, {"data": str(d / "ds"), "out": str(d / "run"), "representation": "envelope_order",
-                             "window_revolutions": None, "window_length": 512, "train_hop": 256, "epochs": 1,
+                             "envelope_whiten": "none", "window_revolutions": None, "window_length": 512,
+                             "train_hop": 256, "epochs": 1,
                              "batch_size": 16, "threads": 1}))
     return d / "run" / "model.pt"
 
@@ -225,7 +226,7 @@ def test_ensemble_averages_member_probabilities(tiny_model, tmp_path):
     labels = list(ckpt["labels"])
     with torch.no_grad():
         for rec in parse_real_spec(real, fs_hz=12000.0):
-            x = torch.from_numpy(_inputs(rec, ckpt)[0])
+            x = torch.from_numpy(_inputs(rec, [ckpt])[0][0])
             prob = sum(torch.softmax(mod(x)[0], -1) for mod in models) / 2
             pred += prob.argmax(-1).tolist()
             truth += [labels.index(rec.label)] * len(x)
@@ -262,7 +263,12 @@ def test_ensemble_accepts_a_checkpoint_from_before_a_window_field(tiny_model, tm
     torch.save(ckpt, old)
     real = _manifest(tmp_path)
     assert benchmark([tiny_model, old], real, tmp_path / "r")["n_members"] == 2
+    # members may read other views of the same windows (one network per envelope_whiten mode) ...
     ckpt["window"]["envelope_whiten"] = "whitened"
+    torch.save(ckpt, old)
+    assert benchmark([tiny_model, old], real, tmp_path / "r1")["n_members"] == 2
+    # ... but not other windows or another order axis
+    ckpt["window"]["max_order"] = 16.0
     torch.save(ckpt, old)
     with pytest.raises(ValueError, match="differs from"):
         benchmark([tiny_model, old], real, tmp_path / "r2")

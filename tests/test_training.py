@@ -317,7 +317,8 @@ def test_same_seed_same_metrics(tiny_run, fixture_dataset, tmp_path):
 
 def test_envelope_order_run_with_augmentation(fixture_dataset, tmp_path):
     m = train(load_config(None, {**TINY, "data": str(fixture_dataset), "out": str(tmp_path), "baseline": False,
-                                 "representation": "envelope_order", "noise_std": 0.1, "gain": 0.1,
+                                 "representation": "envelope_order", "envelope_whiten": "none", "noise_std": 0.1,
+                                 "gain": 0.1,
                                  "max_shift": 64}))
     assert m["representation"] == "envelope_order"
     _, ckpt = load_checkpoint(tmp_path / "model.pt")
@@ -598,12 +599,19 @@ def test_defaults_are_revolution_windows_of_the_log_envelope_and_follow_the_data
 
 
 def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path):
-    """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5."""
-    m = train(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
-                                 "batch_size": 8, "threads": 2}))
-    assert m["n_validation_windows"] == 4 * 1 + 4 * 3
-    _, ckpt = load_checkpoint(tmp_path / "run" / "model.pt")
-    assert ckpt["window"]["window_revolutions"] == 5.0 and ckpt["window"]["envelope_log"]
+    """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5;
+    one network on the plain and one on the whitened envelope spectrum (what acbb train does)."""
+    from training.workflow import train_run
+
+    run = train_run(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
+                                       "batch_size": 8, "threads": 2}))
+    assert run["n_members"] == 2 and [m["view"] for m in run["members"]] == ["none", "whitened"]
+    for member in run["members"]:
+        m = json.loads((tmp_path / "run" / member["path"]).with_name("metrics.json").read_text())
+        assert m["n_validation_windows"] == 4 * 1 + 4 * 3
+        _, ckpt = load_checkpoint(tmp_path / "run" / member["path"])
+        assert ckpt["window"]["window_revolutions"] == 5.0 and ckpt["window"]["envelope_log"]
+        assert ckpt["window"]["envelope_whiten"] == member["view"]
 
 
 def test_kurtogram_band_picks_the_resonance_per_window():
@@ -687,7 +695,8 @@ def test_training_beats_chance_on_a_separable_fixture(tmp_path):
     _write_dataset(out, {"train": _impulse_rows(12, "train", 1), "validation": _impulse_rows(3, "validation", 2),
                          "test": _impulse_rows(4, "test", 3)}, dataset_id="separable")
     m = train(load_config(None, {"data": str(out), "out": str(tmp_path / "run"), "representation": "envelope_order",
-                                 "window_revolutions": None, "window_length": 4096, "train_hop": 2048,
+                                 "envelope_whiten": "none", "window_revolutions": None, "window_length": 4096,
+                                 "train_hop": 2048,
                                  "envelope_band": None, "epochs": 2, "batch_size": 8, "threads": 2,
                                  "baseline": False, "patience": 5}))
     assert m["epochs_run"] == 2
@@ -699,7 +708,7 @@ def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(f
     k..epochs, and the batch-norm statistics are re-estimated for them (they differ from the last epoch's); with
     batch norm, which the default envelope-order model no longer has (model.norm: group)."""
     cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "patience": 1,
-           "baseline": False, "model": {"norm": "batch"}}
+           "baseline": False, "model": {"norm": "batch"}, "envelope_whiten": "none"}
     last = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "average_from": 5}))  # > epochs: the last
     both = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "average_from": 2}))
     assert last["best_epoch"] == both["best_epoch"] == 3 and len(both["history"]) == 3
@@ -729,6 +738,7 @@ def test_order_masks_zero_spans_and_need_the_order_axis():
 
 def test_select_on_is_validated_and_class_loss_is_reported(fixture_dataset, tmp_path):
     m = train(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "r"), "epochs": 2,
+                                 "envelope_whiten": "none",
                                  "batch_size": 8, "threads": 2, "select_on": "class", "baseline": False,
                                  "average_from": 0}))
     h = m["history"]

@@ -19,7 +19,7 @@ GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205
 # Small, fast training: 512-sample windows (the rows are 1200 samples), one epoch, no classical baseline.
 # window_revolutions null: windows in samples, so 0.1 s rows hold several.
 TINY = {"representation": "envelope_order", "window_length": 512, "train_hop": 256, "epochs": 1, "batch_size": 16,
-        "threads": 1, "baseline": False, "window_revolutions": None}
+        "threads": 1, "baseline": False, "window_revolutions": None, "envelope_whiten": "none"}
 SETS = [f"--set={k}={'null' if v is None else str(v).lower() if isinstance(v, bool) else v}" for k, v in TINY.items()]
 
 
@@ -70,6 +70,51 @@ def test_train_seeds_writes_members_and_ensemble_json(tiny):
     assert info["test_accuracy_mean"] == pytest.approx(np.mean([m["test_accuracy"] for m in info["members"]]))
     assert info["config"]["seed"] == 0 and info["config"]["out"] == str(ens) and info["config"]["epochs"] == 1
     assert not (ens / "model.pt").exists()  # the members are in seed-<s>/, not a model of their own
+
+
+def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
+    """``acbb train`` with the default ``envelope_whiten`` (a list of two views) trains one network per view into
+    an ensemble folder; the members differ only in their view; ``acbb benchmark`` averages both, each member
+    reading its own input; the ensemble's synthetic test accuracy is that of the averaged probabilities."""
+    import torch
+
+    from training.benchmark import benchmark
+    from training.evaluate import ensemble_test_metrics
+    from training.train import load_config, train
+
+    sets = [s for s in SETS if not s.startswith("--set=envelope_whiten")]
+    run = tmp_path / "pair"
+    assert main(["train", "--data", str(tiny / "ds"), "--out", str(run), *sets]) == 0
+    info = json.loads((run / "ensemble.json").read_text())
+    assert info["views"] == ["none", "whitened"] and info["n_members"] == 2 and info["seeds"] == [0]
+    assert [m["path"] for m in info["members"]] == ["seed-0-none/model.pt", "seed-0-whitened/model.pt"]
+    a, b = (torch.load(run / m["path"], weights_only=True) for m in info["members"])
+    assert (a["config"]["envelope_whiten"], b["config"]["envelope_whiten"]) == ("none", "whitened")
+    assert (a["window"]["envelope_whiten"], b["window"]["envelope_whiten"]) == ("none", "whitened")
+    assert {k: v for k, v in a["config"].items() if k not in ("envelope_whiten", "out")} == \
+           {k: v for k, v in b["config"].items() if k not in ("envelope_whiten", "out")}
+    paths = [run / m["path"] for m in info["members"]]
+    assert info["test_accuracy"] == ensemble_test_metrics(paths, tiny / "ds")["test_accuracy"]
+    one = json.loads((run / "seed-0-none" / "metrics.json").read_text())
+    same = ensemble_test_metrics([paths[0], paths[0]], tiny / "ds")  # an ensemble of one model twice is that model
+    assert same["test_accuracy"] == pytest.approx(one["test_accuracy"])
+    assert same["test_n_windows"] == one["test_n_windows"]
+    real = _manifest(tmp_path / "real")
+    folder = benchmark(run, real, tmp_path / "folder")
+    files = benchmark(paths, real, tmp_path / "files")
+    assert folder["n_members"] == 2
+    folder.pop("model"), files.pop("model")
+    assert folder == files
+    plain = benchmark(paths[0], real, tmp_path / "plain")
+    assert plain["n_members"] == 1
+    # one network per view: train() itself trains one and says how to train the pair
+    with pytest.raises(ValueError, match="envelope_whiten lists 2 views"):
+        train(load_config(None, {"data": str(tiny / "ds"), "out": str(tmp_path / "x")}))
+    for bad in (["none", "none"], [], "yes", ["none", 3]):
+        with pytest.raises(ValueError, match="envelope_whiten"):
+            load_config(None, {"envelope_whiten": bad})
+    assert load_config(None, {"envelope_whiten": ["whitened"]}).envelope_whiten == "whitened"
+    assert load_config(None, {"representation": "raw"}).views == ("none",)
 
 
 def test_member_seeds_differ_only_in_the_seed(tiny):

@@ -15,6 +15,7 @@ are reported beside those on all windows.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from collections import Counter
@@ -33,13 +34,24 @@ from .model import reestimate_batchnorm
 __all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
 
 
-def _inputs(rec: Recording, ckpt: dict) -> tuple[np.ndarray, np.ndarray]:
-    """Windows of one recording -> (model input (B, C, L), raw windows (B, n))."""
-    spec = window_spec(ckpt)
-    w = spec.cut(rec.signal[None, :], rec.fs_hz, rec.speed_rpm)[:, 0]  # (B, n): samples, or revolutions at its speed
-    x = np.repeat(w[:, None, :], len(spec.channels), axis=1)  # a single measured channel feeds every input channel
+def _cut(spec):
+    """A window spec less its input view: what decides the windows a recording is cut into."""
+    return dataclasses.replace(spec, envelope_whiten="none")
+
+
+def _inputs(rec: Recording, ckpts: list[dict]) -> tuple[list[np.ndarray], np.ndarray]:
+    """Windows of one recording -> (each member's model input (B, C, L), raw windows (B, n)).
+
+    Members that read the same view share one input array."""
+    specs = [window_spec(c) for c in ckpts]
+    w = specs[0].cut(rec.signal[None, :], rec.fs_hz, rec.speed_rpm)[:, 0]  # (B, n): samples, or revolutions
+    x = np.repeat(w[:, None, :], len(specs[0].channels), axis=1)  # a single measured channel feeds every channel
     b = len(w)
-    return spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm)), w
+    done = {}
+    for spec in specs:
+        if spec not in done:
+            done[spec] = spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm))
+    return [done[spec] for spec in specs], w
 
 
 def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> None:
@@ -65,10 +77,12 @@ def _load_members(model_path) -> tuple[list, dict, list[dict]]:
     for p, (_, other) in zip(paths[1:], loaded[1:], strict=True):
         for key in ("labels", "representation", "window", "normalisation", "train_fs_hz"):
             # windows as specs: a checkpoint written before a WindowSpec field existed holds that field's default
-            same = window_spec(other) == window_spec(ckpt) if key == "window" else other.get(key) == ckpt.get(key)
+            # ... and members may read other views of the same windows (envelope_whiten: one network per view)
+            same = (_cut(window_spec(other)) == _cut(window_spec(ckpt)) if key == "window"
+                    else other.get(key) == ckpt.get(key))
             if not same:
                 raise ValueError(f"model: {p} differs from {paths[0]} in {key!r}: an ensemble's members must be "
-                                 f"trained alike (only the seed may differ)")
+                                 f"trained alike (only the seed and envelope_whiten may differ)")
     return [m for m, _ in loaded], ckpt, [c for _, c in loaded]
 
 
@@ -123,27 +137,27 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     fs_hz = fs_hz or ckpt.get("train_fs_hz") or 12000.0
     recs = parse_real_spec(real_spec, fs_hz=fs_hz)
     check_disjoint(recs, [r for m in members_ckpts for r in m.get("background", [])])
-    prepared = [(_inputs(r, ckpt), r) for r in recs]
+    prepared = [(_inputs(r, members_ckpts), r) for r in recs]
     dropped = []
     for (_, raw), r in prepared:
         if not len(raw):  # never silently: a recording too short for one window is named and listed
             print(f"acbb: warning: {r.name}: {len(r.signal)} samples, shorter than one window "
                   f"({raw.shape[-1]} samples); left out", file=sys.stderr)
             dropped.append({"recording": r.name, "n_samples": len(r.signal)})
-    prepared = [(p, r) for p, r in prepared if len(p[0])]
+    prepared = [(p, r) for p, r in prepared if len(p[1])]  # p: (inputs per member, raw windows)
     if not prepared:
         raise ValueError("no recording is long enough for one window")
     if adabn:
-        for model in models:
-            adapt_batchnorm(model, [p[0] for p, _ in prepared], batch_size)
+        for k, model in enumerate(models):
+            adapt_batchnorm(model, [p[0][k] for p, _ in prepared], batch_size)
     norm = ckpt["normalisation"]
     y_true, y_pred, s_true, s_pred, y_base, per_rec, consistent = [], [], [], [], [], [], []
     for (x, raw), rec in prepared:
         prob, size = 0.0, 0.0
-        for model in models:
+        for model, x_m in zip(models, x, strict=True):
             p_m, s_m = [], []
-            for i in range(0, len(x), batch_size):
-                lg, sz = model(torch.from_numpy(x[i:i + batch_size]))
+            for i in range(0, len(x_m), batch_size):
+                lg, sz = model(torch.from_numpy(x_m[i:i + batch_size]))
                 p_m.append(torch.softmax(lg, -1).numpy())
                 s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
             prob = prob + np.concatenate(p_m) / len(models)  # (B, n_classes)

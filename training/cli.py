@@ -5,6 +5,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import yaml
 
 from acbb_sim.cli_generate import positive_int
@@ -142,13 +144,13 @@ def _cmd_train(args) -> int:
         if getattr(args, flag) is not None:
             overrides[key] = getattr(args, flag)
     cfg = load_config(args.config, overrides)
-    if args.seeds is not None:
+    if args.seeds is not None or len(cfg.views) > 1:
         from .workflow import train_ensemble
 
-        ens = train_ensemble(cfg, args.seeds, overwrite=args.overwrite)
+        ens = train_ensemble(cfg, args.seeds or 1, overwrite=args.overwrite)
         print(f"wrote {args.out}/ensemble.json and {ens['n_members']} members "
-              + ", ".join(f"seed-{m['seed']} (test accuracy {m['test_accuracy']:.3f})" for m in ens["members"])
-              + f"; mean test accuracy {ens['test_accuracy_mean']:.3f}")
+              + ", ".join(f"{Path(m['path']).parent} (test accuracy {m['test_accuracy']:.3f})" for m in ens["members"])
+              + f"; the ensemble's test accuracy {ens['test_accuracy']:.3f}, macro-F1 {ens['test_macro_f1']:.3f}")
         return 0
     metrics = train(cfg, overwrite=args.overwrite)
     print(f"wrote {args.out}/model.pt, metrics.json, confusion_matrix.png: {_summary(metrics)}")

@@ -6,6 +6,7 @@ class is a fault (healthy rows have no defect), with the size head's prediction 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from pathlib import Path
@@ -24,7 +25,7 @@ from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
 __all__ = ["report", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion", "load_checkpoint",
-           "ENSEMBLE_FILE", "ensemble_checkpoints", "evaluate_checkpoint"]
+           "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
 
@@ -198,9 +199,9 @@ def ensemble_checkpoints(folder) -> list[Path]:
         if not paths:
             raise ValueError(f"{folder / ENSEMBLE_FILE}: lists no members")
         return paths
-    seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+", p.parent.name)]
-    if seeded:
-        return sorted(seeded, key=lambda p: int(p.parent.name.removeprefix("seed-")))
+    seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+(-[a-z]+)?", p.parent.name)]
+    if seeded:  # seed-<s> or seed-<s>-<view> (training.workflow.member_name), by seed, then view
+        return sorted(seeded, key=lambda p: (int(p.parent.name.split("-")[1]), p.parent.name))
     raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt, {ENSEMBLE_FILE} or "
                             f"seed-*/model.pt)")
 
@@ -211,6 +212,36 @@ def window_spec(ckpt: dict) -> WindowSpec:
     if isinstance(w.get("envelope_band"), list | tuple):
         w["envelope_band"] = tuple(w["envelope_band"])
     return WindowSpec(**w)
+
+
+def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
+    """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split``: the mean of its members' class
+    probabilities per window (as ``acbb benchmark`` scores it), each member reading its own input view.
+
+    The members must cut the same windows (their window specs may differ only in ``envelope_whiten``, which
+    changes the input, not the windows); returns ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``.
+    """
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    prob, y_true, labels, cut = None, None, None, None
+    for path in paths:
+        model, ckpt = load_checkpoint(path, device)
+        spec = window_spec(ckpt)
+        mine = dataclasses.replace(spec, envelope_whiten="none")
+        if cut is not None and (mine != cut or list(ckpt["labels"]) != labels):
+            raise ValueError(f"{path}: cuts other windows or has other labels than {paths[0]}: an ensemble's members "
+                             f"may differ only in their seed and envelope_whiten")
+        cut, labels = mine, list(ckpt["labels"])
+        ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
+        pred = predict(model, DataLoader(ds, batch_size=batch_size), 0.0, 1.0, device)
+        p = torch.softmax(torch.from_numpy(pred["logits"]), -1).numpy() / len(paths)  # (N, K)
+        if y_true is not None and not np.array_equal(pred["y_true"], y_true):
+            raise ValueError(f"{path}: its windows of the {split} split are not those of {paths[0]}")
+        prob, y_true = (p if prob is None else prob + p), pred["y_true"]
+    y_pred = prob.argmax(-1)
+    return {"test_accuracy": float(accuracy_score(y_true, y_pred)),
+            "test_macro_f1": float(f1_score(y_true, y_pred, labels=list(range(len(labels))), average="macro",
+                                            zero_division=0)),
+            "test_n_windows": int(len(y_true))}
 
 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,

@@ -26,6 +26,7 @@ from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
+from .features import WHITEN_MODES
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
 __all__ = ["TrainConfig", "load_config", "train"]
@@ -59,7 +60,13 @@ class TrainConfig:
     envelope_band: tuple[float, float] | str | None = DEMODULATION_BAND
     amplitude_input: bool = False
     envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
-    envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (represent)
+    # envelope_order: cepstrum pre-whitening (represent): none | whitened | both (stacked in one network), or a
+    # list of them: one network per entry (a "view"), trained alike, their class probabilities averaged
+    # (acbb train / sim2real write the members as an ensemble folder). The default pair: the plain spectrum reads
+    # the fault lines over the machine's own resonances and lines, the whitened one the impulse timing with the
+    # transfer path taken out (Borghesani et al. 2013); on the development sets each alone is right where the
+    # other fails (README, "Results")
+    envelope_whiten: str | tuple[str, ...] = ("none", "whitened")
     epochs: int = 12  # with average_from: every epoch runs, the learning rate decays to 0 over them
     batch_size: int = 64
     lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
@@ -97,6 +104,12 @@ class TrainConfig:
     seed: int = 0
     baseline: bool = True  # fit the classical-feature baseline on the same split
     model: dict = field(default_factory=dict)  # overrides of MODEL_PRESETS[representation]
+
+    @property
+    def views(self) -> tuple[str, ...]:
+        """The networks a run trains, one per ``envelope_whiten`` mode (raw windows: one, the mode unused)."""
+        modes = (self.envelope_whiten,) if isinstance(self.envelope_whiten, str) else tuple(self.envelope_whiten)
+        return modes if self.representation == "envelope_order" else modes[:1]
 
 
 def _coerce(key: str, value, default, where: str):
@@ -158,6 +171,12 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         if key not in names:
             raise ValueError(f"config.{key}: unknown key (valid: {', '.join(names)})")
     given = "envelope_band" in values
+    whiten = values.pop("envelope_whiten", defaults.envelope_whiten)
+    modes = (whiten,) if isinstance(whiten, str) else tuple(whiten) if isinstance(whiten, list | tuple) else ()
+    if not modes or any(not isinstance(m, str) or m not in WHITEN_MODES for m in modes) \
+            or len(set(modes)) < len(modes):
+        raise ValueError(f"config.envelope_whiten: must be one of {', '.join(WHITEN_MODES)} or a list of them (one "
+                         f"network each, no repeats), got {whiten!r}")
     band = values.pop("envelope_band", None)
     revolutions = values.pop("window_revolutions", defaults.window_revolutions)
     cfg = TrainConfig(**{k: _coerce(k, v, getattr(defaults, k), "config.") for k, v in values.items()})
@@ -165,7 +184,8 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         if isinstance(revolutions, bool) or not isinstance(revolutions, int | float) or not revolutions > 0:
             raise ValueError(f"config.window_revolutions: must be a number > 0 or null, got {revolutions!r}")
         revolutions = float(revolutions)
-    cfg = dataclasses.replace(cfg, window_revolutions=revolutions)
+    cfg = dataclasses.replace(cfg, window_revolutions=revolutions,
+                              envelope_whiten=modes[0] if len(modes) == 1 else modes)
     if not 0.0 <= cfg.train_overlap < 1.0:
         raise ValueError(f"config.train_overlap: must be in [0, 1), got {cfg.train_overlap}")
     if not given:
@@ -264,15 +284,23 @@ def _warn_small_or_one_class(class_counts: dict, n_windows: int) -> None:
              f"use more samples per condition or longer signals")
 
 
+def check_device(cfg: TrainConfig) -> None:
+    """``--device cuda`` on a machine without one: a clear error before anything is read or written."""
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda: no CUDA device is available on this machine (torch "
+                         f"{torch.__version__}); use --device cpu or auto")
+
+
 def train(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
     """Train, checkpoint and evaluate; returns the metrics written to ``RUN/metrics.json``.
 
     A run folder that already holds results is only replaced with ``overwrite``; a run that fails leaves no
     folder it created.
     """
-    if cfg.device == "cuda" and not torch.cuda.is_available():
-        raise ValueError("--device cuda: no CUDA device is available on this machine (torch "
-                         f"{torch.__version__}); use --device cpu or auto")
+    check_device(cfg)
+    if len(cfg.views) > 1:
+        raise ValueError(f"train: envelope_whiten lists {len(cfg.views)} views ({', '.join(cfg.views)}), one network "
+                         f"each: train them with training.workflow.train_ensemble (as acbb train does), or give one")
     info = read_dataset_info(cfg.data)  # the input first: a bad --data is named before a bad --out
     out = Path(cfg.out)
     created = open_run_folder(out, "--out", overwrite)
@@ -295,7 +323,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         else tuple(cfg.envelope_band)
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                   max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
-                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.envelope_whiten,
+                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.views[0],
                   window_revolutions=cfg.window_revolutions, samples_per_revolution=cfg.samples_per_revolution)
     train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
     eval_spec = WindowSpec(**window)

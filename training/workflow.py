@@ -23,7 +23,8 @@ from acbb_sim.checks import open_run_folder, remove_new_folder
 
 from .evaluate import ENSEMBLE_FILE, ensemble_checkpoints
 
-__all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "real_set_name", "sim2real", "train_ensemble"]
+__all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "member_name", "real_set_name", "sim2real", "train_ensemble",
+           "train_run"]
 
 
 
@@ -46,56 +47,96 @@ def _stage(text: str) -> None:
 # -----------------------------------------------------------------------------------------------------------------
 # acbb train --seeds N
 
+def member_name(seed: int, view: str, n_views: int) -> str:
+    """An ensemble member's folder: ``seed-<s>``, or ``seed-<s>-<view>`` where the run trains several views."""
+    return f"seed-{seed}" if n_views == 1 else f"seed-{seed}-{view}"
+
+
 def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
-    """Train ``n_seeds`` models alike but for the seed (``cfg.seed``, ``cfg.seed + 1``, ...) into ``cfg.out``.
+    """Train one model per seed (``cfg.seed``, ``cfg.seed + 1``, ...) and per view (``cfg.views``: the
+    ``envelope_whiten`` modes), alike in everything else, into the ensemble folder ``cfg.out``.
 
     Parameters
     ----------
     cfg : training.train.TrainConfig
         The resolved config; ``cfg.out`` is the ensemble folder, ``cfg.seed`` the first member's seed.
     n_seeds : int
-        Number of members, >= 1.
+        Number of seeds, >= 1; the ensemble has ``n_seeds * len(cfg.views)`` members.
     overwrite : bool
         Replace the results already in ``cfg.out`` (otherwise they are refused).
 
     Returns
     -------
     dict
-        The content of ``cfg.out/ensemble.json``: ``members`` (per member: ``seed``, ``path`` of its checkpoint
-        relative to the folder, synthetic ``test_accuracy`` and ``test_macro_f1``), ``seeds``, ``n_members``,
-        ``test_accuracy_mean`` and the resolved ``config``. Each member folder ``seed-<s>/`` is an ordinary run
-        folder (``model.pt``, ``metrics.json``, ``config.yaml``, ...).
+        The content of ``cfg.out/ensemble.json``: ``members`` (per member: ``seed``, ``view``, ``path`` of its
+        checkpoint relative to the folder, synthetic ``test_accuracy`` and ``test_macro_f1``), ``seeds``,
+        ``views``, ``n_members``, ``test_accuracy_mean`` (over the members), ``test_accuracy`` and
+        ``test_macro_f1`` of the ensemble itself (its averaged class probabilities on the synthetic test split)
+        and the resolved ``config``. Each member folder (``member_name``) is an ordinary run folder
+        (``model.pt``, ``metrics.json``, ``config.yaml``, ...).
     """
-    from .train import train
+    from .data import read_dataset_info
+    from .evaluate import ensemble_test_metrics
+    from .train import check_device, train
 
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
         raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
+    check_device(cfg)
+    read_dataset_info(cfg.data)  # the input first: a bad --data is named before a bad --out
     out = Path(cfg.out)
     if (out / "model.pt").is_file() and not overwrite:  # `acbb benchmark --model RUN` would take that one model
         raise ValueError(f"{out}: holds a single model (model.pt); train the ensemble into another folder or "
                          f"use --overwrite")
+    views = cfg.views
+    n = n_seeds * len(views)
     created = open_run_folder(out, "--out", overwrite)
     members = []
     try:
         for seed in range(cfg.seed, cfg.seed + n_seeds):
-            name = f"seed-{seed}"
-            print(f"acbb: ensemble member {len(members) + 1}/{n_seeds}: seed {seed} -> {out / name}",
-                  file=sys.stderr)
-            m = train(dataclasses.replace(cfg, seed=seed, out=str(out / name)), overwrite=overwrite)
-            members.append({"seed": seed, "path": f"{name}/model.pt", "test_accuracy": m["test_accuracy"],
-                            "test_macro_f1": m["test_macro_f1"]})
+            for view in views:
+                name = member_name(seed, view, len(views))
+                print(f"acbb: ensemble member {len(members) + 1}/{n}: seed {seed}"
+                      + (f", envelope_whiten {view}" if len(views) > 1 else "") + f" -> {out / name}", file=sys.stderr)
+                m = train(dataclasses.replace(cfg, seed=seed, envelope_whiten=view, out=str(out / name)),
+                          overwrite=overwrite)
+                members.append({"seed": seed, "view": view, "path": f"{name}/model.pt",
+                                "test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"]})
+        joint = ensemble_test_metrics([out / m["path"] for m in members], cfg.data) if n > 1 else \
+            {"test_accuracy": members[0]["test_accuracy"], "test_macro_f1": members[0]["test_macro_f1"]}
     except BaseException:
         remove_new_folder(out, created)
         raise
     info = {
-        "n_members": n_seeds,
-        "seeds": [m["seed"] for m in members],
+        "n_members": n,
+        "seeds": list(range(cfg.seed, cfg.seed + n_seeds)),
+        "views": list(views),
         "members": members,
-        "test_accuracy_mean": sum(m["test_accuracy"] for m in members) / n_seeds,
+        "test_accuracy_mean": sum(m["test_accuracy"] for m in members) / n,
+        **joint,
         "config": _plain(dataclasses.asdict(cfg)),
     }
     _write_text(out / ENSEMBLE_FILE, json.dumps(info, indent=2))
     return info
+
+
+def train_run(cfg, n_seeds: int | None = None, *, overwrite: bool = False) -> dict:
+    """What ``acbb train`` trains: one model (``cfg.out/model.pt``) where the config names one view and no
+    ``n_seeds`` is given; otherwise an ensemble folder (``train_ensemble``, ``n_seeds`` or 1 seed per view).
+
+    Returns ``{"n_members", "test_accuracy", "test_macro_f1", "members", "ensemble"}``: the synthetic test
+    accuracy of the run as ``acbb benchmark`` uses it (the ensemble's averaged probabilities), and the ensemble
+    info (None for one model).
+    """
+    from .train import train
+
+    if n_seeds is None and len(cfg.views) == 1:
+        m = train(cfg, overwrite=overwrite)
+        return {"n_members": 1, "test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"],
+                "members": [{"seed": cfg.seed, "view": cfg.views[0], "path": "model.pt",
+                             "test_accuracy": m["test_accuracy"]}], "ensemble": None}
+    ens = train_ensemble(cfg, 1 if n_seeds is None else n_seeds, overwrite=overwrite)
+    return {"n_members": ens["n_members"], "test_accuracy": ens["test_accuracy"],
+            "test_macro_f1": ens["test_macro_f1"], "members": ens["members"], "ensemble": ens}
 
 
 # -----------------------------------------------------------------------------------------------------------------
@@ -200,7 +241,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     from acbb_sim.grid import load_grid
 
     from .benchmark import benchmark
-    from .train import load_config, train
+    from .train import load_config
 
     t_start = time.perf_counter()
     out = Path(out)
@@ -230,15 +271,13 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     # again, now that the dataset exists: it may recommend training keys (its grid's `training:`), as for acbb train
     cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
 
-    _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_seeds) if n_seeds > 1 else 'one model'} -> {cfg.out}")
+    n_members = n_seeds * len(cfg.views)
+    _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_members) if n_members > 1 else 'one model'} -> {cfg.out}")
     t0 = time.perf_counter()
     # OUT/run belongs to this workflow: a rerun replaces it (also with another --seeds: nothing of the previous run,
     # which `benchmark --model OUT/run` could pick, stays).
-    if n_seeds > 1:
-        ens = train_ensemble(cfg, n_seeds, overwrite=True)
-        synthetic_accuracy = ens["test_accuracy_mean"]
-    else:
-        synthetic_accuracy = train(cfg, overwrite=True)["test_accuracy"]
+    run = train_run(cfg, n_seeds if n_seeds > 1 else None, overwrite=True)
+    synthetic_accuracy = run["test_accuracy"]
     seconds["train"] = time.perf_counter() - t0
 
     rows = []
@@ -252,7 +291,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
 
     summary = {
         "grid": str(grid_path), "dataset": str(out / "dataset"), "dataset_id": info["dataset_id"],
-        "run": str(out / run_name), "n_members": n_seeds, "synthetic_test_accuracy": synthetic_accuracy,
+        "run": str(out / run_name), "n_members": n_members, "synthetic_test_accuracy": synthetic_accuracy,
         "config": _plain(dataclasses.asdict(cfg)), "rows": rows, "seconds": seconds,
     }
     _write_text(out / f"summary{tag}.json", json.dumps(_plain(summary), indent=2))
