@@ -99,6 +99,9 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
     same = ensemble_test_metrics([paths[0], paths[0]], tiny / "ds")  # an ensemble of one model twice is that model
     assert same["test_accuracy"] == pytest.approx(one["test_accuracy"])
     assert same["test_n_windows"] == one["test_n_windows"]
+    assert main(["evaluate", "--model", str(run), "--data", str(tiny / "ds"), "--no-baseline"]) == 0
+    again = json.loads((run / "evaluate" / "metrics.json").read_text())
+    assert again["n_members"] == 2 and again["test_accuracy"] == info["test_accuracy"]
     real = _manifest(tmp_path / "real")
     folder = benchmark(run, real, tmp_path / "folder")
     files = benchmark(paths, real, tmp_path / "files")

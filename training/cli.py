@@ -56,7 +56,9 @@ def register(subparsers) -> None:
                               description="Score a trained checkpoint on one split of a dataset folder (the "
                                           "checkpoint's windows and normalisation), with the classical-feature "
                                           "baseline refitted beside it. Needs the 'train' extra.")
-    p.add_argument("--model", required=True, help="checkpoint, e.g. RUN/model.pt")
+    p.add_argument("--model", required=True,
+                   help="checkpoint (RUN/model.pt) or run folder (RUN: its model.pt, or its ensemble's members, "
+                        "scored by their mean class probabilities)")
     p.add_argument("--data", required=True, help="dataset folder")
     p.add_argument("--out", help="folder for metrics.json and confusion_matrix.png [default: RUN/evaluate]")
     p.add_argument("--split", choices=["train", "validation", "test"], default="test", help="split to score")

@@ -214,48 +214,65 @@ def window_spec(ckpt: dict) -> WindowSpec:
     return WindowSpec(**w)
 
 
-def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
-    """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split``: the mean of its members' class
-    probabilities per window (as ``acbb benchmark`` scores it), each member reading its own input view.
+def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
+    """The members' predictions on ``data_dir``'s ``split``, averaged: the mean of their class probabilities (as
+    ``acbb benchmark`` scores an ensemble) and of their sizes, each member reading its own input view.
 
-    The members must cut the same windows (their window specs may differ only in ``envelope_whiten``, which
-    changes the input, not the windows); returns ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``.
+    Returns ``predict``'s dict (``logits`` = log of the mean probabilities), the first member's checkpoint and its
+    window spec. Members must cut the same windows and share labels; their specs may differ only in
+    ``envelope_whiten``, which changes the input, not the windows.
     """
-    device = "cuda" if torch.cuda.is_available() else "cpu"
-    prob, y_true, labels, cut = None, None, None, None
+    paths = [Path(p) for p in paths]
+    prob, first, spec0, sizes = None, None, None, None
     for path in paths:
         model, ckpt = load_checkpoint(path, device)
-        spec = window_spec(ckpt)
-        mine = dataclasses.replace(spec, envelope_whiten="none")
-        if cut is not None and (mine != cut or list(ckpt["labels"]) != labels):
-            raise ValueError(f"{path}: cuts other windows or has other labels than {paths[0]}: an ensemble's members "
-                             f"may differ only in their seed and envelope_whiten")
-        cut, labels = mine, list(ckpt["labels"])
+        spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
+        if first is None:
+            first, spec0 = ckpt, spec
+        elif (dataclasses.replace(spec, envelope_whiten="none") != dataclasses.replace(spec0, envelope_whiten="none")
+              or labels != list(first["labels"]) or norm != first["normalisation"]):
+            raise ValueError(f"{path}: cuts other windows, or has other labels or size normalisation, than "
+                             f"{paths[0]}: an ensemble's members may differ only in their seed and envelope_whiten")
         ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
-        pred = predict(model, DataLoader(ds, batch_size=batch_size), 0.0, 1.0, device)
+        pred = predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"], device)
         p = torch.softmax(torch.from_numpy(pred["logits"]), -1).numpy() / len(paths)  # (N, K)
-        if y_true is not None and not np.array_equal(pred["y_true"], y_true):
+        if prob is None:
+            prob, sizes, out = p, pred["size_pred_mm"] / len(paths), pred
+        elif not np.array_equal(pred["sample_id"], out["sample_id"]):
             raise ValueError(f"{path}: its windows of the {split} split are not those of {paths[0]}")
-        prob, y_true = (p if prob is None else prob + p), pred["y_true"]
-    y_pred = prob.argmax(-1)
-    return {"test_accuracy": float(accuracy_score(y_true, y_pred)),
-            "test_macro_f1": float(f1_score(y_true, y_pred, labels=list(range(len(labels))), average="macro",
-                                            zero_division=0)),
-            "test_n_windows": int(len(y_true))}
+        else:
+            prob, sizes = prob + p, sizes + pred["size_pred_mm"] / len(paths)
+    out = dict(out, y_pred=prob.argmax(-1), logits=np.log(np.maximum(prob, 1e-30)), size_pred_mm=sizes)
+    return out, first, spec0
+
+
+def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
+    """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split`` (``_predict_members``: the mean of its
+    members' class probabilities); ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``."""
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    pred, ckpt, _ = _predict_members(paths, data_dir, split, batch_size, device)
+    m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], None, list(ckpt["labels"]), prefix="test")
+    return {"test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"],
+            "test_n_windows": m["test_n_windows"]}
 
 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,
                         batch_size: int = 256, overwrite: bool = False) -> dict:
-    """Re-evaluate a checkpoint on ``data_dir``'s ``split``; writes ``metrics.json`` and a confusion PNG.
+    """Re-evaluate a checkpoint, or a run folder (``ensemble_checkpoints``: its model, or its ensemble's members,
+    scored by their mean class probabilities), on ``data_dir``'s ``split``; writes ``metrics.json`` and a
+    confusion PNG.
 
-    ``out_dir`` defaults to ``<checkpoint folder>/evaluate``; results already there are only replaced with
+    ``out_dir`` defaults to ``<run folder>/evaluate``; results already there are only replaced with
     ``overwrite``. The baseline is refitted on the dataset's train split when ``with_baseline``. A dataset at
     another sample rate than the model was trained at is refused (windows, envelope band and orders depend on it).
     """
-    out_dir = Path(out_dir) if out_dir is not None else Path(model_path).parent / "evaluate"
+    folder = Path(model_path).is_dir()
+    paths = ensemble_checkpoints(model_path) if folder else [Path(model_path)]
+    out_dir = Path(out_dir) if out_dir is not None else (Path(model_path) if folder else Path(model_path).parent) \
+        / "evaluate"
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=[model_path])
     device = "cuda" if torch.cuda.is_available() else "cpu"
-    model, ckpt = load_checkpoint(model_path, device)
+    _, ckpt = load_checkpoint(paths[0], device)
     info = read_dataset_info(data_dir)
     data_fs = (info.get("grid") or {}).get("signal", {}).get("fs_hz")
     train_fs = ckpt.get("train_fs_hz")
@@ -263,12 +280,11 @@ def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test",
         raise ValueError(f"--data: {data_dir} is sampled at {float(data_fs):g} Hz, the model {model_path} was trained "
                          f"at {float(train_fs):g} Hz; evaluate on a dataset at {float(train_fs):g} Hz (or benchmark "
                          f"real recordings, which are resampled)")
-    spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
+    pred, _, spec = _predict_members(paths, data_dir, split, batch_size, device)
+    labels = list(ckpt["labels"])
     summary = scan_split(data_dir, split, spec, labels)
-    ds = ShardWindows(summary.files, spec, labels, augment=Augment())
-    pred = predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"], device)
     metrics = {"dataset_id": info["dataset_id"], "trained_on_dataset_id": ckpt.get("dataset_id"), "split": split,
-               "representation": spec.representation, "checkpoint": str(model_path)}
+               "representation": spec.representation, "checkpoint": str(model_path), "n_members": len(paths)}
     metrics |= report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], labels,
                       prefix="test")
     metrics |= recording_metrics(pred, labels)
