@@ -361,8 +361,9 @@ def test_augmentation_adds_the_stated_noise_delay_and_gain(fixture_dataset):
 
 def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_dataset):
     """With ``speed_error`` e, a row's windows are cut and order-tracked at its speed x (1 + eps), eps from
-    U(-e, e) drawn from (seed, epoch, sample_id): its inputs are those of the clean reader at that speed, every row
-    at its own eps, and e = 0 leaves the clean inputs untouched."""
+    U(-e, e) drawn once per row from (seed, sample_id): its inputs are those of the clean reader at that speed,
+    every row at its own eps, the same in every epoch (so they are cached), and e = 0 leaves the inputs
+    untouched."""
     from training.data import Augment
 
     files = split_files(fixture_dataset, "train")
@@ -381,20 +382,22 @@ def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_datas
         for rg in range(pq.ParquetFile(f).num_row_groups):
             for sig, meta in iter_rows(f, rg, spec.channels):
                 sid = int(meta["sample_id"])
-                rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(0, sid)))
+                rng = np.random.default_rng(np.random.SeedSequence(3, spawn_key=(sid,)))
                 eps = 0.05 * (2.0 * rng.random() - 1.0)
                 rpm = meta["speed_rpm"] * (1.0 + eps)
                 w = spec.cut(sig, meta["fs_hz"], rpm)
                 want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), rpm))
                 mine = np.stack([x for i, x in got if i == sid])
                 np.testing.assert_allclose(mine, want, atol=1e-6)
-                clean = spec.inputs(spec.cut(sig, meta["fs_hz"], meta["speed_rpm"]),
-                                    np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
-                assert np.abs(mine - clean).max() > 1e-2  # the offset moves the spectrum
+                w0 = spec.cut(sig, meta["fs_hz"], meta["speed_rpm"])
+                clean = spec.inputs(w0, np.full(len(w0), meta["fs_hz"]), np.full(len(w0), meta["speed_rpm"]))
+                k = min(len(clean), len(mine))
+                assert np.abs(mine[:k] - clean[:k]).max() > 1e-2  # the offset moves the spectrum
                 eps_seen.add(round(eps, 6))
     assert len(eps_seen) > 3 and max(abs(e) for e in eps_seen) <= 0.05
-    assert not all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, inputs(Augment(speed_error=0.05), epoch=1),
-                                                                  strict=True))
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, inputs(Augment(speed_error=0.05), epoch=1),
+                                                              strict=True))
+    assert not Augment(speed_error=0.05).per_epoch and Augment(noise_std=0.1).per_epoch
     with pytest.raises(ValueError, match="speed_error"):
         load_config(None, {"data": str(fixture_dataset), "out": "x", "speed_error": 0.5})
 

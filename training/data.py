@@ -165,14 +165,20 @@ class Augment:
     noise_std: float = 0.0  # additive white noise, relative to the window's standard deviation
     gain: float = 0.0  # gain drawn from U(1 - gain, 1 + gain); matters only together with noise
     max_shift: int = 0  # random delay of every window start by 0..max_shift samples
-    # relative error of the shaft speed a row's windows are cut and order-tracked with, from U(-e, e) per row:
+    # relative error of the shaft speed a row's windows are cut and order-tracked with, from U(-e, e), drawn once
+    # per row (from the seed and sample_id, not the epoch, so the inputs can still be computed once and cached):
     # a real recording's fault lines sit off their kinematic orders by the tachometer's error and the bearing's
     # slip (1-2 %, Randall & Antoni 2011, MSSP 25, sec. 2.1), which the simulated rows' exact speed never shows
     speed_error: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.noise_std > 0 or self.gain > 0 or self.max_shift > 0 or self.speed_error > 0
+        return self.per_epoch or self.speed_error > 0
+
+    @property
+    def per_epoch(self) -> bool:
+        """Draws anew every epoch (noise, gain, delay): the model inputs cannot be cached."""
+        return self.noise_std > 0 or self.gain > 0 or self.max_shift > 0
 
 
 @dataclass(frozen=True)
@@ -343,13 +349,14 @@ class ShardWindows(IterableDataset):
         xs, labels, sizes, ids = [], [], [], []
         for sig, meta in iter_rows(path, rg, spec.channels):
             rng = None
-            if aug.enabled:
+            if aug.per_epoch:
                 rng = np.random.default_rng(np.random.SeedSequence(
                     self.seed, spawn_key=(self.epoch, int(meta["sample_id"]))))
             shift = int(rng.integers(0, aug.max_shift + 1)) if rng is not None and aug.max_shift else 0
             rpm = meta["speed_rpm"]  # [rev/min]: the speed the windows are cut and order-tracked with
-            if rng is not None and aug.speed_error:
-                rpm = rpm * (1.0 + aug.speed_error * (2.0 * rng.random() - 1.0))
+            if aug.speed_error:  # once per row: its own stream (a key of one entry, unlike the epochs' two)
+                row_rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(int(meta["sample_id"]),)))
+                rpm = rpm * (1.0 + aug.speed_error * (2.0 * row_rng.random() - 1.0))
             w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
                 w = spec.cut(sig, meta["fs_hz"], rpm)
@@ -378,7 +385,7 @@ class ShardWindows(IterableDataset):
                 if arrays is None:
                     continue
                 size = sum(a.element_size() * a.nelement() for a in arrays)
-                if not self.augment.enabled and self._cached_bytes + size <= self.cache_bytes:
+                if not self.augment.per_epoch and self._cached_bytes + size <= self.cache_bytes:
                     self._cache[path, rg] = arrays
                     self._cached_bytes += size
             for i in range(len(arrays[0])):
