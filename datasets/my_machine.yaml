@@ -11,14 +11,14 @@
 # Give it many speeds: the splits hold whole conditions out, so the model meets the test split's healthy machine
 # at speeds it has not seen, with the mains lines at other shaft orders. With 3 speeds x 1 load (3 healthy
 # conditions) the synthetic test split scored 0.75-0.76 (the held-out healthy speed read as inner race); with 7 x 2
-# it scores 0.964 (acbb train defaults; classical-feature baseline 0.941).
+# it scores 0.928-0.935 (acbb train defaults, two seeds, data format 6; classical-feature baseline 0.911-0.914).
 #
 #   generate-dataset --grid datasets/my_machine.yaml --out out/my_machine
 #   acbb train --data out/my_machine --out runs/my_machine
 #   acbb benchmark --model runs/my_machine --real manifest:my_recordings.csv --out report
 #
 # 7 speeds x 2 loads x (healthy + 3 faults x 2 sizes) = 98 conditions x 10 samples = 980 samples of 1.5 s
-# (8 minutes on two cores; training about 2 minutes).
+# (2 minutes on two cores; training the default pair of networks 2-6 minutes each).
 schema_version: 1
 dataset_id: my_machine
 seed: 1

@@ -78,7 +78,8 @@ def main(argv=None) -> int:
                              "macro_f1": None, "baseline_envelope_accuracy": None, "n_windows": None})
 
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
-          f"{'one model' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow")
+          f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
+          f"per envelope_whiten view)")
     print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'env.base':>9s} {'windows':>8s} {'size MAE':>9s} "
           f"{'constant':>9s}  recall healthy / OR / IR / ball")
 

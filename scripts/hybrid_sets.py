@@ -77,7 +77,8 @@ def main(argv=None) -> int:
         return f"{v:.3f}" if isinstance(v, float) else "-"
 
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
-          f"{'one model' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow")
+          f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
+          f"per envelope_whiten view)")
     print(f"{'set':22s} {'workflow':10s} {'accuracy':>9s} {'macro-F1':>9s} {'consistent':>10s} {'env.base':>9s} "
           f"{'windows':>8s} {'healthy':>8s}  recall healthy / OR / IR / ball")
     for (name, label), r in sorted(results.items(), key=lambda kv: (kv[0][1], kv[0][0])):

@@ -97,7 +97,7 @@ def register(subparsers) -> None:
                    help="cwru:DIR or manifest:FILE.csv; repeat for several real sets")
     p.add_argument("--out", required=True, help="workflow folder")
     p.add_argument("--seeds", type=positive_int("--seeds"), default=1, metavar="N",
-                   help="ensemble members (seeds SEED, SEED+1, ...; 1: one model)")
+                   help="seeds SEED, SEED+1, ... (one network per seed and envelope_whiten view) [1]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a training config key, e.g. --set epochs=10 --set representation=envelope_order")
     p.add_argument("--n-jobs", type=positive_int("--n-jobs"), default=None, metavar="J",
@@ -120,8 +120,9 @@ def add_train_arguments(p) -> None:
     p.add_argument("--seed", type=int, help="training seed [default: 0]")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"], help="auto: CUDA when present [default: auto]")
     p.add_argument("--seeds", type=positive_int("--seeds"), metavar="N",
-                   help="train an ensemble of N models (seeds SEED, SEED+1, ...) into OUT/seed-<s>/ with "
-                        "OUT/ensemble.json [default: one model in OUT]")
+                   help="train seeds SEED, SEED+1, ... (one network per seed and envelope_whiten view) into "
+                        "OUT/seed-<s>[-<view>]/ with OUT/ensemble.json [default: one seed; with the default pair of "
+                        "views that is an ensemble folder too, with one view OUT/model.pt]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config key, e.g. --set window_revolutions=5 --set model.dropout=0.2 (window "
                         "lengths in shaft revolutions or samples, envelope_band in fractions of fs, lr per step); "

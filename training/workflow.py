@@ -219,7 +219,8 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     out : str or Path
         Workflow folder.
     n_seeds : int
-        1: one model in ``out/run``; more: a seed ensemble (``train_ensemble``) in ``out/run``.
+        Seeds; with one view and 1: one model in ``out/run``; otherwise an ensemble (``train_ensemble``: one network
+        per seed and view) in ``out/run``.
     overrides : dict, optional
         ``TrainConfig`` keys over the trainer's defaults (``data`` and ``out`` are set here).
     n_jobs : int, optional
