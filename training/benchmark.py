@@ -15,7 +15,6 @@ are reported beside those on all windows.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 from collections import Counter
@@ -28,15 +27,10 @@ from acbb_sim.checks import open_run_folder, remove_new_folder
 from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
-from .evaluate import ensemble_checkpoints, load_checkpoint, plot_confusion, report, window_spec
+from .evaluate import ensemble_checkpoints, load_checkpoint, plot_confusion, report, window_cut, window_spec
 from .model import reestimate_batchnorm
 
 __all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
-
-
-def _cut(spec):
-    """A window spec less its input view: what decides the windows a recording is cut into."""
-    return dataclasses.replace(spec, envelope_whiten="none")
 
 
 def _inputs(rec: Recording, ckpts: list[dict]) -> tuple[list[np.ndarray], np.ndarray]:
@@ -78,7 +72,7 @@ def _load_members(model_path) -> tuple[list, dict, list[dict]]:
         for key in ("labels", "representation", "window", "normalisation", "train_fs_hz"):
             # windows as specs: a checkpoint written before a WindowSpec field existed holds that field's default
             # ... and members may read other views of the same windows (envelope_whiten: one network per view)
-            same = (_cut(window_spec(other)) == _cut(window_spec(ckpt)) if key == "window"
+            same = (window_cut(window_spec(other)) == window_cut(window_spec(ckpt)) if key == "window"
                     else other.get(key) == ckpt.get(key))
             if not same:
                 raise ValueError(f"model: {p} differs from {paths[0]} in {key!r}: an ensemble's members must be "

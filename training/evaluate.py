@@ -214,6 +214,12 @@ def window_spec(ckpt: dict) -> WindowSpec:
     return WindowSpec(**w)
 
 
+def window_cut(spec: WindowSpec) -> WindowSpec:
+    """A window spec less its input view (``envelope_whiten``): what decides the windows a signal is cut into,
+    on which an ensemble's members must agree."""
+    return dataclasses.replace(spec, envelope_whiten="none")
+
+
 def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
     """The members' predictions on ``data_dir``'s ``split``, averaged: the mean of their class probabilities (as
     ``acbb benchmark`` scores an ensemble) and of their sizes, each member reading its own input view.
@@ -229,8 +235,7 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
         spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
         if first is None:
             first, spec0 = ckpt, spec
-        elif (dataclasses.replace(spec, envelope_whiten="none") != dataclasses.replace(spec0, envelope_whiten="none")
-              or labels != list(first["labels"]) or norm != first["normalisation"]):
+        elif window_cut(spec) != window_cut(spec0) or labels != list(first["labels"]) or norm != first["normalisation"]:
             raise ValueError(f"{path}: cuts other windows, or has other labels or size normalisation, than "
                              f"{paths[0]}: an ensemble's members may differ only in their seed and envelope_whiten")
         ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
