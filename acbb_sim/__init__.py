@@ -1,6 +1,6 @@
 __version__ = "0.1.0"
 
-DATA_FORMAT_VERSION = 6
+DATA_FORMAT_VERSION = 7
 """Version of what the generator writes: bumped whenever the rows of a given grid and seed change (the simulator's
 output, a column, the random streams). It is part of every grid fingerprint, so a dataset folder made by another
 format version is never resumed, and ``tests/test_format_version.py`` fails when a fixed seed's output changes while
@@ -11,4 +11,6 @@ and ``ball_track_fraction`` as drawn), the resolved grid loadable as a grid file
 defect windows (``dynamics.long_step_rule``; signals change at the 1e-4 level); 5: one random stream per option
 of a sample (``acbb_sim.options``) and per stage of the simulator (``simulate.STAGES``), the transfer path always
 drawn by the generator, the option columns in table order, the ``gain_error`` column; 6: the slip, each contact's
-spline peaks and the ball gate from their own children of the dynamics stage's stream."""
+spline peaks and the ball gate from their own children of the dynamics stage's stream; 7: steps of two recording
+intervals inside the ring-down after an impact (``dynamics.RING_PAIR_TIME_CONSTANTS``; signals change at the 1e-4
+level)."""

@@ -97,6 +97,11 @@ STEP_RULES = ("fixed", "long")
 LONG_STEP_LAMBDA_H = 1.2
 HEALTHY_LAMBDA_H = 0.6
 RING_DOWN_TIME_CONSTANTS = 5.0
+# Inside the ring-down, once this many time constants have passed, steps of two recording intervals (where the rule
+# allows m >= 2): worst error 4.6e-4 against 2.8e-4 without, at 0.5 time constants 6.7e-4, at 0 1.0e-3 (qin2020,
+# 10 krpm, 0.1 mm OR); it is what makes 30 krpm faster, whose impacts come every 3.2 time constants (session 15,
+# docs/experiments.md).
+RING_PAIR_TIME_CONSTANTS = 1.0
 # The ball-force tolerance of the speed lattice the simulator uses (``force_speed_lattice``): worst signal change
 # 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).
 FORCE_TOLERANCE = 1e-5
@@ -1076,7 +1081,7 @@ def _coarse_points(t_end, dt_coarse):
     return (np.arange(n_c + 1) + 0.5) * dt_coarse
 
 
-def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0):
+def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0, ring_steps=()):
     """Step boundaries, their record flags, their edge flags (True on a defect-window entry or exit) and their
     dense flags (True on a recorded point inside a long step, which is not a step boundary).
 
@@ -1088,6 +1093,9 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_st
         knot, no sub-step) and does not end on an edge becomes one step; its m - 1 inner recorded points are
         marked dense (filled by the kernel's interpolant). 1: every recording interval is a step.
     ring_down : float  [s] no long step starts less than this after the end of a window (the impact's ringing)
+    ring_steps : ((k, quiet), ...)  shorter steps inside the ring-down, tried in turn where no longer step lies:
+        steps of k <= long_step recording intervals (grouped k at a time, as above) that start at least quiet [s]
+        after the end of a window
     """
     coarse = _coarse_points(t_end, dt_coarse)
     windows = np.asarray(windows, dtype=float).reshape(-1, 2)
@@ -1128,16 +1136,23 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_st
     m = int(long_step)
     if m > 1:
         idx = np.nonzero(flag)[0]  # positions of the recorded (coarse) points
-        starts = idx[:len(idx) - 1 - (len(idx) - 1) % m:m]
-        ends = idx[m::m]
-        ok = (ends - starts == m) & ~edge[starts] & ~edge[ends]
-        if len(windows) and ring_down > 0:
-            w_end = np.sort(windows[:, 1])
-            last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
-            quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
-            ok &= quiet >= ring_down
-        inner = (starts[ok][:, None] + np.arange(1, m)).ravel()
-        dense[inner] = True
+        w_end = np.sort(windows[:, 1])
+        # the longest steps first, each level only where no longer step lies: (recording intervals, quiet time)
+        levels = [(m, ring_down)] + [(min(int(k), m), float(q)) for k, q in ring_steps if 1 < min(int(k), m)]
+        for k, q in levels:
+            starts = idx[:len(idx) - 1 - (len(idx) - 1) % k:k]
+            ends = idx[k::k]
+            ok = (ends - starts == k) & ~edge[starts] & ~edge[ends] & ~dense[starts] & ~dense[ends]
+            if k > 2:
+                ok &= ~np.any(dense[starts[:, None] + np.arange(1, k)], axis=1)
+            else:
+                ok &= ~dense[starts + 1]
+            if len(w_end) and q > 0:
+                last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
+                quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
+                ok &= quiet >= q
+            inner = (starts[ok][:, None] + np.arange(1, k)).ravel()
+            dense[inner] = True
     return pts, flag, edge, dense
 
 
@@ -1367,7 +1382,8 @@ def initial_state(bearing: Bearing, qs: QuasiStaticSolution, model: str) -> tupl
 def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceModel, *, t_end: float,
               dt_coarse: float, dt_fine: float | None = None, steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT,
               uniform_dt: float | None = None, substeps: int = 1, step_rule: str = "fixed",
-              long_step: int | None = None, ring_down: float | None = None) -> StepGrid:
+              long_step: int | None = None, ring_down: float | None = None,
+              ring_steps: tuple | None = None) -> StepGrid:
     """The step boundaries and their record, edge and dense flags (last step of ``build_setup``).
 
     Parameters
@@ -1411,8 +1427,10 @@ def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceMod
                               impacts=len(kinematics.windows) > 0)
         m_long = rule[0] if long_step is None else int(long_step)
         t_ring = rule[1] if ring_down is None else float(ring_down)
+        if ring_steps is None:
+            ring_steps = ((2, rule[2]),) if rule[2] > 0 and len(kinematics.windows) else ()
     grid, record, edge, dense = _time_grid(t_end, dt_coarse, kinematics.halves, dt_fine, substeps, knots, m_long,
-                                           t_ring)
+                                           t_ring, ring_steps or ())
     return StepGrid(grid=grid, record=record, edge=edge, dense=dense)
 
 
@@ -1422,7 +1440,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
                 substeps: int = 1, n_table: int = 257, use_fit: bool = True, ball_track_fraction: float = 1.0,
                 ball_track_memory: float = 2.0, step_rule: str = "fixed", long_step: int | None = None,
-                ring_down: float | None = None, force_tolerance: float = 0.0) -> SimulationSetup:
+                ring_down: float | None = None, force_tolerance: float = 0.0,
+                ring_steps: tuple | None = None) -> SimulationSetup:
     """Assemble the arrays of one simulation: ``defect_kinematics``, ``force_model``, ``initial_state`` and
     ``step_grid`` in turn, composed into one ``RingParams`` and its arrays.
 
@@ -1442,6 +1461,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         and their ``ring_down`` (``long_step_rule`` gives both from the ring's linearised dynamics); the recorded
         states inside a long step come from its quintic Hermite interpolant (``_hermite_state``)
     long_step, ring_down : int, float [s]  override ``long_step_rule`` (``step_rule="long"`` only)
+    ring_steps : ((k, quiet [s]), ...), optional  override the rule's steps inside the ring-down (``_time_grid``);
+        default: pairs of recording intervals after its pair time, with a defect only; () for none
     force_tolerance : float  ``high_speed``: tabulate the ball forces at the nearest speed of a lattice on which
         they stay within this share of those at the running speed (``force_speed_lattice``, ``_force_table``), so
         that samples with jittered speeds share tables; 0 (default): at the running speed itself
@@ -1481,7 +1502,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                         n_table=n_table, **kin.fields, **forces.fields)
     steps = step_grid(params, kin, forces, t_end=t_end, dt_coarse=dt_coarse, dt_fine=dt_fine,
                       steps_per_transit=steps_per_transit, uniform_dt=uniform_dt, substeps=substeps,
-                      step_rule=step_rule, long_step=long_step, ring_down=ring_down)
+                      step_rule=step_rule, long_step=long_step, ring_down=ring_down, ring_steps=ring_steps)
     return SimulationSetup(params=params, grid=steps.grid, record=steps.record, edge=steps.edge, dense=steps.dense,
                            cage_t=kin.cage_t, cage_psi=kin.cage_psi, defect_tables=kin.defect_tables,
                            ball_gate=kin.ball_gate, force_table=forces.force_table, force_poly=forces.force_poly,
@@ -1525,23 +1546,24 @@ def ring_eigenvalues(params: RingParams, cage_t, cage_psi, fpoly, atab) -> np.nd
 
 
 def long_step_rule(params: RingParams, cage_t, cage_psi, fpoly, atab, dt_coarse: float,
-                   impacts: bool = True) -> tuple[int, float]:
-    """The long-step rule: (recording intervals per long step, ring-down time [s]).
+                   impacts: bool = True) -> tuple[int, float, float]:
+    """The long-step rule: (recording intervals per long step, ring-down time [s], pair time [s]).
 
     Between impacts the ring's motion is its smooth forced response to the rolling balls, and the free vibration an
     impact starts decays as exp(-sigma t). The rule takes steps of m = floor(theta / (max|lambda| dt)) recording
     intervals (at least 1), theta = LONG_STEP_LAMBDA_H with ``impacts`` (a defect) and HEALTHY_LAMBDA_H without,
     lambda the eigenvalues of the linearised ring (``ring_eigenvalues``), once RING_DOWN_TIME_CONSTANTS / sigma has
     passed since the last defect window, sigma the slowest decay rate of an oscillating mode (c / 2m for the ring's
-    uniform damping). Without an oscillating mode: no ring-down.
+    uniform damping). Inside the ring-down, steps of two recording intervals (if m >= 2) once
+    RING_PAIR_TIME_CONSTANTS / sigma has passed: the pair time. Without an oscillating mode: no ring-down (both 0).
     """
     lam = ring_eigenvalues(params, cage_t, cage_psi, fpoly, atab)
     lam_max = float(np.max(np.abs(lam)))
     theta = LONG_STEP_LAMBDA_H if impacts else HEALTHY_LAMBDA_H
     m = max(1, int(math.floor(theta / (lam_max * dt_coarse)))) if lam_max > 0 else 1
     osc = lam[np.abs(lam.imag) > 1e-9 * max(lam_max, 1.0)]
-    t_ring = RING_DOWN_TIME_CONSTANTS / float(np.min(-osc.real)) if len(osc) and np.min(-osc.real) > 0 else 0.0
-    return m, t_ring
+    tau = 1.0 / float(np.min(-osc.real)) if len(osc) and np.min(-osc.real) > 0 else 0.0
+    return m, RING_DOWN_TIME_CONSTANTS * tau, RING_PAIR_TIME_CONSTANTS * tau
 
 
 def _ball_gate(n: int, fraction: float, memory: float, rng: np.random.Generator) -> np.ndarray:

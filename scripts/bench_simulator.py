@@ -30,10 +30,17 @@ Then the **step-rule table**: for the same four cases and the CWRU case (SKF 620
 0.178 mm flat-bottomed outer-race pit), each rule's s/s (median of three interleaved rounds on ``--t-fast``), its
 speed-up over the fixed rule, its ratio to solve_ivp (the first table's figure; for CWRU solve_ivp is timed on
 0.01 s, max_step 0.1 ms), its relative RMS error against the fine-step reference on 5 x ``--t-ivp`` (at least 300
-output samples), and the share of recording intervals that are RK4 steps. Rules: ``fixed`` (one step per recording
-interval), ``long`` (``build_setup(step_rule="long")``: long steps between impacts) and ``long + lattice`` (also the
-ball forces on the speed lattice of ``FORCE_TOLERANCE``: what ``acbb simulate`` and the generator use), all at a
+output samples), and RK4 steps per recording interval (fine steps in the defect windows included). Rules: ``fixed``
+(one step per recording interval), ``long`` (``build_setup(step_rule="long", ring_steps=())``: long steps between
+impacts, none inside the ring-down; data format 4-6), ``long + lattice`` (also the ball forces on the speed lattice of
+``FORCE_TOLERANCE``) and ``long + pairs + lattice`` (also steps of two recording intervals inside the ring-down once
+``RING_PAIR_TIME_CONSTANTS`` have passed: what ``acbb simulate`` and the generator use from data format 7), all at a
 speed half a lattice cell off a lattice point, the lattice's worst case. ``--table-only`` prints only this table.
+
+Between the two tables, the **plain-peer table**: the simulator's rule (``long + pairs + lattice``) against
+``PlainPeer``, the yardstick of the speed issue: ``solve_ivp`` RK45 (rtol 1e-6, atol 1e-12, max_step = transit) of a
+plain 2-DOF model of the same bearing with a lean NumPy right-hand side, timed in the same rounds as the first
+table, per integrated second (settling included), with the rule's error against the fine-step reference.
 
 Only the integration is timed (``integrate`` / ``solve_ivp_reference``); building the setup, the
 quasi-static solution and the resampling are common to both and excluded. All setups of one case draw
@@ -84,11 +91,62 @@ CWRU = dict(preset="skf6205", rpm=1797.0, loads=(0.0, 600.0), fs=12000.0, length
             depth=0.279e-3, excitation="rectangular")
 EDGE = 50  # output samples skipped at each end
 SEED = 1
-RULES = {  # step rule: build_setup keywords (what ``acbb simulate`` uses is "long + lattice")
+RULES = {  # step rule: build_setup keywords (what ``acbb simulate`` uses is "long + pairs + lattice")
     "fixed": {},
-    "long": {"step_rule": "long"},
-    "long + lattice": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE},
+    "long": {"step_rule": "long", "ring_steps": ()},
+    "long + lattice": {"step_rule": "long", "ring_steps": (), "force_tolerance": FORCE_TOLERANCE},
+    "long + pairs + lattice": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE},
 }
+
+
+class PlainPeer:
+    """The issue's yardstick: a plain 2-DOF model of the same bearing for ``solve_ivp`` (NumPy over balls).
+
+    Ring displacement (x, y) [m] only; ball k at psi_k = psi_c(0) + omega_c t + 2 pi k / z (no slip), a Hertz point
+    contact along the radial line with the constant mean contact angle of the quasi-static solution,
+    f_k = K_i (delta_k cos a)^1.5 cos a + F_c for delta_k > 0, delta_k = x cos psi_k + y sin psi_k - h_k - c_r (Qin
+    2020 Eqs. (17), (19) as printed, the model ``qin2020_as_printed``), h_k the defect drop from the same table as the
+    kernel's (linear in the ball's phase over the defect arc, 0 outside). Built from a ``qin2020_as_printed`` setup.
+
+    ``rhs(t, s)``: s (4,) x, y [m], vx, vy [m/s]; returns the (4,) time derivative.
+    """
+
+    def __init__(self, setup):
+        p = self.p = setup.params
+        self.offsets = 2 * np.pi * np.arange(p.n_balls) / p.n_balls
+        self.omega = (setup.cage_psi[-1] - setup.cage_psi[0]) / (setup.cage_t[-1] - setup.cage_t[0])
+        self.psi0 = setup.cage_psi[0]
+        self.cos_a = math.cos(float(np.mean(setup.alpha_table)))
+        self.arc = np.linspace(0.0, p.defect_arc, setup.defect_tables.shape[1])
+        self.drop = setup.defect_tables[0]
+        self.y0 = np.array(setup.params.y0)[[0, 1, 3, 4]]
+
+    def __call__(self, t, s):
+        p = self.p
+        psi = self.psi0 + self.omega * t + self.offsets
+        c, sn = np.cos(psi), np.sin(psi)
+        h = np.interp(np.mod(psi + p.defect_phase_offset, 2 * np.pi), self.arc, self.drop, left=0.0, right=0.0)
+        d = (s[0] * c + s[1] * sn - h - p.radial_clearance) * self.cos_a
+        f = np.where(d > 0, p.contact_stiffness * self.cos_a * np.maximum(d, 0.0) ** 1.5 + p.centrifugal_force, 0.0)
+        return np.array([s[2], s[3], (p.load_x - p.damping * s[2] - f @ c) / p.ring_mass,
+                         (p.load_y - p.damping * s[3] - f @ sn) / p.ring_mass])
+
+
+def plain_peer_seconds(bearing, qs, defect, duration: float, max_step: float) -> float:
+    """Wall seconds of ``solve_ivp`` RK45 (rtol 1e-6, atol 1e-12, max_step) on ``PlainPeer`` over the same span as
+    the fast path's setup of ``duration`` (settling included)."""
+    from scipy.integrate import solve_ivp
+
+    st = build_setup(bearing, qs, defect, model="qin2020_as_printed", duration=duration, dt_coarse=1 / (4 * FS),
+                     settle_time=100 / FS, rng=np.random.default_rng(SEED))
+    rhs = PlainPeer(st)
+    t0 = time.perf_counter()
+    sol = solve_ivp(rhs, (0.0, duration + st.settle_time), rhs.y0, method="RK45", rtol=1e-6, atol=1e-12,
+                    max_step=max_step)
+    dt = time.perf_counter() - t0
+    if not sol.success:
+        print(f"    warning: plain peer: {sol.message}")
+    return dt
 
 
 def _setup(bearing, qs, defect, duration: float, fine: bool, fs: float = FS, **rule):
@@ -141,18 +199,24 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
     n_batch = 2 * numba.get_num_threads()
     # Rounds interleave the fast path, the batch and solve_ivp, so that each round's ratio compares runs made in the
     # same few seconds (this machine's speed drifts by tens of percent within minutes); medians over the rounds.
-    fast_t, batch_t, ivp_t = [], [], []
+    sim = _setup(bearing, qs, defect, t_fast, fine=False, **RULES["long + pairs + lattice"])
+    fast_t, batch_t, ivp_t, sim_t, plain_t = [], [], [], [], []
     for _ in range(n_rep):
         fast_t.append(_timed(integrate, fast)[1])
         # a batch of 2 x threads simulations on numba's threads: wall seconds per signal-second per simulation
         batch_t.append(_timed(integrate_batch, [fast] * n_batch)[1] / n_batch)
         ivp_traj, t = _timed(solve_ivp_reference, fast_w, 1e-6, transit)
         ivp_t.append(t)
+        sim_t.append(_timed(integrate, sim)[1])
+        plain_t.append(plain_peer_seconds(bearing, qs, defect, t_ivp, transit))
     ratios = [(i / t_ivp) / (f / t_fast) for f, i in zip(fast_t, ivp_t, strict=True)]
     ratios_b = [(i / t_ivp) / (b / t_fast) for b, i in zip(batch_t, ivp_t, strict=True)]
     fast_span = fast.settle_time + t_fast  # integrated span, settling included
     ivp_span = fast_w.settle_time + t_ivp
     ratios_span = [(i / ivp_span) / (f / fast_span) for f, i in zip(fast_t, ivp_t, strict=True)]
+    # the simulator's own rule against the plain 2-DOF peer, both per integrated second (settling included)
+    sim_span = sim.settle_time + t_fast
+    ratios_plain = [(q / ivp_span) / (f / sim_span) for f, q in zip(sim_t, plain_t, strict=True)]
 
     ref_w = _setup(bearing, qs, defect, t_ivp, fine=True)
     y_fast = _signal(integrate(fast_w))
@@ -164,7 +228,10 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 batch_sps=med(batch_t) / t_fast, ivp_sps=med(ivp_t) / t_ivp, ratio=med(ratios),
                 ratio_lo=min(ratios), ratio_hi=max(ratios), ratio_batch=med(ratios_b), ratio_batch_lo=min(ratios_b),
                 ratio_span=med(ratios_span), fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref),
-                ref_sps=t_ref / t_ivp)
+                ref_sps=t_ref / t_ivp, sim_sps=med(sim_t) / sim_span, plain_sps=med(plain_t) / ivp_span,
+                ratio_plain=med(ratios_plain), ratio_plain_lo=min(ratios_plain),
+                sim_err=_rel_rms(_signal(integrate(_setup(bearing, qs, defect, t_ivp, False,
+                                                          **RULES["long + pairs + lattice"]))), y_ref))
 
 
 def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float | None, n_rep: int = 3) -> list:
@@ -191,7 +258,7 @@ def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float 
         err = _rel_rms(_signal(integrate(_setup(bearing, qs, d, t_err, False, fs, **kw)), fs), y_ref)
         sps = statistics.median(times[name])
         rows.append((name, sps, statistics.median(times["fixed"]) / sps, ivp_sps / sps if ivp_sps else None, err,
-                     setups[name].n_rk_steps / setups[name].n_steps))
+                     setups[name].n_rk_steps / int(np.count_nonzero(setups[name].record))))
     return rows
 
 
@@ -244,6 +311,18 @@ def main(argv=None) -> None:
           f"larger share of T_ivp than of T_fast. Per integrated second the minimum ratio is "
           f"{min(r['ratio_span'] for r in rows):.0f}.)")
     print()
+    print("the simulator's rule (long + pairs + lattice, at the case's speed) against the plain 2-DOF peer "
+          "(PlainPeer: solve_ivp RK45, rtol 1e-6, max_step = transit), per integrated second, same rounds")
+    head2 = f"{'case':<20}{'sim s/s':>10}{'plain s/s':>11}{'x plain':>9}{'[min]':>7}{'sim err':>11}"
+    print(head2)
+    print("-" * len(head2))
+    for r in rows:
+        print(f"{r['case']:<20}{r['sim_sps']:>10.3f}{r['plain_sps']:>11.1f}{r['ratio_plain']:>9.0f}"
+              f"{r['ratio_plain_lo']:>7.0f}{r['sim_err']:>11.2e}", flush=True)
+    worst_p = min(rows, key=lambda r: r["ratio_plain"])
+    print(f"summary: minimum x plain 2-DOF peer {worst_p['ratio_plain']:.0f} ({worst_p['case']}); worst error of "
+          f"the simulator's rule {max(r['sim_err'] for r in rows):.2e}")
+    print()
     _print_rule_table(t_fast, 5 * t_ivp if not args.quick else t_ivp,
                       {r["case"]: r["ivp_sps"] for r in rows})
 
@@ -253,7 +332,7 @@ def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
     print(f"step rules (fixed: one RK4 step per recording interval; long: long steps between impacts; lattice: "
           f"ball forces on a speed lattice within {FORCE_TOLERANCE:g}, at its worst speed offset); s/s on "
           f"{t_fast} s, errors vs the fine-step reference on {t_err} s")
-    head = (f"{'case':<28}{'rule':<16}{'s/s':>8}{'speed-up':>10}{'x solve_ivp':>13}{'worst rel err':>15}"
+    head = (f"{'case':<28}{'rule':<24}{'s/s':>8}{'speed-up':>10}{'x solve_ivp':>13}{'worst rel err':>15}"
             f"{'RK steps':>10}")
     print(head)
     print("-" * len(head))
@@ -271,9 +350,9 @@ def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
             ivp_sps = _timed(solve_ivp_reference, st, 1e-6, 1e-4)[1] / 0.01
         for rule, sps, up, ratio, err, share in rule_table(bearing, case, t_fast, t_err, ivp_sps):
             r = f"{ratio:.0f}" if ratio else "-"
-            print(f"{name:<28}{rule:<16}{sps:>8.3f}{up:>9.2f}x{r:>13}{err:>15.2e}{share:>10.2f}", flush=True)
+            print(f"{name:<28}{rule:<24}{sps:>8.3f}{up:>9.2f}x{r:>13}{err:>15.2e}{share:>10.2f}", flush=True)
     print("  speed-up: against the fixed rule in the same rounds; x solve_ivp: the solve_ivp s/s of the first table "
-          "(for CWRU timed here, max_step 0.1 ms) over this rule's; RK steps: share of the recording intervals")
+          "(for CWRU timed here, max_step 0.1 ms) over this rule's; RK steps: RK4 steps per recording interval")
 
 
 if __name__ == "__main__":

@@ -104,19 +104,35 @@ def test_one_interval_long_steps_are_the_fixed_rule_bit_for_bit(skf):
 def test_grid_rule_ring_down_and_edges(skf):
     qs = solve_quasi_static(skf, 1797, 0, 600)
     s = _setup(skf, qs, CASES[1][5], CWRU_FS, step_rule="long")
-    m, t_ring = long_step_rule(s.params, s.cage_t, s.cage_psi, s.force_poly, s.alpha_table, s.dt_coarse)
-    assert m >= 4 and 0 < t_ring < 1e-3
+    m, t_ring, t_pair = long_step_rule(s.params, s.cage_t, s.cage_psi, s.force_poly, s.alpha_table, s.dt_coarse)
+    assert m >= 4 and 0 < t_pair < t_ring < 1e-3
     # the ring's damping is uniform (c / m for every DOF): every oscillating mode decays at c / 2m
     assert t_ring == pytest.approx(5 * 2 * skf.ring_mass / skf.damping, rel=1e-6)
+    assert t_pair == pytest.approx(t_ring / 5, rel=1e-9)
     dense = np.nonzero(s.dense)[0]
     assert len(dense) and s.record[dense].all() and not s.edge[dense].any()
-    # no dense point lies in a window or within the ring-down after one
+    # each long step spans m recording intervals, each ring-down step two: runs of m - 1 or 1 dense points
+    bounds = np.nonzero(~s.dense)[0]
+    runs = np.diff(bounds) - 1
+    assert set(np.unique(runs)) == {0, 1, m - 1}
+    # no dense point lies in a window or within the pair time after one, and the long steps start after the
+    # ring-down: measured from the last window that ended before each step
+    w_end = np.sort(s.windows[:, 1])
     t = s.grid[dense]
     for a, b in s.windows:
-        assert not np.any((t > a) & (t < b + t_ring))
-    # each long step spans exactly m recording intervals: runs of m - 1 dense points between boundaries
-    runs = np.diff(np.nonzero(~s.dense)[0]) - 1
-    assert set(np.unique(runs)) <= {0, m - 1}
+        assert not np.any((t > a) & (t < b + t_pair))
+    for run, start in ((1, s.grid[bounds[:-1][runs == 1]]), (m - 1, s.grid[bounds[:-1][runs == m - 1]])):
+        i = np.searchsorted(w_end, start, side="right") - 1
+        quiet = np.where(i >= 0, start - w_end[np.maximum(i, 0)], np.inf)
+        assert np.all(quiet >= (t_pair if run == 1 else t_ring) - 1e-12)
+        if run == 1:  # the pairs are the ring-down's, not a leftover of the long grouping
+            assert np.any(quiet < t_ring)
+    # without the pairs (ring_steps=()), no dense point within the whole ring-down
+    s0 = _setup(skf, qs, CASES[1][5], CWRU_FS, step_rule="long", ring_steps=())
+    t0 = s0.grid[s0.dense]
+    for a, b in s0.windows:
+        assert not np.any((t0 > a) & (t0 < b + t_ring))
+    assert s.n_rk_steps < s0.n_rk_steps
     # a healthy bearing (no impacts) takes the stricter healthy rule: shorter steps, everywhere
     h = _setup(skf, qs, DefectSpec("none", 0, 0, 0), CWRU_FS, step_rule="long")
     runs_h = np.diff(np.nonzero(~h.dense)[0]) - 1
