@@ -83,10 +83,14 @@ _MODEL_CODE = {"high_speed": 0, "original": 1, "qin2020_as_printed": 2}
 _DEFECT_CODE = {"none": 0, "outer_race": 1, "inner_race": 2, "ball": 3}
 STATUS_OK, STATUS_NON_FINITE, STATUS_DIVERGED = 0, 2, 3
 STATUS_NAMES = {STATUS_OK: "ok", STATUS_NON_FINITE: "non_finite", STATUS_DIVERGED: "diverged"}
-# Fine RK4 steps per defect transit: 20 (reference §3.5(c): >= 20). With a step boundary on the defect's centre
-# line, 10-80 steps give the same error against a fine-step reference (5e-5 at 10 krpm, 1e-5 at 30 krpm, the coarse
-# steps' floor) for capped profiles; the uncapped spline of the paper needs more (1.6e-4 at 20, 7e-4 at 10).
+# Fine RK4 steps per defect transit (``steps_per_transit_for``): 20 for the paper's uncapped drop (reference §3.5(c):
+# >= 20), 10 with a geometric cap. With a step boundary on the defect's centre line, 6-80 steps give the same error
+# against a fine-step reference for capped profiles (30 krpm, 0.1 mm: 1.4e-5 at 6, 1.9e-5 at 10 and 20; the coarse
+# steps' floor), whose drop grows as s^2 / 2R from each edge; the uncapped spline of the paper needs more (10 krpm,
+# 0.1 mm: 3.0e-3 at 20, 1.3e-2 at 10; session 15, docs/experiments.md).
 DEFAULT_STEPS_PER_TRANSIT = 20
+CAPPED_STEPS_PER_TRANSIT = 10
+AUTO_STEPS_PER_TRANSIT = 0  # the option's value for "by the cap": CAPPED_STEPS_PER_TRANSIT, or the default without
 _DIVERGENCE_LIMIT = 1e-3  # [m] a ring displacement of 1 mm means the integration has blown up
 STEP_RULES = ("fixed", "long")
 # The long-step rule (``long_step_rule``), chosen by measurement (scripts/bench_simulator.py): the largest |lambda| h
@@ -1379,6 +1383,14 @@ def initial_state(bearing: Bearing, qs: QuasiStaticSolution, model: str) -> tupl
     return (1e-7, 1e-7, 0.0, 0.0, 0.0, 0.0)  # Qin 2020, Section 2.4: x0 = y0 = 1e-7 m
 
 
+def steps_per_transit_for(cap: str, steps_per_transit: int = AUTO_STEPS_PER_TRANSIT) -> int:
+    """Fine RK4 steps per defect transit: ``steps_per_transit`` when given (> 0), else CAPPED_STEPS_PER_TRANSIT for a
+    capped drop (``cap`` "rolling" or "full") and DEFAULT_STEPS_PER_TRANSIT for the paper's uncapped one ("none")."""
+    if steps_per_transit:
+        return int(steps_per_transit)
+    return DEFAULT_STEPS_PER_TRANSIT if cap == "none" else CAPPED_STEPS_PER_TRANSIT
+
+
 def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceModel, *, t_end: float,
               dt_coarse: float, dt_fine: float | None = None, steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT,
               uniform_dt: float | None = None, substeps: int = 1, step_rule: str = "fixed",
@@ -1436,7 +1448,7 @@ def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceMod
 
 def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *, model: str = "high_speed",
                 duration: float, dt_coarse: float, settle_time: float | None = None, dt_fine: float | None = None,
-                steps_per_transit: int = DEFAULT_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
+                steps_per_transit: int = AUTO_STEPS_PER_TRANSIT, slip_std: float = 0.0, cage_angle0: float = 0.0,
                 rng: np.random.Generator | None = None, uniform_dt: float | None = None,
                 substeps: int = 1, n_table: int = 257, use_fit: bool = True, ball_track_fraction: float = 1.0,
                 ball_track_memory: float = 2.0, step_rule: str = "fixed", long_step: int | None = None,
@@ -1468,6 +1480,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         that samples with jittered speeds share tables; 0 (default): at the running speed itself
     settle_time : float  simulated before recording [s]; default 2 ms (5 ms for qin2020_as_printed)
     dt_fine : float  step inside defect windows [s]; default transit time / steps_per_transit
+    steps_per_transit : int  fine steps per defect transit; 0 (default): by the defect's cap
+        (``steps_per_transit_for``: 10 capped, 20 uncapped)
     slip_std : float  relative std of each ball-pass period (cage slip jitter), e.g. 0.01-0.02
     cage_angle0 : float  cage angle at t = 0 [rad]
     uniform_dt : float, optional  fixed-step RK4 everywhere (the paper's scheme); must divide dt_coarse
@@ -1501,7 +1515,8 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
                         radial_clearance=bearing.radial_clearance, y0=initial_state(bearing, qs, model),
                         n_table=n_table, **kin.fields, **forces.fields)
     steps = step_grid(params, kin, forces, t_end=t_end, dt_coarse=dt_coarse, dt_fine=dt_fine,
-                      steps_per_transit=steps_per_transit, uniform_dt=uniform_dt, substeps=substeps,
+                      steps_per_transit=steps_per_transit_for(defect.cap, steps_per_transit), uniform_dt=uniform_dt,
+                      substeps=substeps,
                       step_rule=step_rule, long_step=long_step, ring_down=ring_down, ring_steps=ring_steps)
     return SimulationSetup(params=params, grid=steps.grid, record=steps.record, edge=steps.edge, dense=steps.dense,
                            cage_t=kin.cage_t, cage_psi=kin.cage_psi, defect_tables=kin.defect_tables,

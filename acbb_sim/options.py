@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .defects import CAP_MODES, EXCITATIONS
-from .dynamics import DEFAULT_STEPS_PER_TRANSIT
+from .dynamics import AUTO_STEPS_PER_TRANSIT, CAPPED_STEPS_PER_TRANSIT, DEFAULT_STEPS_PER_TRANSIT
 from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from .sensor import NOISE_COLORS
 
@@ -327,10 +327,12 @@ OPTIONS: tuple[Option, ...] = (
            "(harris) or absolute (probably the paper's)", choices=GYRO_SIGNS, column="gyro_sign", column_kind="str",
            off="harris", flag="--gyro-sign",
            column_doc="quasi-static solver: gyroscopic moment, harris (signed) | absolute"),
-    Option("solver", "steps_per_transit", "", DEFAULT_STEPS_PER_TRANSIT, "integer", "fixed", "integrator steps per "
-           "defect transit", Bounds(ge=4), column="steps_per_transit", column_kind="int",
-           off=DEFAULT_STEPS_PER_TRANSIT, quantity="a number of steps", flag="--steps-per-transit",
-           column_doc="integrator steps per defect transit (the step refinement inside a defect window)"),
+    Option("solver", "steps_per_transit", "", AUTO_STEPS_PER_TRANSIT, "integer", "fixed", "integrator steps per "
+           f"defect transit (null: by the cap, {CAPPED_STEPS_PER_TRANSIT} with one, {DEFAULT_STEPS_PER_TRANSIT} for "
+           "cap none)", Bounds(ge=4), column="steps_per_transit", column_kind="int",
+           off=AUTO_STEPS_PER_TRANSIT, quantity="a number of steps", flag="--steps-per-transit",
+           column_doc="integrator steps per defect transit (the step refinement inside a defect window); 0: by the "
+                      f"defect's cap, {CAPPED_STEPS_PER_TRANSIT} with one, {DEFAULT_STEPS_PER_TRANSIT} for cap none"),
     Option("solver", "settle_s", "s", 0.002, "number", "fixed", "simulated time discarded before the recording "
            "starts", Bounds(ge=0.0), column="settle_s", off=0.002, quantity="a duration",
            flag="--settle-s", column_doc="simulated time discarded before the recording starts [s]"),

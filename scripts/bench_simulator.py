@@ -6,8 +6,8 @@ On the Table 1 bearing (preset ``qin2020``, 500 N axial and 500 N radial load), 
 outer-race defects (spline excitation, 0.1 mm deep, centred at 90 deg, the load direction) at 10 000 and
 30 000 rpm, in one process:
 
-* **fast s/s** -- wall seconds per simulated signal-second of the fast path, ``integrate`` on the setup
-  ``acbb simulate`` uses (RK4, ``steps_per_transit=20``, ``substeps=1``, coarse step 1/(4 fs)), on
+* **fast s/s** -- wall seconds per simulated signal-second of the fixed-step fast path (data format 3), ``integrate``
+  on its setup (RK4, ``steps_per_transit=20``, ``substeps=1``, coarse step 1/(4 fs)), on
   ``--t-fast`` seconds of signal. numba is warmed up (a tiny ``integrate``) before any timing.
 * **solve_ivp s/s** -- the same for ``solve_ivp_reference`` (scipy ``solve_ivp``, RK45, rtol 1e-6,
   atol 1e-12, ``max_step`` = defect transit time), on ``--t-ivp`` seconds (it is slow).
@@ -30,14 +30,16 @@ Then the **step-rule table**: for the same four cases and the CWRU case (SKF 620
 0.178 mm flat-bottomed outer-race pit), each rule's s/s (median of three interleaved rounds on ``--t-fast``), its
 speed-up over the fixed rule, its ratio to solve_ivp (the first table's figure; for CWRU solve_ivp is timed on
 0.01 s, max_step 0.1 ms), its relative RMS error against the fine-step reference on 5 x ``--t-ivp`` (at least 300
-output samples), and RK4 steps per recording interval (fine steps in the defect windows included). Rules: ``fixed``
-(one step per recording interval), ``long`` (``build_setup(step_rule="long", ring_steps=())``: long steps between
-impacts, none inside the ring-down; data format 4-6), ``long + lattice`` (also the ball forces on the speed lattice of
-``FORCE_TOLERANCE``) and ``long + pairs + lattice`` (also steps of two recording intervals inside the ring-down once
-``RING_PAIR_TIME_CONSTANTS`` have passed: what ``acbb simulate`` and the generator use from data format 7), all at a
-speed half a lattice cell off a lattice point, the lattice's worst case. ``--table-only`` prints only this table.
+output samples), and RK4 steps per recording interval (fine steps in the defect windows included). Rules:
+``fixed (format 3)`` (one step per recording interval, 20 fine steps per transit), ``long + lattice (format 6)``
+(``build_setup(step_rule="long", ring_steps=())``: long steps between impacts and none inside the ring-down, the ball
+forces on the speed lattice of ``FORCE_TOLERANCE``), ``+ pairs`` (also steps of two recording intervals inside the
+ring-down once ``RING_PAIR_TIME_CONSTANTS`` have passed) and ``+ pairs + cap steps (7)`` (also the fine steps per
+transit by the defect's cap, ``steps_per_transit_for``: what ``acbb simulate`` and the generator use from data format
+7), all at a speed half a lattice cell off a lattice point, the lattice's worst case. ``--table-only`` prints only
+this table.
 
-Between the two tables, the **plain-peer table**: the simulator's rule (``long + pairs + lattice``) against
+Between the two tables, the **plain-peer table**: the simulator's rule (``+ pairs + cap steps (7)``) against
 ``PlainPeer``, the yardstick of the speed issue: ``solve_ivp`` RK45 (rtol 1e-6, atol 1e-12, max_step = transit) of a
 plain 2-DOF model of the same bearing with a lean NumPy right-hand side, timed in the same rounds as the first
 table, per integrated second (settling included), with the rule's error against the fine-step reference.
@@ -69,7 +71,6 @@ from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script 
 from acbb_sim.bearing import get_preset
 from acbb_sim.defects import DefectSpec
 from acbb_sim.dynamics import (
-    DEFAULT_STEPS_PER_TRANSIT,
     FORCE_TOLERANCE,
     STATUS_NAMES,
     build_setup,
@@ -91,12 +92,14 @@ CWRU = dict(preset="skf6205", rpm=1797.0, loads=(0.0, 600.0), fs=12000.0, length
             depth=0.279e-3, excitation="rectangular")
 EDGE = 50  # output samples skipped at each end
 SEED = 1
-RULES = {  # step rule: build_setup keywords (what ``acbb simulate`` uses is "long + pairs + lattice")
-    "fixed": {},
-    "long": {"step_rule": "long", "ring_steps": ()},
-    "long + lattice": {"step_rule": "long", "ring_steps": (), "force_tolerance": FORCE_TOLERANCE},
-    "long + pairs + lattice": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE},
+RULES = {  # step rule: build_setup keywords; the last is what ``acbb simulate`` and the generator use
+    "fixed (format 3)": {"steps_per_transit": 20},
+    "long + lattice (format 6)": {"step_rule": "long", "ring_steps": (), "force_tolerance": FORCE_TOLERANCE,
+                                  "steps_per_transit": 20},
+    "+ pairs": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE, "steps_per_transit": 20},
+    "+ pairs + cap steps (7)": {"step_rule": "long", "force_tolerance": FORCE_TOLERANCE},
 }
+SIMULATOR = "+ pairs + cap steps (7)"
 
 
 class PlainPeer:
@@ -156,9 +159,9 @@ def _setup(bearing, qs, defect, duration: float, fine: bool, fs: float = FS, **r
     kHz. The lattice keyword is applied at a speed half a lattice cell off a lattice point (its worst case; see
     ``_worst_speed``), the other rules at the same speed.
     """
+    kw = dict(steps_per_transit=320, substeps=32) if fine else rule
     return build_setup(bearing, qs, defect, duration=duration, dt_coarse=1 / (oversample_factor(fs) * fs),
-                       settle_time=100 / fs, steps_per_transit=320 if fine else DEFAULT_STEPS_PER_TRANSIT,
-                       substeps=32 if fine else 1, rng=np.random.default_rng(SEED), **({} if fine else rule))
+                       settle_time=100 / fs, rng=np.random.default_rng(SEED), **kw)
 
 
 def _worst_speed(bearing, rpm: float, loads) -> float:
@@ -194,12 +197,12 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
 
     integrate(_setup(bearing, qs, defect, 20 / FS, fine=False))  # numba warm-up
 
-    fast = _setup(bearing, qs, defect, t_fast, fine=False)
-    fast_w = _setup(bearing, qs, defect, t_ivp, fine=False)
+    fast = _setup(bearing, qs, defect, t_fast, fine=False, **RULES["fixed (format 3)"])
+    fast_w = _setup(bearing, qs, defect, t_ivp, fine=False, **RULES["fixed (format 3)"])
     n_batch = 2 * numba.get_num_threads()
     # Rounds interleave the fast path, the batch and solve_ivp, so that each round's ratio compares runs made in the
     # same few seconds (this machine's speed drifts by tens of percent within minutes); medians over the rounds.
-    sim = _setup(bearing, qs, defect, t_fast, fine=False, **RULES["long + pairs + lattice"])
+    sim = _setup(bearing, qs, defect, t_fast, fine=False, **RULES[SIMULATOR])
     fast_t, batch_t, ivp_t, sim_t, plain_t = [], [], [], [], []
     for _ in range(n_rep):
         fast_t.append(_timed(integrate, fast)[1])
@@ -231,7 +234,7 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 ref_sps=t_ref / t_ivp, sim_sps=med(sim_t) / sim_span, plain_sps=med(plain_t) / ivp_span,
                 ratio_plain=med(ratios_plain), ratio_plain_lo=min(ratios_plain),
                 sim_err=_rel_rms(_signal(integrate(_setup(bearing, qs, defect, t_ivp, False,
-                                                          **RULES["long + pairs + lattice"]))), y_ref))
+                                                          **RULES[SIMULATOR]))), y_ref))
 
 
 def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float | None, n_rep: int = 3) -> list:
@@ -245,7 +248,7 @@ def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float 
     qs = solve_quasi_static(bearing, rpm, *loads)
     d = DefectSpec(case.get("fault", "outer_race"), case["length"], case["width"], case["depth"],
                    excitation=case["excitation"], angle=math.pi / 2)
-    integrate(_setup(bearing, qs, d, 20 / fs, False, fs, step_rule="long"))  # warm-up
+    integrate(_setup(bearing, qs, d, 20 / fs, False, fs, **RULES[SIMULATOR]))  # warm-up
     t_err = max(t_err, 300 / fs)  # at least 300 output samples (EDGE are skipped at each end)
     y_ref = _signal(integrate(_setup(bearing, qs, d, t_err, True, fs)), fs)
     setups = {name: _setup(bearing, qs, d, t_fast, False, fs, **kw) for name, kw in RULES.items()}
@@ -257,7 +260,8 @@ def rule_table(bearing, case: dict, t_fast: float, t_err: float, ivp_sps: float 
     for name, kw in RULES.items():
         err = _rel_rms(_signal(integrate(_setup(bearing, qs, d, t_err, False, fs, **kw)), fs), y_ref)
         sps = statistics.median(times[name])
-        rows.append((name, sps, statistics.median(times["fixed"]) / sps, ivp_sps / sps if ivp_sps else None, err,
+        fixed = statistics.median(times["fixed (format 3)"])
+        rows.append((name, sps, fixed / sps, ivp_sps / sps if ivp_sps else None, err,
                      setups[name].n_rk_steps / int(np.count_nonzero(setups[name].record))))
     return rows
 
@@ -311,7 +315,7 @@ def main(argv=None) -> None:
           f"larger share of T_ivp than of T_fast. Per integrated second the minimum ratio is "
           f"{min(r['ratio_span'] for r in rows):.0f}.)")
     print()
-    print("the simulator's rule (long + pairs + lattice, at the case's speed) against the plain 2-DOF peer "
+    print(f"the simulator's rule ({SIMULATOR}, at the case's speed) against the plain 2-DOF peer "
           "(PlainPeer: solve_ivp RK45, rtol 1e-6, max_step = transit), per integrated second, same rounds")
     head2 = f"{'case':<20}{'sim s/s':>10}{'plain s/s':>11}{'x plain':>9}{'[min]':>7}{'sim err':>11}"
     print(head2)
@@ -329,7 +333,8 @@ def main(argv=None) -> None:
 
 def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
     """The step-rule trade-off table: every rule on every case, and the CWRU case (solve_ivp timed here for it)."""
-    print(f"step rules (fixed: one RK4 step per recording interval; long: long steps between impacts; lattice: "
+    print(f"step rules (fixed: one RK4 step per recording interval; long: long steps between impacts; pairs: steps "
+          f"of two intervals in the ring-down; cap steps: fine steps per transit by the cap; lattice: "
           f"ball forces on a speed lattice within {FORCE_TOLERANCE:g}, at its worst speed offset); s/s on "
           f"{t_fast} s, errors vs the fine-step reference on {t_err} s")
     head = (f"{'case':<28}{'rule':<24}{'s/s':>8}{'speed-up':>10}{'x solve_ivp':>13}{'worst rel err':>15}"
