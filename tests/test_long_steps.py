@@ -19,6 +19,7 @@ from acbb_sim.dynamics import (
     integrate_batch,
     long_step_rule,
     solve_ivp_reference,
+    steps_per_transit_for,
 )
 from acbb_sim.quasi_static import solve_quasi_static
 from acbb_sim.sensor import resample
@@ -173,3 +174,28 @@ def test_force_speed_lattice_shares_tables_within_tolerance(qin, skf):
     scale = max(np.abs(at_true.F1).max(), np.abs(at_true.F2).max())
     change = max(np.abs(at_lattice.F1 - at_true.F1).max(), np.abs(at_lattice.F2 - at_true.F2).max()) / scale
     assert 0.1 * FORCE_TOLERANCE < change < FORCE_TOLERANCE
+
+
+def test_fine_steps_per_transit_follow_the_cap(qin):
+    # A capped drop grows as s^2 / 2R from each edge: 10 fine steps per transit give the error of 20 (the coarse
+    # steps' floor); the paper's uncapped drop keeps 20. An explicit value always wins.
+    assert steps_per_transit_for("rolling") == steps_per_transit_for("full") == 10
+    assert steps_per_transit_for("none") == 20 and steps_per_transit_for("rolling", 24) == 24
+    qs = solve_quasi_static(qin, 30000, 500, 500)
+    fs = 51200.0
+    capped = DefectSpec("outer_race", 0.1e-3, 0.1e-3, 0.1e-3, angle=math.pi / 2)
+    bare = DefectSpec("outer_race", 0.1e-3, 0.1e-3, 0.1e-3, angle=math.pi / 2, cap="none")
+
+    def steps_in_windows(s):
+        a, b = s.windows[2:-2, 0], s.windows[2:-2, 1]  # whole windows, away from the run's ends
+        return np.searchsorted(s.grid, b - 1e-12) - np.searchsorted(s.grid, a + 1e-12) + 1
+
+    for d, spt, n in ((capped, 0, 10), (bare, 0, 20), (capped, 20, 20)):
+        s = _setup(qin, qs, d, fs, duration=0.005, steps_per_transit=spt)
+        k = steps_in_windows(s)
+        # n / 2 per half, each rounded up under slip, and at most one coarse boundary inside a window
+        assert np.all((k >= n) & (k <= n + 3)), (d.cap, spt, np.unique(k))
+    ref = _y(integrate(_setup(qin, qs, capped, fs, duration=0.01, steps_per_transit=320, substeps=32)), fs)
+    e10 = _rel_rms(_y(integrate(_setup(qin, qs, capped, fs, duration=0.01)), fs), ref)
+    e20 = _rel_rms(_y(integrate(_setup(qin, qs, capped, fs, duration=0.01, steps_per_transit=20)), fs), ref)
+    assert e10 < 1e-4 and e10 < 1.3 * e20
