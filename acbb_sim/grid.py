@@ -459,6 +459,8 @@ def _option_value(opt: Option, v, key: str, fs_hz: float, other_set):
     if opt.given == "number":
         return _real(v, key, **bounds)
     if opt.given == "integer":
+        if opt.off is not None and isinstance(v, int) and not isinstance(v, bool) and v == opt.off:
+            return v  # the option's own "not set" value, which a written-back grid carries (steps_per_transit 0)
         return _int(v, key, ge=None if bounds["ge"] is None else int(bounds["ge"]))
     if opt.given == "bool":
         return _bool(v, key)

@@ -122,6 +122,8 @@ def test_grid_errors_keep_the_dotted_key_style():
         grid_from_dict(BASE | {"variation": {"slip_std": [0, 0.6]}})
     with pytest.raises(GridError, match=r"^solver\.steps_per_transit: must be >= 4, got 2$"):
         grid_from_dict(BASE | {"solver": {"steps_per_transit": 2}})
+    # 0 is the option's own "by the cap" value (a written-back grid carries it), not a step count below the bound
+    assert grid_from_dict(BASE | {"solver": {"steps_per_transit": 0}}).solver.steps_per_transit == 0
     with pytest.raises(GridError, match=r"^noise\.snr: unknown key \(did you mean 'snr_db'\?\)|^noise\.snr: unknown"):
         grid_from_dict(BASE | {"noise": {"snr": 3}})
 
