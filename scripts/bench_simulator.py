@@ -40,9 +40,11 @@ transit by the defect's cap, ``steps_per_transit_for``: what ``acbb simulate`` a
 this table.
 
 Between the two tables, the **plain-peer table**: the simulator's rule (``+ pairs + cap steps (7)``) against
-``PlainPeer``, the yardstick of the speed issue: ``solve_ivp`` RK45 (rtol 1e-6, atol 1e-12, max_step = transit) of a
-plain 2-DOF model of the same bearing with a lean NumPy right-hand side, timed in the same rounds as the first
-table, per integrated second (settling included), with the rule's error against the fine-step reference.
+``PlainPeer``, the yardstick of the speed issue: ``solve_ivp`` RK45 (max_step = transit) of a plain 2-DOF model of
+the same bearing with a lean NumPy right-hand side, at this script's tolerances (rtol 1e-6, atol 1e-12) and at
+scipy's defaults (rtol 1e-3, atol 1e-6), timed in the same rounds as the first table, per integrated second (settling
+included), with the rule's error against the fine-step reference and each peer setting's error against the peer's
+own solution at rtol 1e-10, atol 1e-16 (so the ratio can be read at equal accuracy).
 
 Only the integration is timed (``integrate`` / ``solve_ivp_reference``); building the setup, the
 quasi-static solution and the resampling are common to both and excluded. All setups of one case draw
@@ -135,21 +137,30 @@ class PlainPeer:
                          (p.load_y - p.damping * s[3] - f @ sn) / p.ring_mass])
 
 
-def plain_peer_seconds(bearing, qs, defect, duration: float, max_step: float) -> float:
-    """Wall seconds of ``solve_ivp`` RK45 (rtol 1e-6, atol 1e-12, max_step) on ``PlainPeer`` over the same span as
-    the fast path's setup of ``duration`` (settling included)."""
+PLAIN_TOLERANCES = {"tight": (1e-6, 1e-12), "default": (1e-3, 1e-6)}  # (rtol, atol): this script's, scipy's defaults
+PLAIN_REFERENCE = (1e-10, 1e-16)  # the peer's own reference solution
+
+
+def plain_peer_run(bearing, qs, defect, duration: float, max_step: float, tol: tuple) -> tuple:
+    """``solve_ivp`` RK45 on ``PlainPeer`` over the span of the fast path's setup of ``duration`` (settling
+    included): (wall seconds, the y acceleration [m/s^2] at the recording points of the last ``duration``).
+
+    tol : (rtol, atol);  max_step [s]
+    """
     from scipy.integrate import solve_ivp
 
     st = build_setup(bearing, qs, defect, model="qin2020_as_printed", duration=duration, dt_coarse=1 / (4 * FS),
                      settle_time=100 / FS, rng=np.random.default_rng(SEED))
     rhs = PlainPeer(st)
+    t_rec = (np.arange(int(round(duration * 4 * FS))) + 0.5) / (4 * FS) + st.settle_time
     t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (0.0, duration + st.settle_time), rhs.y0, method="RK45", rtol=1e-6, atol=1e-12,
-                    max_step=max_step)
+    sol = solve_ivp(rhs, (0.0, t_rec[-1]), rhs.y0, method="RK45", rtol=tol[0], atol=tol[1], max_step=max_step,
+                    t_eval=t_rec)
     dt = time.perf_counter() - t0
     if not sol.success:
         print(f"    warning: plain peer: {sol.message}")
-    return dt
+    ay = np.array([rhs(t, y)[3] for t, y in zip(sol.t, sol.y.T, strict=True)])
+    return dt, ay
 
 
 def _setup(bearing, qs, defect, duration: float, fine: bool, fs: float = FS, **rule):
@@ -203,7 +214,9 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
     # Rounds interleave the fast path, the batch and solve_ivp, so that each round's ratio compares runs made in the
     # same few seconds (this machine's speed drifts by tens of percent within minutes); medians over the rounds.
     sim = _setup(bearing, qs, defect, t_fast, fine=False, **RULES[SIMULATOR])
-    fast_t, batch_t, ivp_t, sim_t, plain_t = [], [], [], [], []
+    fast_t, batch_t, ivp_t, sim_t = [], [], [], []
+    plain_t = {k: [] for k in PLAIN_TOLERANCES}
+    plain_y = {}
     for _ in range(n_rep):
         fast_t.append(_timed(integrate, fast)[1])
         # a batch of 2 x threads simulations on numba's threads: wall seconds per signal-second per simulation
@@ -211,7 +224,9 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
         ivp_traj, t = _timed(solve_ivp_reference, fast_w, 1e-6, transit)
         ivp_t.append(t)
         sim_t.append(_timed(integrate, sim)[1])
-        plain_t.append(plain_peer_seconds(bearing, qs, defect, t_ivp, transit))
+        for k, tol in PLAIN_TOLERANCES.items():
+            t, plain_y[k] = plain_peer_run(bearing, qs, defect, t_ivp, transit, tol)
+            plain_t[k].append(t)
     ratios = [(i / t_ivp) / (f / t_fast) for f, i in zip(fast_t, ivp_t, strict=True)]
     ratios_b = [(i / t_ivp) / (b / t_fast) for b, i in zip(batch_t, ivp_t, strict=True)]
     fast_span = fast.settle_time + t_fast  # integrated span, settling included
@@ -219,7 +234,12 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
     ratios_span = [(i / ivp_span) / (f / fast_span) for f, i in zip(fast_t, ivp_t, strict=True)]
     # the simulator's own rule against the plain 2-DOF peer, both per integrated second (settling included)
     sim_span = sim.settle_time + t_fast
-    ratios_plain = [(q / ivp_span) / (f / sim_span) for f, q in zip(sim_t, plain_t, strict=True)]
+    ratios_plain = {k: [(q / ivp_span) / (f / sim_span) for f, q in zip(sim_t, v, strict=True)]
+                    for k, v in plain_t.items()}
+    # each peer setting's own accuracy: against the peer at PLAIN_REFERENCE tolerances (same model, same grid)
+    y_pref = plain_peer_run(bearing, qs, defect, t_ivp, transit / 4, PLAIN_REFERENCE)[1]
+    plain_err = {k: float(np.sqrt(np.mean((y - y_pref) ** 2)) / np.sqrt(np.mean(y_pref ** 2)))
+                 for k, y in plain_y.items()}
 
     ref_w = _setup(bearing, qs, defect, t_ivp, fine=True)
     y_fast = _signal(integrate(fast_w))
@@ -231,8 +251,10 @@ def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_
                 batch_sps=med(batch_t) / t_fast, ivp_sps=med(ivp_t) / t_ivp, ratio=med(ratios),
                 ratio_lo=min(ratios), ratio_hi=max(ratios), ratio_batch=med(ratios_b), ratio_batch_lo=min(ratios_b),
                 ratio_span=med(ratios_span), fast_err=_rel_rms(y_fast, y_ref), ivp_err=_rel_rms(y_ivp, y_ref),
-                ref_sps=t_ref / t_ivp, sim_sps=med(sim_t) / sim_span, plain_sps=med(plain_t) / ivp_span,
-                ratio_plain=med(ratios_plain), ratio_plain_lo=min(ratios_plain),
+                ref_sps=t_ref / t_ivp, sim_sps=med(sim_t) / sim_span,
+                plain_sps={k: med(v) / ivp_span for k, v in plain_t.items()}, plain_err=plain_err,
+                ratio_plain={k: med(v) for k, v in ratios_plain.items()},
+                ratio_plain_lo={k: min(v) for k, v in ratios_plain.items()},
                 sim_err=_rel_rms(_signal(integrate(_setup(bearing, qs, defect, t_ivp, False,
                                                           **RULES[SIMULATOR]))), y_ref))
 
@@ -316,16 +338,24 @@ def main(argv=None) -> None:
           f"{min(r['ratio_span'] for r in rows):.0f}.)")
     print()
     print(f"the simulator's rule ({SIMULATOR}, at the case's speed) against the plain 2-DOF peer "
-          "(PlainPeer: solve_ivp RK45, rtol 1e-6, max_step = transit), per integrated second, same rounds")
-    head2 = f"{'case':<20}{'sim s/s':>10}{'plain s/s':>11}{'x plain':>9}{'[min]':>7}{'sim err':>11}"
+          "(PlainPeer: solve_ivp RK45, max_step = transit), per integrated second, same rounds")
+    head2 = f"{'case':<20}{'sim s/s':>10}{'sim err':>10}"
+    for _ in PLAIN_TOLERANCES:
+        head2 += f"{'plain s/s':>11}{'its err':>10}{'x plain':>9}{'[min]':>7}  "
+    print("  plain peer at " + "; ".join(f"{k}: rtol {r:g}, atol {a:g}" for k, (r, a) in PLAIN_TOLERANCES.items())
+          + f" (its err: against itself at rtol {PLAIN_REFERENCE[0]:g}, atol {PLAIN_REFERENCE[1]:g})")
     print(head2)
     print("-" * len(head2))
     for r in rows:
-        print(f"{r['case']:<20}{r['sim_sps']:>10.3f}{r['plain_sps']:>11.1f}{r['ratio_plain']:>9.0f}"
-              f"{r['ratio_plain_lo']:>7.0f}{r['sim_err']:>11.2e}", flush=True)
-    worst_p = min(rows, key=lambda r: r["ratio_plain"])
-    print(f"summary: minimum x plain 2-DOF peer {worst_p['ratio_plain']:.0f} ({worst_p['case']}); worst error of "
-          f"the simulator's rule {max(r['sim_err'] for r in rows):.2e}")
+        line = f"{r['case']:<20}{r['sim_sps']:>10.3f}{r['sim_err']:>10.1e}"
+        for k in PLAIN_TOLERANCES:
+            line += (f"{r['plain_sps'][k]:>11.1f}{r['plain_err'][k]:>10.1e}{r['ratio_plain'][k]:>9.0f}"
+                     f"{r['ratio_plain_lo'][k]:>7.0f}  ")
+        print(line, flush=True)
+    for k in PLAIN_TOLERANCES:
+        worst_p = min(rows, key=lambda r, k=k: r["ratio_plain"][k])
+        print(f"summary: minimum x plain 2-DOF peer ({k} tolerances) {worst_p['ratio_plain'][k]:.0f} "
+              f"({worst_p['case']}); worst error of the simulator's rule {max(r['sim_err'] for r in rows):.2e}")
     print()
     _print_rule_table(t_fast, 5 * t_ivp if not args.quick else t_ivp,
                       {r["case"]: r["ivp_sps"] for r in rows})
