@@ -12,5 +12,5 @@ defect windows (``dynamics.long_step_rule``; signals change at the 1e-4 level); 
 of a sample (``acbb_sim.options``) and per stage of the simulator (``simulate.STAGES``), the transfer path always
 drawn by the generator, the option columns in table order, the ``gain_error`` column; 6: the slip, each contact's
 spline peaks and the ball gate from their own children of the dynamics stage's stream; 7: steps of two recording
-intervals inside the ring-down after an impact (``dynamics.RING_PAIR_TIME_CONSTANTS``; signals change at the 1e-4
-level)."""
+intervals inside the ring-down after an impact (``dynamics.RING_PAIR_TIME_CONSTANTS``) and 10 fine steps per transit
+for a capped defect (``dynamics.steps_per_transit_for``); signals change at the 1e-4 level."""
