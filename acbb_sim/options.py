@@ -329,7 +329,8 @@ OPTIONS: tuple[Option, ...] = (
            column_doc="quasi-static solver: gyroscopic moment, harris (signed) | absolute"),
     Option("solver", "steps_per_transit", "", AUTO_STEPS_PER_TRANSIT, "integer", "fixed", "integrator steps per "
            f"defect transit (absent or 0: by the cap, {CAPPED_STEPS_PER_TRANSIT} with one, "
-           f"{DEFAULT_STEPS_PER_TRANSIT} for cap none)", Bounds(ge=4), column="steps_per_transit", column_kind="int",
+           f"{DEFAULT_STEPS_PER_TRANSIT} for cap none)", Bounds(ge=4, reason="0: by the defect's cap"),
+           column="steps_per_transit", column_kind="int",
            off=AUTO_STEPS_PER_TRANSIT, quantity="a number of steps", flag="--steps-per-transit",
            column_doc="integrator steps per defect transit (the step refinement inside a defect window); 0: by the "
                       f"defect's cap, {CAPPED_STEPS_PER_TRANSIT} with one, {DEFAULT_STEPS_PER_TRANSIT} for cap none"),
