@@ -1147,10 +1147,7 @@ def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_st
             starts = idx[:len(idx) - 1 - (len(idx) - 1) % k:k]
             ends = idx[k::k]
             ok = (ends - starts == k) & ~edge[starts] & ~edge[ends] & ~dense[starts] & ~dense[ends]
-            if k > 2:
-                ok &= ~np.any(dense[starts[:, None] + np.arange(1, k)], axis=1)
-            else:
-                ok &= ~dense[starts + 1]
+            ok &= ~np.any(dense[starts[:, None] + np.arange(1, k)], axis=1)  # no longer step inside
             if len(w_end) and q > 0:
                 last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
                 quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
