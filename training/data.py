@@ -288,6 +288,23 @@ def scan_split(data_dir, split: str, spec: WindowSpec, labels=LABELS) -> SplitSu
     return SplitSummary(split, tuple(files), n_rows, n_windows, counts, float(mean), float(std) or 1.0)
 
 
+def merge_splits(parts: list[SplitSummary]) -> SplitSummary:
+    """Several splits' summaries as one (trained on together): files, rows, windows and class counts added; the
+    defect-size mean and std [mm] pooled over the faulty windows of all of them. One part: itself."""
+    if len(parts) == 1:
+        return parts[0]
+    n = [sum(k for lab, k in p.class_counts.items() if lab != "healthy") for p in parts]  # faulty windows
+    total = sum(n)
+    mean = sum(k * p.size_mean_mm for k, p in zip(n, parts, strict=True)) / total if total else 0.0
+    second = sum(k * (p.size_std_mm ** 2 + p.size_mean_mm ** 2) for k, p in zip(n, parts, strict=True)) / total \
+        if total else 0.0
+    std = math.sqrt(max(second - mean * mean, 0.0)) if total else 1.0
+    counts = {lab: sum(p.class_counts[lab] for p in parts) for lab in parts[0].class_counts}
+    return SplitSummary("+".join(p.split for p in parts), tuple(f for p in parts for f in p.files),
+                        sum(p.n_rows for p in parts), sum(p.n_windows for p in parts), counts, float(mean),
+                        float(std) or 1.0)
+
+
 def iter_rows(path, rg: int, channels):
     """The ``status == 'ok'`` rows of one row group: ``(signals (C, n) float64, metadata dict)``."""
     cols = [*channels, *META_COLUMNS]

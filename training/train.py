@@ -24,7 +24,7 @@ from tqdm import tqdm
 from acbb_sim.checks import open_run_folder, remove_new_folder, warn
 from acbb_sim.spectra import DEMODULATION_BAND
 
-from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
+from .data import LABELS, Augment, ShardWindows, WindowSpec, merge_splits, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
 from .features import WHITEN_MODES
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
@@ -94,6 +94,10 @@ class TrainConfig:
     # validation then only reports. One model whose real-data accuracy no longer swings with the epoch an early
     # stop happens to pick (README, "Results")
     average_from: int = 3
+    # the dataset splits trained on. With weight averaging (average_from >= 1) no epoch is selected, so the
+    # validation split only reports and may be trained on too ([train, validation]); early stopping needs it held
+    # out. The test split is never trained on.
+    train_splits: tuple[str, ...] = ("train",)
     shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
     # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
     # computed once; what does not fit is recomputed every epoch (the same values either way)
@@ -222,6 +226,13 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
+    bad = [s for s in cfg.train_splits if s not in TRAIN_SPLITS]
+    if not cfg.train_splits or "train" not in cfg.train_splits or bad or len(set(cfg.train_splits)) < len(cfg.train_splits):
+        raise ValueError(f"config.train_splits: must list train, and validation at most once besides (never test), "
+                         f"got {list(cfg.train_splits)}")
+    if "validation" in cfg.train_splits and not cfg.average_from:
+        raise ValueError("config.train_splits: early stopping (average_from 0) selects the epoch on the validation "
+                         "split, so it cannot be trained on; set average_from >= 1 or train_splits [train]")
     for k in ("epochs", "batch_size", "patience", "threads"):
         if getattr(cfg, k) < 1:
             raise ValueError(f"config.{k}: must be >= 1, got {getattr(cfg, k)}")
@@ -229,6 +240,7 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
 
 
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
+TRAIN_SPLITS = ("train", "validation")  # what TrainConfig.train_splits may name
 
 
 def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generator) -> torch.Tensor:
@@ -327,8 +339,10 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                   window_revolutions=cfg.window_revolutions, samples_per_revolution=cfg.samples_per_revolution)
     train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
     eval_spec = WindowSpec(**window)
-    splits = {"train": scan_split(cfg.data, "train", train_spec)}
+    splits = {"train": merge_splits([scan_split(cfg.data, s, train_spec) for s in cfg.train_splits])}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}
+    if "validation" in cfg.train_splits:
+        tqdm.write("train_splits: trained on train + validation; the validation figures below are not held out")
     size_mean, size_std = splits["train"].size_mean_mm, splits["train"].size_std_mm  # size-head standardisation
     counts = torch.tensor([splits["train"].class_counts[lab] for lab in LABELS], dtype=torch.float32)
     class_weight = (counts.sum() / (len(LABELS) * counts.clamp(min=1))).to(device) if cfg.balance_classes else None

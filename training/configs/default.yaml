@@ -28,5 +28,6 @@ speed_error: 0.0                 # augmentation: each row order-tracked at its s
 order_masks: 0                   # envelope_order input: spans per window set to 0 while training
 order_mask_width: 1.0            # the widest span [shaft orders]
 average_from: 3                  # train all epochs, keep the weight average of epochs 3.. (SWA); 0: early stopping
+train_splits: [train]            # the splits trained on; with average_from >= 1 also [train, validation]
 seed: 0
 model: {}                        # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
