@@ -14,10 +14,11 @@ from acbb_sim.cli_generate import positive_int
 __all__ = ["register", "add_train_arguments", "key_value", "config_keys"]
 
 TRAIN_DESCRIPTION = (
-    "Train the 1D-CNN fault classifier and defect-size regressor on a dataset folder's train split (early stopping "
-    "on its validation split) and report its test split: accuracy, macro-F1, per-class recall, confusion matrix, "
-    "size MAE, next to a classical-feature baseline. Config: the defaults (training/configs/default.yaml) <- the "
-    "dataset's recommended keys <- --config <- the flags here <- --set. Needs the 'train' extra.")
+    "Train the 1D-CNN fault classifier and defect-size regressor on a dataset folder's train split (the weights "
+    "averaged over epochs 3.., the validation split only reporting) and report its test split: accuracy, "
+    "macro-F1, per-class recall, confusion matrix, size MAE, next to a classical-feature baseline. Config: the "
+    "defaults (training/configs/default.yaml) <- the dataset's recommended keys <- --config <- the flags here <- "
+    "--set. Needs the 'train' extra.")
 
 
 def config_keys() -> list[str]:

@@ -1,8 +1,8 @@
 """Train the diagnosis CNN on a dataset folder: ``acbb train --data DIR --out RUN``.
 
-One story, top to bottom: config -> data -> model -> optimiser -> loop (early stopping on the validation split)
--> checkpoint -> held-out evaluation with the classical baseline beside it. The run folder gets ``model.pt``,
-``metrics.json``, ``confusion_matrix.png`` and ``config.yaml`` (the resolved config).
+One story, top to bottom: config -> data -> model -> optimiser -> loop (weight averaging over the epochs, or early
+stopping on the validation split) -> checkpoint -> held-out evaluation with the classical baseline beside it. The
+run folder gets ``model.pt``, ``metrics.json``, ``confusion_matrix.png`` and ``config.yaml`` (the resolved config).
 """
 
 from __future__ import annotations
