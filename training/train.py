@@ -226,8 +226,8 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
-    bad = [s for s in cfg.train_splits if s not in TRAIN_SPLITS]
-    if not cfg.train_splits or "train" not in cfg.train_splits or bad or len(set(cfg.train_splits)) < len(cfg.train_splits):
+    splits = cfg.train_splits
+    if "train" not in splits or any(s not in TRAIN_SPLITS for s in splits) or len(set(splits)) < len(splits):
         raise ValueError(f"config.train_splits: must list train, and validation at most once besides (never test), "
                          f"got {list(cfg.train_splits)}")
     if "validation" in cfg.train_splits and not cfg.average_from:
