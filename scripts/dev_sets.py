@@ -14,7 +14,9 @@ Prints one row per set (accuracy, macro-F1, envelope baseline, windows) and the 
 development sets (CWRU 12k DE all windows, CWRU 48k, CWRU 12k FE, MFPT): the number a realism or training choice
 must raise to be kept. A dataset already generated in ``OUT`` is reused (the generator resumes), so a second run
 with other ``--set`` keys only retrains: ``--tag`` names the run folders so several recipes sit side by side.
-Sets whose recordings are absent are left out with a note.
+Sets whose recordings are absent are left out with a note. The summary ``OUT/dev_sets[-TAG].json`` keeps the
+rows of the other workflow from an earlier ``--only`` run of the same tag and recipe, so ``--only mfpt`` then
+``--only cwru`` print (and store) all four sets and their mean.
 """
 
 from __future__ import annotations
@@ -37,6 +39,20 @@ WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, --real spe
 # The manifests point into ../shared/realdata beside the repository; which folder each needs, to skip cleanly.
 NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt"}
 DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT")
+
+
+def merge_record(old: dict, new: dict) -> dict:
+    """The summary of this run (``new``) with the rows of the workflows it did not run taken from an earlier run of
+    the same tag (``old``), when both used the same recipe (``--set`` keys and seeds); otherwise ``new`` alone, with
+    a note. So ``--only mfpt`` then ``--only cwru`` leave one file holding all four development sets."""
+    if (old.get("set"), old.get("seeds")) != (new["set"], new["seeds"]):
+        print(f"note: the earlier summary of this tag used another recipe ({old.get('set')}, seeds "
+              f"{old.get('seeds')}); it is replaced", file=sys.stderr)
+        return new
+    ran = set(new["seconds"])
+    kept = [r for r in old.get("rows", []) if r.get("workflow") is not None and r["workflow"] not in ran]
+    seconds = {k: v for k, v in old.get("seconds", {}).items() if k not in ran} | new["seconds"]
+    return {**new, "rows": kept + new["rows"], "seconds": seconds}
 
 
 def main(argv=None) -> int:
@@ -72,10 +88,16 @@ def main(argv=None) -> int:
                      n_jobs=args.n_jobs, run_name="run" + (f"-{args.tag}" if args.tag else ""))
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
         for (label, _), r in zip(present, s["rows"], strict=True):
-            rows.append({"set": label, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
+            rows.append({"set": label, "workflow": name, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
             if r.get("label_consistent_accuracy") is not None:
-                rows.append({"set": label + " label-consistent", "accuracy": r["label_consistent_accuracy"],
-                             "macro_f1": None, "baseline_envelope_accuracy": None, "n_windows": None})
+                rows.append({"set": label + " label-consistent", "workflow": name,
+                             "accuracy": r["label_consistent_accuracy"], "macro_f1": None,
+                             "baseline_envelope_accuracy": None, "n_windows": None})
+    out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
+    record = {"set": args.set, "seeds": args.seeds, "rows": rows, "seconds": seconds}
+    if out.is_file():  # a run of the other workflow (--only) with the same tag and recipe: its rows are kept
+        record = merge_record(json.loads(out.read_text()), record)
+    rows = sorted(record["rows"], key=lambda r: list(WORKFLOWS).index(r["workflow"]))  # stable: sets in order
 
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
           f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
@@ -101,8 +123,7 @@ def main(argv=None) -> int:
         syn = next((r["synthetic_test_accuracy"] for r in rows
                     if r["set"].startswith("CWRU" if name == "cwru" else "MFPT")), None)
         print(f"{name} synthetic test split: accuracy {syn:.3f}")
-    out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
-    out.write_text(json.dumps({"set": args.set, "seeds": args.seeds, "rows": rows, "seconds": seconds}, indent=2))
+    out.write_text(json.dumps(record, indent=2))
     print(f"wrote {out}")
     return 0
 

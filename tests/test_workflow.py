@@ -258,3 +258,23 @@ def test_sim2real_follows_the_grids_recommended_training_keys(tmp_path):
     assert s["config"]["n_orders"] == 256 and s["run"].endswith("small")
     assert (tmp_path / "s2r" / "summary-small.json").is_file()
     assert (tmp_path / "s2r" / "report-1-tiny_manifest-small" / "metrics.json").is_file()
+
+
+def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
+    """scripts/dev_sets.py --only mfpt, then --only cwru with the same tag: one summary of all four sets; a
+    summary of another recipe is replaced, with a note."""
+    merge = load_script("dev_sets").merge_record
+
+    def run(name, sets, recipe=("seed=0",), seeds=1):
+        return {"set": list(recipe), "seeds": seeds, "seconds": {name: {"total": 1.0}},
+                "rows": [{"set": s, "workflow": name, "accuracy": 0.5} for s in sets]}
+
+    mfpt = run("mfpt", ["MFPT"])
+    cwru = run("cwru", ["CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE"])
+    both = merge(mfpt, cwru)
+    assert [r["set"] for r in both["rows"]] == ["MFPT", "CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE"]
+    assert set(both["seconds"]) == {"mfpt", "cwru"}
+    again = merge(both, run("cwru", ["CWRU 12k DE"]))  # a rerun of one workflow replaces its own rows only
+    assert [r["set"] for r in again["rows"]] == ["MFPT", "CWRU 12k DE"]
+    other = run("cwru", ["CWRU 12k DE"], recipe=("seed=1",))
+    assert merge(mfpt, other) == other and "another recipe" in capsys.readouterr().err
