@@ -776,14 +776,11 @@ def test_group_norm_normalises_each_window_by_itself():
 
 
 def test_train_splits_pool_train_and_validation_and_are_validated(fixture_dataset, tmp_path):
-    """train_splits [train, validation]: the windows of both are trained on, the size statistics pooled as one
-    scan of both would give; the test split, a list without train, and early stopping on a trained-on validation
-    split are refused."""
-    from training.data import merge_splits
-
+    """train_splits [train, validation]: the windows of both are trained on, with the size statistics of both;
+    the test split, a list without train, and early stopping on a trained-on validation split are refused."""
     spec = WindowSpec(window_length=512, hop=256)
     tr, va = scan_split(fixture_dataset, "train", spec), scan_split(fixture_dataset, "validation", spec)
-    both = merge_splits([tr, va])
+    both = scan_split(fixture_dataset, ("train", "validation"), spec)
     assert both.n_windows == tr.n_windows + va.n_windows and both.files == tr.files + va.files
     assert both.class_counts == {lab: tr.class_counts[lab] + va.class_counts[lab] for lab in LABELS}
     sizes = []  # every faulty window's size, from the rows themselves
@@ -792,7 +789,7 @@ def test_train_splits_pool_train_and_validation_and_are_validated(fixture_datase
             if float(size) > 0:
                 sizes.append(float(size))
     assert both.size_mean_mm == pytest.approx(np.mean(sizes)) and both.size_std_mm == pytest.approx(np.std(sizes))
-    assert merge_splits([tr]) is tr
+    assert scan_split(fixture_dataset, ("train",), spec) == tr
 
     cfg = {**TINY, "data": str(fixture_dataset), "baseline": False}
     one = train(load_config(None, {**cfg, "out": str(tmp_path / "one")}))

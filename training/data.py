@@ -241,13 +241,16 @@ def _check_schema(path: Path, schema: pa.Schema, channels) -> None:
                                f"expected {ok.__name__.removeprefix('is_')}")
 
 
-def scan_split(data_dir, split: str, spec: WindowSpec, labels=LABELS) -> SplitSummary:
-    """A metadata-only pass over a split: counts, class balance, defect-size statistics, and every check.
+def scan_split(data_dir, split: str | tuple[str, ...], spec: WindowSpec, labels=LABELS) -> SplitSummary:
+    """A metadata-only pass over a split (or several, taken as one: their files in turn, e.g. ``("train",
+    "validation")``): counts, class balance, defect-size statistics, and every check.
 
     Raises ``DatasetError`` for a missing or empty split, a schema mismatch, a fault label outside ``labels``, or
     rows shorter than one window.
     """
-    files = split_files(data_dir, split)
+    names = (split,) if isinstance(split, str) else tuple(split)
+    split = "+".join(names)
+    files = [f for name in names for f in split_files(data_dir, name)]
     n_rows = n_windows = 0
     counts = dict.fromkeys(labels, 0)
     s1 = s2 = n_size = 0.0
@@ -286,23 +289,6 @@ def scan_split(data_dir, split: str, spec: WindowSpec, labels=LABELS) -> SplitSu
     mean = s1 / n_size if n_size else 0.0
     std = math.sqrt(max(s2 / n_size - mean * mean, 0.0)) if n_size else 1.0
     return SplitSummary(split, tuple(files), n_rows, n_windows, counts, float(mean), float(std) or 1.0)
-
-
-def merge_splits(parts: list[SplitSummary]) -> SplitSummary:
-    """Several splits' summaries as one (trained on together): files, rows, windows and class counts added; the
-    defect-size mean and std [mm] pooled over the faulty windows of all of them. One part: itself."""
-    if len(parts) == 1:
-        return parts[0]
-    n = [sum(k for lab, k in p.class_counts.items() if lab != "healthy") for p in parts]  # faulty windows
-    total = sum(n)
-    mean = sum(k * p.size_mean_mm for k, p in zip(n, parts, strict=True)) / total if total else 0.0
-    second = sum(k * (p.size_std_mm ** 2 + p.size_mean_mm ** 2) for k, p in zip(n, parts, strict=True)) / total \
-        if total else 0.0
-    std = math.sqrt(max(second - mean * mean, 0.0)) if total else 1.0
-    counts = {lab: sum(p.class_counts[lab] for p in parts) for lab in parts[0].class_counts}
-    return SplitSummary("+".join(p.split for p in parts), tuple(f for p in parts for f in p.files),
-                        sum(p.n_rows for p in parts), sum(p.n_windows for p in parts), counts, float(mean),
-                        float(std) or 1.0)
 
 
 def iter_rows(path, rg: int, channels):

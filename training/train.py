@@ -24,7 +24,7 @@ from tqdm import tqdm
 from acbb_sim.checks import open_run_folder, remove_new_folder, warn
 from acbb_sim.spectra import DEMODULATION_BAND
 
-from .data import LABELS, Augment, ShardWindows, WindowSpec, merge_splits, read_dataset_info, scan_split
+from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
 from .features import WHITEN_MODES
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
@@ -226,11 +226,11 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
         raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
-    splits = cfg.train_splits
-    if "train" not in splits or any(s not in TRAIN_SPLITS for s in splits) or len(set(splits)) < len(splits):
+    names = cfg.train_splits
+    if "train" not in names or any(s not in TRAIN_SPLITS for s in names) or len(set(names)) < len(names):
         raise ValueError(f"config.train_splits: must list train, and validation at most once besides (never test), "
-                         f"got {list(cfg.train_splits)}")
-    if "validation" in cfg.train_splits and not cfg.average_from:
+                         f"got {list(names)}")
+    if "validation" in names and not cfg.average_from:
         raise ValueError("config.train_splits: early stopping (average_from 0) selects the epoch on the validation "
                          "split, so it cannot be trained on; set average_from >= 1 or train_splits [train]")
     for k in ("epochs", "batch_size", "patience", "threads"):
@@ -339,7 +339,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                   window_revolutions=cfg.window_revolutions, samples_per_revolution=cfg.samples_per_revolution)
     train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
     eval_spec = WindowSpec(**window)
-    splits = {"train": merge_splits([scan_split(cfg.data, s, train_spec) for s in cfg.train_splits])}
+    splits = {"train": scan_split(cfg.data, cfg.train_splits, train_spec)}
     splits |= {s: scan_split(cfg.data, s, eval_spec) for s in ("validation", "test")}
     if "validation" in cfg.train_splits:
         tqdm.write("train_splits: trained on train + validation; the validation figures below are not held out")
