@@ -267,6 +267,11 @@ def test_ensemble_accepts_a_checkpoint_from_before_a_window_field(tiny_model, tm
     ckpt["window"]["envelope_whiten"] = "whitened"
     torch.save(ckpt, old)
     assert benchmark([tiny_model, old], real, tmp_path / "r1")["n_members"] == 2
+    # ... another demodulation band (a fixed one, or each window's kurtogram band) and log compression ...
+    for i, (band, log) in enumerate([([0.05, 0.2], True), ("kurtogram", False)]):
+        ckpt["window"]["envelope_band"], ckpt["window"]["envelope_log"] = band, log
+        torch.save(ckpt, old)
+        assert benchmark([tiny_model, old], real, tmp_path / f"rb{i}")["n_members"] == 2
     # ... but not other windows or another order axis
     ckpt["window"]["max_order"] = 16.0
     torch.save(ckpt, old)

@@ -27,7 +27,15 @@ from acbb_sim.checks import open_run_folder, remove_new_folder
 from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
-from .evaluate import ensemble_checkpoints, load_checkpoint, plot_confusion, report, window_cut, window_spec
+from .evaluate import (
+    VIEW_FIELDS,
+    ensemble_checkpoints,
+    load_checkpoint,
+    plot_confusion,
+    report,
+    window_cut,
+    window_spec,
+)
 from .model import reestimate_batchnorm
 
 __all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
@@ -71,12 +79,13 @@ def _load_members(model_path) -> tuple[list, dict, list[dict]]:
     for p, (_, other) in zip(paths[1:], loaded[1:], strict=True):
         for key in ("labels", "representation", "window", "normalisation", "train_fs_hz"):
             # windows as specs: a checkpoint written before a WindowSpec field existed holds that field's default
-            # ... and members may read other views of the same windows (envelope_whiten: one network per view)
+            # ... and members may read other views of the same windows (VIEW_FIELDS: whitening, band, log)
             same = (window_cut(window_spec(other)) == window_cut(window_spec(ckpt)) if key == "window"
                     else other.get(key) == ckpt.get(key))
             if not same:
                 raise ValueError(f"model: {p} differs from {paths[0]} in {key!r}: an ensemble's members must be "
-                                 f"trained alike (only the seed and envelope_whiten may differ)")
+                                 f"trained alike (only the seed and the input view may differ: "
+                                 f"{', '.join(VIEW_FIELDS)})")
     return [m for m, _ in loaded], ckpt, [c for _, c in loaded]
 
 

@@ -214,10 +214,13 @@ def window_spec(ckpt: dict) -> WindowSpec:
     return WindowSpec(**w)
 
 
+VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log")  # WindowSpec fields that change a window's input
+
+
 def window_cut(spec: WindowSpec) -> WindowSpec:
-    """A window spec less its input view (``envelope_whiten``): what decides the windows a signal is cut into,
-    on which an ensemble's members must agree."""
-    return dataclasses.replace(spec, envelope_whiten="none")
+    """A window spec less its input view (``VIEW_FIELDS``: pre-whitening, demodulation band, log compression):
+    what decides the windows a signal is cut into, on which an ensemble's members must agree."""
+    return dataclasses.replace(spec, envelope_whiten="none", envelope_band=None, envelope_log=False)
 
 
 def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
@@ -226,7 +229,7 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
 
     Returns ``predict``'s dict (``logits`` = log of the mean probabilities), the first member's checkpoint and its
     window spec. Members must cut the same windows and share labels; their specs may differ only in
-    ``envelope_whiten``, which changes the input, not the windows.
+    ``VIEW_FIELDS``, which change the input, not the windows.
     """
     paths = [Path(p) for p in paths]
     prob, first, spec0, sizes = None, None, None, None
@@ -237,7 +240,8 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
             first, spec0 = ckpt, spec
         elif window_cut(spec) != window_cut(spec0) or labels != list(first["labels"]) or norm != first["normalisation"]:
             raise ValueError(f"{path}: cuts other windows, or has other labels or size normalisation, than "
-                             f"{paths[0]}: an ensemble's members may differ only in their seed and envelope_whiten")
+                             f"{paths[0]}: an ensemble's members may differ only in their seed and input view "
+                             f"({', '.join(VIEW_FIELDS)})")
         ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
         pred = predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"], device)
         p = torch.softmax(torch.from_numpy(pred["logits"]), -1).numpy() / len(paths)  # (N, K)
