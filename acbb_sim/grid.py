@@ -634,6 +634,23 @@ REALISM_SECTIONS = ("noise", "interference", "transfer_path", "variation", "trai
 CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
 
 
+def profile_speed_jitter_rpm(speeds_rpm) -> float:
+    """The ``standard`` profile's ``variation.speed_jitter_rpm`` [rpm] for a grid's speeds [rpm].
+
+    Half the widest gap between neighbouring speeds, so that the samples of all conditions together cover the
+    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or close ones: the
+    CWRU speeds 1730-1797 rpm, 17 rpm apart, give 8.5 rpm) and at most 10 % of it (a sparse grid's holes stay).
+    Why: a line of fixed frequency (the mains modulation at 2 x and 4 x ``line_hz``) sits at the order
+    ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
+    few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test
+    condition at 700 rpm, whose 100 Hz line sits at 8.57 orders, seen at no training speed, was called ball in
+    every window (docs/experiments.md, session 17).
+    """
+    s = sorted({float(v) for v in speeds_rpm})
+    gap = max((b - a for a, b in zip(s, s[1:], strict=False)), default=0.0)
+    return max(0.0045 * s[0], min(0.5 * gap, 0.1 * s[0]))
+
+
 def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
     """The grid sections a realism profile stands for, scaled to the machine.
 
@@ -649,8 +666,9 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
       floor with a line at BPFI is an inner-race record to any envelope reading, so it would teach a model to
       call inner-race faults healthy; the MFPT rig's BPFI, 4.76 orders of 25 Hz, is 119 Hz);
     - transfer path: 1-3 damped modes at 0.125-0.458 fs (the CWRU housing modes, 1.5-5.5 kHz at 12 kHz);
-    - variation: ball-pass jitter 0-2 %, a speed offset of +-0.45 % of the slowest speed, ball faults that strike
-      at 20-100 % of their contacts in runs of 0.5-4 contacts;
+    - variation: ball-pass jitter 0-2 %, a speed offset of half the widest gap between neighbouring grid speeds
+      (``profile_speed_jitter_rpm``), ball faults that strike at 20-100 % of their contacts in runs of 0.5-4
+      contacts;
     - training: the demodulation band [0.15, 0.45] fs, inside the path's modes.
 
     ``none`` adds nothing. Keys the grid gives itself override the profile's, key by key.
@@ -679,7 +697,7 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
         "interference": {"shaft_am": [0.0, 1.0], "shaft_power": [0.5, 8.0], "line_hz": line_hz,
                          "line_am": [0.0, 0.6], "clear_orders": CLEAR_ORDERS},
         "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
-        "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": 0.0045 * min(speeds_rpm),
+        "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": profile_speed_jitter_rpm(speeds_rpm),
                       "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},
         "training": {"envelope_band": list(DEMODULATION_BAND)},
     }

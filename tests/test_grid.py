@@ -376,9 +376,14 @@ def test_realism_profile_follows_the_machine():
     assert rig.transfer_path.frequency_hz.low == pytest.approx(0.125 * 51200)
     assert rig.transfer_path.frequency_hz.high == pytest.approx(0.458 * 51200)
     assert cwru.transfer_path.enabled and rig.transfer_path.enabled
-    # speed jitter relative to the slowest speed; the floor relative to the reference fault, not in m/s^2
-    assert cwru.variation.speed_jitter_rpm == pytest.approx(0.0045 * 1730)
-    assert rig.variation.speed_jitter_rpm == pytest.approx(0.0045 * 600)
+    # speed jitter: half the widest gap between grid speeds, within 0.45-10 % of the slowest; the floor relative to
+    # the reference fault, not in m/s^2
+    assert cwru.variation.speed_jitter_rpm == pytest.approx(33.5)  # 67 rpm apart
+    assert rig.variation.speed_jitter_rpm == pytest.approx(60.0)  # 600 rpm apart: capped at 10 % of 600
+    assert _profiled(12000, [1730, 1747, 1764]).variation.speed_jitter_rpm == pytest.approx(8.5)
+    assert _profiled(12000, [1797]).variation.speed_jitter_rpm == pytest.approx(0.0045 * 1797)  # a lone speed
+    assert _profiled(51200, [600, 700, 800]).variation.speed_jitter_rpm == pytest.approx(50.0)
+    assert _profiled(12000, [1730, 1731]).variation.speed_jitter_rpm == pytest.approx(0.0045 * 1730)  # the floor
     assert rig.noise.rms_m_s2 is None and rig.noise.floor_rel == Range(0.006, 0.25)
     assert rig.interference.shaft_power == Range(0.5, 8.0) and rig.variation.ball_track_fraction == Range(0.2, 1.0)
     assert rig.training == {"envelope_band": [0.15, 0.45]}
