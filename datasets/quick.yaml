@@ -37,6 +37,6 @@ noise:
   floor_rel: [0.05, 1.0]   # the profile's 0.006-0.25 left healthy rows 4x quieter than faults (RMS told healthy
                            # apart at 0.89 balanced accuracy); up to the reference fault's own level, they overlap
 variation:
-  speed_jitter_rpm: 0      # the profile's +-45 rpm would need a force table per sample: 4x the time
+  speed_jitter_rpm: 0      # the profile's +-1000 rpm (half the gap to 20 000) needs a force table per sample: 4x the time
 splits:
   fractions: {train: 0.6, validation: 0.2, test: 0.2}
