@@ -638,8 +638,9 @@ def profile_speed_jitter_rpm(speeds_rpm) -> float:
     """The ``standard`` profile's ``variation.speed_jitter_rpm`` [rpm] for a grid's speeds [rpm].
 
     Half the widest gap between neighbouring speeds, so that the samples of all conditions together cover the
-    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or close ones: the
-    CWRU speeds 1730-1797 rpm, 17 rpm apart, give 8.5 rpm) and at most 10 % of it (a sparse grid's holes stay).
+    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or speeds closer than
+    that) and at most 10 % of it (a sparse grid keeps its holes). The CWRU speeds, 16-17 rpm apart, give 8.5 rpm;
+    the template's 600-1200 rpm in steps of 100, 50 rpm.
     Why: a line of fixed frequency (the mains modulation at 2 x and 4 x ``line_hz``) sits at the order
     ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
     few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test

@@ -9,16 +9,19 @@
 # As shipped: an SKF 6205 deep-groove bearing at 600-1200 rpm on a rig sampled at 51.2 kHz. Windows are cut in
 # shaft revolutions by `acbb train` (5 by default), so 1.5 s holds 15-30 turns: three to six windows a sample.
 # Give it many speeds: the splits hold whole conditions out, so the model meets the test split's healthy machine
-# at speeds it has not seen, with the mains lines at other shaft orders. With 3 speeds x 1 load (3 healthy
-# conditions) the synthetic test split scored 0.75-0.76 (the held-out healthy speed read as inner race); with 7 x 2
-# it scores 0.928-0.935 (acbb train defaults, two seeds, data format 6; classical-feature baseline 0.911-0.914).
+# at speeds it has not seen, with the mains lines at other shaft orders. The profile draws each sample's speed
+# within half the gap to the neighbouring grid speeds (here +-50 rpm), so the training rows cover 550-1250 rpm
+# without holes. With 3 speeds x 1 load (3 healthy conditions) the synthetic test split scored 0.75-0.76 (the
+# held-out healthy speed read as inner race); with 7 x 2 and 30 samples per condition it scores 0.952 and 0.9499
+# (acbb train defaults, seeds 0 and 1, data format 7; classical-feature baseline 0.943 / 0.940). With 10 samples
+# per condition: 0.941 (seed 0).
 #
 #   generate-dataset --grid datasets/my_machine.yaml --out out/my_machine
 #   acbb train --data out/my_machine --out runs/my_machine
 #   acbb benchmark --model runs/my_machine --real manifest:my_recordings.csv --out report
 #
-# 7 speeds x 2 loads x (healthy + 3 faults x 2 sizes) = 98 conditions x 10 samples = 980 samples of 1.5 s
-# (2 minutes on two cores; training the default pair of networks 2-6 minutes each).
+# 7 speeds x 2 loads x (healthy + 3 faults x 2 sizes) = 98 conditions x 30 samples = 2940 samples of 1.5 s
+# (4 minutes on two cores; training the default pair of networks about 9 minutes).
 schema_version: 1
 dataset_id: my_machine
 seed: 1
@@ -38,7 +41,7 @@ grid:
   axial_load_n: [0]
   fault: [healthy, outer_race, inner_race, ball]
   defect_length_mm: [0.2, 0.5]
-samples_per_condition: 10
+samples_per_condition: 30
 shard_size: 100
 defect:
   width_mm: 0.2

@@ -410,6 +410,7 @@ def test_template_grid_for_a_new_machine_validates():
     g = load_grid(DATASETS / "my_machine.yaml")
     assert g.realism == "standard" and g.signal.fs_hz == 51200 and min(g.grid.speed_rpm) == 600
     assert g.transfer_path.frequency_hz.low == pytest.approx(0.125 * 51200) and g.interference.line_hz == 50
+    assert g.variation.speed_jitter_rpm == pytest.approx(50.0)  # half its 100 rpm steps: no speed left unseen
 
 
 def test_mfpt_grid_states_the_machine():
