@@ -220,7 +220,8 @@ VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log")  # WindowSpec
 def window_cut(spec: WindowSpec) -> WindowSpec:
     """A window spec less its input view (``VIEW_FIELDS``: pre-whitening, demodulation band, log compression):
     what decides the windows a signal is cut into, on which an ensemble's members must agree."""
-    return dataclasses.replace(spec, envelope_whiten="none", envelope_band=None, envelope_log=False)
+    defaults = {f.name: f.default for f in dataclasses.fields(WindowSpec) if f.name in VIEW_FIELDS}
+    return dataclasses.replace(spec, **defaults)
 
 
 def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
