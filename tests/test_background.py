@@ -85,7 +85,14 @@ def test_bad_time_ranges_are_named(folder, start, end, message):
 
 
 def test_background_grid_resolves_recordings_and_drops_the_profiles_noise(folder):
-    g = grid_from_dict(_grid(folder) | {"realism": "standard"}, base_dir=folder)
+    d = _grid(folder) | {"realism": "standard"}
+    # the profile's speed offset is half the widest gap between grid speeds: 1730 and 1797 alone (+-33.5 rpm) would
+    # need the 1796 rpm background warped to 1696.5 rpm, beyond the 5 % tolerance, and is refused by name
+    with pytest.raises(GridError, match=r"no background recording within 0.05 of 1696.5 rpm"):
+        grid_from_dict(d, base_dir=folder)
+    d["grid"] = d["grid"] | {"speed_rpm": [1730, 1747, 1764, 1780, 1797]}  # the CWRU speeds: +-8.5 rpm
+    g = grid_from_dict(d, base_dir=folder)
+    assert g.variation.speed_jitter_rpm == pytest.approx(8.5)
     (r,) = g.background.recordings
     assert r.name == "bg" and r.start_s == 0.0 and r.end_s == 1.5 and len(r.sha256) == 64
     assert g.noise.snr_db is None and g.noise.floor_rel is None  # the recording is the floor
