@@ -70,6 +70,7 @@ that define a group of conditions kept together in one split (default: all five,
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import re
@@ -648,7 +649,7 @@ def profile_speed_jitter_rpm(speeds_rpm) -> float:
     90 windows, 74 called ball (docs/experiments.md, session 17).
     """
     s = sorted({float(v) for v in speeds_rpm})
-    gap = max((b - a for a, b in zip(s, s[1:], strict=False)), default=0.0)
+    gap = max((b - a for a, b in itertools.pairwise(s)), default=0.0)
     return max(0.0045 * s[0], min(0.5 * gap, 0.1 * s[0]))
 
 
