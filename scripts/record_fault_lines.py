@@ -22,6 +22,10 @@ cues (a trained model may use others: the shape of the low-order spectrum, cage 
 accuracy a classifier that reads fault lines alone can reach on the set. Labels are used only to report;
 nothing is fitted or chosen (the real data stays a test set).
 
+Where sizes are known, a last table asks whether a recording's level follows its defect size (``size_trends``): per
+fault label and size, the mean RMS, kurtosis and own-family score of the recordings, and Kendall's tau of each
+against the size. A size regressor that reads levels can carry to a set only where they rise with size.
+
     python scripts/record_fault_lines.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
 """
 
@@ -32,6 +36,7 @@ from collections import defaultdict
 
 import numpy as np
 import scipy.signal
+import scipy.stats
 
 from acbb_sim.recordings import RealDataError, parse_real_spec
 from acbb_sim.spectra import squared_envelope_spectrum
@@ -144,6 +149,38 @@ def shown_family(scores: dict, threshold: float) -> str:
     return max(passing, key=lambda f: scores[f][0]) if passing else "healthy"
 
 
+def size_trends(rows) -> dict:
+    """Does a recording's level follow its defect size? Per fault label with two or more known sizes.
+
+    Parameters
+    ----------
+    rows : iterable of (label, size_mm, rms_m_s2, kurtosis, own_score_db)
+        One per recording: its label, defect size [mm] (None: unknown), RMS [m/s^2], excess kurtosis [-] and the
+        score of its own label's family [dB] (``family_scores``).
+
+    Returns
+    -------
+    dict
+        label -> ``{"sizes_mm": (k,), "rms_m_s2" | "kurtosis" | "own_db": {"mean": (k,) per size, "tau": Kendall's
+        tau of the quantity against the size over the recordings}}`` (tau +1: it rises with size; Kendall 1938).
+    """
+    by_label = defaultdict(list)
+    for label, size, *values in rows:
+        if size is not None and label in FAMILIES:
+            by_label[label].append((float(size), *values))
+    out = {}
+    for label, recs in by_label.items():
+        a = np.array(recs)  # (n, 4): size, rms, kurtosis, own score
+        sizes = np.unique(a[:, 0])
+        if sizes.size < 2:
+            continue
+        out[label] = {"sizes_mm": sizes} | {
+            name: {"mean": np.array([a[a[:, 0] == s, j].mean() for s in sizes]),
+                   "tau": float(scipy.stats.kendalltau(a[:, 0], a[:, j]).statistic)}
+            for j, name in ((1, "rms_m_s2"), (2, "kurtosis"), (3, "own_db"))}
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("real", nargs="?", default="cwru:../shared/realdata/cwru")
@@ -158,6 +195,7 @@ def main(argv=None) -> int:
     except RealDataError as e:
         ap.error(str(e))  # one line and exit status 2, not a traceback
     counts = defaultdict(lambda: defaultdict(int))  # label -> agreement -> windows
+    levels = []  # (label, size_mm, rms, kurtosis, own score) per recording: size_trends
     print(f"{'recording':34s} {'label':10s} {'shows':10s} null  BPFO h1/h2/h3   BPFI h1/h2/h3   2BSF h1/h2/h3 [dB]   "
           f"strongest lines (order:dB identity)")
     for rec in recs:
@@ -169,6 +207,9 @@ def main(argv=None) -> int:
         shows = shown_family(scores, null)
         agree = "label" if shows == rec.label else ("no fault" if shows == "healthy" else "another fault")
         counts[rec.label][agree] += n // args.window
+        if rec.label in FAMILIES:
+            levels.append((rec.label, rec.defect_size_mm, float(np.std(rec.signal)),
+                           float(scipy.stats.kurtosis(rec.signal)), scores[rec.label][0]))
         cols = "   ".join("/".join(f"{p:4.1f}" for p in scores[f][1]) for f in FAMILIES)
         lines = " ".join(f"{o:.2f}:{db:.0f}{identify(o, fund)}" for o, db in strongest_lines(orders, ses))
         print(f"{rec.name[:34]:34s} {rec.label:10s} {shows:10s} {null:4.1f}  {cols}   {lines}")
@@ -179,6 +220,17 @@ def main(argv=None) -> int:
         print(f"  {label:10s} " + ", ".join(f"{k} {c[k]}" for k in ("label", "no fault", "another fault")))
     print(f"  all: {other} of {total} windows ({other / total:.1%}) belong to recordings that show another fault's "
           f"lines; a classifier that reads fault lines reaches at most {1 - other / total:.1%} accuracy here")
+    trends = size_trends(levels)
+    if trends:
+        print("\nDoes a recording's level follow its defect size? Per label, the mean over its recordings at each "
+              "size, and Kendall's tau over the recordings (+1: rises with size):")
+    for label, t in trends.items():
+        sizes = " / ".join(f"{s:.3f}" for s in t["sizes_mm"])
+        cols = "; ".join(f"{name} " + " / ".join(f"{v:.{digits}f}" for v in t[key]["mean"])
+                         + f" (tau {t[key]['tau']:+.2f})"
+                         for key, name, digits in (("rms_m_s2", "RMS [m/s^2]", 2), ("kurtosis", "kurtosis", 1),
+                                                   ("own_db", "own line [dB]", 1)))
+        print(f"  {label:10s} sizes {sizes} mm: {cols}")
     return 0
 
 
