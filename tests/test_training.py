@@ -267,6 +267,10 @@ def test_config_yaml_and_overrides(tmp_path):
         load_config(None, {"lr": "fast"})
     with pytest.raises(ValueError, match="config.model.depth: unknown key"):
         load_config(None, {"model.depth": 3})
+    for key, bad in (("size_loss_weight", -1.0), ("lr", 0.0), ("weight_decay", float("nan"))):
+        with pytest.raises(ValueError, match=f"config.{key}: must be a finite number"):
+            load_config(None, {key: bad})
+    assert load_config(None, {"size_loss_weight": 0.0}).size_loss_weight == 0.0
 
 
 # --- training end to end ----------------------------------------------------------------------------------------

@@ -222,6 +222,10 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
     if not 0.0 <= cfg.speed_error < 0.5:
         raise ValueError(f"config.speed_error: must be a relative error in [0, 0.5), got {cfg.speed_error}")
+    for k in ("lr", "weight_decay", "size_loss_weight"):
+        v = getattr(cfg, k)
+        if not (math.isfinite(v) and (v > 0 if k == "lr" else v >= 0)):
+            raise ValueError(f"config.{k}: must be a finite number {'> 0' if k == 'lr' else '>= 0'}, got {v}")
     if cfg.average_from < 0:
         raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
     if cfg.select_on not in SELECT_ON:
