@@ -204,7 +204,18 @@ def _manifest(tmp_path, n=6000):
     return f"manifest:{tmp_path / 'm.csv'}"
 
 
-def test_ensemble_averages_member_probabilities(tiny_model, tmp_path):
+def test_pool_members_is_the_normalised_geometric_mean():
+    from training.evaluate import pool_members
+
+    a, b = np.array([0.9, 0.1, 1e-6]), np.array([0.02, 0.49, 0.49])
+    pooled = pool_members(np.log([[a], [b]]) + np.array([[[3.0]], [[-7.0]]]))  # logits: log p + any constant
+    want = np.sqrt(a * b) / np.sqrt(a * b).sum()
+    np.testing.assert_allclose(pooled, [want], rtol=1e-12)
+    assert pooled.argmax() == 1 and ((a + b) / 2).argmax() == 0  # class 0, ruled out by b, does not win
+    np.testing.assert_allclose(pool_members(np.log([[a]])), [a / a.sum()], rtol=1e-12)  # one member: itself
+
+
+def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
     import torch
 
     from acbb_sim.recordings import parse_real_spec
@@ -220,14 +231,14 @@ def test_ensemble_averages_member_probabilities(tiny_model, tmp_path):
     torch.save(ckpt, other)
     m = benchmark([tiny_model, other], real, tmp_path / "ens")
     assert m["n_members"] == 2
-    # by hand: the mean of the two members' softmax, window by window
+    # by hand: the normalised geometric mean of the two members' softmax, window by window
     models = [load_checkpoint(p)[0] for p in (tiny_model, other)]
     truth, pred = [], []
     labels = list(ckpt["labels"])
     with torch.no_grad():
         for rec in parse_real_spec(real, fs_hz=12000.0):
             x = torch.from_numpy(_inputs(rec, [ckpt])[0][0])
-            prob = sum(torch.softmax(mod(x)[0], -1) for mod in models) / 2
+            prob = torch.sqrt(torch.softmax(models[0](x)[0], -1) * torch.softmax(models[1](x)[0], -1))
             pred += prob.argmax(-1).tolist()
             truth += [labels.index(rec.label)] * len(x)
     cm = np.zeros((4, 4), int)

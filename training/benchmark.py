@@ -32,6 +32,7 @@ from .evaluate import (
     ensemble_checkpoints,
     load_checkpoint,
     plot_confusion,
+    pool_members,
     report,
     window_cut,
     window_spec,
@@ -123,9 +124,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
               fs_hz: float | None = None, overwrite: bool = False) -> dict:
     """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``.
 
-    ``model_path`` may be a list of checkpoints trained alike (different seeds): the ensemble's class
-    probabilities and size predictions are the means of its members' (Lakshminarayanan et al., "Simple and
-    scalable predictive uncertainty estimation using deep ensembles", NeurIPS 2017). A report already in
+    ``model_path`` may be a list of checkpoints trained alike (different seeds or input views): the ensemble's
+    class probabilities are its members' pooled by ``pool_members`` (the normalised geometric mean) and its size
+    the mean of theirs (deep ensembles: Lakshminarayanan et al., NeurIPS 2017). A report already in
     ``out_dir`` is only replaced with ``overwrite``.
     """
     sources = list(model_path) if isinstance(model_path, list | tuple) else [model_path]
@@ -156,16 +157,16 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     norm = ckpt["normalisation"]
     y_true, y_pred, s_true, s_pred, y_base, per_rec, consistent = [], [], [], [], [], [], []
     for (x, raw), rec in prepared:
-        prob, size = 0.0, 0.0
+        logits, size = [], 0.0
         for model, x_m in zip(models, x, strict=True):
-            p_m, s_m = [], []
+            l_m, s_m = [], []
             for i in range(0, len(x_m), batch_size):
                 lg, sz = model(torch.from_numpy(x_m[i:i + batch_size]))
-                p_m.append(torch.softmax(lg, -1).numpy())
+                l_m.append(lg.numpy())
                 s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
-            prob = prob + np.concatenate(p_m) / len(models)  # (B, n_classes)
+            logits.append(np.concatenate(l_m))  # (B, n_classes)
             size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
-        pred = prob.argmax(-1)
+        pred = pool_members(logits).argmax(-1)
         truth = labels.index(rec.label)
         base = [labels.index(envelope_diagnosis(w, rec.fs_hz, rec.frequencies_hz)[0]) for w in raw]
         y_true += [truth] * len(pred)

@@ -59,7 +59,7 @@ def register(subparsers) -> None:
                                           "baseline refitted beside it. Needs the 'train' extra.")
     p.add_argument("--model", required=True,
                    help="checkpoint (RUN/model.pt) or run folder (RUN: its model.pt, or its ensemble's members, "
-                        "scored by their mean class probabilities)")
+                        "scored by their pooled class probabilities)")
     p.add_argument("--data", required=True, help="dataset folder")
     p.add_argument("--out", help="folder for metrics.json and confusion_matrix.png [default: RUN/evaluate]")
     p.add_argument("--split", choices=["train", "validation", "test"], default="test", help="split to score")

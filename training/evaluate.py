@@ -24,10 +24,26 @@ from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_inf
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
-__all__ = ["report", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion", "load_checkpoint",
-           "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
+__all__ = ["pool_members", "report", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion",
+           "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
+
+
+def pool_members(logits) -> np.ndarray:
+    """An ensemble's class probabilities from its members' logits, shape (M, N, K) -> (N, K).
+
+    The normalised geometric mean of the members' probabilities, which is the softmax of their mean logit
+    (log-linear opinion pooling, Genest & Zidek, Statistical Science 1 (1986) 114; a product of experts, Hinton,
+    Neural Computation 14 (2002) 1771): a class one member rules out stays unlikely, where the arithmetic mean
+    lets the other member's confidence carry it. Measured against the arithmetic mean on the four development
+    sets with four default pairs, without retraining (docs/experiments.md, session 18): +0.002 to +0.005 on their
+    mean accuracy, and the drive end's macro-F1 +0.02.
+    """
+    z = np.mean(np.asarray(logits, dtype=np.float64), axis=0)  # (N, K)
+    z -= z.max(axis=-1, keepdims=True)
+    p = np.exp(z)
+    return p / p.sum(axis=-1, keepdims=True)
 
 
 def report(y_true, y_pred, size_true_mm, size_pred_mm, labels, prefix: str = "test") -> dict:
@@ -225,15 +241,15 @@ def window_cut(spec: WindowSpec) -> WindowSpec:
 
 
 def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
-    """The members' predictions on ``data_dir``'s ``split``, averaged: the mean of their class probabilities (as
-    ``acbb benchmark`` scores an ensemble) and of their sizes, each member reading its own input view.
+    """The members' predictions on ``data_dir``'s ``split``, pooled: their class probabilities by ``pool_members``
+    (as ``acbb benchmark`` scores an ensemble) and the mean of their sizes, each member reading its own input view.
 
-    Returns ``predict``'s dict (``logits`` = log of the mean probabilities), the first member's checkpoint and its
+    Returns ``predict``'s dict (``logits`` = log of the pooled probabilities), the first member's checkpoint and its
     window spec. Members must cut the same windows and share labels; their specs may differ only in
     ``VIEW_FIELDS``, which change the input, not the windows.
     """
     paths = [Path(p) for p in paths]
-    prob, first, spec0, sizes = None, None, None, None
+    logits, first, spec0, sizes = [], None, None, None
     for path in paths:
         model, ckpt = load_checkpoint(path, device)
         spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
@@ -245,20 +261,21 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
                              f"({', '.join(VIEW_FIELDS)})")
         ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
         pred = predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"], device)
-        p = torch.softmax(torch.from_numpy(pred["logits"]), -1).numpy() / len(paths)  # (N, K)
-        if prob is None:
-            prob, sizes, out = p, pred["size_pred_mm"] / len(paths), pred
+        if not logits:
+            sizes, out = pred["size_pred_mm"] / len(paths), pred
         elif not np.array_equal(pred["sample_id"], out["sample_id"]):
             raise ValueError(f"{path}: its windows of the {split} split are not those of {paths[0]}")
         else:
-            prob, sizes = prob + p, sizes + pred["size_pred_mm"] / len(paths)
+            sizes = sizes + pred["size_pred_mm"] / len(paths)
+        logits.append(pred["logits"])  # (N, K)
+    prob = pool_members(logits)
     out = dict(out, y_pred=prob.argmax(-1), logits=np.log(np.maximum(prob, 1e-30)), size_pred_mm=sizes)
     return out, first, spec0
 
 
 def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
-    """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split`` (``_predict_members``: the mean of its
-    members' class probabilities); ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``."""
+    """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split`` (``_predict_members``: its members' class
+    probabilities pooled by ``pool_members``); ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``."""
     device = "cuda" if torch.cuda.is_available() else "cpu"
     pred, ckpt, _ = _predict_members(paths, data_dir, split, batch_size, device)
     m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], None, list(ckpt["labels"]), prefix="test")
@@ -269,8 +286,8 @@ def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,
                         batch_size: int = 256, overwrite: bool = False) -> dict:
     """Re-evaluate a checkpoint, or a run folder (``ensemble_checkpoints``: its model, or its ensemble's members,
-    scored by their mean class probabilities), on ``data_dir``'s ``split``; writes ``metrics.json`` and a
-    confusion PNG.
+    scored by their pooled class probabilities, ``pool_members``), on ``data_dir``'s ``split``; writes
+    ``metrics.json`` and a confusion PNG.
 
     ``out_dir`` defaults to ``<run folder>/evaluate``; results already there are only replaced with
     ``overwrite``. The baseline is refitted on the dataset's train split when ``with_baseline``. A dataset at

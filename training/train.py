@@ -61,7 +61,8 @@ class TrainConfig:
     amplitude_input: bool = False
     envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
     # envelope_order: cepstrum pre-whitening (represent): none | whitened | both (stacked in one network), or a
-    # list of them: one network per entry (a "view"), trained alike, their class probabilities averaged
+    # list of them: one network per entry (a "view"), trained alike, their class probabilities pooled
+    # (training.evaluate.pool_members: the normalised geometric mean)
     # (acbb train / sim2real write the members as an ensemble folder). The default pair: the plain spectrum reads
     # the fault lines over the machine's own resonances and lines, the whitened one the impulse timing with the
     # transfer path taken out (Borghesani et al. 2013); on the development sets each alone is right where the

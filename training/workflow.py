@@ -124,7 +124,7 @@ def train_run(cfg, n_seeds: int | None = None, *, overwrite: bool = False) -> di
     ``n_seeds`` is given; otherwise an ensemble folder (``train_ensemble``, ``n_seeds`` or 1 seed per view).
 
     Returns ``{"n_members", "test_accuracy", "test_macro_f1", "members", "ensemble"}``: the synthetic test
-    accuracy of the run as ``acbb benchmark`` uses it (the ensemble's averaged probabilities), and the ensemble
+    accuracy of the run as ``acbb benchmark`` uses it (the ensemble's pooled probabilities), and the ensemble
     info (None for one model).
     """
     from .train import train

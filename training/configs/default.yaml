@@ -12,7 +12,7 @@ max_order: 32.0
 n_orders: 512
 envelope_band: [0.15, 0.45]      # fractions of fs; null: the whole band; kurtogram: per window by spectral kurtosis
 envelope_log: true               # envelope_order: log1p(SES / median) before the z-score
-envelope_whiten: [none, whitened]  # one network per view (none | whitened | both), probabilities averaged
+envelope_whiten: [none, whitened]  # one network per view (none | whitened | both), probabilities pooled
 amplitude_input: false           # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
 epochs: 12
 batch_size: 64
