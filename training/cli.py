@@ -76,7 +76,7 @@ def register(subparsers) -> None:
                                           "the 'train' extra.")
     p.add_argument("--model", required=True, nargs="+",
                    help="checkpoint (RUN/model.pt) or run folder (RUN: its model.pt, or the members of an "
-                        "ensemble folder); several trained alike (seeds) are averaged as an ensemble")
+                        "ensemble folder); several trained alike (seeds, views) are pooled as an ensemble")
     p.add_argument("--real", required=True,
                    help="cwru:DIR (the CWRU .mat files) or manifest:FILE.csv (path,label,fs_hz,speed_rpm,bearing"
                         "[,...]; `acbb grids` lists the shipped ones)")

@@ -71,7 +71,7 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         The content of ``cfg.out/ensemble.json``: ``members`` (per member: ``seed``, ``view``, ``path`` of its
         checkpoint relative to the folder, synthetic ``test_accuracy`` and ``test_macro_f1``), ``seeds``,
         ``views``, ``n_members``, ``test_accuracy_mean`` (over the members), ``test_accuracy`` and
-        ``test_macro_f1`` of the ensemble itself (its averaged class probabilities on the synthetic test split)
+        ``test_macro_f1`` of the ensemble itself (its pooled class probabilities on the synthetic test split)
         and the resolved ``config``. Each member folder (``member_name``) is an ordinary run folder
         (``model.pt``, ``metrics.json``, ``config.yaml``, ...).
     """
