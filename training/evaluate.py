@@ -38,7 +38,8 @@ def pool_members(logits) -> np.ndarray:
     Neural Computation 14 (2002) 1771): a class one member rules out stays unlikely, where the arithmetic mean
     lets the other member's confidence carry it. Measured against the arithmetic mean on the four development
     sets with four default pairs, without retraining (docs/experiments.md, session 18): +0.002 to +0.005 on their
-    mean accuracy, the drive end's macro-F1 +0.02; the hybrid pairs of seed 0 +0.024 (drive end) and +0.081 (fan end).
+    mean accuracy, the drive end's macro-F1 +0.02; a fifth pair, of a fresh seed, −0.000; the hybrid pairs of seed 0
+    +0.024 (drive end) and +0.081 (fan end).
     """
     z = np.mean(np.asarray(logits, dtype=np.float64), axis=0)  # (N, K)
     z -= z.max(axis=-1, keepdims=True)
