@@ -12,9 +12,9 @@
 # at speeds it has not seen, with the mains lines at other shaft orders. The profile draws each sample's speed
 # within half the gap to the neighbouring grid speeds (here +-50 rpm), so the training rows cover 550-1250 rpm
 # without holes. With 3 speeds x 1 load (3 healthy conditions) the synthetic test split scored 0.75-0.76 (the
-# held-out healthy speed read as inner race); with 7 x 2 and 30 samples per condition it scores 0.952 and 0.9499
-# (acbb train defaults, seeds 0 and 1, data format 7; classical-feature baseline 0.943 / 0.940). With 10 samples
-# per condition: 0.941 (seed 0).
+# held-out healthy speed read as inner race); with 7 x 2 and 30 samples per condition it scores 0.952 and 0.949
+# (acbb train defaults with the pair pooled, seeds 0 and 1, data format 7; classical-feature baseline 0.943 /
+# 0.940). With 10 samples per condition: 0.941 (seed 0, the pair's probabilities averaged).
 #
 #   generate-dataset --grid datasets/my_machine.yaml --out out/my_machine
 #   acbb train --data out/my_machine --out runs/my_machine
