@@ -9,6 +9,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import torch
+import torch.nn.functional as F
 
 from training.data import (
     LABELS,
@@ -741,6 +742,47 @@ def test_order_masks_zero_spans_and_need_the_order_axis():
     assert torch.equal(x, torch.ones(64, 2, 512))  # a new tensor; the input is untouched
     with pytest.raises(ValueError, match="order_masks: masks shaft-order spans"):
         load_config(None, {"order_masks": 2, "representation": "raw"})
+
+
+def test_mixup_loss_is_the_blend_of_both_targets_and_smoothing_matches_its_formula():
+    """training.train._loss: with mix = (lam, perm) the network reads lam x + (1 - lam) x[perm] and the loss is the
+    same blend of the losses against both windows' labels and sizes; label smoothing e is the cross-entropy against
+    (1 - e) one-hot + e / K."""
+    from training.train import _loss
+
+    class Probe(torch.nn.Module):  # records its input, returns fixed logits and sizes
+        def forward(self, x):
+            self.seen = x
+            return logits, sizes
+
+    torch.manual_seed(0)
+    logits, sizes = torch.randn(6, 4), torch.randn(6)
+    x = torch.randn(6, 1, 8)
+    y, size_mm = torch.tensor([0, 1, 2, 3, 1, 2]), torch.tensor([0.0, 0.2, 0.4, 0.6, 0.3, 0.5])
+    perm, lam = torch.tensor([5, 4, 3, 2, 1, 0]), 0.3
+    probe = Probe()
+    loss, ce = _loss(probe, x, y, size_mm, 0.35, 0.15, 2.0, mix=(lam, perm))
+    assert torch.allclose(probe.seen, lam * x + (1 - lam) * x[perm])
+    la, ca = _loss(probe, x, y, size_mm, 0.35, 0.15, 2.0)
+    lb, cb = _loss(probe, x, y[perm], size_mm[perm], 0.35, 0.15, 2.0)
+    assert torch.isclose(loss, lam * la + (1 - lam) * lb) and torch.isclose(ce, lam * ca + (1 - lam) * cb)
+    _, smoothed = _loss(probe, x, y, size_mm, 0.35, 0.15, 0.0, label_smoothing=0.1)
+    target = 0.9 * F.one_hot(y, 4) + 0.1 / 4
+    assert torch.isclose(smoothed, -(target * F.log_softmax(logits, 1)).sum(1).mean())
+    assert smoothed > ca - 1.0 and not torch.isclose(smoothed, ca)
+    for bad in ({"label_smoothing": 1.0}, {"label_smoothing": -0.1}, {"mixup": -1.0}, {"mixup": float("nan")}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            load_config(None, bad)
+
+
+def test_training_with_mixup_and_smoothing_is_reproducible(fixture_dataset, tmp_path):
+    kw = {"data": str(fixture_dataset), "epochs": 2, "envelope_whiten": "none", "batch_size": 8, "threads": 2,
+          "baseline": False, "mixup": 0.4, "label_smoothing": 0.1}
+    a = train(load_config(None, {**kw, "out": str(tmp_path / "a")}))
+    b = train(load_config(None, {**kw, "out": str(tmp_path / "b")}))
+    c = train(load_config(None, {**kw, "out": str(tmp_path / "c"), "mixup": 0.0}))
+    assert a["history"][-1]["train_loss"] == b["history"][-1]["train_loss"]
+    assert a["history"][-1]["train_loss"] != c["history"][-1]["train_loss"]
 
 
 def test_select_on_is_validated_and_class_loss_is_reported(fixture_dataset, tmp_path):

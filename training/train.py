@@ -89,6 +89,13 @@ class TrainConfig:
     # masking (SpecAugment, Park et al., Interspeech 2019): no single line may carry the decision
     order_masks: int = 0
     order_mask_width: float = 1.0
+    # cross-entropy against (1 - e) one-hot + e / K (label smoothing, Szegedy et al., CVPR 2016; Mueller et al.,
+    # NeurIPS 2019): no window is trained to an infinitely sure logit, so a real window unlike every training one
+    # is less likely to be called with confidence by one network of a pooled pair
+    label_smoothing: float = 0.0
+    # mixup (Zhang et al., ICLR 2018), training only: each batch is blended with a shuffled copy of itself,
+    # x = lam x_i + (1 - lam) x_j with lam ~ Beta(mixup, mixup), and the loss is blended alike; 0: off
+    mixup: float = 0.0
     # 0: keep the epoch of the best validation loss (early stopping). k >= 1: train all `epochs` and keep the
     # average of the weights after epochs k..epochs (the last epoch alone if epochs < k; stochastic weight
     # averaging, Izmailov et al., UAI 2018), its batch-norm statistics re-estimated on the training windows;
@@ -223,6 +230,10 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
         raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
     if not 0.0 <= cfg.speed_error < 0.5:
         raise ValueError(f"config.speed_error: must be a relative error in [0, 0.5), got {cfg.speed_error}")
+    if not (math.isfinite(cfg.label_smoothing) and 0.0 <= cfg.label_smoothing < 1.0):
+        raise ValueError(f"config.label_smoothing: must be in [0, 1), got {cfg.label_smoothing}")
+    if not (math.isfinite(cfg.mixup) and cfg.mixup >= 0.0):
+        raise ValueError(f"config.mixup: must be the Beta parameter > 0, or 0 (off), got {cfg.mixup}")
     for k in ("lr", "weight_decay", "size_loss_weight"):
         v = getattr(cfg, k)
         if not (math.isfinite(v) and (v > 0 if k == "lr" else v >= 0)):
@@ -274,12 +285,32 @@ def validate(model, loader, size_mean_mm, size_std_mm, size_loss_weight, device)
     return {"val_loss": loss, "val_ce": ce, "val_accuracy": m["val_accuracy"], "val_size_mae_mm": m["val_size_mae_mm"]}
 
 
-def _loss(model, x, y, size_mm, size_mean_mm, size_std_mm, size_loss_weight, class_weight=None):
-    """(Class-weighted) cross-entropy + weighted MSE of the standardised size, masked to the faulty windows."""
-    logits, s = model(x)  # (B, K), (B,)
-    ce = F.cross_entropy(logits, y, weight=class_weight)
+def _terms(logits, s, y, size_mm, size_mean_mm, size_std_mm, class_weight, label_smoothing):
+    """Cross-entropy (class-weighted, label-smoothed) and the MSE of the standardised size over the faulty windows,
+    for logits ``(B, K)`` and sizes ``s (B,)`` against labels ``y (B,)`` and sizes ``size_mm (B,)`` [mm]."""
+    ce = F.cross_entropy(logits, y, weight=class_weight, label_smoothing=label_smoothing)
     faulty = y != LABELS.index("healthy")
     mse = F.mse_loss(s[faulty], (size_mm[faulty] - size_mean_mm) / size_std_mm) if faulty.any() else s.sum() * 0
+    return ce, mse
+
+
+def _loss(model, x, y, size_mm, size_mean_mm, size_std_mm, size_loss_weight, class_weight=None,
+          label_smoothing=0.0, mix=None):
+    """(Class-weighted) cross-entropy + weighted MSE of the standardised size, masked to the faulty windows.
+
+    ``mix = (lam, perm)``: mixup (Zhang et al., ICLR 2018): the input is ``lam x + (1 - lam) x[perm]`` and the loss
+    the same blend of the losses against ``(y, size_mm)`` and ``(y[perm], size_mm[perm])``.
+    """
+    if mix is None:
+        logits, s = model(x)  # (B, K), (B,)
+        ce, mse = _terms(logits, s, y, size_mm, size_mean_mm, size_std_mm, class_weight, label_smoothing)
+    else:
+        lam, perm = mix
+        logits, s = model(lam * x + (1 - lam) * x[perm])
+        ce_a, mse_a = _terms(logits, s, y, size_mm, size_mean_mm, size_std_mm, class_weight, label_smoothing)
+        ce_b, mse_b = _terms(logits, s, y[perm], size_mm[perm], size_mean_mm, size_std_mm, class_weight,
+                             label_smoothing)
+        ce, mse = lam * ce_a + (1 - lam) * ce_b, lam * mse_a + (1 - lam) * mse_b
     return ce + size_loss_weight * mse, ce
 
 
@@ -385,7 +416,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lr_factor)
 
     averaged = torch.optim.swa_utils.AveragedModel(model) if cfg.average_from else None
-    gen = torch.Generator().manual_seed(cfg.seed)  # the masks' own stream
+    gen = torch.Generator().manual_seed(cfg.seed)  # the masks' and mixup pairs' own stream
+    mix_rng = np.random.default_rng(cfg.seed)  # mixup's blend weights
     mask_bins = max(1, int(round(cfg.order_mask_width * cfg.n_orders / cfg.max_order)))
     # Loop: one pass over the training windows per epoch; keep the running average of the weights from epoch
     # cfg.average_from on, or (average_from 0) the weights of the best validation loss (cfg.select_on).
@@ -400,8 +432,12 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         for x, y, size, _ in bar:  # x (B, C, L)
             if cfg.order_masks:
                 x = mask_orders(x, cfg.order_masks, mask_bins, gen)
+            mix = None
+            if cfg.mixup:
+                lam = float(mix_rng.beta(cfg.mixup, cfg.mixup))
+                mix = (lam, torch.randperm(len(y), generator=gen).to(device))
             loss, ce = _loss(model, x.to(device), y.to(device), size.to(device), size_mean, size_std,
-                             cfg.size_loss_weight, class_weight)
+                             cfg.size_loss_weight, class_weight, cfg.label_smoothing, mix)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
