@@ -324,8 +324,15 @@ def test_benchmark_scores_the_label_consistent_subset(tiny_model, tmp_path):
     assert lc["per_class_recall"].pop("outer_race") is None
     assert lc["per_class_recall"] == pytest.approx({k: v for k, v in alone["per_class_recall"].items()
                                                     if k != "outer_race"})
+    # the all-window ceiling the subset sets, and the windows outside it called by their label
+    outside = [r for r in m["per_recording"] if not r["label_consistent"]]
+    assert lc["all_windows_ceiling"] == pytest.approx(lc["n_windows"] / m["n_windows"])
+    assert lc["n_windows_outside"] == m["n_windows"] - lc["n_windows"] == sum(r["n_windows"] for r in outside)
+    assert lc["n_right_outside"] == round(sum(r["accuracy"] * r["n_windows"] for r in outside))
+    assert m["accuracy"] * m["n_windows"] == pytest.approx(lc["accuracy"] * lc["n_windows"] + lc["n_right_outside"])
     summary = (tmp_path / "all" / "report" / "summary.md").read_text()
     assert "label-consistent subset (3 recordings, 29 windows)" in summary
+    assert f"scores {29 / m['n_windows']:.3f} on all windows" in summary
 
 
 def test_benchmark_without_flags_has_no_subset_block(tiny_model, tmp_path):

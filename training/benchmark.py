@@ -270,8 +270,15 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
 
 
 def _subset_scores(y_true, y_pred, y_base, keep, labels, per_rec) -> dict:
-    """Model and envelope-baseline scores on the windows of the label-consistent recordings (``keep``, (N,) bool)."""
-    out = {"n_recordings": sum(r["label_consistent"] for r in per_rec), "n_windows": int(keep.sum())}
+    """Model and envelope-baseline scores on the windows of the label-consistent recordings (``keep``, (N,) bool).
+
+    Also the all-window ceiling they set: ``all_windows_ceiling``, the all-window accuracy of a model right on every
+    label-consistent window and on none of the others (whose spectra contradict their labels), and
+    ``n_right_outside``, the windows outside the subset this model calls by their label.
+    """
+    out = {"n_recordings": sum(r["label_consistent"] for r in per_rec), "n_windows": int(keep.sum()),
+           "all_windows_ceiling": float(keep.mean()),
+           "n_right_outside": int(np.sum((y_true == y_pred) & ~keep)), "n_windows_outside": int(np.sum(~keep))}
     if not keep.any():
         return out | {"accuracy": None, "macro_f1": None, "per_class_recall": dict.fromkeys(labels),
                       "baseline_envelope_accuracy": None, "baseline_envelope_macro_f1": None}
@@ -305,7 +312,11 @@ def _summary(m: dict) -> str:
         lines += [f"| model, label-consistent subset ({lc['n_recordings']} recordings, {lc['n_windows']} windows) | "
                   f"{_score(lc['accuracy'])} | {_score(lc['macro_f1'])} |",
                   f"| envelope baseline, label-consistent subset | {_score(lc['baseline_envelope_accuracy'])} | "
-                  f"{_score(lc['baseline_envelope_macro_f1'])} |"]
+                  f"{_score(lc['baseline_envelope_macro_f1'])} |", "",
+                  f"The label-consistent windows are {lc['n_windows']} of {m['n_windows']}: a model right on all of "
+                  f"them and on none of the other {lc['n_windows_outside']}, whose recordings' spectra contradict "
+                  f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows. This one calls "
+                  f"{lc['n_right_outside']} of those {lc['n_windows_outside']} by their label."]
     lines += ["", "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
     for lab in m["labels"]:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"
