@@ -20,13 +20,15 @@ lr: 0.003
 weight_decay: 0.01
 patience: 6
 select_on: total                 # the validation loss that picks the epoch kept: total (cross-entropy + size MSE) | class
-balance_classes: true
+balance_classes: true            # inverse-frequency class weights (healthy weighs as much as each fault)
 noise_std: 0.0
 gain: 0.0
 max_shift: 0
 speed_error: 0.0                 # augmentation: each row order-tracked at its speed x U(1 - e, 1 + e)
 order_masks: 0                   # envelope_order input: spans per window set to 0 while training
 order_mask_width: 1.0            # the widest span [shaft orders]
+label_smoothing: 0.0             # cross-entropy against (1 - e) one-hot + e / 4 (measured and not kept)
+mixup: 0.0                       # Beta parameter of mixup's blend weights; 0: off (measured and not kept)
 average_from: 3                  # train all epochs, keep the weight average of epochs 3.. (SWA); 0: early stopping
 train_splits: [train]            # the splits trained on; with average_from >= 1 also [train, validation]
 seed: 0
