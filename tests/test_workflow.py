@@ -193,6 +193,7 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
         assert r["n_recordings"] == 4 and r["per_class_recall"] == m["per_class_recall"]
         lc = m.get("label_consistent")
         assert r["label_consistent_accuracy"] == (lc.get("accuracy") if isinstance(lc, dict) else None)
+        assert r["all_windows_ceiling"] == (lc.get("all_windows_ceiling") if isinstance(lc, dict) else None)
     assert set(s["seconds"]) == {"generate", "train", "benchmark", "total"}
     assert s["seconds"]["total"] >= s["seconds"]["generate"] + s["seconds"]["train"] + s["seconds"]["benchmark"]
     assert s["n_members"] == 2 and s["dataset_id"] == "tiny-workflow"
@@ -278,3 +279,17 @@ def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
     assert [r["set"] for r in again["rows"]] == ["MFPT", "CWRU 12k DE"]
     other = run("cwru", ["CWRU 12k DE"], recipe=("seed=1",))
     assert merge(mfpt, other) == other and "another recipe" in capsys.readouterr().err
+
+
+def test_summary_shows_the_subset_and_its_all_window_ceiling():
+    from training.workflow import _summary_md
+
+    row = {"name": "cwru", "report": "/x/report-1-cwru", "real": "cwru:x", "accuracy": 0.79, "macro_f1": 0.77,
+           "baseline_envelope_accuracy": 0.6, "label_consistent_accuracy": 0.988, "all_windows_ceiling": 0.781,
+           "n_windows": 2162, "n_recordings": 37, "per_class_recall": {"healthy": 0.9, "ball": 0.7}}
+    s = {"rows": [row, {**row, "name": "mfpt", "label_consistent_accuracy": None, "all_windows_ceiling": None}],
+         "grid": "g", "dataset_id": "d", "dataset": "D", "run": "r", "n_members": 2, "synthetic_test_accuracy": 0.95,
+         "seconds": {"generate": 1.0, "train": 2.0, "benchmark": 3.0, "total": 6.0}}
+    md = _summary_md(s)
+    assert "| envelope baseline | label-consistent | all-window ceiling | windows |" in md
+    assert "| 0.600 | 0.988 | 0.781 | 2162 |" in md and "| 0.600 | - | - | 2162 |" in md

@@ -174,17 +174,24 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "accuracy": m["accuracy"], "macro_f1": m["macro_f1"],
         "baseline_envelope_accuracy": m["baseline_envelope_accuracy"],
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
+        # the all-window accuracy of a model right on every label-consistent window and on none of the others
+        "all_windows_ceiling": lc.get("all_windows_ceiling") if isinstance(lc, dict) else None,
         "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
         "per_class_recall": m["per_class_recall"], "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"),
     }
 
 
+def _cell(x) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
 def _summary_md(s: dict) -> str:
     rows = s["rows"]
     labels = list(rows[0]["per_class_recall"]) if rows else []
     with_lc = any(r["label_consistent_accuracy"] is not None for r in rows)
-    head = (["real set", "accuracy", "macro-F1", "envelope baseline"] + (["label-consistent"] if with_lc else [])
+    head = (["real set", "accuracy", "macro-F1", "envelope baseline"]
+            + (["label-consistent", "all-window ceiling"] if with_lc else [])
             + ["windows", "recordings"] + [f"recall {lab}" for lab in labels])
     lines = [f"# Sim-to-real: {s['grid']}", "",
              f"Dataset `{s['dataset_id']}` ({s['dataset']}), model {s['run']} "
@@ -195,7 +202,7 @@ def _summary_md(s: dict) -> str:
         lc = r["label_consistent_accuracy"]
         cells = ([f"[{r['name']}]({Path(r['report']).name}/summary.md)", f"{r['accuracy']:.3f}",
                   f"{r['macro_f1']:.3f}", f"{r['baseline_envelope_accuracy']:.3f}"]
-                 + ([("-" if lc is None else f"{lc:.3f}")] if with_lc else [])
+                 + ([_cell(lc), _cell(r.get("all_windows_ceiling"))] if with_lc else [])
                  + [str(r["n_windows"]), str(r["n_recordings"])]
                  + [f"{r['per_class_recall'][lab]:.3f}" for lab in labels])
         lines.append("| " + " | ".join(cells) + " |")
