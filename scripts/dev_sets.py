@@ -102,20 +102,26 @@ def main(argv=None) -> int:
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
           f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
           f"per envelope_whiten view)")
-    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'env.base':>9s} {'windows':>8s} {'size MAE':>9s} "
-          f"{'constant':>9s}  recall healthy / OR / IR / ball")
+    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'mean rec.':>9s} {'env.base':>9s} {'windows':>8s} "
+          f"{'size MAE':>9s} {'constant':>9s}  recall healthy / OR / IR / ball")
 
     def fmt(v):
         return f"{v:9.3f}" if isinstance(v, float) else f"{'-':>9s}"
 
     for r in rows:
         recall = " / ".join(f"{v:.2f}" for v in r["per_class_recall"].values()) if r.get("per_class_recall") else ""
-        print(f"{r['set']:34s} {fmt(r['accuracy'])} {fmt(r['macro_f1'])} {fmt(r['baseline_envelope_accuracy'])} "
+        print(f"{r['set']:34s} {fmt(r['accuracy'])} {fmt(r['macro_f1'])} {fmt(r.get('balanced_accuracy'))} "
+              f"{fmt(r['baseline_envelope_accuracy'])} "
               f"{r['n_windows'] if r['n_windows'] is not None else '-':>8} {fmt(r.get('size_mae_mm'))} "
               f"{fmt(r.get('size_mae_mm_constant'))}  {recall}")
     dev = [r["accuracy"] for r in rows if r["set"] in DEV_SETS]
     if len(dev) == len(DEV_SETS):
         print(f"{'mean over the four development sets':34s} {sum(dev) / len(dev):9.3f}")
+        # the prior-free check beside it: a choice that gains accuracy only by calling the sets' rare healthy
+        # windows faulty loses here (docs/experiments.md, session 19: unweighted classes)
+        rec = [r.get("balanced_accuracy") for r in rows if r["set"] in DEV_SETS]
+        if all(isinstance(v, float) for v in rec):
+            print(f"{'  the same, mean recall per class':34s} {'':9s} {'':9s} {sum(rec) / len(rec):9.3f}")
     for name, sec in seconds.items():
         print(f"{name} workflow: generate {sec['generate']:.0f} s, train {sec['train']:.0f} s, benchmark "
               f"{sec['benchmark']:.0f} s, total {sec['total'] / 60:.1f} min")

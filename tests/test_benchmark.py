@@ -330,7 +330,12 @@ def test_benchmark_scores_the_label_consistent_subset(tiny_model, tmp_path):
     assert lc["n_windows_outside"] == m["n_windows"] - lc["n_windows"] == sum(r["n_windows"] for r in outside)
     assert lc["n_right_outside"] == round(sum(r["accuracy"] * r["n_windows"] for r in outside))
     assert m["accuracy"] * m["n_windows"] == pytest.approx(lc["accuracy"] * lc["n_windows"] + lc["n_right_outside"])
+    # balanced accuracy: the mean recall over the classes the set holds, from the confusion matrix
+    cm = np.array(m["confusion_matrix"], float)
+    held = cm.sum(1) > 0
+    assert m["balanced_accuracy"] == pytest.approx(np.mean(np.diag(cm)[held] / cm.sum(1)[held]))
     summary = (tmp_path / "all" / "report" / "summary.md").read_text()
+    assert f"(balanced accuracy, which the class mix does not move): {m['balanced_accuracy']:.3f}" in summary
     assert "label-consistent subset (3 recordings, 29 windows)" in summary
     assert f"scores {29 / m['n_windows']:.3f} on all windows" in summary
 

@@ -191,6 +191,7 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
         assert m["n_members"] == 2 and r["accuracy"] == m["accuracy"] and r["macro_f1"] == m["macro_f1"]
         assert r["baseline_envelope_accuracy"] == m["baseline_envelope_accuracy"]
         assert r["n_recordings"] == 4 and r["per_class_recall"] == m["per_class_recall"]
+        assert r["balanced_accuracy"] == m["balanced_accuracy"]
         lc = m.get("label_consistent")
         assert r["label_consistent_accuracy"] == (lc.get("accuracy") if isinstance(lc, dict) else None)
         assert r["all_windows_ceiling"] == (lc.get("all_windows_ceiling") if isinstance(lc, dict) else None)

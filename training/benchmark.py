@@ -205,6 +205,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "n_recordings": len(prepared), "n_windows": int(len(y_true)),
         "accuracy": m["real_accuracy"], "macro_f1": m["real_macro_f1"],
         "per_class_recall": {k: v["recall"] for k, v in m["real_per_class"].items()},
+        # the mean recall over the classes the set holds (balanced accuracy): unlike accuracy, a shift of the
+        # model's class prior towards the set's make-up (CWRU: 30 healthy windows of 2162) does not raise it
+        "balanced_accuracy": float(np.mean([v["recall"] for v in m["real_per_class"].values() if v["support"]])),
         "per_class": m["real_per_class"], "confusion_matrix": m["confusion_matrix"], "labels": labels,
         "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],
@@ -317,6 +320,8 @@ def _summary(m: dict) -> str:
                   f"them and on none of the other {lc['n_windows_outside']}, whose recordings' spectra contradict "
                   f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows. This one calls "
                   f"{lc['n_right_outside']} of those {lc['n_windows_outside']} by their label."]
+    lines += ["", f"Mean recall over the classes present (balanced accuracy, which the class mix does not move): "
+                  f"{m['balanced_accuracy']:.3f}."] if m.get("balanced_accuracy") is not None else []
     lines += ["", "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
     for lab in m["labels"]:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"

@@ -171,7 +171,7 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
     lc = m.get("label_consistent")
     return {
         "k": k, "real": spec, "name": real_set_name(spec), "report": str(report),
-        "accuracy": m["accuracy"], "macro_f1": m["macro_f1"],
+        "accuracy": m["accuracy"], "macro_f1": m["macro_f1"], "balanced_accuracy": m.get("balanced_accuracy"),
         "baseline_envelope_accuracy": m["baseline_envelope_accuracy"],
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
         # the all-window accuracy of a model right on every label-consistent window and on none of the others
