@@ -46,6 +46,7 @@ __all__ = [
     "G",
     "LABELS",
     "CWRU12K_LABEL_INCONSISTENT",
+    "CWRU48K_LABEL_INCONSISTENT",
     "load_cwru",
     "load_manifest",
     "parse_real_spec",
@@ -63,6 +64,10 @@ _CWRU_RPM_BY_HP = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}  # realdata/READM
 # OR014@6 (files 197-200, no BPFO fundamental above the floor) and B021 (222-225, the inner-race comb). Fixed once
 # from the spectra, never from what a model gets right; the label-consistent subset is the other 29 recordings.
 CWRU12K_LABEL_INCONSISTENT = frozenset((197, 198, 199, 200, 222, 223, 224, 225))
+# The same for the 48 kHz drive-end files: B021 (226) and OR014@6 (201), the same bearings as the 12 kHz
+# exclusions, and IR014 (174), whose envelope shows no inner-race line but 2 x BSF 14.2 dB over the floor
+# (``scripts/record_fault_lines.py manifest:datasets/real/cwru48k_manifest.csv``). The other 11 recordings.
+CWRU48K_LABEL_INCONSISTENT = frozenset((174, 201, 226))
 
 
 class RealDataError(ValueError):
@@ -169,7 +174,8 @@ def _cwru_file(path: Path, bearing: Bearing) -> Recording:
         pos = mm["pos"]
         fs = float(mm["fs"]) * 1000.0
         hp = int(mm["hp"])
-        consistent = not (fs == 12000.0 and int(mm["num"]) in CWRU12K_LABEL_INCONSISTENT)
+        consistent = not ((fs == 12000.0 and int(mm["num"]) in CWRU12K_LABEL_INCONSISTENT)
+                          or (fs == 48000.0 and int(mm["num"]) in CWRU48K_LABEL_INCONSISTENT))
     rpm = float(np.asarray(m[rpm_keys[0]]).ravel()[0]) if rpm_keys else _CWRU_RPM_BY_HP[hp]
     return Recording(stem, label, fs, rpm, bearing, x, size,
                      {"load_hp": hp, "position": pos, "path": str(path), "variable": de[0],

@@ -2,21 +2,27 @@
 
     python scripts/dev_sets.py [--real-dir ../shared/realdata] [--out out/dev_sets] [--seeds 1] [--set KEY=VALUE]
 
-Two workflows (``acbb sim2real``), each generate -> train -> benchmark, synthetic data only:
+Three workflows (``acbb sim2real``), each generate -> train -> benchmark, synthetic data only:
 
 - ``datasets/cwru.yaml`` (the CWRU drive-end bearing at 1730-1797 rpm, 12 kHz), scored on the CWRU 12 kHz
   drive-end set (all windows and the label-consistent subset of ``../shared/realdata/README.md``), the CWRU 48 kHz
-  drive-end set and the CWRU 12 kHz fan-end channel;
+  drive-end set (all windows and its label-consistent subset, ``datasets/real/README.md``) and the CWRU 12 kHz
+  fan-end channel;
 - ``datasets/mfpt.yaml`` (the MFPT rig's bearing at 1500 rpm, 48 828 Hz), scored on the MFPT inner- and outer-race
-  recordings.
+  recordings;
+- ``datasets/hitsm_mfs.yaml`` (the my_machine template with the HIT-SM rig's defect sizes: a 6205 at 600-1200 rpm,
+  51.2 kHz), scored on the HIT-SM MFS recordings, healthy / inner / outer race at every speed.
 
-Prints one row per set (accuracy, macro-F1, envelope baseline, windows) and the mean accuracy over the four
-development sets (CWRU 12k DE all windows, CWRU 48k, CWRU 12k FE, MFPT): the number a realism or training choice
-must raise to be kept. A dataset already generated in ``OUT`` is reused (the generator resumes), so a second run
-with other ``--set`` keys only retrains: ``--tag`` names the run folders so several recipes sit side by side.
-Sets whose recordings are absent are left out with a note. The summary ``OUT/dev_sets[-TAG].json`` keeps the
-rows of the other workflow from an earlier ``--only`` run of the same tag and recipe, so ``--only mfpt`` then
-``--only cwru`` print (and store) all four sets and their mean.
+Prints one row per set (accuracy, macro-F1, mean recall per class, healthy recall, false-alarm rate, envelope
+baseline, windows, size) and, over the five development sets (CWRU 12k DE, CWRU 48k, CWRU 12k FE, MFPT, HIT-SM
+MFS), the mean accuracy and the mean recall per class, on all windows and on the label-consistent subsets, with
+the worst set's false-alarm rate: a realism or training choice is kept only if it raises the mean without raising
+any set's false alarms. A dataset already generated in ``OUT`` is reused (the generator resumes), so a second run
+with other ``--set`` keys only retrains: ``--tag`` names the run folders so several recipes sit side by side;
+``--rescore`` only benchmarks the runs already there. Sets whose recordings are absent are left out with a note.
+The summary ``OUT/dev_sets[-TAG].json`` keeps the rows of the other workflows from an earlier ``--only`` run of
+the same tag and recipe, so ``--only mfpt``, ``--only hitsm`` then ``--only cwru`` print (and store) all five
+sets and their means.
 """
 
 from __future__ import annotations
@@ -35,10 +41,12 @@ WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, --real spe
                                     ("CWRU 48k DE", f"manifest:{MANIFESTS / 'cwru48k_manifest.csv'}"),
                                     ("CWRU 12k FE", f"manifest:{MANIFESTS / 'cwru12k_fe_manifest.csv'}")]),
     "mfpt": ("datasets/mfpt.yaml", [("MFPT", f"manifest:{MANIFESTS / 'mfpt_manifest.csv'}")]),
+    "hitsm": ("datasets/hitsm_mfs.yaml", [("HIT-SM MFS", f"manifest:{MANIFESTS / 'hitsm_mfs_manifest.csv'}")]),
 }
 # The manifests point into ../shared/realdata beside the repository; which folder each needs, to skip cleanly.
-NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt"}
-DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT")
+NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt",
+         "HIT-SM MFS": "hitsm_mfs"}
+DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT", "HIT-SM MFS")
 
 
 def merge_record(old: dict, new: dict) -> dict:
@@ -55,6 +63,47 @@ def merge_record(old: dict, new: dict) -> dict:
     return {**new, "rows": kept + new["rows"], "seconds": seconds}
 
 
+def rescore(out: Path, run_name: str, specs: list[str]) -> dict:
+    """Benchmark the trained run ``out/run_name`` on ``specs`` again, into the report folders ``acbb sim2real``
+    uses; returns what ``sim2real`` returns (rows, seconds, synthetic test accuracy from its summary)."""
+    from training.benchmark import benchmark
+    from training.workflow import _row, real_set_name
+
+    tag = "" if run_name == "run" else f"-{run_name}"
+    old = json.loads((out / f"summary{tag}.json").read_text())
+    t0 = time.perf_counter()
+    rows = []
+    for k, spec in enumerate(specs, start=1):
+        report = out / f"report-{k}-{real_set_name(spec)}{tag}"
+        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True)))
+    sec = time.perf_counter() - t0
+    return {"rows": rows, "synthetic_test_accuracy": old["synthetic_test_accuracy"],
+            "seconds": {"generate": 0.0, "train": 0.0, "benchmark": sec, "total": sec}}
+
+
+def development_means(rows: list[dict]) -> list[str]:
+    """The lines a choice is judged by: the mean accuracy and the mean recall per class (balanced accuracy) over
+    the development sets (``DEV_SETS``), on all windows and with each set's label-consistent subset in its place
+    where it has one, and the worst false-alarm rate of the sets with healthy windows. Empty where a set is missing.
+    """
+    by_set = {r["set"]: r for r in rows}
+    if not all(name in by_set for name in DEV_SETS):
+        return []
+    n = len(DEV_SETS)
+    lines = []
+    for title, pick in (("all windows", lambda k: by_set[k]),
+                        ("label-consistent", lambda k: by_set.get(k + " label-consistent", by_set[k]))):
+        chosen = [pick(k) for k in DEV_SETS]
+        acc = sum(r["accuracy"] for r in chosen) / n
+        rec = [r.get("balanced_accuracy") for r in chosen]
+        rec = f"{sum(rec) / n:9.3f}" if all(isinstance(v, float) for v in rec) else f"{'-':>9s}"
+        alarms = [r["false_alarm_rate"] for r in chosen if r.get("false_alarm_rate") is not None]
+        worst = f"{max(alarms):8.3f}" if alarms else f"{'-':>8s}"
+        lines.append(f"{f'mean of the {n} sets, {title}':34s} {acc:9.3f} {'':9s} {rec} {'':8s} {worst} "
+                     f"(the false-alarm figure: the worst set's)")
+    return lines
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
@@ -65,6 +114,8 @@ def main(argv=None) -> int:
     p.add_argument("--tag", default="", help="suffix of the run folders (to keep several recipes side by side)")
     p.add_argument("--only", choices=sorted(WORKFLOWS), help="run one workflow only")
     p.add_argument("--n-jobs", type=int, default=None, help="generator workers [all cores]")
+    p.add_argument("--rescore", action="store_true",
+                   help="benchmark the runs already in OUT again (the current scoring), without training")
     args = p.parse_args(argv)
 
     from training.cli import key_value
@@ -84,15 +135,24 @@ def main(argv=None) -> int:
             continue
         out = Path(args.out) / name
         t0 = time.perf_counter()
-        s = sim2real(ROOT / grid, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
-                     n_jobs=args.n_jobs, run_name="run" + (f"-{args.tag}" if args.tag else ""))
+        run_name = "run" + (f"-{args.tag}" if args.tag else "")
+        if args.rescore:
+            s = rescore(out, run_name, [spec for _, spec in present])
+        else:
+            s = sim2real(ROOT / grid, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
+                         n_jobs=args.n_jobs, run_name=run_name)
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
         for (label, _), r in zip(present, s["rows"], strict=True):
             rows.append({"set": label, "workflow": name, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
             if r.get("label_consistent_accuracy") is not None:
+                lc = json.loads((Path(r["report"]) / "metrics.json").read_text())["label_consistent"]
                 rows.append({"set": label + " label-consistent", "workflow": name,
-                             "accuracy": r["label_consistent_accuracy"], "macro_f1": None,
-                             "baseline_envelope_accuracy": None, "n_windows": None})
+                             "accuracy": r["label_consistent_accuracy"], "macro_f1": lc.get("macro_f1"),
+                             "balanced_accuracy": lc.get("balanced_accuracy"),
+                             "healthy_recall": lc.get("healthy_recall"), "false_alarm_rate": lc.get("false_alarm_rate"),
+                             "per_class_recall": lc.get("per_class_recall"),
+                             "baseline_envelope_accuracy": lc.get("baseline_envelope_accuracy"),
+                             "n_windows": lc.get("n_windows")})
     out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
     record = {"set": args.set, "seeds": args.seeds, "rows": rows, "seconds": seconds}
     if out.is_file():  # a run of the other workflow (--only) with the same tag and recipe: its rows are kept
@@ -102,33 +162,33 @@ def main(argv=None) -> int:
     print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
           f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
           f"per envelope_whiten view)")
-    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'mean rec.':>9s} {'env.base':>9s} {'windows':>8s} "
-          f"{'size MAE':>9s} {'constant':>9s}  recall healthy / OR / IR / ball")
+    print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'mean rec.':>9s} {'healthy':>8s} {'f.alarm':>8s} "
+          f"{'env.base':>9s} {'windows':>8s} {'size MAE':>9s} {'constant':>9s}  recall healthy / OR / IR / ball; "
+          f"size tau OR / IR / ball")
 
-    def fmt(v):
-        return f"{v:9.3f}" if isinstance(v, float) else f"{'-':>9s}"
+    def fmt(v, w=9):
+        return f"{v:{w}.3f}" if isinstance(v, float) else f"{'-':>{w}s}"
 
     for r in rows:
-        recall = " / ".join(f"{v:.2f}" for v in r["per_class_recall"].values()) if r.get("per_class_recall") else ""
+        recall = " / ".join("-" if v is None else f"{v:.2f}" for v in r["per_class_recall"].values()) \
+            if r.get("per_class_recall") else ""
+        tau = r.get("size_kendall_tau") or {}
+        tau = "; tau " + " / ".join("-" if v is None else f"{v:.2f}" for v in tau.values()) \
+            if any(v is not None for v in tau.values()) else ""
         print(f"{r['set']:34s} {fmt(r['accuracy'])} {fmt(r['macro_f1'])} {fmt(r.get('balanced_accuracy'))} "
+              f"{fmt(r.get('healthy_recall'), 8)} {fmt(r.get('false_alarm_rate'), 8)} "
               f"{fmt(r['baseline_envelope_accuracy'])} "
               f"{r['n_windows'] if r['n_windows'] is not None else '-':>8} {fmt(r.get('size_mae_mm'))} "
-              f"{fmt(r.get('size_mae_mm_constant'))}  {recall}")
-    dev = [r["accuracy"] for r in rows if r["set"] in DEV_SETS]
-    if len(dev) == len(DEV_SETS):
-        print(f"{'mean over the four development sets':34s} {sum(dev) / len(dev):9.3f}")
-        # the prior-free check beside it: a choice that gains accuracy only by calling the sets' rare healthy
-        # windows faulty loses here (docs/experiments.md, session 19: unweighted classes)
-        rec = [r.get("balanced_accuracy") for r in rows if r["set"] in DEV_SETS]
-        if all(isinstance(v, float) for v in rec):
-            print(f"{'  the same, mean recall per class':34s} {'':9s} {'':9s} {sum(rec) / len(rec):9.3f}")
+              f"{fmt(r.get('size_mae_mm_constant'))}  {recall}{tau}")
+    for line in development_means(rows):
+        print(line)
     for name, sec in seconds.items():
         print(f"{name} workflow: generate {sec['generate']:.0f} s, train {sec['train']:.0f} s, benchmark "
               f"{sec['benchmark']:.0f} s, total {sec['total'] / 60:.1f} min")
-    for name in seconds:
-        syn = next((r["synthetic_test_accuracy"] for r in rows
-                    if r["set"].startswith("CWRU" if name == "cwru" else "MFPT")), None)
-        print(f"{name} synthetic test split: accuracy {syn:.3f}")
+    for name in WORKFLOWS:
+        syn = next((r.get("synthetic_test_accuracy") for r in rows if r["workflow"] == name), None)
+        if syn is not None:
+            print(f"{name} synthetic test split: accuracy {syn:.3f}")
     out.write_text(json.dumps(record, indent=2))
     print(f"wrote {out}")
     return 0

@@ -367,3 +367,81 @@ def test_benchmark_warns_about_a_recording_shorter_than_a_window(tiny_model, tmp
     assert main(["benchmark", "--model", str(tiny_model), "--real", short, "--out", str(tmp_path / "s")]) != 0
     err = capsys.readouterr().err
     assert err.count("acbb: warning:") == 2 and "no recording is long enough for one window" in err
+
+
+def test_alarm_scores_against_a_hand_counted_confusion_matrix():
+    from training.evaluate import alarm_scores
+
+    labels = ["healthy", "outer_race", "inner_race", "ball"]
+    # rows true, columns predicted:   healthy  OR  IR  ball
+    #   healthy (5)                      2      1   0    2     -> 3 false alarms of 5
+    #   outer_race (3)                   1      2   0    0     -> 1 missed fault
+    #   inner_race (2)                   0      0   2    0
+    #   ball (2)                         1      0   0    1     -> 1 missed fault
+    y_true = [0, 0, 0, 0, 0, 1, 1, 1, 2, 2, 3, 3]
+    y_pred = [0, 1, 3, 0, 3, 1, 0, 1, 2, 2, 3, 0]
+    a = alarm_scores(y_true, y_pred, labels)
+    assert (a["n_healthy_windows"], a["n_false_alarms"]) == (5, 3)
+    assert a["false_alarm_rate"] == pytest.approx(3 / 5) and a["healthy_recall"] == pytest.approx(2 / 5)
+    assert a["missed_fault_rate"] == pytest.approx(2 / 7)
+    # no healthy window: no rate (None), not a rate of 0; no faulty window likewise
+    none = alarm_scores([1, 2], [0, 2], labels)
+    assert none["false_alarm_rate"] is None and none["healthy_recall"] is None and none["n_false_alarms"] == 0
+    assert none["missed_fault_rate"] == pytest.approx(0.5)
+    assert alarm_scores([0, 0], [0, 3], labels)["missed_fault_rate"] is None
+
+
+def test_size_rank_scores_per_class():
+    from training.evaluate import size_rank_scores
+
+    labels = ["healthy", "outer_race", "inner_race", "ball"]
+    nan = float("nan")
+    y = [0, 1, 1, 1, 2, 2, 2, 3]
+    s_true = [nan, 0.5, 1.5, 3.3, 0.5, 1.5, 3.3, 0.5]
+    s_pred = [0.2, 0.6, 1.0, 2.9, 0.4, 2.0, 1.0, 0.7]
+    tau = size_rank_scores(y, s_true, s_pred, labels)
+    assert tau["outer_race"] == pytest.approx(1.0)  # the predicted order follows the true one
+    assert tau["inner_race"] == pytest.approx(1 / 3)  # pairs: (0.5,1.5) +, (0.5,3.3) +, (1.5,3.3) -: (2 - 1) / 3
+    assert tau["ball"] is None and "healthy" not in tau  # one size only: no rank
+
+
+def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
+    from training.benchmark import UNSURE_BELOW, benchmark
+
+    rows = [("healthy", 6000, "true"), ("healthy", 4000, "false"), ("outer_race", 3000, "true"),
+            ("inner_race", 4600, "true"), ("ball", 5200, "true")]
+    m = benchmark(tiny_model, _flagged_manifest(tmp_path / "all", rows), tmp_path / "all" / "report")
+    cm = np.array(m["confusion_matrix"])
+    h = m["labels"].index("healthy")
+    assert m["n_healthy_windows"] == cm[h].sum() == 6000 // 512 + 4000 // 512
+    assert m["n_false_alarms"] == cm[h].sum() - cm[h, h]
+    assert m["false_alarm_rate"] == pytest.approx(1 - cm[h, h] / cm[h].sum())
+    assert m["healthy_recall"] == pytest.approx(m["per_class_recall"]["healthy"])
+    assert m["missed_fault_rate"] == pytest.approx(cm[1:, h].sum() / cm[1:].sum())
+    # the subset: the same figures on the consistent recordings alone
+    alone = benchmark(tiny_model, _flagged_manifest(tmp_path / "alone", [r for r in rows if r[2] == "true"]),
+                      tmp_path / "alone" / "report")
+    for key in ("false_alarm_rate", "healthy_recall", "n_healthy_windows", "balanced_accuracy"):
+        assert m["label_consistent"][key] == pytest.approx(alone[key]), key
+    # windows.csv: one row per window, the pooled probabilities, the call as their argmax
+    with open(tmp_path / "all" / "report" / "windows.csv", newline="") as f:
+        win = list(csv.DictReader(f))
+    assert len(win) == m["n_windows"]
+    p = np.array([[float(w[f"p_{lab}"]) for lab in m["labels"]] for w in win])
+    assert np.allclose(p.sum(1), 1.0, atol=1e-4)
+    assert [w["predicted"] for w in win] == [m["labels"][k] for k in p.argmax(1)]
+    called = {lab: sum(w["predicted"] == lab and w["label"] == "healthy" for w in win) for lab in m["labels"]}
+    assert called == dict(zip(m["labels"], cm[h].tolist(), strict=True))
+    assert m["unsure_share"] == pytest.approx(np.mean(p.max(1) < UNSURE_BELOW), abs=1e-9)
+    summary = (tmp_path / "all" / "report" / "summary.md").read_text()
+    assert "| healthy recall | false alarms |" in summary
+    assert f"false alarms {m['false_alarm_rate']:.3f}" in summary
+
+
+def test_benchmark_without_healthy_windows_has_no_false_alarm_rate(tiny_model, tmp_path):
+    from training.benchmark import benchmark
+
+    m = benchmark(tiny_model, _flagged_manifest(tmp_path, [("outer_race", 3000, None), ("ball", 3000, None)]),
+                  tmp_path / "r")
+    assert m["false_alarm_rate"] is None and m["n_healthy_windows"] == 0
+    assert "not measured on this set" in (tmp_path / "r" / "summary.md").read_text()

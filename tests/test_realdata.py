@@ -10,6 +10,7 @@ from acbb_sim.bearing import get_preset, load_bearing
 from acbb_sim.kinematics import kinematic_frequencies
 from acbb_sim.recordings import (
     CWRU12K_LABEL_INCONSISTENT,
+    CWRU48K_LABEL_INCONSISTENT,
     G,
     RealDataError,
     load_cwru,
@@ -46,6 +47,11 @@ needs_mfpt = pytest.mark.skipif(
 # shared/realdata/README.md, scoring rule: OR014@6 (files 197-200) and B021 (files 222-225) contradict their label.
 CWRU12_INCONSISTENT = {f"12k_Drive_End_OR014@6_{hp}_{197 + hp}" for hp in range(4)} | {
     f"12k_Drive_End_B021_{hp}_{222 + hp}" for hp in range(4)}
+CWRU48_INCONSISTENT = {"48k_Drive_End_B021_0_226", "48k_Drive_End_OR014@6_0_201", "48k_Drive_End_IR014_0_174"}
+HITSM_MANIFEST = REAL_SETS / "hitsm_mfs_manifest.csv"
+HITSM = REPO.parent / "shared" / "realdata" / "hitsm_mfs"
+needs_hitsm = pytest.mark.skipif(
+    not HITSM.is_dir(), reason=f"real HIT-SM MFS data not found at {HITSM} (used by {HITSM_MANIFEST.name})")
 
 
 @needs_cwru
@@ -78,8 +84,10 @@ def test_cwru_loader_flags_the_label_inconsistent_files():
     assert {r.name for r in recs if not r.meta["label_consistent"]} == CWRU12_INCONSISTENT
     assert sum(r.meta["label_consistent"] for r in recs) == 29
     assert CWRU12K_LABEL_INCONSISTENT == {197, 198, 199, 200, 222, 223, 224, 225}
-    # the subset is defined for the 12 kHz set only: the 48 kHz OR014@6 and B021 files stay consistent
-    assert all(r.meta["label_consistent"] for r in load_cwru(CWRU, subsets=("48k_DE",), fs_hz=None))
+    # the 48 kHz set has its own subset: B021 and OR014@6 (the same bearings) and IR014 (no inner-race line)
+    recs48 = load_cwru(CWRU, subsets=("48k_DE",), fs_hz=None, exclude_positions=())
+    assert {r.name for r in recs48 if not r.meta["label_consistent"]} == CWRU48_INCONSISTENT
+    assert CWRU48K_LABEL_INCONSISTENT == {174, 201, 226} and sum(r.meta["label_consistent"] for r in recs48) == 10
 
 
 @needs_cwru
@@ -134,8 +142,10 @@ def test_cwru48k_manifest_loads_every_recording():
     cwru = {r.name: r for r in load_cwru(CWRU48.parent, subsets=("48k_DE", "normal"), fs_hz=None,
                                          exclude_positions=())}
     assert set(cwru) == set(by_name)
+    assert {r.name for r in recs if not r.meta["label_consistent"]} == CWRU48_INCONSISTENT
     for name, r in by_name.items():
         assert r.label == cwru[name].label and r.speed_rpm == cwru[name].speed_rpm, name
+        assert r.meta["label_consistent"] == cwru[name].meta["label_consistent"], name
         np.testing.assert_array_equal(r.signal * G, cwru[name].signal)
 
 
@@ -207,6 +217,30 @@ def test_mfpt_manifest_loads_every_recording():
     f = recs[0].frequencies_hz
     for key in ("bpfo", "bpfi", "bsf"):
         assert f[key] == pytest.approx(float(m[key.upper()].ravel()[0]), rel=1e-3), key
+
+
+@needs_hitsm
+def test_hitsm_manifest_matches_the_shared_one():
+    recs = load_manifest(HITSM_MANIFEST)
+    # realdata/README.md: healthy / IR / OR at 600, 900, 1200 rpm, arcs of 2 / 5 / 8 degrees; 262 144 samples each
+    assert len(recs) == 21
+    assert [r.label for r in recs].count("healthy") == 3
+    with open(HITSM / "manifest.csv", newline="") as f:
+        shared = {Path(row["path"]).stem: row for row in csv.DictReader(f)}
+    assert set(shared) == {r.name for r in recs}
+    # 1 degree of arc of the raceway circle [mm]: pi x the raceway diameter (31.10 / 46.98 mm) / 360
+    arc_mm = {"inner_race": 31.10 * np.pi / 360, "outer_race": 46.98 * np.pi / 360}
+    for r in recs:
+        row = shared[r.name]
+        assert (r.label, r.fs_hz, r.speed_rpm, r.meta["variable"] if "variable" in r.meta else row["signal_key"]) \
+            == (row["label"], float(row["fs_hz"]), float(row["speed_rpm"]), row["signal_key"]), r.name
+        assert r.signal.shape == (262144,) and np.all(np.isfinite(r.signal)) and r.meta["label_consistent"]
+        assert r.bearing == load_bearing("skf6205")
+        if r.label == "healthy":
+            assert r.defect_size_mm is None
+        else:  # the arc's length on its raceway: circumference / 360 x the arc in the file name
+            arc = int(re.match(r"(IR|OR)(\d)_", r.name)[2])
+            assert r.defect_size_mm == pytest.approx(arc_mm[r.label] * arc, abs=5e-4), r.name
 
 
 @needs_cwru48

@@ -192,6 +192,8 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
         assert r["baseline_envelope_accuracy"] == m["baseline_envelope_accuracy"]
         assert r["n_recordings"] == 4 and r["per_class_recall"] == m["per_class_recall"]
         assert r["balanced_accuracy"] == m["balanced_accuracy"]
+        assert (r["healthy_recall"], r["false_alarm_rate"]) == (m["healthy_recall"], m["false_alarm_rate"])
+        assert r["size_kendall_tau"] == m["size_kendall_tau"]
         lc = m.get("label_consistent")
         assert r["label_consistent_accuracy"] == (lc.get("accuracy") if isinstance(lc, dict) else None)
         assert r["all_windows_ceiling"] == (lc.get("all_windows_ceiling") if isinstance(lc, dict) else None)
@@ -200,7 +202,8 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
     assert s["n_members"] == 2 and s["dataset_id"] == "tiny-workflow"
     assert (out / "dataset" / "dataset_info.json").is_file() and (out / "run" / "ensemble.json").is_file()
     md = (out / "summary.md").read_text()
-    assert "| real set | accuracy | macro-F1 | envelope baseline" in md and "recall ball" in md
+    assert ("| real set | accuracy | macro-F1 | balanced accuracy | healthy recall | false alarms | envelope "
+            "baseline") in md and "recall ball" in md
     assert md.count("report-1-tiny_manifest/summary.md") == 1 and "| total |" in md
     assert "wrote" in captured.out and "tiny_manifest.csv: accuracy" in captured.out
 
@@ -294,3 +297,28 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
     md = _summary_md(s)
     assert "| envelope baseline | label-consistent | all-window ceiling | windows |" in md
     assert "| 0.600 | 0.988 | 0.781 | 2162 |" in md and "| 0.600 | - | - | 2162 |" in md
+    # healthy recall and false alarms as columns; a set without healthy windows shows none (-), not 0
+    s["rows"][0] |= {"balanced_accuracy": 0.8, "healthy_recall": 0.9, "false_alarm_rate": 0.1}
+    md = _summary_md(s)
+    assert "| 0.790 | 0.770 | 0.800 | 0.900 | 0.100 | 0.600 |" in md and "| 0.790 | 0.770 | - | - | - | 0.600 |" in md
+
+
+def test_dev_sets_means_over_the_five_sets(load_script):
+    """The figures a choice is judged by: mean accuracy and mean recall per class over the five development
+    sets, on all windows and with the label-consistent subsets in place, and the worst set's false alarms."""
+    dev = load_script("dev_sets")
+    assert len(dev.DEV_SETS) == 5 and "HIT-SM MFS" in dev.DEV_SETS
+
+    def row(name, acc, rec, fa):
+        return {"set": name, "accuracy": acc, "balanced_accuracy": rec, "false_alarm_rate": fa}
+
+    rows = [row("CWRU 12k DE", 0.8, 0.7, 0.1), row("CWRU 12k DE label-consistent", 1.0, 0.9, 0.1),
+            row("CWRU 48k DE", 0.6, 0.5, 0.2), row("CWRU 48k DE label-consistent", 0.9, 0.8, 0.2),
+            row("CWRU 12k FE", 0.7, 0.6, 0.4), row("MFPT", 0.9, 0.9, None), row("HIT-SM MFS", 0.5, 0.5, 0.3)]
+    lines = dev.development_means(rows)
+    assert len(lines) == 2
+    all_w, lc = lines
+    assert f"{(0.8 + 0.6 + 0.7 + 0.9 + 0.5) / 5:9.3f} {'':9s} {(0.7 + 0.5 + 0.6 + 0.9 + 0.5) / 5:9.3f}" in all_w
+    assert f"{(1.0 + 0.9 + 0.7 + 0.9 + 0.5) / 5:9.3f} {'':9s} {(0.9 + 0.8 + 0.6 + 0.9 + 0.5) / 5:9.3f}" in lc
+    assert "   0.400 (the false-alarm figure: the worst set's)" in all_w
+    assert dev.development_means(rows[:-1]) == []  # a set missing: no mean

@@ -29,11 +29,13 @@ from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 from .baseline import envelope_diagnosis
 from .evaluate import (
     VIEW_FIELDS,
+    alarm_scores,
     ensemble_checkpoints,
     load_checkpoint,
     plot_confusion,
     pool_members,
     report,
+    size_rank_scores,
     window_cut,
     window_spec,
 )
@@ -156,6 +158,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
             adapt_batchnorm(model, [p[0][k] for p, _ in prepared], batch_size)
     norm = ckpt["normalisation"]
     y_true, y_pred, s_true, s_pred, y_base, per_rec, consistent = [], [], [], [], [], [], []
+    windows = []  # per window: recording, index, pooled class probabilities, size (windows.csv)
     for (x, raw), rec in prepared:
         logits, size = [], 0.0
         for model, x_m in zip(models, x, strict=True):
@@ -166,8 +169,10 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
                 s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
             logits.append(np.concatenate(l_m))  # (B, n_classes)
             size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
-        pred = pool_members(logits).argmax(-1)
+        prob = pool_members(logits)  # (B, n_classes)
+        pred = prob.argmax(-1)
         truth = labels.index(rec.label)
+        windows += [(rec.name, rec.label, i, labels[pred[i]], *prob[i], size[i]) for i in range(len(pred))]
         base = [labels.index(envelope_diagnosis(w, rec.fs_hz, rec.frequencies_hz)[0]) for w in raw]
         y_true += [truth] * len(pred)
         y_pred += list(pred)
@@ -178,6 +183,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         votes = Counter(pred.tolist())
         per_rec.append({"recording": rec.name, "label": rec.label, "n_windows": len(pred),
                         "accuracy": float(np.mean(pred == truth)),
+                        "predicted": {lab: int(np.sum(pred == k)) for k, lab in enumerate(labels)},
+                        # a window the pooled model gives no class at least half of its probability
+                        "unsure_share": float(np.mean(prob.max(-1) < UNSURE_BELOW)),
                         "majority_vote": labels[votes.most_common(1)[0][0]],
                         "baseline_accuracy": float(np.mean(np.array(base) == truth)),
                         "label_consistent": bool(rec.meta.get("label_consistent", True)),
@@ -195,6 +203,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         faulty = known & (y_true != labels.index("healthy"))
         m["size_mae_mm_constant"] = float(np.mean(np.abs(s_true[faulty] - norm["size_mean_mm"])))
     b = report(y_true, y_base, None, None, labels, prefix="baseline")
+    alarms, alarms_base = alarm_scores(y_true, y_pred, labels), alarm_scores(y_true, y_base, labels)
     counts = np.bincount(y_true, minlength=len(labels))
     consistent = np.array(consistent, bool)
     subset = None if consistent.all() else _subset_scores(y_true, y_pred, y_base, consistent, labels, per_rec)
@@ -208,9 +217,14 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         # the mean recall over the classes the set holds (balanced accuracy): unlike accuracy, a shift of the
         # model's class prior towards the set's make-up (CWRU: 30 healthy windows of 2162) does not raise it
         "balanced_accuracy": float(np.mean([v["recall"] for v in m["real_per_class"].values() if v["support"]])),
+        # healthy is a class like the others: the share of healthy windows called faulty beside every accuracy
+        **alarms,
+        "baseline_envelope_false_alarm_rate": alarms_base["false_alarm_rate"],
+        "unsure_share": float(np.mean([max(w[4:4 + len(labels)]) < UNSURE_BELOW for w in windows])),
         "per_class": m["real_per_class"], "confusion_matrix": m["confusion_matrix"], "labels": labels,
         "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],
+        "size_kendall_tau": size_rank_scores(y_true, s_true, s_pred, labels),
         "recording_majority_accuracy": float(np.mean([r["majority_vote"] == r["label"] for r in per_rec])),
         "baseline_envelope_accuracy": b["baseline_accuracy"], "baseline_envelope_macro_f1": b["baseline_macro_f1"],
         "baseline_envelope_per_class_recall": {k: v["recall"] for k, v in b["baseline_per_class"].items()},
@@ -225,6 +239,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     created = open_run_folder(out, "--out", overwrite, inputs=sources)
     try:
         (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        _write_windows(out / "windows.csv", windows, labels)
         plot_confusion(np.array(metrics["confusion_matrix"]), labels, out / "confusion_matrix.png",
                        title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
                              f"{f', ensemble of {len(models)}' if len(models) > 1 else ''}: "
@@ -235,6 +250,21 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         remove_new_folder(out, created)
         raise
     return metrics
+
+
+UNSURE_BELOW = 0.5  # a window whose pooled top-class probability is below this is reported as unsure
+
+
+def _write_windows(path: Path, windows: list[tuple], labels: list[str]) -> None:
+    """One row per scored window: recording, label, window index, predicted class, the pooled probability of
+    each class, predicted size [mm] (a user's own decision rule or threshold starts from these)."""
+    import csv
+
+    with path.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(["recording", "label", "window", "predicted", *[f"p_{lab}" for lab in labels], "size_pred_mm"])
+        for r in windows:
+            w.writerow([*r[:4], *(f"{v:.6g}" for v in r[4:])])
 
 
 def _envelope_figures(recs: list[Recording], out: Path) -> None:
@@ -287,7 +317,10 @@ def _subset_scores(y_true, y_pred, y_base, keep, labels, per_rec) -> dict:
                       "baseline_envelope_accuracy": None, "baseline_envelope_macro_f1": None}
     m = report(y_true[keep], y_pred[keep], None, None, labels, prefix="subset")
     b = report(y_true[keep], y_base[keep], None, None, labels, prefix="subset")
-    return out | {"accuracy": m["subset_accuracy"], "macro_f1": m["subset_macro_f1"],
+    held = [v["recall"] for v in m["subset_per_class"].values() if v["support"]]
+    return out | alarm_scores(y_true[keep], y_pred[keep], labels) | {
+                  "accuracy": m["subset_accuracy"], "macro_f1": m["subset_macro_f1"],
+                  "balanced_accuracy": float(np.mean(held)),
                   # a class with no window in the subset has no recall (None), not a recall of 0
                   "per_class_recall": {k: v["recall"] if v["support"] else None
                                        for k, v in m["subset_per_class"].items()},
@@ -299,34 +332,55 @@ def _score(x) -> str:
     return "n/a" if x is None else f"{x:.3f}"
 
 
+def _one_minus(x):
+    return None if x is None else 1.0 - x
+
+
 def _summary(m: dict) -> str:
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
              f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}"
              f"{', ensemble of ' + str(m['n_members']) if m.get('n_members', 1) > 1 else ''}), trained on synthetic "
              f"dataset `{m['dataset_id']}` only. {m['n_recordings']} recordings, {m['n_windows']} windows.", "",
-             "| | accuracy | macro-F1 |", "|---|---|---|",
-             f"| model | {m['accuracy']:.3f} | {m['macro_f1']:.3f} |",
+             "| | accuracy | macro-F1 | balanced accuracy | healthy recall | false alarms |",
+             "|---|---|---|---|---|---|",
+             f"| model | {m['accuracy']:.3f} | {m['macro_f1']:.3f} | {_score(m.get('balanced_accuracy'))} | "
+             f"{_score(m.get('healthy_recall'))} | {_score(m.get('false_alarm_rate'))} |",
              f"| envelope baseline (no training) | {m['baseline_envelope_accuracy']:.3f} | "
-             f"{m['baseline_envelope_macro_f1']:.3f} |",
+             f"{m['baseline_envelope_macro_f1']:.3f} | | {_score(_one_minus(m.get('baseline_envelope_false_alarm_rate')))}"
+             f" | {_score(m.get('baseline_envelope_false_alarm_rate'))} |",
              f"| chance (uniform / majority class) | {m['chance_uniform_accuracy']:.3f} / "
-             f"{m['chance_majority_accuracy']:.3f} | |"]
+             f"{m['chance_majority_accuracy']:.3f} | | | | |"]
     lc = m.get("label_consistent")
     if lc is not None:
         lines += [f"| model, label-consistent subset ({lc['n_recordings']} recordings, {lc['n_windows']} windows) | "
-                  f"{_score(lc['accuracy'])} | {_score(lc['macro_f1'])} |",
+                  f"{_score(lc['accuracy'])} | {_score(lc['macro_f1'])} | {_score(lc.get('balanced_accuracy'))} | "
+                  f"{_score(lc.get('healthy_recall'))} | {_score(lc.get('false_alarm_rate'))} |",
                   f"| envelope baseline, label-consistent subset | {_score(lc['baseline_envelope_accuracy'])} | "
-                  f"{_score(lc['baseline_envelope_macro_f1'])} |", "",
+                  f"{_score(lc['baseline_envelope_macro_f1'])} | | | |", "",
                   f"The label-consistent windows are {lc['n_windows']} of {m['n_windows']}: a model right on all of "
                   f"them and on none of the other {lc['n_windows_outside']}, whose recordings' spectra contradict "
                   f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows. This one calls "
                   f"{lc['n_right_outside']} of those {lc['n_windows_outside']} by their label."]
+    lines += ["", "False alarms: the share of healthy windows called faulty (n/a: the set holds no healthy window)."]
     lines += ["", f"Mean recall over the classes present (balanced accuracy, which the class mix does not move): "
                   f"{m['balanced_accuracy']:.3f}."] if m.get("balanced_accuracy") is not None else []
+    if m.get("n_healthy_windows"):
+        lines += ["", f"Healthy windows: {m['n_healthy_windows']}; healthy recall {m['healthy_recall']:.3f}, "
+                      f"**false alarms {m['false_alarm_rate']:.3f}** ({m['n_false_alarms']} healthy windows called "
+                      f"faulty; envelope baseline {_score(m.get('baseline_envelope_false_alarm_rate'))})."]
+    else:
+        lines += ["", "No healthy recording: the false-alarm rate is not measured on this set."]
+    if m.get("missed_fault_rate") is not None:
+        lines += [f"Faulty windows called healthy (missed faults): {m['missed_fault_rate']:.3f}. Windows with no "
+                  f"class at {UNSURE_BELOW:.0%} or more of the pooled probability (unsure): {m['unsure_share']:.3f}."]
     lines += ["", "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
     for lab in m["labels"]:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"
                      f" | {m['per_class'][lab]['support']} |")
+    tau = {k: v for k, v in (m.get("size_kendall_tau") or {}).items() if v is not None}
     lines += ["", f"Recording-level majority vote accuracy: {m['recording_majority_accuracy']:.3f}.",
+              ("Size rank (Kendall's tau of predicted against true size, per class): "
+               + ", ".join(f"{k} {v:.2f}" for k, v in tau.items()) + ".") if tau else "",
               f"Size MAE where known: {m['size_mae_mm']:.3f} mm (one constant, the training mean "
               f"{m['size_mean_mm_train']:.3f} mm, for every window: {m['size_mae_mm_constant']:.3f} mm)."
               if m.get("size_mae_mm") is not None else "", "",

@@ -24,7 +24,7 @@ from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_inf
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
-__all__ = ["pool_members", "report", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion",
+__all__ = ["pool_members", "report", "alarm_scores", "size_rank_scores", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion",
            "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
@@ -76,6 +76,63 @@ def report(y_true, y_pred, size_true_mm, size_pred_mm, labels, prefix: str = "te
         e = np.asarray(size_pred_mm, dtype=float)[faulty] - np.asarray(size_true_mm, dtype=float)[faulty]
         out[f"{prefix}_size_mae_mm"] = float(np.mean(np.abs(e))) if e.size else None
         out[f"{prefix}_size_rmse_mm"] = float(np.sqrt(np.mean(e**2))) if e.size else None
+    return out
+
+
+def alarm_scores(y_true, y_pred, labels) -> dict:
+    """What a monitoring user acts on: how often a healthy machine is called faulty, and a fault healthy.
+
+    Parameters
+    ----------
+    y_true, y_pred : array_like of int, shape (N,)
+        Class ids (indices into ``labels``, which holds ``healthy``).
+    labels : sequence of str
+
+    Returns
+    -------
+    dict
+        ``n_healthy_windows``; ``healthy_recall``, the share of healthy windows called healthy, and
+        ``false_alarm_rate``, the share called faulty (any fault class; 1 - the recall), with ``n_false_alarms``;
+        ``missed_fault_rate``, the share of faulty windows called healthy. A rate over no window is None, not 0.
+    """
+    y_true, y_pred = np.asarray(y_true), np.asarray(y_pred)
+    h = list(labels).index("healthy")
+    healthy = y_true == h
+    n_h, n_f = int(healthy.sum()), int((~healthy).sum())
+    alarms = int(np.sum(healthy & (y_pred != h)))
+    return {"n_healthy_windows": n_h, "n_false_alarms": alarms,
+            "healthy_recall": (n_h - alarms) / n_h if n_h else None,
+            "false_alarm_rate": alarms / n_h if n_h else None,
+            "missed_fault_rate": float(np.sum(~healthy & (y_pred == h))) / n_f if n_f else None}
+
+
+def size_rank_scores(y_true, size_true_mm, size_pred_mm, labels) -> dict:
+    """Does the predicted size follow the true one: Kendall's tau-b of predicted against true defect size over the
+    windows of each fault class with a known size (Kendall 1945; ``scipy.stats.kendalltau``), per class.
+
+    Parameters
+    ----------
+    y_true : (N,) int;  size_true_mm, size_pred_mm : (N,) float [mm], NaN where unknown
+    labels : sequence of str
+
+    Returns
+    -------
+    dict
+        Fault label -> tau (None where the class has fewer than two distinct known sizes).
+    """
+    from scipy.stats import kendalltau
+
+    y_true = np.asarray(y_true)
+    s_true, s_pred = np.asarray(size_true_mm, float), np.asarray(size_pred_mm, float)
+    out = {}
+    for k, lab in enumerate(labels):
+        if lab == "healthy":
+            continue
+        sel = (y_true == k) & np.isfinite(s_true) & np.isfinite(s_pred)
+        if len(np.unique(s_true[sel])) < 2:
+            out[lab] = None
+            continue
+        out[lab] = float(kendalltau(s_true[sel], s_pred[sel]).statistic)
     return out
 
 

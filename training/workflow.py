@@ -173,12 +173,15 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "k": k, "real": spec, "name": real_set_name(spec), "report": str(report),
         "accuracy": m["accuracy"], "macro_f1": m["macro_f1"], "balanced_accuracy": m.get("balanced_accuracy"),
         "baseline_envelope_accuracy": m["baseline_envelope_accuracy"],
+        "healthy_recall": m.get("healthy_recall"), "false_alarm_rate": m.get("false_alarm_rate"),
+        "n_healthy_windows": m.get("n_healthy_windows"),
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
+        "label_consistent_balanced_accuracy": lc.get("balanced_accuracy") if isinstance(lc, dict) else None,
         # the all-window accuracy of a model right on every label-consistent window and on none of the others
         "all_windows_ceiling": lc.get("all_windows_ceiling") if isinstance(lc, dict) else None,
         "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
         "per_class_recall": m["per_class_recall"], "size_mae_mm": m.get("size_mae_mm"),
-        "size_mae_mm_constant": m.get("size_mae_mm_constant"),
+        "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_kendall_tau": m.get("size_kendall_tau"),
     }
 
 
@@ -190,7 +193,8 @@ def _summary_md(s: dict) -> str:
     rows = s["rows"]
     labels = list(rows[0]["per_class_recall"]) if rows else []
     with_lc = any(r["label_consistent_accuracy"] is not None for r in rows)
-    head = (["real set", "accuracy", "macro-F1", "envelope baseline"]
+    head = (["real set", "accuracy", "macro-F1", "balanced accuracy", "healthy recall", "false alarms",
+             "envelope baseline"]
             + (["label-consistent", "all-window ceiling"] if with_lc else [])
             + ["windows", "recordings"] + [f"recall {lab}" for lab in labels])
     lines = [f"# Sim-to-real: {s['grid']}", "",
@@ -201,11 +205,13 @@ def _summary_md(s: dict) -> str:
     for r in rows:
         lc = r["label_consistent_accuracy"]
         cells = ([f"[{r['name']}]({Path(r['report']).name}/summary.md)", f"{r['accuracy']:.3f}",
-                  f"{r['macro_f1']:.3f}", f"{r['baseline_envelope_accuracy']:.3f}"]
+                  f"{r['macro_f1']:.3f}", _cell(r.get("balanced_accuracy")), _cell(r.get("healthy_recall")),
+                  _cell(r.get("false_alarm_rate")), f"{r['baseline_envelope_accuracy']:.3f}"]
                  + ([_cell(lc), _cell(r.get("all_windows_ceiling"))] if with_lc else [])
                  + [str(r["n_windows"]), str(r["n_recordings"])]
                  + [f"{r['per_class_recall'][lab]:.3f}" for lab in labels])
         lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "False alarms: the share of a set's healthy windows called faulty (-: the set has none)."]
     sec = s["seconds"]
     lines += ["", "| stage | wall seconds |", "|---|---|"]
     lines += [f"| {k} | {sec[k]:.1f} |" for k in ("generate", "train", "benchmark", "total")]
