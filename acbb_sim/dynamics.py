@@ -87,7 +87,7 @@ STATUS_NAMES = {STATUS_OK: "ok", STATUS_NON_FINITE: "non_finite", STATUS_DIVERGE
 # >= 20), 10 with a geometric cap. With a step boundary on the defect's centre line, 6-80 steps give the same error
 # against a fine-step reference for capped profiles (30 krpm, 0.1 mm: 1.4e-5 at 6, 1.9e-5 at 10 and 20; the coarse
 # steps' floor), whose drop grows as s^2 / 2R from each edge; the uncapped spline of the paper needs more (10 krpm,
-# 0.1 mm: 3.0e-3 at 20, 1.3e-2 at 10; session 15, docs/experiments.md).
+# 0.1 mm: 3.0e-3 at 20, 1.3e-2 at 10; measured 2026-12-22, data format 7, docs/experiments.md).
 DEFAULT_STEPS_PER_TRANSIT = 20
 CAPPED_STEPS_PER_TRANSIT = 10
 AUTO_STEPS_PER_TRANSIT = 0  # the option's value for "by the cap": CAPPED_STEPS_PER_TRANSIT, or the default without
@@ -103,8 +103,8 @@ HEALTHY_LAMBDA_H = 0.6
 RING_DOWN_TIME_CONSTANTS = 5.0
 # Inside the ring-down, once this many time constants have passed, steps of two recording intervals (where the rule
 # allows m >= 2): worst error 4.6e-4 against 2.8e-4 without, at 0.5 time constants 6.7e-4, at 0 1.0e-3 (qin2020,
-# 10 krpm, 0.1 mm OR); it is what makes 30 krpm faster, whose impacts come every 3.2 time constants (session 15,
-# docs/experiments.md).
+# 10 krpm, 0.1 mm OR); it is what makes 30 krpm faster, whose impacts come every 3.2 time constants (2026-12-22,
+# data format 7, docs/experiments.md).
 RING_PAIR_TIME_CONSTANTS = 1.0
 # The ball-force tolerance of the speed lattice the simulator uses (``force_speed_lattice``): worst signal change
 # 2.7e-5 with a defect, 5.7e-4 for a healthy 30 krpm bearing (scripts/bench_simulator.py).

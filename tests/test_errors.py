@@ -1,5 +1,5 @@
 """Every command fails cleanly (one line ``acbb: error: ...``, exit 2, nothing half-written), warns on doubtful
-input, and never replaces work it was not asked to (issue 19). One test per root cause, then a table of bad
+input, and never replaces work it was not asked to. One test per root cause, then a table of bad
 inputs that must never end in a traceback."""
 
 import json

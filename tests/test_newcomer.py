@@ -1,5 +1,5 @@
 """What a newcomer meets first: the dataset card, the shipped grids and the wheel, the help texts, ``acbb plot``,
-the README's generated tables (issue 20)."""
+the README's generated tables."""
 
 import dataclasses
 import json

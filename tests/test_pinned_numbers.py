@@ -1,5 +1,6 @@
-"""Numbers that the layer refactor (issue 18, item 5) must not change, computed by the code before it (main at
-fd94123: ``acbb_sim.realdata.envelope_diagnosis``, ``training.features.represent``, ``acbb_sim.compare``).
+"""Numbers that the layer refactor (one envelope-order spectrum, 2026-12-17) must not change, computed by the code
+before it (main at fd94123: ``acbb_sim.realdata.envelope_diagnosis``, ``training.features.represent``,
+``acbb_sim.compare``).
 
 The trainer's model input and the envelope baseline's scores were compared bit for bit before and after on one
 machine; here they are pinned to float32 / float64 rounding so that another FFT build still passes.

@@ -36,7 +36,7 @@ MODEL_PRESETS = {
     "raw": ModelConfig(),
     # 512 order bins of 1/16 order: a narrow, stride-1 first layer keeps single-bin peaks (BPFO, BPFI, 2xBSF).
     # Group norm: each window normalised by itself, so a real recording is not normalised by synthetic batch
-    # statistics (measured on the four development sets against batch norm, docs/experiments.md, session 13).
+    # statistics (measured on the four development sets against batch norm, docs/experiments.md, 2026-12-17).
     "envelope_order": ModelConfig(first_kernel=9, first_stride=1, widths=(16, 32, 64, 64, 64), pooled_length=8,
                                   norm="group"),
 }
