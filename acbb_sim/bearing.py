@@ -235,10 +235,11 @@ PRESETS: dict[str, Bearing] = {
         source="Qin et al., Mech. Mach. Theory 143 (2020) 103627, Table 1 (as printed)",
         notes=(
             "r_o = 4.671 mm < r_i = 4.802 mm is probably swapped (inner grooves are normally tighter); "
-            "swapping changes the series Hertz constant by 0.3 % (shared physics reference §2.3).",
+            "swapping changes the series Hertz constant by 0.3 % (docs/physics.md, Hertz constants).",
             "Table 1's 'mass of rolling element' 0.1011 kg is the ring/shaft mass; the Si3N4 ball weighs "
-            "1.133 g and that is what enters F_c and M_g (reference §0.2).",
-            "d_i/d_o of Table 1 imply P_d = 24 um (alpha0 = 10.3 deg); alpha0 = 15 deg is used (reference §2.4).",
+            "1.133 g and that is what enters F_c and M_g (Eqs. 8-9; docs/physics.md, Table 1).",
+            "d_i/d_o of Table 1 imply P_d = 24 um (alpha0 = 10.3 deg); Table 1's alpha0 = 15 deg is used "
+            "(Qin et al. 2020, Mechanism and Machine Theory 143, 103627, Table 1).",
         ),
     ),
     # CWRU drive-end bearing SKF 6205-2RS JEM: z, D, dm from the CWRU Bearing Data Center page

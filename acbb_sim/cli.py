@@ -1,7 +1,8 @@
 """Command-line interface: ``acbb <subcommand>``.
 
 Every user error (bad flag, bad file, impossible geometry) ends in one line on stderr and a non-zero
-exit status, never a traceback.
+exit status, never a traceback. The simulator and the trainer (NumPy, SciPy, numba, torch) are imported by the
+commands that use them, not by this module: ``acbb --version`` answers at once.
 """
 
 from __future__ import annotations
@@ -9,9 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
-
-import numpy as np
 
 __all__ = ["main"]
 
@@ -73,6 +73,8 @@ def _nonneg(name):
 def bearing_report(bearing, speed_rpm: float, axial_load_n: float, radial_load_n: float,
                    race_control: str = "outer", gyro_sign: str = "harris") -> dict:
     """The JSON object of ``acbb bearing --json`` (units in the keys)."""
+    import numpy as np
+
     from .hertz import bearing_hertz_constants
     from .kinematics import kinematic_frequencies
     from .quasi_static import solve_quasi_static
@@ -170,12 +172,16 @@ def _cmd_bearing(args) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
+def _version() -> str:
     from . import __version__
 
+    return f"acbb-sim {__version__}"
+
+
+def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="acbb", description="Physics-based synthetic vibration of faulty ball bearings: simulate "
                      "labelled datasets, train a fault classifier on them, score it on real recordings.")
-    parser.add_argument("--version", action="version", version=f"acbb-sim {__version__}")
+    parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
     p = sub.add_parser("bearing", help="Hertz constants, quasi-static state and characteristic frequencies",
@@ -248,6 +254,10 @@ def _add_option_flags(p: argparse.ArgumentParser) -> None:
     for opt in column_options():
         unit = f" [{opt.unit}]" if opt.unit and opt.unit != "-" else " [-]" if opt.unit == "-" else ""
         text = opt.column_doc if unit.strip() in opt.column_doc else f"{opt.column_doc}{unit}"
+        if opt.column_kind == "tones":  # the column holds JSON, the flag F:D pairs (options.parse_flag)
+            text = f"{text.partition(': ')[2]}, as FREQUENCY_HZ:DEPTH pairs separated by commas, e.g. 45:0.1,120:0.05"
+        elif opt.column_kind == "float_or_null":  # a null in the column is the flag left out
+            text = re.sub(r"\(null: ([^)]*)\)", r"[default: \1]", text)
         text = text.replace("%", "%%")
         if opt.column_kind == "bool":
             p.add_argument(opt.flag, dest=opt.attr, action="store_true", help=f"{text} (off by default)")
@@ -273,6 +283,8 @@ _SIMULATE_REQUIRED = ("--speed-rpm", "--radial-load-n", "--axial-load-n", "--fau
 def _cmd_simulate(args) -> int:
     import os
     from pathlib import Path
+
+    import numpy as np
 
     from .checks import check_output_file
     from .generate import write_rows
@@ -329,6 +341,8 @@ def _cmd_simulate(args) -> int:
 def _rebuild_from_row(spec: str) -> tuple[dict, dict, str]:
     """``--from-row DATASET:SAMPLE_ID``: the row simulated again (``generate.rebuild_row``), the file's metadata and
     what to say about it; warns if the signal differs from the stored one."""
+    import numpy as np
+
     from .checks import warn
     from .generate import rebuild_row
 
@@ -391,6 +405,7 @@ def _register_compare(sub) -> None:
 def _cmd_compare(args) -> int:
     from pathlib import Path
 
+    import numpy as np
     import pyarrow.parquet as pq
 
     from training.compare import compare_signals
@@ -456,29 +471,30 @@ def _register_grids(sub) -> None:
     p = sub.add_parser("grids", help="list the grids that ship with acbb-sim, or copy one to edit",
                        description="List the shipped grid files (generate-dataset --grid NAME uses one by name, "
                                    "e.g. --grid quick), the real-data manifests and the training config; with "
-                                   "--copy NAME DEST, copy a grid (and the bearing file it names) to edit it.")
+                                   "--copy NAME DEST, copy a grid (and the bearing file and background manifest "
+                                   "it names) to edit it.")
     p.add_argument("--copy", nargs=2, metavar=("NAME", "DEST"),
-                   help="copy the shipped grid NAME to the file or existing folder DEST")
+                   help="copy the shipped grid NAME to the file DEST, or into the folder DEST as NAME.yaml (an "
+                        "existing folder, or a new one when DEST ends in /)")
     p.set_defaults(func=_cmd_grids)
 
 
 def _cmd_grids(args) -> int:
-    import yaml
+    import textwrap
 
-    from .shipped import copy_grid, datasets_dir, grid_names, grid_path, training_config_path
+    from .shipped import copy_grid, datasets_dir, grid_names, grid_summary, training_config_path
 
     if args.copy:
         try:
             written = copy_grid(*args.copy)
-        except FileExistsError as exc:
+        except (FileExistsError, FileNotFoundError) as exc:
             raise UserError(f"--copy: {exc}") from None
         print("wrote " + ", ".join(map(str, written)))
         return 0
     print(f"shipped grids in {datasets_dir()} (generate-dataset --grid NAME, or acbb grids --copy NAME DEST):")
     for name in grid_names():
-        d = yaml.safe_load(grid_path(name).read_text()) or {}
-        text = " ".join(str(d.get("description") or "(no description)").split())
-        print(f"  {name:20s} {text if len(text) <= 90 else text[:87] + '...'}")
+        print(textwrap.fill(grid_summary(name), 116, initial_indent=f"  {name:20s} ", subsequent_indent=" " * 23,
+                            break_on_hyphens=False))  # 0.1-0.5 mm stays on one line
     real = sorted(p.name for p in (datasets_dir() / "real").glob("*_manifest.csv"))
     print(f"real-data manifests in {datasets_dir() / 'real'} (acbb benchmark --real manifest:FILE): "
           + ", ".join(real))
@@ -558,10 +574,10 @@ EXTRAS = {"torch": "train", "sklearn": "train", "matplotlib": "plot", "distribut
 def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
     """Run one subcommand (of ``parser``, default ``acbb``'s). Every expected failure is one line
     ``acbb: error: ...`` on stderr and exit status 2."""
-    from .bearing import BearingError
-    from .checks import os_error_message
-    from .quasi_static import QuasiStaticError
-
+    argv = sys.argv[1:] if argv is None else argv
+    if parser is None and list(argv[:1]) == ["--version"]:  # before the subcommands import the simulator
+        print(_version())
+        return 0
     try:
         args = (parser or build_parser()).parse_args(argv)
         return args.func(args)
@@ -573,11 +589,17 @@ def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
         msg = (f"this command needs {top}, which is not installed: it comes with the {extra!r} extra, "
                f"pip install 'acbb-sim[{extra}]'" + (" (or first pip install torch==2.13.0 for the CPU wheel)"
                                                     if top == "torch" else ""))
-    except (UserError, BearingError, ValueError) as exc:
+    except (UserError, ValueError) as exc:  # acbb_sim.bearing.BearingError included
         msg = str(exc)
     except OSError as exc:  # unreadable or unwritable paths, a full disk
+        from .checks import os_error_message
+
         msg = os_error_message(exc)
-    except QuasiStaticError as exc:
+    except RuntimeError as exc:
+        from .quasi_static import QuasiStaticError  # here, not above: it imports the solver
+
+        if not isinstance(exc, QuasiStaticError):
+            raise
         msg = (f"the quasi-static solver found no equilibrium: {exc}; the loads or the speed are beyond what it "
                f"represents (a load under ~1 N, or far beyond the static load rating): change them")
     except MemoryError as exc:

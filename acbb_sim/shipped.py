@@ -8,13 +8,19 @@ tree: a ``--grid`` that is not a file but the name of a shipped grid means that 
 
 from __future__ import annotations
 
+import csv
 import importlib.util
+import io
+import itertools
+import os
+import re
 import shutil
 from pathlib import Path
 
 import yaml
 
-__all__ = ["datasets_dir", "grid_names", "grid_path", "resolve_grid", "copy_grid", "training_config_path"]
+__all__ = ["datasets_dir", "grid_names", "grid_path", "resolve_grid", "grid_summary", "copy_grid",
+           "training_config_path"]
 
 _SOURCE_DATASETS = Path(__file__).resolve().parents[1] / "datasets"
 _WHEEL_DATASETS = Path(__file__).resolve().parent / "_datasets"  # a namespace package: no __init__.py to import
@@ -55,9 +61,25 @@ def resolve_grid(text: str) -> Path:
                                 f"{', '.join(grid_names())})") from None
 
 
+def grid_summary(name: str) -> str:
+    """The line ``acbb grids`` shows for the shipped grid ``name``: the first sentence of its ``description:``, or of
+    the comment at the top of the file where it has none."""
+    text = grid_path(name).read_text()
+    description = (yaml.safe_load(text) or {}).get("description")
+    if not description:  # the comment's first paragraph
+        head = itertools.takewhile(lambda line: line.startswith("#") and line.strip("# "), text.splitlines())
+        description = " ".join(line.lstrip("#").strip() for line in head) or "(no description)"
+    return re.split(r"(?<=\.)\s+(?=[A-Z])", " ".join(str(description).split()), maxsplit=1)[0]
+
+
 def copy_grid(name: str, dest: str | Path) -> list[Path]:
-    """Copy the shipped grid ``name`` to ``dest`` (a file, or an existing folder), with the bearing file it names
-    by a relative path (kept at the same place relative to the copy). Refuses to replace existing files.
+    """Copy the shipped grid ``name`` to ``dest``, with the bearing file and the background manifest it names by a
+    relative path (kept at the same place relative to the copy, so the copy's references point to the copies).
+
+    ``dest`` is a file, or a folder when it exists as one or ends in a path separator (then created): the copy is
+    ``dest/NAME.yaml``. The manifest's own relative paths (recordings, bearing files) become absolute paths of the
+    same files. Refuses to replace existing files or to create the folder of a file ``dest``; then nothing is
+    written.
 
     Returns
     -------
@@ -65,19 +87,52 @@ def copy_grid(name: str, dest: str | Path) -> list[Path]:
         The files written, the grid first.
     """
     src = grid_path(name)
+    into = str(dest).endswith((os.sep, os.altsep or os.sep)) or Path(dest).is_dir()
     dest = Path(dest)
-    target = dest / src.name if dest.is_dir() else dest
-    copies = [(src, target)]
-    bearing = (yaml.safe_load(src.read_text()) or {}).get("bearing")
-    if isinstance(bearing, str) and bearing.endswith((".yaml", ".yml")):
-        copies.append((src.parent / bearing, target.parent / bearing))
-    for _, to in copies:
+    target = dest / src.name if into else dest
+    folder = target.parent
+    if folder.exists() and not folder.is_dir():
+        raise FileExistsError(f"{folder} is a file, not a folder; choose another destination (nothing was copied)")
+    if not into and not folder.is_dir():
+        raise FileNotFoundError(f"the folder {folder} does not exist; create it first, or end DEST with {os.sep} to "
+                                f"copy into a new folder DEST (nothing was copied)")
+    d = yaml.safe_load(src.read_text()) or {}
+    copies = [(target, src)]  # (destination, source file or text)
+    bearing = d.get("bearing")
+    if isinstance(bearing, str) and bearing.endswith((".yaml", ".yml")) and not Path(bearing).is_absolute():
+        copies.append((folder / bearing, src.parent / bearing))
+    background = d.get("background")
+    manifest = background.get("manifest") if isinstance(background, dict) else None
+    if isinstance(manifest, str) and not Path(manifest).is_absolute():
+        copies.append((folder / manifest, _absolute_manifest(src.parent / manifest)))
+    for to, _ in copies:
         if to.exists():
             raise FileExistsError(f"{to} exists; choose another destination (nothing was copied)")
-    for frm, to in copies:
+    for to, frm in copies:
         to.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(frm, to)
-    return [to for _, to in copies]
+        if isinstance(frm, Path):
+            shutil.copyfile(frm, to)
+        else:
+            to.write_text(frm)
+    return [to for to, _ in copies]
+
+
+def _absolute_manifest(path: Path) -> str:
+    """The text of the manifest CSV ``path`` with its relative ``path`` and bearing-file entries (relative to the
+    CSV, ``acbb_sim.recordings``) made absolute: the same recordings from wherever the copy lies."""
+    with open(path, newline="") as fh:
+        reader = csv.DictReader(fh)
+        rows, columns = list(reader), reader.fieldnames or []
+    for row in rows:
+        for col in ("path", "bearing"):
+            v = (row.get(col) or "").strip()
+            if v and not Path(v).is_absolute() and (col == "path" or v.endswith((".yaml", ".yml"))):
+                row[col] = str((path.parent / v).resolve())
+    out = io.StringIO()
+    writer = csv.DictWriter(out, columns, lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return out.getvalue()
 
 
 def training_config_path() -> Path:

@@ -2,6 +2,7 @@
 
 import dataclasses
 import json
+import re
 import shutil
 
 import numpy as np
@@ -318,6 +319,13 @@ def test_same_seed_same_metrics(tiny_run, fixture_dataset, tmp_path):
     third = train(load_config(None, {**TINY, "data": str(fixture_dataset), "out": str(tmp_path / "other"),
                                      "baseline": False, "seed": 1}))
     assert third["history"][0]["train_loss"] != first["history"][0]["train_loss"]
+
+
+def test_epoch_log_rounds_its_numbers(fixture_dataset, tmp_path, capsys):
+    train(load_config(None, {**TINY, "data": str(fixture_dataset), "out": str(tmp_path), "baseline": False}))
+    (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("epoch 1:")]
+    assert re.search(r"val size MAE \d+\.\d{4} mm", line), line  # the validation split has faulty windows
+    assert not re.search(r"\d\.\d{5}", line), line  # no float printed to 17 digits
 
 
 def test_envelope_order_run_with_augmentation(fixture_dataset, tmp_path):

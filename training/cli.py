@@ -98,7 +98,7 @@ def register(subparsers) -> None:
                    help="cwru:DIR or manifest:FILE.csv; repeat for several real sets")
     p.add_argument("--out", required=True, help="workflow folder")
     p.add_argument("--seeds", type=positive_int("--seeds"), default=1, metavar="N",
-                   help="seeds SEED, SEED+1, ... (one network per seed and envelope_whiten view) [1]")
+                   help="seeds SEED, SEED+1, ... (one network per seed and envelope_whiten view)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a training config key, e.g. --set epochs=10 --set representation=envelope_order")
     p.add_argument("--n-jobs", type=positive_int("--n-jobs"), default=None, metavar="J",

@@ -447,9 +447,10 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         val = validate(model, val_loader, size_mean, size_std, cfg.size_loss_weight, device)
         history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), **val,
                         "seconds": time.time() - t0})
+        mae = "n/a" if val["val_size_mae_mm"] is None else f"{val['val_size_mae_mm']:.4f}"  # None: no faulty window
         tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss {val['val_loss']:.4f} "
                    f"(cross-entropy {val['val_ce']:.4f}), val acc {val['val_accuracy']:.4f}, "
-                   f"val size MAE {val['val_size_mae_mm']} mm, {history[-1]['seconds']:.1f} s")
+                   f"val size MAE {mae} mm, {history[-1]['seconds']:.1f} s")
         if cfg.average_from:
             if epoch + 1 >= min(cfg.average_from, cfg.epochs):  # fewer epochs than that: the last one alone
                 averaged.update_parameters(model)
