@@ -114,6 +114,9 @@ def main(argv=None) -> int:
     p.add_argument("--tag", default="", help="suffix of the run folders (to keep several recipes side by side)")
     p.add_argument("--only", choices=sorted(WORKFLOWS), help="run one workflow only")
     p.add_argument("--n-jobs", type=int, default=None, help="generator workers [all cores]")
+    p.add_argument("--grid-dir", default=None,
+                   help="take each workflow's grid from this folder (same file names) instead of datasets/: a "
+                        "realism choice tried before it becomes the profile's")
     p.add_argument("--rescore", action="store_true",
                    help="benchmark the runs already in OUT again (the current scoring), without training")
     args = p.parse_args(argv)
@@ -139,7 +142,8 @@ def main(argv=None) -> int:
         if args.rescore:
             s = rescore(out, run_name, [spec for _, spec in present])
         else:
-            s = sim2real(ROOT / grid, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
+            grid_path = Path(args.grid_dir) / Path(grid).name if args.grid_dir else ROOT / grid
+            s = sim2real(grid_path, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
                          n_jobs=args.n_jobs, run_name=run_name)
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
         for (label, _), r in zip(present, s["rows"], strict=True):
@@ -154,7 +158,8 @@ def main(argv=None) -> int:
                              "baseline_envelope_accuracy": lc.get("baseline_envelope_accuracy"),
                              "n_windows": lc.get("n_windows")})
     out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
-    record = {"set": args.set, "seeds": args.seeds, "rows": rows, "seconds": seconds}
+    record = {"set": args.set + ([f"grid-dir={args.grid_dir}"] if args.grid_dir else []), "seeds": args.seeds,
+              "rows": rows, "seconds": seconds}
     if out.is_file():  # a run of the other workflow (--only) with the same tag and recipe: its rows are kept
         record = merge_record(json.loads(out.read_text()), record)
     rows = sorted(record["rows"], key=lambda r: list(WORKFLOWS).index(r["workflow"]))  # stable: sets in order

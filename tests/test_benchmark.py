@@ -418,6 +418,9 @@ def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
     assert m["false_alarm_rate"] == pytest.approx(1 - cm[h, h] / cm[h].sum())
     assert m["healthy_recall"] == pytest.approx(m["per_class_recall"]["healthy"])
     assert m["missed_fault_rate"] == pytest.approx(cm[1:, h].sum() / cm[1:].sum())
+    healthy_recs = [r for r in m["per_recording"] if r["label"] == "healthy"]
+    assert m["n_healthy_recordings"] == 2
+    assert m["recording_false_alarms"] == sum(r["majority_vote"] != "healthy" for r in healthy_recs)
     # the subset: the same figures on the consistent recordings alone
     alone = benchmark(tiny_model, _flagged_manifest(tmp_path / "alone", [r for r in rows if r[2] == "true"]),
                       tmp_path / "alone" / "report")

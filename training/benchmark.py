@@ -226,6 +226,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],
         "size_kendall_tau": size_rank_scores(y_true, s_true, s_pred, labels),
         "recording_majority_accuracy": float(np.mean([r["majority_vote"] == r["label"] for r in per_rec])),
+        # the decision a user acts on, per machine: healthy recordings whose majority vote is a fault
+        "n_healthy_recordings": sum(r["label"] == "healthy" for r in per_rec),
+        "recording_false_alarms": sum(r["label"] == "healthy" and r["majority_vote"] != "healthy" for r in per_rec),
         "baseline_envelope_accuracy": b["baseline_accuracy"], "baseline_envelope_macro_f1": b["baseline_macro_f1"],
         "baseline_envelope_per_class_recall": {k: v["recall"] for k, v in b["baseline_per_class"].items()},
         "baseline_envelope_confusion_matrix": b["confusion_matrix"],
@@ -378,7 +381,9 @@ def _summary(m: dict) -> str:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"
                      f" | {m['per_class'][lab]['support']} |")
     tau = {k: v for k, v in (m.get("size_kendall_tau") or {}).items() if v is not None}
-    lines += ["", f"Recording-level majority vote accuracy: {m['recording_majority_accuracy']:.3f}.",
+    lines += ["", f"Recording-level majority vote accuracy: {m['recording_majority_accuracy']:.3f}"
+                  + (f"; healthy recordings called faulty by their majority vote: {m['recording_false_alarms']} of "
+                     f"{m['n_healthy_recordings']}." if m.get("n_healthy_recordings") else "."),
               ("Size rank (Kendall's tau of predicted against true size, per class): "
                + ", ".join(f"{k} {v:.2f}" for k, v in tau.items()) + ".") if tau else "",
               f"Size MAE where known: {m['size_mae_mm']:.3f} mm (one constant, the training mean "
