@@ -646,7 +646,8 @@ def profile_speed_jitter_rpm(speeds_rpm) -> float:
     ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
     few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test
     condition at 700 rpm, whose 100 Hz line sits at 8.57 orders, seen at no training speed, was right in 8 of its
-    90 windows, 74 called ball (docs/experiments.md, session 17).
+    90 windows, 74 called ball (docs/experiments.md, "Speed jitter that fills the gaps between grid speeds",
+    2026-12-22).
     """
     s = sorted({float(v) for v in speeds_rpm})
     gap = max((b - a for a, b in itertools.pairwise(s)), default=0.0)

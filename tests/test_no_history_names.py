@@ -18,8 +18,6 @@ PATTERN = re.compile(r"\b(?:" + "|".join(_WORDS) + r")s?[\s_-]*#?\d", re.IGNOREC
 # Remove each entry once its file is clean.
 ALLOWED = {
     "README.md",  # being rewritten
-    "acbb_sim/grid.py",  # being rewritten
-    "training/evaluate.py",  # being rewritten
 }
 
 

@@ -37,7 +37,8 @@ def pool_members(logits) -> np.ndarray:
     (log-linear opinion pooling, Genest & Zidek, Statistical Science 1 (1986) 114; a product of experts, Hinton,
     Neural Computation 14 (2002) 1771): a class one member rules out stays unlikely, where the arithmetic mean
     lets the other member's confidence carry it. Measured against the arithmetic mean on the four development
-    sets with four default pairs, without retraining (docs/experiments.md, session 18): +0.002 to +0.005 on their
+    sets with four default pairs, without retraining (docs/experiments.md, "Pooling the pair by the geometric
+    mean", 2026-12-22): +0.002 to +0.005 on their
     mean accuracy, the drive end's macro-F1 +0.02; a fifth pair, of a fresh seed, −0.000; the hybrid pairs of seed 0
     +0.024 (drive end) and +0.081 (fan end).
     """

@@ -1,0 +1,132 @@
+"""How far is a simulated healthy machine from a measured one? The envelope-order lines of healthy windows, side by side.
+
+A model trained on synthetic data calls a real healthy window faulty when that window carries what no synthetic
+healthy window did. This script measures, on the windows the trainer cuts (5 shaft turns) and in the envelope-order
+spectrum it reads (the squared envelope in 0.15-0.45 fs, Randall & Antoni, MSSP 25 (2011) 485, on a 1/16-order axis
+to 32 orders, ``training.features.envelope_order``, not z-scored), for each window:
+
+- ``top_db``: the strongest line between 0.5 and 20 orders over the window's median bin [dB];
+- ``n_lines``: bins between 0.5 and 20 orders standing 10 dB or more over that median;
+- ``shaft``: the share of the five strongest lines within 0.15 orders of a shaft harmonic (1x-20x);
+- ``fault``: the share of them within 0.15 orders of a fault line (1-3 x BPFO, BPFI, 2 x BSF: the lines the
+  classes are told apart by; ``acbb_sim.generate.fault_line_orders``);
+- ``kurtosis``: the time window's kurtosis (3 for Gaussian noise; ``acbb_sim.spectra.kurtosis``).
+
+It prints the 10th / 50th / 90th percentiles of each, for the healthy rows of a generated dataset and for the
+healthy recordings of one or more real sets. Labels are used only to pick the healthy windows; nothing is fitted
+(the real data stays a test set).
+
+    python scripts/healthy_gap.py --data out/dev/hitsm/dataset --real manifest:datasets/real/hitsm_mfs_manifest.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+WINDOW_REVOLUTIONS = 5.0  # the trainer's default window (training/configs/default.yaml)
+BAND = (0.15, 0.45)  # the trainer's default demodulation band [x fs]
+MAX_ORDER, N_ORDERS = 32.0, 512
+STAT_NAMES = ("top_db", "n_lines", "shaft", "fault", "kurtosis")
+
+
+def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders: np.ndarray) -> np.ndarray:
+    """The statistics of ``STAT_NAMES`` per window.
+
+    Parameters
+    ----------
+    windows : (B, n) float [any unit]
+    fs_hz : float [Hz];  speed_rpm : float [rev/min]
+    fault_orders : (k,) float, the fault lines' orders [-]
+
+    Returns
+    -------
+    (B, 5) float64
+    """
+    from acbb_sim.spectra import kurtosis
+    from training.features import envelope_order, order_axis
+
+    orders = order_axis(MAX_ORDER, N_ORDERS)
+    ses = envelope_order(windows, np.full(len(windows), fs_hz), np.full(len(windows), speed_rpm), MAX_ORDER,
+                         N_ORDERS, BAND, normalise="unit_sum", min_order=0.0)
+    keep = (orders >= 0.5) & (orders <= 20.0)
+    o, s = orders[keep], ses[:, keep]
+    med = np.median(s, axis=1, keepdims=True)
+    db = 10 * np.log10(np.maximum(s, 1e-30) / np.maximum(med, 1e-30))
+    top5 = np.argsort(db, axis=1)[:, -5:]
+    near_shaft = np.abs(o - np.round(o)) <= 0.15
+    near_fault = np.min(np.abs(o[:, None] - np.asarray(fault_orders)[None, :]), axis=1) <= 0.15
+    return np.column_stack([db.max(axis=1), (db >= 10.0).sum(axis=1), near_shaft[top5].mean(axis=1),
+                            near_fault[top5].mean(axis=1), kurtosis(windows)])
+
+
+def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
+    n = int(round(WINDOW_REVOLUTIONS * fs_hz * 60.0 / speed_rpm))
+    k = len(signal) // n
+    return signal[: k * n].reshape(k, n)
+
+
+def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400) -> np.ndarray:
+    """Statistics of the healthy rows of one split of a generated dataset, (N, 5)."""
+    import pyarrow.parquet as pq
+
+    from acbb_sim.generate import fault_line_orders
+    from acbb_sim.grid import grid_from_dict
+    from training.data import read_dataset_info, split_files
+
+    bearing = grid_from_dict(read_dataset_info(data_dir)["grid"]).bearing  # the grid as the dataset recorded it
+    out = []
+    for path in split_files(data_dir, split):
+        t = pq.read_table(path, columns=["fault", "fs_hz", "speed_rpm", "accel_y_m_s2"]).to_pylist()
+        for row in t:
+            if row["fault"] != "healthy":
+                continue
+            fs, rpm = row["fs_hz"], row["speed_rpm"]
+            out.append(window_stats(_cut(np.asarray(row["accel_y_m_s2"], float), fs, rpm), fs, rpm,
+                                    fault_line_orders(bearing, rpm)))
+            if len(out) >= max_rows:
+                return np.concatenate(out)
+    if not out:
+        raise ValueError(f"{data_dir}: no healthy row in the {split} split")
+    return np.concatenate(out)
+
+
+def real_healthy(spec: str) -> np.ndarray:
+    """Statistics of the windows of the healthy recordings of a ``--real`` spec, (N, 5)."""
+    from acbb_sim.generate import fault_line_orders
+    from acbb_sim.recordings import parse_real_spec
+
+    out = [window_stats(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
+                        fault_line_orders(r.bearing, r.speed_rpm))
+           for r in parse_real_spec(spec, fs_hz=None) if r.label == "healthy"]
+    if not out:
+        raise ValueError(f"{spec}: no healthy recording")
+    return np.concatenate(out)
+
+
+def summary_line(name: str, stats: np.ndarray) -> str:
+    q = np.percentile(stats, [10, 50, 90], axis=0)
+    cells = [f"{q[0, k]:6.2f} {q[1, k]:6.2f} {q[2, k]:6.2f}" for k in range(len(STAT_NAMES))]
+    return f"{name:44s} {len(stats):6d}  " + "  ".join(cells)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", action="append", default=[], help="a generated dataset folder (its healthy test rows)")
+    p.add_argument("--real", action="append", default=[], help="cwru:DIR or manifest:FILE.csv (its healthy recordings)")
+    p.add_argument("--split", default="test", help="the dataset split read [test]")
+    args = p.parse_args(argv)
+    if not args.data and not args.real:
+        p.error("give at least one --data or --real")
+    print(f"{'healthy windows of':44s} {'n':>6s}  " + "  ".join(f"{s + ' p10/50/90':>20s}" for s in STAT_NAMES))
+    for d in args.data:
+        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split)))
+    for spec in args.real:
+        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

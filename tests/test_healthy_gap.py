@@ -1,0 +1,38 @@
+"""scripts/healthy_gap.py: the envelope-order statistics of healthy windows, on signals whose lines are known."""
+
+import numpy as np
+import pytest
+
+
+def _am_noise(fs, speed_rpm, orders_depths, n_turns=20, seed=0):
+    """White noise amplitude-modulated at the given shaft orders, (n,)."""
+    t = np.arange(int(n_turns * fs * 60 / speed_rpm)) / fs
+    am = 1 + sum(d * np.cos(2 * np.pi * k * speed_rpm / 60 * t) for k, d in orders_depths)
+    return np.random.default_rng(seed).normal(size=t.size) * am
+
+
+def test_window_stats_find_shaft_lines_and_fault_lines(load_script):
+    gap = load_script("healthy_gap")
+    fs, rpm = 12000.0, 1800.0
+    plain = gap.window_stats(gap._cut(_am_noise(fs, rpm, []), fs, rpm), fs, rpm, np.array([3.58, 5.42]))
+    shaft = gap.window_stats(gap._cut(_am_noise(fs, rpm, [(1, 0.5), (2, 0.5), (3, 0.5)]), fs, rpm), fs, rpm,
+                             np.array([3.58, 5.42]))
+    fault = gap.window_stats(gap._cut(_am_noise(fs, rpm, [(3.58, 0.5), (7.16, 0.5)]), fs, rpm), fs, rpm,
+                             np.array([3.58, 7.16]))
+    assert plain.shape == (4, len(gap.STAT_NAMES))  # 20 turns: four 5-turn windows
+    top, n_lines, at_shaft, at_fault, kurt = (np.median(plain, axis=0))
+    # white noise: no line 10 dB over the floor; Gaussian kurtosis about 3
+    assert n_lines == 0 and top < 10 and kurt == pytest.approx(3.0, abs=0.5)
+    # depth 0.5 at 1x-3x: lines over the floor (a cosine AM of noise, depth 0.5: about 9 dB), every one of the five
+    # strongest bins at a shaft harmonic, none at a fault line
+    assert np.all(shaft[:, 0] > np.max(plain[:, 0]) + 3) and np.all(shaft[:, 2] == 1) and np.all(shaft[:, 3] == 0)
+    # at BPFO and 2 x BPFO: the strongest bins sit at the fault lines
+    assert np.all(fault[:, 3] >= 0.8) and np.all(fault[:, 0] > np.max(plain[:, 0]) + 3)
+    assert np.all(shaft[:, 4] > kurt + 2)  # the modulated noise is impulsive
+
+
+def test_summary_line_gives_the_percentiles(load_script):
+    gap = load_script("healthy_gap")
+    stats = np.tile(np.arange(1.0, 11.0)[:, None], (1, len(gap.STAT_NAMES)))  # 1..10 in every column
+    line = gap.summary_line("x", stats)
+    assert line.split()[1] == "10" and "  1.90   5.50   9.10" in line
