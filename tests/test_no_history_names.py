@@ -17,7 +17,6 @@ PATTERN = re.compile(r"\b(?:" + "|".join(_WORDS) + r")s?[\s_-]*#?\d", re.IGNOREC
 # Temporary allow-list: files that still carry such names and are being rewritten by work in progress elsewhere.
 # Remove each entry once its file is clean.
 ALLOWED = {
-    "README.md",  # being rewritten
 }
 
 
