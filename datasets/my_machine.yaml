@@ -49,5 +49,15 @@ defect:
   excitation: rectangular
 interference:
   line_hz: 50                # mains frequency where the machine runs (50 or 60 Hz)
+# Have recordings of this machine running healthy? Lay the simulated bearing on them (a hybrid dataset,
+# docs/hybrid.md): list them in a manifest (datasets/real/README.md; every label healthy, start_s / end_s to keep
+# part of each file out for scoring) and uncomment. The recordings become the noise floor and the healthy class,
+# so the model learns the machine from the measurement and the faults from the physics. Score only what the
+# background leaves out (acbb benchmark refuses an overlap). Measured on the HIT-SM MFS rig:
+# datasets/hitsm_mfs_hybrid.yaml.
+# background:
+#   manifest: my_healthy.csv     # relative to this file
+#   speed_tolerance: 0.3         # recordings within 30 % of a sample's speed serve, warped to it
+#   order_resample: true
 splits:
   fractions: {train: 0.5, validation: 0.25, test: 0.25}
