@@ -1,4 +1,4 @@
-"""How far is a simulated healthy machine from a measured one? The envelope-order lines of healthy windows, side by side.
+"""How far is a simulated healthy machine from a measured one? Envelope-order lines of healthy windows, side by side.
 
 A model trained on synthetic data calls a real healthy window faulty when that window carries what no synthetic
 healthy window did. This script measures, on the windows the trainer cuts (5 shaft turns) and in the envelope-order

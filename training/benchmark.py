@@ -340,6 +340,7 @@ def _one_minus(x):
 
 
 def _summary(m: dict) -> str:
+    base_alarms = m.get("baseline_envelope_false_alarm_rate")
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
              f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}"
              f"{', ensemble of ' + str(m['n_members']) if m.get('n_members', 1) > 1 else ''}), trained on synthetic "
@@ -349,8 +350,7 @@ def _summary(m: dict) -> str:
              f"| model | {m['accuracy']:.3f} | {m['macro_f1']:.3f} | {_score(m.get('balanced_accuracy'))} | "
              f"{_score(m.get('healthy_recall'))} | {_score(m.get('false_alarm_rate'))} |",
              f"| envelope baseline (no training) | {m['baseline_envelope_accuracy']:.3f} | "
-             f"{m['baseline_envelope_macro_f1']:.3f} | | {_score(_one_minus(m.get('baseline_envelope_false_alarm_rate')))}"
-             f" | {_score(m.get('baseline_envelope_false_alarm_rate'))} |",
+             f"{m['baseline_envelope_macro_f1']:.3f} | | {_score(_one_minus(base_alarms))} | {_score(base_alarms)} |",
              f"| chance (uniform / majority class) | {m['chance_uniform_accuracy']:.3f} / "
              f"{m['chance_majority_accuracy']:.3f} | | | | |"]
     lc = m.get("label_consistent")

@@ -24,7 +24,8 @@ from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_inf
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
-__all__ = ["pool_members", "report", "alarm_scores", "size_rank_scores", "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion",
+__all__ = ["pool_members", "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
+           "recording_metrics", "baseline", "plot_confusion",
            "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
