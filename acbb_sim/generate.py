@@ -928,7 +928,8 @@ $notes
 
 ```python
 import datasets
-ds = datasets.load_dataset("parquet", data_dir="path/to/this/folder")
+ds = datasets.load_dataset("path/to/this/folder")  # the card's features: `fault` a ClassLabel (0-3, named)
+raw = datasets.load_dataset("parquet", data_dir="path/to/this/folder")  # the shards alone: `fault` as text
 
 import pandas as pd
 train = pd.read_parquet("path/to/this/folder/data", filters=[("split", "==", "train")])
@@ -941,7 +942,7 @@ train = pd.read_parquet("path/to/this/folder/data", filters=[("split", "==", "tr
 $column_rows
 
 `fault` is stored as text; the front matter above declares it a `ClassLabel` ($class_names, in this order), so
-`datasets.load_dataset("path/to/this/folder")` gives it as integers 0-3 with those names.
+`datasets.load_dataset("path/to/this/folder")` (the first form above) gives it as integers 0-3 with those names.
 
 ## Uses and limitations
 
