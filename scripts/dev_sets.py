@@ -149,7 +149,7 @@ def main(argv=None) -> int:
         for (label, _), r in zip(present, s["rows"], strict=True):
             rows.append({"set": label, "workflow": name, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
             if r.get("label_consistent_accuracy") is not None:
-                lc = json.loads((Path(r["report"]) / "metrics.json").read_text())["label_consistent"]
+                lc = r["label_consistent"]
                 rows.append({"set": label + " label-consistent", "workflow": name,
                              "accuracy": r["label_consistent_accuracy"], "macro_f1": lc.get("macro_f1"),
                              "balanced_accuracy": lc.get("balanced_accuracy"),

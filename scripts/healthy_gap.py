@@ -63,9 +63,10 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
 
 
 def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
-    n = int(round(WINDOW_REVOLUTIONS * fs_hz * 60.0 / speed_rpm))
-    k = len(signal) // n
-    return signal[: k * n].reshape(k, n)
+    """The trainer's non-overlapping windows of ``WINDOW_REVOLUTIONS`` shaft turns, (k, n) (``cut_windows``)."""
+    from training.windows import cut_windows
+
+    return cut_windows(signal, int(round(WINDOW_REVOLUTIONS * fs_hz * 60.0 / speed_rpm)))
 
 
 def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400) -> np.ndarray:

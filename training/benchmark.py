@@ -159,6 +159,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     norm = ckpt["normalisation"]
     y_true, y_pred, s_true, s_pred, y_base, per_rec, consistent = [], [], [], [], [], [], []
     windows = []  # per window: recording, index, pooled class probabilities, size (windows.csv)
+    unsure = []  # per window: no class holds UNSURE_BELOW of the pooled probability
     for (x, raw), rec in prepared:
         logits, size = [], 0.0
         for model, x_m in zip(models, x, strict=True):
@@ -171,6 +172,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
             size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
         prob = pool_members(logits)  # (B, n_classes)
         pred = prob.argmax(-1)
+        unsure_rec = prob.max(-1) < UNSURE_BELOW
+        unsure += list(unsure_rec)
         truth = labels.index(rec.label)
         windows += [(rec.name, rec.label, i, labels[pred[i]], *prob[i], size[i]) for i in range(len(pred))]
         base = [labels.index(envelope_diagnosis(w, rec.fs_hz, rec.frequencies_hz)[0]) for w in raw]
@@ -185,7 +188,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
                         "accuracy": float(np.mean(pred == truth)),
                         "predicted": {lab: int(np.sum(pred == k)) for k, lab in enumerate(labels)},
                         # a window the pooled model gives no class at least half of its probability
-                        "unsure_share": float(np.mean(prob.max(-1) < UNSURE_BELOW)),
+                        "unsure_share": float(np.mean(unsure_rec)),
                         "majority_vote": labels[votes.most_common(1)[0][0]],
                         "baseline_accuracy": float(np.mean(np.array(base) == truth)),
                         "label_consistent": bool(rec.meta.get("label_consistent", True)),
@@ -220,7 +223,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         # healthy is a class like the others: the share of healthy windows called faulty beside every accuracy
         **alarms,
         "baseline_envelope_false_alarm_rate": alarms_base["false_alarm_rate"],
-        "unsure_share": float(np.mean([max(w[4:4 + len(labels)]) < UNSURE_BELOW for w in windows])),
+        "unsure_share": float(np.mean(unsure)),
         "per_class": m["real_per_class"], "confusion_matrix": m["confusion_matrix"], "labels": labels,
         "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],

@@ -176,7 +176,7 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "healthy_recall": m.get("healthy_recall"), "false_alarm_rate": m.get("false_alarm_rate"),
         "n_healthy_windows": m.get("n_healthy_windows"),
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
-        "label_consistent_balanced_accuracy": lc.get("balanced_accuracy") if isinstance(lc, dict) else None,
+        "label_consistent": lc if isinstance(lc, dict) else None,  # the subset's figures (benchmark metrics)
         # the all-window accuracy of a model right on every label-consistent window and on none of the others
         "all_windows_ceiling": lc.get("all_windows_ceiling") if isinstance(lc, dict) else None,
         "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
