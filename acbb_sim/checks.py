@@ -11,6 +11,8 @@ on stderr, ``acbb: warning: ...`` (``load_warning``, ``sample_rate_warning``).
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import shutil
 import sys
@@ -116,6 +118,38 @@ def remove_new_folder(path, created: bool) -> None:
     if created:
         with contextlib.suppress(OSError):
             shutil.rmtree(path)
+
+
+def finite_json(obj):
+    """``obj`` with every non-finite float (NaN, +-inf) as None, recursively through dicts, lists and tuples: JSON
+    has no NaN (RFC 8259, Sec. 6), and a reader that is not Python's fails on the ``NaN`` token Python writes."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite_json(v) for v in obj]
+    if hasattr(obj, "item") and not isinstance(obj, str | bytes):  # numpy / torch scalars
+        return finite_json(obj.item())
+    return obj
+
+
+def json_text(obj, **kwargs) -> str:
+    """``json.dumps`` of ``finite_json(obj)`` that refuses what JSON cannot hold (``allow_nan=False``)."""
+    return json.dumps(finite_json(obj), allow_nan=False, **kwargs)
+
+
+def write_json(path, obj, **kwargs) -> None:
+    """Write ``json_text(obj)`` atomically: a temporary name beside ``path``, then a rename, so a reader (or a run
+    stopped mid-write) never sees half a file; the temporary file is removed on failure."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(json_text(obj, **kwargs) + "\n")
+        tmp.replace(path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def os_error_message(exc: OSError) -> str:

@@ -8,10 +8,11 @@ commands that use them, not by this module: ``acbb --version`` answers at once.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import re
+import signal
 import sys
+import threading
 
 __all__ = ["main"]
 
@@ -166,7 +167,9 @@ def _cmd_bearing(args) -> int:
     rep = bearing_report(bearing, args.speed_rpm, args.axial_load_n, args.radial_load_n,
                          args.race_control, args.gyro_sign)
     if args.json:
-        print(json.dumps(rep))
+        from .checks import json_text
+
+        print(json_text(rep))
     else:
         _print_bearing_table(rep)
     return 0
@@ -443,7 +446,9 @@ def _cmd_compare(args) -> int:
     fault_hz = {"outer_race": kin["bpfo"], "inner_race": kin["bpfi"], "ball": kin["two_bsf"]}.get(row["fault"])
     res = compare_signals(x, fs, np.asarray(row["accel_y_m_s2"], float), row["fs_hz"], kin["shaft"], fault_hz)
     res.update({"real": str(real_path), "sim": str(args.sim), "sim_row": args.row, "sim_fault": row["fault"]})
-    print(json.dumps(res))
+    from .checks import json_text
+
+    print(json_text(res))
     return 0
 
 
@@ -571,13 +576,48 @@ EXTRAS = {"torch": "train", "sklearn": "train", "matplotlib": "plot", "distribut
 """Modules of the optional extras (pyproject.toml), by top-level name -> extra."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP (a scheduler, ``timeout``, a container stop, a closed terminal): raised in the main thread so
+    that it takes Ctrl-C's path, every clean-up included (a new folder removed, a dataset left resumable)."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _terminate(signum, frame):
+    for sig in TERMINATING:  # one clean-up: a second signal while it runs is ignored (SIGKILL still ends it)
+        signal.signal(sig, signal.SIG_IGN)
+    raise Terminated(signum)
+
+
+TERMINATING = (signal.SIGTERM, signal.SIGHUP)
+
+
+def _handle_termination() -> dict:
+    """Route SIGTERM and SIGHUP to ``Terminated`` (main thread only); returns the handlers to restore."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    return {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
+
+
 def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
     """Run one subcommand (of ``parser``, default ``acbb``'s). Every expected failure is one line
-    ``acbb: error: ...`` on stderr and exit status 2."""
+    ``acbb: error: ...`` on stderr and exit status 2; Ctrl-C exits 130, SIGTERM 143 and SIGHUP 129 (128 + the
+    signal), each after the same clean-up."""
     argv = sys.argv[1:] if argv is None else argv
     if parser is None and list(argv[:1]) == ["--version"]:  # before the subcommands import the simulator
         print(_version())
         return 0
+    previous = _handle_termination()
+    try:
+        return _run(argv, parser)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(argv, parser) -> int:
     try:
         args = (parser or build_parser()).parse_args(argv)
         return args.func(args)
@@ -604,6 +644,9 @@ def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
                f"represents (a load under ~1 N, or far beyond the static load rating): change them")
     except MemoryError as exc:
         msg = f"out of memory{': ' + str(exc) if str(exc) else ''}"
+    except Terminated as exc:
+        print(f"acbb: terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        return 128 + exc.signum
     except KeyboardInterrupt:
         print("acbb: interrupted", file=sys.stderr)
         return 130

@@ -233,3 +233,25 @@ def test_no_traceback_for_bad_input(tmp_path, capsys, argv):
     assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
     one_error_line(capsys)
     assert not list(tmp_path.glob("**/.*tmp*"))
+
+
+def test_json_output_never_holds_nan(tmp_path):
+    import math
+
+    from acbb_sim.checks import finite_json, json_text, write_json
+
+    obj = {"a": float("nan"), "b": [1.0, float("inf"), (np.float64("-inf"), np.float32(2.5))], "c": "NaN",
+           "d": {"e": np.int64(3), "f": None, "g": True}}
+    assert finite_json(obj) == {"a": None, "b": [1.0, None, [None, 2.5]], "c": "NaN", "d": {"e": 3, "f": None,
+                                                                                          "g": True}}
+
+    def strict(text):  # a reader that knows only RFC 8259 JSON
+        return json.loads(text, parse_constant=lambda c: (_ for _ in ()).throw(ValueError(c)))
+
+    assert strict(json_text(obj))["b"][1] is None
+    write_json(tmp_path / "m.json", {"x": math.nan}, indent=2)
+    assert strict((tmp_path / "m.json").read_text()) == {"x": None}
+    assert [p.name for p in tmp_path.iterdir()] == ["m.json"]  # no temporary file left
+    with pytest.raises(TypeError):
+        write_json(tmp_path / "bad.json", {"x": object()})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]  # a failed write leaves nothing

@@ -465,6 +465,38 @@ def test_kill_9_and_resume_equals_uninterrupted(tmp_path):
     assert snapshot(part) == snapshot(full)
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_takes_the_ctrl_c_path_and_resume_equals_uninterrupted(tmp_path, sig):
+    d = copy.deepcopy(TINY)
+    d.update(samples_per_condition=4, shard_size=1)
+    grid_path = _grid_file(tmp_path, d)
+    full = tmp_path / "full"
+    generate(grid_from_dict(d), full, n_jobs=1, progress=False)
+
+    part = tmp_path / "part"
+    cmd = [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid_path), "--out", str(part),
+           "--n-jobs", "1", "--no-progress"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(part.glob("data/*.parquet")):
+            assert proc.poll() is None, "the run ended before it could be stopped"
+            assert time.monotonic() < deadline
+            time.sleep(0.005)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + sig, err
+    assert f"acbb: terminated ({signal.Signals(sig).name})" in err and "Traceback" not in err
+    assert not [p for p in part.rglob("*") if ".tmp" in p.name]  # nothing half-written
+    done = list((part / "data").glob("*.parquet"))
+    assert 0 < len(done) < 28
+    assert main(["generate", "--grid", str(grid_path), "--out", str(part), "--n-jobs", "1", "--no-progress"]) == 0
+    assert snapshot(part) == snapshot(full)
+
+
 def test_rerun_of_complete_dataset_is_a_no_op(reference, monkeypatch):
     out, info = reference
     before = snapshot(out)

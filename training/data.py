@@ -23,6 +23,7 @@ import pyarrow.parquet as pq
 import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
+from acbb_sim import DATA_FORMAT_VERSION
 from acbb_sim.simulate import FAULTS
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
@@ -208,6 +209,12 @@ def read_dataset_info(data_dir) -> dict:
     missing = [k for k in INFO_KEYS if k not in info]
     if missing:
         raise DatasetError(f"{path}: missing key(s) {', '.join(missing)} (required: {', '.join(INFO_KEYS)})")
+    version = info["format_version"]
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise DatasetError(f"{path}: format_version must be an integer, got {version!r}")
+    if version > DATA_FORMAT_VERSION:  # its columns may mean what this code does not know: never guessed at
+        raise DatasetError(f"{path}: written in data format {version} by a newer acbb-sim; this one reads formats up "
+                           f"to {DATA_FORMAT_VERSION}: upgrade acbb-sim, or regenerate the dataset with this one")
     return info
 
 
