@@ -63,9 +63,10 @@ def merge_record(old: dict, new: dict) -> dict:
     return {**new, "rows": kept + new["rows"], "seconds": seconds}
 
 
-def rescore(out: Path, run_name: str, specs: list[str]) -> dict:
+def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | None, calibrated: bool = True) -> dict:
     """Benchmark the trained run ``out/run_name`` on ``specs`` again, into the report folders ``acbb sim2real``
-    uses; returns what ``sim2real`` returns (rows, seconds, synthetic test accuracy from its summary)."""
+    uses, under the decision prior ``healthy_prior``; returns what ``sim2real`` returns (rows, seconds, synthetic
+    test accuracy from its summary)."""
     from training.benchmark import benchmark
     from training.workflow import _row, real_set_name
 
@@ -75,7 +76,8 @@ def rescore(out: Path, run_name: str, specs: list[str]) -> dict:
     rows = []
     for k, spec in enumerate(specs, start=1):
         report = out / f"report-{k}-{real_set_name(spec)}{tag}"
-        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True)))
+        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
+                                                    healthy_prior=healthy_prior, calibrated=calibrated)))
     sec = time.perf_counter() - t0
     return {"rows": rows, "synthetic_test_accuracy": old["synthetic_test_accuracy"],
             "seconds": {"generate": 0.0, "train": 0.0, "benchmark": sec, "total": sec}}
@@ -105,6 +107,8 @@ def development_means(rows: list[dict]) -> list[str]:
 
 
 def main(argv=None) -> int:
+    from training.cli import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
+
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
                    help="folder with cwru/ and mfpt/ (default ../shared/realdata)")
@@ -119,11 +123,21 @@ def main(argv=None) -> int:
                         "realism choice tried before it becomes the profile's")
     p.add_argument("--rescore", action="store_true",
                    help="benchmark the runs already in OUT again (the current scoring), without training")
+    p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
+                   help="the benchmarks' prior of a healthy bearing, or none (the training prior) [the default of "
+                        "acbb benchmark]; another than the default is part of the recipe's name")
+    p.add_argument("--uncalibrated", action="store_true",
+                   help="with --rescore: score without the members' calibration temperatures")
     args = p.parse_args(argv)
+    if args.uncalibrated and not args.rescore:
+        p.error("--uncalibrated: only with --rescore (training always calibrates)")
 
-    from training.cli import key_value
     from training.workflow import sim2real
 
+    prior = args.healthy_prior
+    recipe = args.set + ([f"grid-dir={args.grid_dir}"] if args.grid_dir else []) \
+        + ([f"healthy-prior={prior}"] if prior != HEALTHY_PRIOR_DEFAULT else []) \
+        + (["uncalibrated"] if args.uncalibrated else [])
     real = Path(args.real_dir)
     overrides = dict(key_value(s) for s in args.set)
     rows, seconds = [], {}
@@ -140,11 +154,11 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         run_name = "run" + (f"-{args.tag}" if args.tag else "")
         if args.rescore:
-            s = rescore(out, run_name, [spec for _, spec in present])
+            s = rescore(out, run_name, [spec for _, spec in present], prior, not args.uncalibrated)
         else:
             grid_path = Path(args.grid_dir) / Path(grid).name if args.grid_dir else ROOT / grid
             s = sim2real(grid_path, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
-                         n_jobs=args.n_jobs, run_name=run_name)
+                         n_jobs=args.n_jobs, run_name=run_name, healthy_prior=prior)
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
         for (label, _), r in zip(present, s["rows"], strict=True):
             rows.append({"set": label, "workflow": name, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})
@@ -157,14 +171,15 @@ def main(argv=None) -> int:
                              "per_class_recall": lc.get("per_class_recall"),
                              "baseline_envelope_accuracy": lc.get("baseline_envelope_accuracy"),
                              "n_windows": lc.get("n_windows")})
-    out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}.json"
-    record = {"set": args.set + ([f"grid-dir={args.grid_dir}"] if args.grid_dir else []), "seeds": args.seeds,
-              "rows": rows, "seconds": seconds}
+    prior_tag = ("" if prior == HEALTHY_PRIOR_DEFAULT else f"-prior-{prior}") + ("-uncalibrated" if args.uncalibrated
+                                                                                  else "")
+    out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}{prior_tag}.json"
+    record = {"set": recipe, "seeds": args.seeds, "rows": rows, "seconds": seconds}
     if out.is_file():  # a run of the other workflow (--only) with the same tag and recipe: its rows are kept
         record = merge_record(json.loads(out.read_text()), record)
     rows = sorted(record["rows"], key=lambda r: list(WORKFLOWS).index(r["workflow"]))  # stable: sets in order
 
-    print(f"\nrecipe: trainer defaults{' + ' + ', '.join(args.set) if args.set else ''}; "
+    print(f"\nrecipe: trainer defaults{' + ' + ', '.join(recipe) if recipe else ''}; "
           f"{'one run' if args.seeds == 1 else f'ensemble of {args.seeds} seeds'} per workflow (a run: one network "
           f"per envelope_whiten view)")
     print(f"{'set':34s} {'accuracy':>9s} {'macro-F1':>9s} {'mean rec.':>9s} {'healthy':>8s} {'f.alarm':>8s} "

@@ -229,22 +229,23 @@ def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
                            for k, v in ckpt["model_state"].items()}  # another member: other weights, same inputs
     other = tmp_path / "other.pt"
     torch.save(ckpt, other)
-    m = benchmark([tiny_model, other], real, tmp_path / "ens")
+    m = benchmark([tiny_model, other], real, tmp_path / "ens", healthy_prior=None)
     assert m["n_members"] == 2
-    # by hand: the normalised geometric mean of the two members' softmax, window by window
+    # by hand: the normalised geometric mean of the two members' softmax, window by window (the training prior)
     models = [load_checkpoint(p)[0] for p in (tiny_model, other)]
     truth, pred = [], []
     labels = list(ckpt["labels"])
     with torch.no_grad():
         for rec in parse_real_spec(real, fs_hz=12000.0):
             x = torch.from_numpy(_inputs(rec, [ckpt])[0][0])
-            prob = torch.sqrt(torch.softmax(models[0](x)[0], -1) * torch.softmax(models[1](x)[0], -1))
+            t = ckpt["temperature"]  # both members: the copy keeps the first one's calibration
+            prob = torch.sqrt(torch.softmax(models[0](x)[0] / t, -1) * torch.softmax(models[1](x)[0] / t, -1))
             pred += prob.argmax(-1).tolist()
             truth += [labels.index(rec.label)] * len(x)
     cm = np.zeros((4, 4), int)
     np.add.at(cm, (truth, pred), 1)
     assert m["confusion_matrix"] == cm.tolist()
-    single = benchmark(tiny_model, real, tmp_path / "one")
+    single = benchmark(tiny_model, real, tmp_path / "one")  # the default prior, both
     twice = benchmark([tiny_model, tiny_model], real, tmp_path / "twice")
     assert twice["confusion_matrix"] == single["confusion_matrix"] and single["n_members"] == 1
 
@@ -448,3 +449,139 @@ def test_benchmark_without_healthy_windows_has_no_false_alarm_rate(tiny_model, t
                   tmp_path / "r")
     assert m["false_alarm_rate"] is None and m["n_healthy_windows"] == 0
     assert "not measured on this set" in (tmp_path / "r" / "summary.md").read_text()
+
+
+def test_shift_prior_by_hand():
+    from training.evaluate import shift_prior
+
+    labels = ["healthy", "outer_race", "inner_race", "ball"]
+    uniform = np.full(4, 0.25)
+    p = np.array([[0.3, 0.1, 0.1, 0.5]])
+    # prior 0.5 for healthy, 1/6 for each fault: likelihood ratios x2 and x2/3, then normalised (sum 16/15)
+    np.testing.assert_allclose(shift_prior(p, labels, 0.5, uniform), [[0.5625, 0.0625, 0.0625, 0.3125]], rtol=1e-12)
+    np.testing.assert_allclose(shift_prior(p, labels, 0.25, uniform), p, rtol=1e-12)  # the training prior: itself
+    np.testing.assert_allclose(shift_prior(p, labels, None, uniform), p)
+    # a training prior of its own: healthy 0.1, faults 0.3 each -> 0.5 and 1/6 each: ratios 5 and 5/9
+    got = shift_prior(p, labels, 0.5, [0.1, 0.3, 0.3, 0.3])
+    want = p * [5.0, 5 / 9, 5 / 9, 5 / 9]
+    np.testing.assert_allclose(got, want / want.sum(), rtol=1e-12)
+    # the faults keep their relative odds whatever the prior
+    assert got[0, 3] / got[0, 1] == pytest.approx(5.0)
+    for bad in (0.0, 1.0, -0.2, 1.5):
+        with pytest.raises(ValueError, match="strictly between 0 and 1"):
+            shift_prior(p, labels, bad, uniform)
+
+
+def test_benchmark_calls_windows_under_the_healthy_prior(tiny_model, tmp_path):
+    import torch
+
+    from training.benchmark import benchmark
+    from training.evaluate import HEALTHY_PRIOR
+
+    ckpt = torch.load(tiny_model, weights_only=True)
+    assert ckpt["class_prior"] == [0.25] * 4  # balanced classes: the network's probabilities are under a uniform prior
+    real = _manifest(tmp_path)
+    own = benchmark(tiny_model, real, tmp_path / "own", healthy_prior=None)
+    default = benchmark(tiny_model, real, tmp_path / "default")
+    assert own["healthy_prior"] is None and default["healthy_prior"] == HEALTHY_PRIOR == 0.5
+    assert default["class_prior_train"] == {lab: 0.25 for lab in own["labels"]}
+
+    def probs(folder):
+        with open(folder / "windows.csv", newline="") as f:
+            win = list(csv.DictReader(f))
+        return np.array([[float(w[f"p_{lab}"]) for lab in own["labels"]] for w in win]), [w["predicted"] for w in win]
+
+    p_own, _ = probs(tmp_path / "own")
+    p_default, called = probs(tmp_path / "default")
+    want = p_own * [2.0, 2 / 3, 2 / 3, 2 / 3]
+    np.testing.assert_allclose(p_default, want / want.sum(1, keepdims=True), atol=2e-6)  # windows.csv: 6 digits
+    assert called == [own["labels"][k] for k in p_default.argmax(1)]
+    h = own["labels"].index("healthy")
+    assert np.array(default["confusion_matrix"])[:, h].sum() >= np.array(own["confusion_matrix"])[:, h].sum()
+    assert "prior of 0.50 for healthy (its training prior: 0.25)" in (tmp_path / "default" / "summary.md").read_text()
+    assert "network's own probabilities" in (tmp_path / "own" / "summary.md").read_text()
+
+
+def test_healthy_prior_flag(tiny_model, tmp_path, capsys):
+    from training.cli import HEALTHY_PRIOR_DEFAULT, healthy_prior
+    from training.evaluate import HEALTHY_PRIOR
+
+    assert HEALTHY_PRIOR_DEFAULT == HEALTHY_PRIOR  # the CLI's copy, kept free of the torch import
+    assert healthy_prior("none") is None and healthy_prior("0.9") == 0.9
+    real = _manifest(tmp_path)
+    for bad in ("1", "0", "-0.1", "half"):
+        assert main(["benchmark", "--model", str(tiny_model), "--real", real, "--out", str(tmp_path / "r"),
+                     "--healthy-prior", bad]) == 2
+        assert "--healthy-prior: must be a probability strictly between 0 and 1, or none" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+    assert main(["benchmark", "--model", str(tiny_model), "--real", real, "--out", str(tmp_path / "r"),
+                 "--healthy-prior", "none"]) == 0
+    assert json.loads((tmp_path / "r" / "metrics.json").read_text())["healthy_prior"] is None
+
+
+def test_fit_temperature_recovers_an_overconfident_scale():
+    from training.evaluate import calibrated_nll, fit_temperature
+
+    rng = np.random.default_rng(0)
+    z = rng.normal(scale=2.0, size=(20000, 4))  # the true log-odds
+    p = np.exp(z) / np.exp(z).sum(1, keepdims=True)
+    y = (rng.random((len(z), 1)) > np.cumsum(p, 1)).sum(1)  # y ~ softmax(z)
+    t = fit_temperature(3.0 * z, y, 4)  # a network three times too sure
+    assert t == pytest.approx(3.0, rel=0.05)
+    assert calibrated_nll(3.0 * z, y, t, 4) < calibrated_nll(3.0 * z, y, 1.0, 4)
+    assert fit_temperature(z, y, 4) == pytest.approx(1.0, rel=0.05)
+    assert fit_temperature(z, np.zeros(len(z), int), 4) == 1.0  # one class: nothing to calibrate on
+
+
+def test_calibrated_nll_weighs_every_class_alike():
+    from training.evaluate import calibrated_nll
+
+    logits = np.log([[0.5, 0.5], [0.5, 0.5], [0.9, 0.1], [0.2, 0.8]])
+    y = np.array([0, 0, 0, 1])
+    # class 0: mean of -log 0.5, -log 0.5, -log 0.9; class 1: -log 0.8; then the mean of the two classes
+    want = 0.5 * (np.mean(-np.log([0.5, 0.5, 0.9])) - np.log(0.8))
+    assert calibrated_nll(logits, y, 1.0, 2) == pytest.approx(want, rel=1e-12)
+
+
+def test_training_stores_a_temperature_and_benchmark_divides_by_it(tiny_model, tmp_path):
+    import torch
+
+    from training.benchmark import benchmark
+
+    ckpt = torch.load(tiny_model, weights_only=True)
+    metrics = json.loads((tiny_model.parent / "metrics.json").read_text())
+    assert 0.05 <= ckpt["temperature"] <= 20.0 and metrics["temperature"] == ckpt["temperature"]
+    assert metrics["val_nll_calibrated"] <= metrics["val_nll_uncalibrated"] + 1e-9
+    real = _manifest(tmp_path)
+    a = benchmark(tiny_model, real, tmp_path / "a", healthy_prior=None)
+    ckpt["temperature"] = 2.0 * ckpt["temperature"]
+    hotter = tmp_path / "hotter.pt"
+    torch.save(ckpt, hotter)
+    b = benchmark(hotter, real, tmp_path / "b", healthy_prior=None)
+    assert b["temperatures"] == [ckpt["temperature"]]
+    assert a["confusion_matrix"] == b["confusion_matrix"]  # one network: the argmax does not move
+
+    def probs(folder):
+        with open(folder / "windows.csv", newline="") as f:
+            return np.array([[float(w[f"p_{lab}"]) for lab in a["labels"]] for w in csv.DictReader(f)])
+
+    pa = probs(tmp_path / "a")
+    want = np.sqrt(pa) / np.sqrt(pa).sum(1, keepdims=True)  # twice the temperature: the square root, renormalised
+    np.testing.assert_allclose(probs(tmp_path / "b"), want, atol=3e-6)
+
+
+def test_calibrate_runs_writes_what_training_writes(tiny_model, tmp_path, load_script, capsys):
+    import torch
+
+    cal = load_script("calibrate_runs")
+    ckpt = torch.load(tiny_model, weights_only=True)
+    old = tmp_path / "old" / "model.pt"
+    old.parent.mkdir()
+    torch.save({k: v for k, v in ckpt.items() if k != "temperature"}, old)  # as written before calibration
+    assert cal.main([str(old.parent)]) == 0
+    assert torch.load(old, weights_only=True)["temperature"] == pytest.approx(ckpt["temperature"], rel=1e-6)
+    assert "temperature" in capsys.readouterr().out
+    assert cal.main([str(old.parent)]) == 0  # stored already: left alone
+    assert "left as it is" in capsys.readouterr().out
+    assert not list(old.parent.glob("*.tmp"))
+    assert cal.main([str(tmp_path / "nowhere")]) == 2

@@ -473,6 +473,24 @@ def test_short_rows_and_missing_info(fixture_dataset, tmp_path):
         train(load_config(None, {**TINY, "data": str(d), "out": str(tmp_path / "run")}))
 
 
+def test_a_dataset_of_a_newer_format_is_refused(fixture_dataset, tmp_path, capsys):
+    from acbb_sim import DATA_FORMAT_VERSION
+    from acbb_sim.cli import main
+
+    d = _copy(fixture_dataset, tmp_path / "d")
+    info = json.loads((d / "dataset_info.json").read_text())
+    assert read_dataset_info(d)["format_version"] <= DATA_FORMAT_VERSION  # a format this code knows: read
+    (d / "dataset_info.json").write_text(json.dumps({**info, "format_version": DATA_FORMAT_VERSION + 1}))
+    with pytest.raises(DatasetError, match=f"data format {DATA_FORMAT_VERSION + 1} by a newer acbb-sim"):
+        read_dataset_info(d)
+    assert main(["train", "--data", str(d), "--out", str(tmp_path / "run"), "--epochs", "1"]) == 2
+    assert "upgrade acbb-sim" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+    (d / "dataset_info.json").write_text(json.dumps({**info, "format_version": "7"}))
+    with pytest.raises(DatasetError, match="format_version must be an integer"):
+        read_dataset_info(d)
+
+
 def test_cli_train_evaluate_and_errors(fixture_dataset, tiny_run, tmp_path, capsys):
     from acbb_sim.cli import main
 
@@ -854,3 +872,25 @@ def test_train_splits_pool_train_and_validation_and_are_validated(fixture_datase
             load_config(None, {"train_splits": bad})
     with pytest.raises(ValueError, match="early stopping"):
         load_config(None, {"train_splits": ["train", "validation"], "average_from": 0})
+
+
+def test_a_loss_that_turns_non_finite_stops_training_and_keeps_nothing(fixture_dataset, tmp_path, monkeypatch,
+                                                                       capsys):
+    import training.train as tr
+    from acbb_sim.cli import main
+
+    real_loss, calls = tr._loss, []
+
+    def diverging(*args, **kwargs):
+        loss, ce = real_loss(*args, **kwargs)
+        calls.append(1)
+        return (loss * float("nan") if len(calls) >= 3 else loss), ce
+
+    monkeypatch.setattr(tr, "_loss", diverging)
+    run = tmp_path / "run"
+    assert main(["train", "--data", str(fixture_dataset), "--out", str(run), "--epochs", "2", "--input", "raw",
+                 "--set", "window_revolutions=null", "--set", "window_length=512", "--set", "train_hop=256",
+                 "--set", "batch_size=16", "--set", "envelope_whiten=none"]) == 2
+    err = capsys.readouterr().err
+    assert "training diverged: the loss is nan at epoch 1, step 3; nothing is kept" in err
+    assert not run.exists() and len(calls) == 3

@@ -15,7 +15,6 @@ are reported beside those on all windows.
 
 from __future__ import annotations
 
-import json
 import sys
 from collections import Counter
 from pathlib import Path
@@ -23,11 +22,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from acbb_sim.checks import open_run_folder, remove_new_folder
+from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
 from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
 from .evaluate import (
+    HEALTHY_PRIOR,
     VIEW_FIELDS,
     alarm_scores,
     ensemble_checkpoints,
@@ -35,7 +35,9 @@ from .evaluate import (
     plot_confusion,
     pool_members,
     report,
+    shift_prior,
     size_rank_scores,
+    training_prior,
     window_cut,
     window_spec,
 )
@@ -123,14 +125,21 @@ def check_disjoint(recs: list[Recording], background: list[dict]) -> None:
 
 @torch.no_grad()
 def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch_size: int = 256,
-              fs_hz: float | None = None, overwrite: bool = False) -> dict:
+              fs_hz: float | None = None, overwrite: bool = False,
+              healthy_prior: float | None = HEALTHY_PRIOR, calibrated: bool = True) -> dict:
     """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``.
 
     ``model_path`` may be a list of checkpoints trained alike (different seeds or input views): the ensemble's
-    class probabilities are its members' pooled by ``pool_members`` (the normalised geometric mean) and its size
-    the mean of theirs (deep ensembles: Lakshminarayanan et al., NeurIPS 2017). A report already in
-    ``out_dir`` is only replaced with ``overwrite``.
+    class probabilities are its members' pooled by ``pool_members`` (the normalised geometric mean of their
+    probabilities, each member's logits divided by its calibration temperature) and its size
+    the mean of theirs (deep ensembles: Lakshminarayanan et al., NeurIPS 2017). Each window is then called by its
+    probabilities under the prior of a monitored machine, ``healthy_prior`` for healthy (``shift_prior``; None: the
+    training prior, the network's own argmax). ``calibrated`` False leaves out the members' temperatures (to measure
+    what calibration changes). A report already in ``out_dir`` is only replaced with ``overwrite``.
     """
+    if healthy_prior is not None and not (isinstance(healthy_prior, int | float) and 0.0 < healthy_prior < 1.0):
+        raise ValueError(f"--healthy-prior: must be a probability strictly between 0 and 1 (or none: the training "
+                         f"prior), got {healthy_prior!r}")
     sources = list(model_path) if isinstance(model_path, list | tuple) else [model_path]
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=sources)  # a bad --out fails at once
     models, ckpt, members_ckpts = _load_members(model_path)
@@ -138,6 +147,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         raise ValueError("--adabn: the model has no batch norm to adapt (model.norm: group normalises each window by "
                          "itself); train with --set 'model={norm: batch}' to use AdaBN")
     labels = list(ckpt["labels"])
+    train_prior = training_prior(ckpt, labels)
+    # each member's temperature (training.evaluate.fit_temperature; 1: a checkpoint from before calibration)
+    temps = [float(c.get("temperature") or 1.0) if calibrated else 1.0 for c in members_ckpts]
     # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
     # fixed number of samples and the envelope band a fraction of fs, so another rate would be another input.
     fs_hz = fs_hz or ckpt.get("train_fs_hz") or 12000.0
@@ -168,9 +180,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
                 lg, sz = model(torch.from_numpy(x_m[i:i + batch_size]))
                 l_m.append(lg.numpy())
                 s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
-            logits.append(np.concatenate(l_m))  # (B, n_classes)
+            logits.append(np.concatenate(l_m) / temps[len(logits)])  # (B, n_classes), calibrated
             size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
-        prob = pool_members(logits)  # (B, n_classes)
+        prob = shift_prior(pool_members(logits), labels, healthy_prior, train_prior)  # (B, n_classes)
         pred = prob.argmax(-1)
         unsure_rec = prob.max(-1) < UNSURE_BELOW
         unsure += list(unsure_rec)
@@ -214,6 +226,9 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
         "model": str(model_path) if isinstance(model_path, str | Path) else [str(p) for p in model_path],
         "n_members": len(models), "real": real_spec, "adabn": adabn, "representation": ckpt["representation"],
         "dataset_id": ckpt.get("dataset_id"),
+        # the decision's prior of healthy (None: the training prior's), and the training prior it replaced
+        "healthy_prior": healthy_prior, "class_prior_train": dict(zip(labels, train_prior.tolist(), strict=True)),
+        "temperatures": temps,
         "n_recordings": len(prepared), "n_windows": int(len(y_true)),
         "accuracy": m["real_accuracy"], "macro_f1": m["real_macro_f1"],
         "per_class_recall": {k: v["recall"] for k, v in m["real_per_class"].items()},
@@ -244,7 +259,7 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     out = Path(out_dir)
     created = open_run_folder(out, "--out", overwrite, inputs=sources)
     try:
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        write_json(out / "metrics.json", metrics, indent=2)
         _write_windows(out / "windows.csv", windows, labels)
         plot_confusion(np.array(metrics["confusion_matrix"]), labels, out / "confusion_matrix.png",
                        title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
@@ -342,12 +357,22 @@ def _one_minus(x):
     return None if x is None else 1.0 - x
 
 
+def _prior_line(m: dict) -> str:
+    train = (m.get("class_prior_train") or {}).get("healthy")
+    train = "" if train is None else f" (its training prior: {train:.2f})"
+    if m.get("healthy_prior") is None:
+        return f"Each window is called by the network's own probabilities{train}."
+    return (f"Each window is called under a prior of {m['healthy_prior']:.2f} for healthy{train}, the faults sharing "
+            f"the rest (Bayes' rule; `--healthy-prior none`: the training prior).")
+
+
 def _summary(m: dict) -> str:
     base_alarms = m.get("baseline_envelope_false_alarm_rate")
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
              f"Model `{m['model']}` ({m['representation']}{', AdaBN' if m['adabn'] else ''}"
              f"{', ensemble of ' + str(m['n_members']) if m.get('n_members', 1) > 1 else ''}), trained on synthetic "
              f"dataset `{m['dataset_id']}` only. {m['n_recordings']} recordings, {m['n_windows']} windows.", "",
+             _prior_line(m), "",
              "| | accuracy | macro-F1 | balanced accuracy | healthy recall | false alarms |",
              "|---|---|---|---|---|---|",
              f"| model | {m['accuracy']:.3f} | {m['macro_f1']:.3f} | {_score(m.get('balanced_accuracy'))} | "

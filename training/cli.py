@@ -5,6 +5,7 @@
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import yaml
@@ -46,6 +47,25 @@ def key_value(text: str) -> tuple[str, object]:
                          f"--set 'key=\"a: b\"'") from None
 
 
+def healthy_prior(text: str) -> float | None:
+    """``--healthy-prior``: a probability strictly between 0 and 1, or ``none`` (the training prior)."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0.0 < value < 1.0:
+        raise argparse.ArgumentTypeError(f"must be a probability strictly between 0 and 1, or none, got {text!r}")
+    return value
+
+
+HEALTHY_PRIOR_DEFAULT = 0.5  # training.evaluate.HEALTHY_PRIOR, without importing torch for --help (a test ties them)
+_PRIOR_HELP = ("the prior probability of a healthy bearing each window is called under (Bayes' rule on the "
+               "network's class-balanced probabilities; the faults share the rest); none: the training prior "
+               "[default: 0.5, as likely healthy as faulty]")
+
+
 def register(subparsers) -> None:
     """Add the ``train``, ``evaluate``, ``benchmark`` and ``sim2real`` subcommands to an ``argparse`` subparsers
     object."""
@@ -84,6 +104,8 @@ def register(subparsers) -> None:
     p.add_argument("--adabn", action="store_true",
                    help="re-estimate batch-norm statistics on the unlabelled real windows (AdaBN; models trained "
                         "with --set 'model={norm: batch}' only)")
+    p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
+                   help=_PRIOR_HELP)
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_benchmark)
 
@@ -103,6 +125,8 @@ def register(subparsers) -> None:
                    help="override a training config key, e.g. --set epochs=10 --set representation=envelope_order")
     p.add_argument("--n-jobs", type=positive_int("--n-jobs"), default=None, metavar="J",
                    help="generator workers [default: all usable cores]")
+    p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
+                   help=_PRIOR_HELP)
     p.set_defaults(func=_cmd_sim2real)
 
 
@@ -174,7 +198,8 @@ def _cmd_benchmark(args) -> int:
     from .benchmark import benchmark
 
     model = args.model[0] if len(args.model) == 1 else args.model
-    m = benchmark(model, args.real, args.out, adabn=args.adabn, overwrite=args.overwrite)
+    m = benchmark(model, args.real, args.out, adabn=args.adabn, overwrite=args.overwrite,
+                  healthy_prior=args.healthy_prior)
     print(f"wrote {args.out}/metrics.json, summary.md, PNGs: accuracy {m['accuracy']:.3f}, macro-F1 "
           f"{m['macro_f1']:.3f}; envelope baseline accuracy {m['baseline_envelope_accuracy']:.3f}; "
           f"per-class recall " + ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items()))
@@ -187,7 +212,8 @@ def _cmd_sim2real(args) -> int:
     from .workflow import sim2real
 
     s = sim2real(str(resolve_grid(args.grid)), args.real, args.out, n_seeds=args.seeds,
-                 overrides=dict(key_value(t) for t in args.set), n_jobs=args.n_jobs)
+                 overrides=dict(key_value(t) for t in args.set), n_jobs=args.n_jobs,
+                 healthy_prior=args.healthy_prior)
     for r in s["rows"]:
         lc = r["label_consistent_accuracy"]
         print(f"{r['real']}: accuracy {r['accuracy']:.3f}, macro-F1 {r['macro_f1']:.3f}, envelope baseline "

@@ -18,13 +18,14 @@ from sklearn.ensemble import RandomForestClassifier, RandomForestRegressor
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_recall_fscore_support
 from torch.utils.data import DataLoader
 
-from acbb_sim.checks import open_run_folder, remove_new_folder
+from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
 
 from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split
 from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
-__all__ = ["pool_members", "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
+__all__ = ["pool_members", "HEALTHY_PRIOR", "training_prior", "shift_prior", "fit_temperature", "calibrated_nll",
+           "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
            "recording_metrics", "baseline", "plot_confusion",
            "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
 
@@ -47,6 +48,116 @@ def pool_members(logits) -> np.ndarray:
     z -= z.max(axis=-1, keepdims=True)
     p = np.exp(z)
     return p / p.sum(axis=-1, keepdims=True)
+
+
+HEALTHY_PRIOR = 0.5
+"""The prior probability of a healthy bearing that the decision on real recordings assumes (``shift_prior``).
+
+The network is trained on class-balanced data (``TrainConfig.balance_classes``), so its probabilities answer "which
+of four equally likely classes?": a healthy machine is a priori one case in four. A machine under monitoring is
+healthy far more often than that; 0.5 says only "as likely healthy as faulty", the three faults sharing the other
+half in their training proportions. It is a statement about the machine, not a value fitted to any recording set
+(docs/experiments.md, "A healthy prior for the decision on real recordings"); ``acbb benchmark --healthy-prior``
+sets another, ``none`` keeps the training prior."""
+
+
+def training_prior(ckpt: dict, labels) -> np.ndarray:
+    """The class prior a checkpoint's network was trained under, shape (K,), summing to 1.
+
+    ``ckpt["class_prior"]`` where the trainer stored it; else uniform for a class-balanced run (checkpoints before
+    that key), which is what class weighting makes of any class mix.
+    """
+    if ckpt.get("class_prior") is not None:
+        prior = np.asarray(ckpt["class_prior"], dtype=np.float64)
+    else:
+        prior = np.full(len(labels), 1.0 / len(labels))
+    return prior / prior.sum()
+
+
+def shift_prior(prob, labels, healthy_prior: float | None, train_prior) -> np.ndarray:
+    """Class probabilities under another class prior: Bayes' rule, ``p'(c|x) ~ p(c|x) pi'(c) / pi(c)``.
+
+    The prior adjustment of a classifier's outputs (Saerens, Latinne & Decaestecker, Neural Computation 14 (2002)
+    21, eq. 2.4): the likelihoods the network learned are kept, only the prior changes. The new prior ``pi'`` gives
+    ``healthy`` the probability ``healthy_prior`` and the fault classes the rest, in their training proportions.
+
+    Parameters
+    ----------
+    prob : array_like, shape (N, K)
+        Class probabilities under the training prior (rows sum to 1).
+    labels : sequence of str, length K
+        Class names; one of them is ``"healthy"``.
+    healthy_prior : float in (0, 1), or None
+        The new prior of ``healthy``; None returns ``prob`` unchanged.
+    train_prior : array_like, shape (K,)
+        The training prior ``pi`` (``training_prior``).
+
+    Returns
+    -------
+    ndarray, shape (N, K)
+        Rows summing to 1; the same argmax as ``prob`` when ``healthy_prior`` equals the training prior of healthy.
+    """
+    prob = np.asarray(prob, dtype=np.float64)
+    if healthy_prior is None:
+        return prob
+    if not 0.0 < healthy_prior < 1.0:
+        raise ValueError(f"healthy prior: must lie strictly between 0 and 1, got {healthy_prior!r}")
+    pi = np.asarray(train_prior, dtype=np.float64)
+    h = list(labels).index("healthy")
+    faults = np.arange(len(pi)) != h
+    new = np.where(faults, (1.0 - healthy_prior) * pi / pi[faults].sum(), healthy_prior)
+    p = prob * (new / pi)
+    return p / p.sum(axis=-1, keepdims=True)
+
+
+def calibrated_nll(logits, y_true, temperature: float, n_classes: int) -> float:
+    """The class-balanced mean negative log-likelihood of ``softmax(logits / temperature)`` [nats].
+
+    Each window weighs the inverse of its class's count, so every class counts alike: the network is trained under a
+    uniform class prior (class weighting), and an unweighted NLL on a split with fewer healthy windows would fit the
+    split's class mix into the temperature.
+
+    Parameters
+    ----------
+    logits : array_like, shape (N, K)
+    y_true : array_like of int, shape (N,)
+    temperature : float > 0
+    n_classes : int
+        K.
+    """
+    z = np.asarray(logits, dtype=np.float64) / temperature
+    z = z - z.max(axis=-1, keepdims=True)
+    logp = z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
+    y = np.asarray(y_true, dtype=int)
+    counts = np.bincount(y, minlength=n_classes).astype(float)
+    w = 1.0 / counts[y]
+    return float(-(w * logp[np.arange(len(y)), y]).sum() / w.sum())
+
+
+def fit_temperature(logits, y_true, n_classes: int) -> float:
+    """Temperature scaling: the ``T`` that minimises ``calibrated_nll`` on held-out windows (Guo, Pleiss, Sun &
+    Weinberger, "On calibration of modern neural networks", ICML 2017, Sec. 4.2).
+
+    One scalar per network, fitted on the synthetic validation split after training; it divides the logits, so the
+    argmax of one network is unchanged and only how sure it says it is moves. Searched on ``log T`` in
+    [log 0.05, log 20] (bounded Brent); returns 1.0 for fewer than two classes present (nothing to calibrate on).
+
+    Parameters
+    ----------
+    logits : array_like, shape (N, K)
+        The network's logits on the held-out windows.
+    y_true : array_like of int, shape (N,)
+        Their classes.
+    n_classes : int
+        K.
+    """
+    from scipy.optimize import minimize_scalar
+
+    if len(np.unique(np.asarray(y_true))) < 2:
+        return 1.0
+    res = minimize_scalar(lambda u: calibrated_nll(logits, y_true, float(np.exp(u)), n_classes),
+                          bounds=(np.log(0.05), np.log(20.0)), method="bounded", options={"xatol": 1e-4})
+    return float(np.exp(res.x))
 
 
 def report(y_true, y_pred, size_true_mm, size_pred_mm, labels, prefix: str = "test") -> dict:
@@ -301,8 +412,9 @@ def window_cut(spec: WindowSpec) -> WindowSpec:
 
 
 def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) -> tuple[dict, dict, WindowSpec]:
-    """The members' predictions on ``data_dir``'s ``split``, pooled: their class probabilities by ``pool_members``
-    (as ``acbb benchmark`` scores an ensemble) and the mean of their sizes, each member reading its own input view.
+    """The members' predictions on ``data_dir``'s ``split``, pooled: their calibrated class probabilities by
+    ``pool_members`` (as ``acbb benchmark`` scores an ensemble, under the training prior) and the mean of their
+    sizes, each member reading its own input view.
 
     Returns ``predict``'s dict (``logits`` = log of the pooled probabilities), the first member's checkpoint and its
     window spec. Members must cut the same windows and share labels; their specs may differ only in
@@ -327,7 +439,7 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
             raise ValueError(f"{path}: its windows of the {split} split are not those of {paths[0]}")
         else:
             sizes = sizes + pred["size_pred_mm"] / len(paths)
-        logits.append(pred["logits"])  # (N, K)
+        logits.append(pred["logits"] / float(ckpt.get("temperature") or 1.0))  # (N, K), calibrated as benchmark
     prob = pool_members(logits)
     out = dict(out, y_pred=prob.argmax(-1), logits=np.log(np.maximum(prob, 1e-30)), size_pred_mm=sizes)
     return out, first, spec0
@@ -380,7 +492,7 @@ def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test",
         metrics |= baseline(train_files, summary.files, spec, labels, seed=int(ckpt["config"]["seed"]))
     created = open_run_folder(out_dir, "--out", overwrite, inputs=[model_path])
     try:
-        (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2))
+        write_json(out_dir / "metrics.json", metrics, indent=2)
         plot_confusion(metrics["confusion_matrix"], labels, out_dir / "confusion_matrix.png",
                        f"{spec.representation} on {info['dataset_id']} ({split})\nacc {metrics['test_accuracy']:.3f}")
     except BaseException:

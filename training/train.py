@@ -21,11 +21,19 @@ import yaml
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, warn
+from acbb_sim.checks import open_run_folder, remove_new_folder, warn, write_json
 from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
-from .evaluate import baseline, plot_confusion, predict, recording_metrics, report
+from .evaluate import (
+    baseline,
+    calibrated_nll,
+    fit_temperature,
+    plot_confusion,
+    predict,
+    recording_metrics,
+    report,
+)
 from .features import WHITEN_MODES
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
@@ -429,7 +437,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         run_loss, run_n = 0.0, 0
         bar = tqdm(loader, total=steps_per_epoch, desc=f"epoch {epoch + 1}/{cfg.epochs}", leave=False,
                    mininterval=1.0)
-        for x, y, size, _ in bar:  # x (B, C, L)
+        for step, (x, y, size, _) in enumerate(bar, start=1):  # x (B, C, L)
             if cfg.order_masks:
                 x = mask_orders(x, cfg.order_masks, mask_bins, gen)
             mix = None
@@ -438,6 +446,10 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                 mix = (lam, torch.randperm(len(y), generator=gen).to(device))
             loss, ce = _loss(model, x.to(device), y.to(device), size.to(device), size_mean, size_std,
                              cfg.size_loss_weight, class_weight, cfg.label_smoothing, mix)
+            if not math.isfinite(loss.item()):  # never a model from a diverged run: stop, keep nothing
+                raise ValueError(f"training diverged: the loss is {loss.item()} at epoch {epoch + 1}, step "
+                                 f"{step}; nothing is kept. Lower lr (now {cfg.lr:g}) or check the dataset for "
+                                 f"non-finite or huge values")
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -470,6 +482,15 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
                       for k, v in averaged.state_dict().items() if k != "n_averaged"}
         best_epoch = cfg.epochs
     model.load_state_dict(best_state)
+    # Calibration: one temperature for the kept weights, fitted on the validation split (training.evaluate.
+    # fit_temperature), so that a probability of 0.9 is right nine times in ten on held-out synthetic windows; the
+    # benchmark divides the logits by it before pooling the members and calling each window.
+    val_pred = predict(model, val_loader, size_mean, size_std, device)
+    temperature = fit_temperature(val_pred["logits"], val_pred["y_true"], len(LABELS))
+    val_nll = {"val_nll_uncalibrated": calibrated_nll(val_pred["logits"], val_pred["y_true"], 1.0, len(LABELS)),
+               "val_nll_calibrated": calibrated_nll(val_pred["logits"], val_pred["y_true"], temperature, len(LABELS))}
+    tqdm.write(f"calibration: temperature {temperature:.3f} on the validation split (class-balanced NLL "
+               f"{val_nll['val_nll_uncalibrated']:.4f} -> {val_nll['val_nll_calibrated']:.4f})")
 
     # Checkpoint: everything needed to rebuild the model and its input pipeline on new recordings; plain Python
     # values only, so `torch.load(weights_only=True)` reads it.
@@ -491,6 +512,12 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         "background": [{k: r[k] for k in ("name", "path", "sha256", "start_s", "end_s")}
                        for r in ((info.get("grid") or {}).get("background") or {}).get("recordings", [])],
         "best_epoch": best_epoch,
+        "temperature": temperature,  # divides the logits (calibration on the validation split)
+        # the class prior the network's probabilities are under: uniform when the classes are weighted to balance,
+        # else the training windows' class shares; the decision on real recordings moves it to the machine's
+        # (training.evaluate.shift_prior)
+        "class_prior": ((torch.ones(len(LABELS)) / len(LABELS)) if cfg.balance_classes
+                        else counts / counts.sum()).tolist(),
     }) | {"model_state": best_state}
     torch.save(ckpt, out / "model.pt")
     (out / "config.yaml").write_text(yaml.safe_dump(json.loads(json.dumps(asdict(cfg))), sort_keys=False))
@@ -499,7 +526,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     pred = predict(model, test_loader, size_mean, size_std, device)
     metrics = {"dataset_id": info["dataset_id"], "representation": cfg.representation, "best_epoch": best_epoch,
                "epochs_run": len(history), "n_train_windows": splits["train"].n_windows,
-               "n_validation_windows": splits["validation"].n_windows}
+               "n_validation_windows": splits["validation"].n_windows, "temperature": temperature, **val_nll}
     metrics |= report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], LABELS, "test")
     metrics |= recording_metrics(pred, LABELS)
     if cfg.baseline:
@@ -509,7 +536,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     metrics["history"] = history
     metrics["seconds_per_epoch"] = float(np.mean([h["seconds"] for h in history]))
     metrics["seconds_total"] = time.time() - t_start
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    write_json(out / "metrics.json", metrics, indent=2)
     plot_confusion(metrics["confusion_matrix"], LABELS, out / "confusion_matrix.png",
                    f"{cfg.representation} on {info['dataset_id']} (test)\nacc {metrics['test_accuracy']:.3f}, "
                    f"baseline {metrics['baseline_test_accuracy'] or float('nan'):.3f}")

@@ -19,9 +19,9 @@ import sys
 import time
 from pathlib import Path
 
-from acbb_sim.checks import open_run_folder, remove_new_folder
+from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
 
-from .evaluate import ENSEMBLE_FILE, ensemble_checkpoints
+from .evaluate import ENSEMBLE_FILE, HEALTHY_PRIOR, ensemble_checkpoints
 
 __all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "member_name", "real_set_name", "sim2real", "train_ensemble",
            "train_run"]
@@ -115,7 +115,7 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         **joint,
         "config": _plain(dataclasses.asdict(cfg)),
     }
-    _write_text(out / ENSEMBLE_FILE, json.dumps(info, indent=2))
+    write_json(out / ENSEMBLE_FILE, info, indent=2)
     return info
 
 
@@ -220,7 +220,8 @@ def _summary_md(s: dict) -> str:
 
 
 def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrides: dict | None = None,
-             n_jobs: int | None = None, progress: bool = True, run_name: str = "run") -> dict:
+             n_jobs: int | None = None, progress: bool = True, run_name: str = "run",
+             healthy_prior: float | None = HEALTHY_PRIOR) -> dict:
     """Generate, train and benchmark in one go; writes ``out/summary.json`` and ``out/summary.md``.
 
     Parameters
@@ -243,6 +244,8 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     run_name : str
         The run folder ``out/<run_name>``; another name than ``run`` tags the reports and summaries too
         (``report-<k>-<name>-<run_name>``, ``summary-<run_name>.json``), so several recipes share one dataset.
+    healthy_prior : float or None
+        The benchmarks' prior of a healthy bearing (``training.benchmark.benchmark``; None: the training prior).
 
     Returns
     -------
@@ -299,15 +302,16 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     for k, spec in enumerate(real_specs, start=1):
         report = out / f"report-{k}-{real_set_name(spec)}{tag}"
         _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
-        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True)))
+        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
+                                                    healthy_prior=healthy_prior)))
     seconds["benchmark"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start
 
     summary = {
         "grid": str(grid_path), "dataset": str(out / "dataset"), "dataset_id": info["dataset_id"],
         "run": str(out / run_name), "n_members": n_members, "synthetic_test_accuracy": synthetic_accuracy,
-        "config": _plain(dataclasses.asdict(cfg)), "rows": rows, "seconds": seconds,
+        "config": _plain(dataclasses.asdict(cfg)), "healthy_prior": healthy_prior, "rows": rows, "seconds": seconds,
     }
-    _write_text(out / f"summary{tag}.json", json.dumps(_plain(summary), indent=2))
+    write_json(out / f"summary{tag}.json", _plain(summary), indent=2)
     _write_text(out / f"summary{tag}.md", _summary_md(summary))
     return summary
