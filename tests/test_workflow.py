@@ -95,6 +95,11 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
            {k: v for k, v in b["config"].items() if k not in ("envelope_whiten", "out")}
     paths = [run / m["path"] for m in info["members"]]
     assert info["test_accuracy"] == ensemble_test_metrics(paths, tiny / "ds")["test_accuracy"]
+    # the pair the user gets has the files a single model has: metrics.json (the pooled model's) and the confusion
+    pooled = json.loads((run / "metrics.json").read_text())
+    assert pooled["test_accuracy"] == info["test_accuracy"] and pooled["n_members"] == 2
+    assert np.sum(pooled["confusion_matrix"]) == pooled["test_n_windows"]
+    assert (run / "confusion_matrix.png").is_file() and "test_recording_accuracy" in pooled
     one = json.loads((run / "seed-0-none" / "metrics.json").read_text())
     same = ensemble_test_metrics([paths[0], paths[0]], tiny / "ds")  # an ensemble of one model twice is that model
     assert same["test_accuracy"] == pytest.approx(one["test_accuracy"])

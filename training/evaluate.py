@@ -27,7 +27,8 @@ from .model import WDCNN, ModelConfig
 __all__ = ["pool_members", "HEALTHY_PRIOR", "training_prior", "shift_prior", "fit_temperature", "calibrated_nll",
            "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
            "recording_metrics", "baseline", "plot_confusion",
-           "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "evaluate_checkpoint"]
+           "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "ensemble_report",
+           "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
 
@@ -448,11 +449,19 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
 def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
     """Accuracy and macro-F1 of an ensemble on ``data_dir``'s ``split`` (``_predict_members``: its members' class
     probabilities pooled by ``pool_members``); ``{"test_accuracy", "test_macro_f1", "test_n_windows"}``."""
+    m = ensemble_report(paths, data_dir, split, batch_size)
+    return {k: m[k] for k in ("test_accuracy", "test_macro_f1", "test_n_windows")}
+
+
+def ensemble_report(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
+    """What ``report`` and ``recording_metrics`` say of an ensemble (its pooled probabilities and mean size) on
+    ``data_dir``'s ``split``: accuracy, macro-F1, per class, confusion matrix, size MAE, per recording; keys
+    ``test_*`` whatever the split, as a single model's ``metrics.json`` has them, plus ``labels``."""
     device = "cuda" if torch.cuda.is_available() else "cpu"
     pred, ckpt, _ = _predict_members(paths, data_dir, split, batch_size, device)
-    m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], None, list(ckpt["labels"]), prefix="test")
-    return {"test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"],
-            "test_n_windows": m["test_n_windows"]}
+    labels = list(ckpt["labels"])
+    m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], labels, prefix="test")
+    return m | recording_metrics(pred, labels) | {"labels": labels}
 
 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,

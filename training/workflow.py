@@ -73,10 +73,11 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         ``views``, ``n_members``, ``test_accuracy_mean`` (over the members), ``test_accuracy`` and
         ``test_macro_f1`` of the ensemble itself (its pooled class probabilities on the synthetic test split)
         and the resolved ``config``. Each member folder (``member_name``) is an ordinary run folder
-        (``model.pt``, ``metrics.json``, ``config.yaml``, ...).
+        (``model.pt``, ``metrics.json``, ``config.yaml``, ...); the ensemble folder has a ``metrics.json`` and a
+        ``confusion_matrix.png`` of its own, the pooled model's on the synthetic test split.
     """
     from .data import read_dataset_info
-    from .evaluate import ensemble_test_metrics
+    from .evaluate import ensemble_report, plot_confusion
     from .train import check_device, train
 
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
@@ -101,8 +102,15 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
                           overwrite=overwrite)
                 members.append({"seed": seed, "view": view, "path": f"{name}/model.pt",
                                 "test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"]})
-        joint = ensemble_test_metrics([out / m["path"] for m in members], cfg.data) if n > 1 else \
-            {"test_accuracy": members[0]["test_accuracy"], "test_macro_f1": members[0]["test_macro_f1"]}
+        # the model the user gets is the pooled ensemble: its own metrics.json and confusion matrix, beside the
+        # members' (the same keys as a single model's, on the synthetic test split)
+        pooled = ensemble_report([out / m["path"] for m in members], cfg.data)
+        joint = {"test_accuracy": pooled["test_accuracy"], "test_macro_f1": pooled["test_macro_f1"]}
+        write_json(out / "metrics.json", {"dataset_id": read_dataset_info(cfg.data)["dataset_id"], "n_members": n,
+                                          "members": [m["path"] for m in members], **pooled}, indent=2)
+        plot_confusion(pooled["confusion_matrix"], pooled["labels"], out / "confusion_matrix.png",
+                       f"ensemble of {n} on {read_dataset_info(cfg.data)['dataset_id']} (test)\n"
+                       f"acc {pooled['test_accuracy']:.3f}")
     except BaseException:
         remove_new_folder(out, created)
         raise
