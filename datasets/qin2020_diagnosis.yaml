@@ -1,4 +1,4 @@
-# Diagnosis training grid around the paper's conditions (issue: trainer acceptance): the Table 1 bearing at
+# Diagnosis training grid around the paper's conditions: the Table 1 bearing at
 # 10 000-30 000 rpm, three radial loads, defects 0.1-0.5 mm on the outer race, inner race and ball.
 # Splits are by condition, so test conditions are never seen in training. A random structural path, slip and an
 # absolute noise floor (so that a healthy bearing's tiny vibration drowns in it, as on a real sensor).
@@ -6,6 +6,9 @@
 schema_version: 1
 dataset_id: qin2020_diagnosis
 seed: 7
+description: >-
+  Qin et al. (2020) Table 1 bearing at 10 000-30 000 rpm, three radial loads, healthy and 0.1-0.5 mm outer-race,
+  inner-race and ball defects, with a random structural path, slip and an absolute noise floor; split by condition.
 bearing: qin2020
 model: high_speed
 signal:

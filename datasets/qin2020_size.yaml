@@ -1,4 +1,4 @@
-# Diagnosis grid for the trainer's size-regression acceptance (issue: trainer): the Table 1 bearing at
+# Diagnosis grid for the trainer's size-regression check: the Table 1 bearing at
 # 10 000-30 000 rpm, three radial loads, defects 0.1-0.5 mm on the outer race, inner race and ball, as in
 # qin2020_diagnosis.yaml, but with the nuisances that hide the defect size from a z-scored window held fixed:
 #
@@ -13,6 +13,10 @@
 schema_version: 1
 dataset_id: qin2020_size
 seed: 11
+description: >-
+  Qin et al. (2020) Table 1 bearing at 10 000-30 000 rpm, three radial loads, healthy and 0.1-0.5 mm outer-race,
+  inner-race and ball defects, with the nuisances that hide the size from a z-scored window held fixed (one sensor
+  floor, no structural path, the outer-race defect at the load direction): a size-regression check.
 bearing: qin2020
 model: high_speed
 signal:

@@ -40,7 +40,7 @@ transit by the defect's cap, ``steps_per_transit_for``: what ``acbb simulate`` a
 this table.
 
 Between the two tables, the **plain-peer table**: the simulator's rule (``+ pairs + cap steps (7)``) against
-``PlainPeer``, the yardstick of the speed issue: ``solve_ivp`` RK45 (max_step = transit) of a plain 2-DOF model of
+``PlainPeer``, the speed yardstick: ``solve_ivp`` RK45 (max_step = transit) of a plain 2-DOF model of
 the same bearing with a lean NumPy right-hand side, at this script's tolerances (rtol 1e-6, atol 1e-12) and at
 scipy's defaults (rtol 1e-3, atol 1e-6), timed in the same rounds as the first table, per integrated second (settling
 included), with the rule's error against the fine-step reference and each peer setting's error against the peer's
@@ -105,7 +105,7 @@ SIMULATOR = "+ pairs + cap steps (7)"
 
 
 class PlainPeer:
-    """The issue's yardstick: a plain 2-DOF model of the same bearing for ``solve_ivp`` (NumPy over balls).
+    """The speed yardstick: a plain 2-DOF model of the same bearing for ``solve_ivp`` (NumPy over balls).
 
     Ring displacement (x, y) [m] only; ball k at psi_k = psi_c(0) + omega_c t + 2 pi k / z (no slip), a Hertz point
     contact along the radial line with the constant mean contact angle of the quasi-static solution,

@@ -12,7 +12,7 @@ Three workflows (``acbb sim2real``), each generate -> train (the trainer's defau
   held-out set.
 
 The held-out sets (``datasets/real/cwru12k_{de,fe}_heldout_manifest.csv``) are the 36 fault recordings and the
-second half (2.541 s to the end) of ``normal/normal_0_97.mat``: the protocol of the hybrid-dataset issue, in which
+second half (2.541 s to the end) of ``normal/normal_0_97.mat``: the hybrid protocol (docs/hybrid.md), in which
 the first half is background and only the second half is scored. Prints accuracy, macro-F1, the label-consistent
 subset and the envelope baseline per set and workflow, the healthy windows scored, and the time of each stage.
 A dataset already in ``OUT`` is reused (the generator resumes).

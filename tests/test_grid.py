@@ -483,3 +483,11 @@ def test_standard_profile_keeps_the_mains_off_the_mfpt_inner_race_line():
         n = len(plan.conditions) * g.samples_per_condition
         depths = [sample_config(g, plan.conditions, i)[0].line_am for i in range(0, n, n // 40)]
         assert all(x > 0 for x in depths) if on else all(x == 0 for x in depths)
+
+
+def test_every_shipped_grid_says_what_it_is_in_its_own_words():
+    """``acbb grids`` lists each grid's ``description``: every shipped grid has one, and no two are alike."""
+    texts = {p.stem: (yaml.safe_load(p.read_text()) or {}).get("description") for p in DATASETS.glob("*.yaml")}
+    assert all(isinstance(t, str) and len(t) > 40 for t in texts.values()), \
+        [k for k, t in texts.items() if not isinstance(t, str) or len(t) <= 40]
+    assert len(set(texts.values())) == len(texts)
