@@ -14,3 +14,21 @@ drawn by the generator, the option columns in table order, the ``gain_error`` co
 spline peaks and the ball gate from their own children of the dynamics stage's stream; 7: steps of two recording
 intervals inside the ring-down after an impact (``dynamics.RING_PAIR_TIME_CONSTANTS``) and 10 fine steps per transit
 for a capped defect (``dynamics.steps_per_transit_for``); signals change at the 1e-4 level."""
+
+API = ("simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model")
+"""The Python API (:mod:`acbb_sim.api`), re-exported here and imported on first use: ``import acbb_sim`` stays
+light (``acbb --version`` reads this module alone)."""
+
+__all__ = ["__version__", "DATA_FORMAT_VERSION", *API]
+
+
+def __getattr__(name):
+    if name in API:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'acbb_sim' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(API))
