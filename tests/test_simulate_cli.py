@@ -64,3 +64,23 @@ def test_simulate_structural_floor_reaches_the_row(tmp_path):
     row = pq.read_table(out).to_pylist()[0]
     assert row["noise_structural"] == pytest.approx(0.6) and row["noise_rms_m_s2"] == pytest.approx(2.0)
     assert np.std(row["accel_y_m_s2"]) == pytest.approx(2.0, rel=0.05)
+
+
+def test_the_envelope_plot_marks_the_rows_own_line_and_its_sidebands():
+    from acbb_sim.plotting import envelope_marks
+
+    row = {"fault": "inner_race", "bpfo_hz": 107.0, "bpfi_hz": 162.0, "bsf_hz": 70.0, "ftf_hz": 12.0,
+           "shaft_hz": 30.0}
+    marks = envelope_marks(row, fmax=400.0, n_harmonics=3)
+    own = sorted(m["f"] for m in marks if m["kind"] == "own")
+    side = sorted(m["f"] for m in marks if m["kind"] == "sideband")
+    assert own == [162.0, 324.0]  # 486 Hz is beyond fmax
+    assert side == [132.0, 192.0, 294.0, 354.0]  # BPFI harmonics +- the shaft rate
+    assert {m["f"] for m in marks if m["kind"] == "other"} == {107.0, 214.0, 321.0, 140.0, 280.0}
+    assert [m["label"] for m in marks if m["kind"] == "sideband" and m["label"]] == ["BPFI +- shaft"]
+    ball = envelope_marks({**row, "fault": "ball"}, fmax=400.0)
+    assert sorted(m["f"] for m in ball if m["kind"] == "sideband") == [128.0, 152.0, 268.0, 292.0]  # 2xBSF +- FTF
+    outer = envelope_marks({**row, "fault": "outer_race"}, fmax=400.0)
+    assert not [m for m in outer if m["kind"] == "sideband"]  # a still defect: no modulation sidebands
+    healthy = envelope_marks({**row, "fault": "healthy"}, fmax=400.0)
+    assert not [m for m in healthy if m["kind"] in ("own", "sideband")]
