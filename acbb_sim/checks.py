@@ -18,7 +18,8 @@ import shutil
 import sys
 from pathlib import Path
 
-__all__ = ["OutputPathError", "RUN_ARTEFACTS", "FS_MARGIN", "check_output_file", "check_output_folder",
+__all__ = ["OutputPathError", "FolderBusyError", "folder_lock", "RUN_ARTEFACTS", "FS_MARGIN", "check_output_file",
+           "check_output_folder",
            "open_run_folder", "remove_new_folder", "warn", "os_error_message", "available_memory_bytes",
            "simulation_bytes", "check_memory", "static_load_rating_n", "equivalent_static_load_n", "load_warning",
            "sample_rate_warning", "defect_size_error"]
@@ -111,6 +112,84 @@ def open_run_folder(path, flag: str = "--out", overwrite: bool = False, check_on
             p.unlink()
     path.mkdir(parents=True, exist_ok=True)
     return not existed
+
+
+class FolderBusyError(ValueError):
+    """Another process is writing the folder (or reading the dataset this one would replace)."""
+
+
+LOCK_SUFFIX = ".acbb-lock"
+
+
+def _lock_path(folder: Path) -> Path:
+    return folder.parent / f".{folder.name}{LOCK_SUFFIX}"
+
+
+def _holder(lock: Path) -> str:
+    with contextlib.suppress(OSError):
+        text = lock.read_text().strip()
+        if text:
+            return f" (pid {text})"
+    return ""
+
+
+@contextlib.contextmanager
+def folder_lock(folder, flag: str = "--out", shared: bool = False):
+    """Hold an advisory lock on ``folder`` for the body: one writer at a time, and no writer while readers read.
+
+    A writer (``shared`` False) takes the lock exclusively, a reader (training, of its dataset) shared; a second
+    writer, or a writer while a reader reads, gets :class:`FolderBusyError` at once, naming the holder, instead of
+    both going on and one silently replacing the other's files. The lock is ``flock(2)`` on a hidden file beside the
+    folder (``.NAME.acbb-lock``), so it goes with its process, also when that is killed; the last holder removes the
+    file. Where the file system has no locks (some network mounts) the body runs unlocked, with a warning.
+    """
+    import fcntl
+
+    folder = Path(folder)
+    lock = _lock_path(folder)
+    mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
+    with contextlib.suppress(FileExistsError):
+        lock.parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            warn(f"{flag}: cannot lock {folder} ({os_error_message(exc)}); going on without a lock")
+            yield
+            return
+        try:
+            fcntl.flock(fd, mode | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            doing = "written" if shared else "used"
+            raise FolderBusyError(f"{flag}: {folder} is being {doing} by another acbb process{_holder(lock)}; wait "
+                                  f"for it to finish, or choose another folder") from None
+        except OSError as exc:  # ENOLCK: no locks on this file system
+            os.close(fd)
+            warn(f"{flag}: cannot lock {folder} ({os_error_message(exc)}); going on without a lock")
+            yield
+            return
+        try:  # the file may have been removed by its last holder between our open and our lock: take the new one
+            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            same = False
+        if same:
+            break
+        os.close(fd)
+    if not shared:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}, {' '.join(sys.argv[:3])}".encode())
+    try:
+        yield
+    finally:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the last holder: nobody else shares it
+            with contextlib.suppress(OSError):
+                if os.stat(lock).st_ino == os.fstat(fd).st_ino:
+                    lock.unlink()
+        except OSError:
+            pass
+        os.close(fd)
 
 
 def remove_new_folder(path, created: bool) -> None:

@@ -44,7 +44,7 @@ from string import Template
 import numpy as np
 
 from . import DATA_FORMAT_VERSION, __version__
-from .checks import check_output_folder
+from .checks import check_output_folder, folder_lock
 from .grid import CHANNELS, DATASET_FORMAT, GRID_AXES, GridConfig
 from .options import arrow_kind, column_docs, column_options, option, option_rng
 from .sensor import random_modes
@@ -1310,7 +1310,7 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
     backend = resolve_backend(backend, jobs)
     check_plan(plan, jobs if backend != "dask" else None)
     check_output_folder(out, "--out")
-    with _backend(backend, scheduler) as parallel_kw:
+    with folder_lock(out, "--out"), _backend(backend, scheduler) as parallel_kw:  # one writer per dataset folder
         summaries = _open_folder(out, plan, overwrite)
         for note in plan.notes:
             print(f"acbb: note: {note}", file=sys.stderr)

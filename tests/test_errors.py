@@ -3,6 +3,7 @@ input, and never replaces work it was not asked to. One test per root cause, the
 inputs that must never end in a traceback."""
 
 import json
+import os
 
 import numpy as np
 import pyarrow as pa
@@ -255,3 +256,50 @@ def test_json_output_never_holds_nan(tmp_path):
     with pytest.raises(TypeError):
         write_json(tmp_path / "bad.json", {"x": object()})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]  # a failed write leaves nothing
+
+
+def test_a_folder_has_one_writer_and_no_writer_while_it_is_read(tmp_path):
+    from acbb_sim.checks import FolderBusyError, folder_lock
+
+    out = tmp_path / "run"
+    with folder_lock(out):
+        lock = tmp_path / ".run.acbb-lock"
+        assert lock.is_file() and str(os.getpid()) in lock.read_text()
+        with pytest.raises(FolderBusyError, match=rf"--out: .*run is being used by another acbb process \(pid "
+                                                  rf"{os.getpid()}"):
+            with folder_lock(out):
+                pass
+        with pytest.raises(FolderBusyError, match="is being written by another acbb process"):
+            with folder_lock(out, "--data", shared=True):
+                pass
+    assert not lock.exists()  # the last holder removes the file
+    with folder_lock(out, shared=True), folder_lock(out, shared=True):  # readers share
+        with pytest.raises(FolderBusyError, match="is being used"):
+            with folder_lock(out):
+                pass
+    assert not lock.exists() and not out.exists()  # a lock creates no folder of its own
+
+
+def test_two_writers_of_one_dataset_or_run(tmp_path, capsys):
+    from acbb_sim.checks import folder_lock
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(GRID))
+    out = tmp_path / "ds"
+    with folder_lock(out):  # as another `acbb generate` would hold it
+        assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "is being used by another acbb process" in err and not out.exists()
+    assert not list(tmp_path.glob(".*acbb-lock"))
+    assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1"]) == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with folder_lock(out, "--data", shared=True):  # a training reading the dataset: no --overwrite under it
+        grid.write_text(json.dumps(dict(GRID, seed=GRID["seed"] + 1)))
+        assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1",
+                     "--overwrite"]) == 2
+    assert "is being used by another acbb process" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # nothing lost
+    run = tmp_path / "run"
+    with folder_lock(run):  # a second `acbb train` into one --out
+        assert main(["train", "--data", str(out), "--out", str(run), "--epochs", "1"]) == 2
+    assert "--out: " in capsys.readouterr().err and not run.exists()

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
+from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, write_json
 from acbb_sim.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
@@ -142,6 +142,13 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
                          f"prior), got {healthy_prior!r}")
     sources = list(model_path) if isinstance(model_path, list | tuple) else [model_path]
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=sources)  # a bad --out fails at once
+    with folder_lock(out_dir, "--out"):  # one writer per report folder
+        return _benchmark(model_path, real_spec, out_dir, sources, adabn=adabn, batch_size=batch_size, fs_hz=fs_hz,
+                          overwrite=overwrite, healthy_prior=healthy_prior, calibrated=calibrated)
+
+
+def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs_hz, overwrite, healthy_prior,
+               calibrated) -> dict:
     models, ckpt, members_ckpts = _load_members(model_path)
     if adabn and not any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for mod in models for m in mod.modules()):
         raise ValueError("--adabn: the model has no batch norm to adapt (model.norm: group normalises each window by "

@@ -21,7 +21,7 @@ import yaml
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, warn, write_json
+from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, warn, write_json
 from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
@@ -359,12 +359,14 @@ def train(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
                          f"each: train them with training.workflow.train_ensemble (as acbb train does), or give one")
     info = read_dataset_info(cfg.data)  # the input first: a bad --data is named before a bad --out
     out = Path(cfg.out)
-    created = open_run_folder(out, "--out", overwrite)
-    try:
-        return _train(cfg, info, out)
-    except BaseException:
-        remove_new_folder(out, created)
-        raise
+    # one writer per run folder, and the dataset not replaced while it is read (folder_lock)
+    with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
+        created = open_run_folder(out, "--out", overwrite)
+        try:
+            return _train(cfg, info, out)
+        except BaseException:
+            remove_new_folder(out, created)
+            raise
 
 
 def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:

@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
+from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, write_json
 
 from .evaluate import ENSEMBLE_FILE, HEALTHY_PRIOR, ensemble_checkpoints
 
@@ -77,8 +77,7 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         ``confusion_matrix.png`` of its own, the pooled model's on the synthetic test split.
     """
     from .data import read_dataset_info
-    from .evaluate import ensemble_report, plot_confusion
-    from .train import check_device, train
+    from .train import check_device
 
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
         raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
@@ -88,6 +87,15 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
     if (out / "model.pt").is_file() and not overwrite:  # `acbb benchmark --model RUN` would take that one model
         raise ValueError(f"{out}: holds a single model (model.pt); train the ensemble into another folder or "
                          f"use --overwrite")
+    with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
+        return _train_ensemble(cfg, n_seeds, out, overwrite)
+
+
+def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
+    from .data import read_dataset_info
+    from .evaluate import ensemble_report, plot_confusion
+    from .train import train
+
     views = cfg.views
     n = n_seeds * len(views)
     created = open_run_folder(out, "--out", overwrite)
