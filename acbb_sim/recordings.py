@@ -158,7 +158,8 @@ def _cwru_file(path: Path, bearing: Bearing) -> Recording:
     de = [k for k in m if k.endswith("_DE_time")]
     if len(de) != 1:
         raise RealDataError(f"{path}: expected one *_DE_time variable, found {de}")
-    x = np.asarray(m[de[0]], dtype=float).ravel() * G
+    x = checked_signal(m[de[0]], str(path)) * G
+    check_level(x, str(path))
     rpm_keys = [k for k in m if k.endswith("RPM")]
     stem = path.stem
     if stem.startswith("normal"):
@@ -283,18 +284,52 @@ def read_signal(path, key: str | None, where: str) -> np.ndarray:
         x = np.load(path, allow_pickle=False)
     elif suffix == ".csv":
         x = np.loadtxt(path, delimiter=",", ndmin=2)
-        col = int(key) if key else 0
+        try:
+            col = int(key) if key else 0
+        except ValueError:
+            raise RealDataError(f"{where}: signal_key of a .csv is a column number (0, 1, ...), got {key!r}") from None
+        if col < 0:  # -1 would read the last column: never a guess
+            raise RealDataError(f"{where}: signal_key of a .csv is a column number >= 0, got {col}")
         if col >= x.shape[1]:
             raise RealDataError(f"{where}: {path.name} has {x.shape[1]} columns, signal_key asks for {col}")
         x = x[:, col]
     else:
         raise RealDataError(f"{where}: unsupported signal file type {suffix!r} (use .mat, .npy or .csv)")
-    x = np.asarray(x, dtype=float).squeeze()
+    return checked_signal(x, where)
+
+
+def checked_signal(x, where: str) -> np.ndarray:
+    """A stored signal as a float array, shape (n,), refused where it cannot be a vibration recording: complex,
+    not numeric, not one-dimensional or shorter than 16 samples, non-finite, or constant."""
+    x = np.asarray(x)
+    if np.iscomplexobj(x):  # float() would drop the imaginary part without a word
+        raise RealDataError(f"{where}: the signal is complex ({x.dtype}); a vibration recording is real-valued (a "
+                            f"spectrum or an analytic signal is not a recording)")
+    if x.dtype.kind not in "biuf":
+        raise RealDataError(f"{where}: the signal is not numeric ({x.dtype})")
+    x = x.astype(float).squeeze()
     if x.ndim != 1 or x.size < 16:
         raise RealDataError(f"{where}: signal must be one-dimensional with >= 16 samples, got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         raise RealDataError(f"{where}: signal has non-finite values")
+    if np.ptp(x) == 0:
+        raise RealDataError(f"{where}: the signal is constant ({x[0]:g} throughout): a disconnected or saturated "
+                            f"channel, not a vibration")
     return x
+
+
+MAX_ACCEL_M_S2 = 1e6
+"""The largest acceleration [m/s^2] a recording may hold, about 100 000 g: beyond the range of any accelerometer
+(shock accelerometers reach some 50 000-100 000 g), so a larger value is a wrong unit or a damaged file."""
+
+
+def check_level(x: np.ndarray, where: str) -> None:
+    """Refuse a signal [m/s^2] beyond any accelerometer's range (``MAX_ACCEL_M_S2``), naming the likely cause."""
+    peak = float(np.max(np.abs(x)))
+    if peak > MAX_ACCEL_M_S2:
+        raise RealDataError(f"{where}: the signal reaches {peak:.3g} m/s^2, beyond any accelerometer's range "
+                            f"({MAX_ACCEL_M_S2:.0e} m/s^2, about 100 000 g): a wrong unit (--units) or a damaged "
+                            f"file")
 
 
 def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
@@ -317,7 +352,7 @@ def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
         rows = list(reader)
     if not rows:
         raise RealDataError(f"{csv_path.name}: no recordings listed")
-    recs = []
+    recs, seen = [], {}
     for i, row in enumerate(rows, start=2):  # line 1 is the header
         where = f"{csv_path.name} line {i}"
         label = (row["label"] or "").strip()
@@ -334,15 +369,23 @@ def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
         path = csv_path.parent / (row["path"] or "").strip()
         if not path.is_file():
             raise RealDataError(f"{where}: signal file not found: {path}")
-        size = row.get("defect_size_mm")
-        size = None if size in (None, "") else _positive(size, f"{where}: defect_size_mm") if label != "healthy" \
-            else float(size)
+        size = (row.get("defect_size_mm") or "").strip()
+        if size and label == "healthy":
+            raise RealDataError(f"{where}: defect_size_mm {size!r} on a healthy recording: a healthy bearing has no "
+                                f"defect; leave the cell empty")
+        size = _positive(size, f"{where}: defect_size_mm") if size else None
         consistent = _flag(row.get("label_consistent"), f"{where}: label_consistent")
         key = (row.get("signal_key") or "").strip() or None
         x = read_signal(path, key, where) * units_scale
+        check_level(x, where)
         i0, i1 = _time_range(row, len(x), fs, where)
         if i1 - i0 < 16:
             raise RealDataError(f"{where}: start_s..end_s holds {i1 - i0} samples; at least 16 are needed")
+        ident = (str(path.resolve()), key, i0, i1)
+        if ident in seen:  # the same samples twice would count twice
+            raise RealDataError(f"{where}: the same recording as line {seen[ident]} ({path.name}"
+                                f"{', ' + key if key else ''}, the same time range); list each recording once")
+        seen[ident] = i
         recs.append(Recording(path.stem, label, fs, rpm, bearing, x[i0:i1], size,
                               {"path": str(path), "line": i, "label_consistent": consistent, "signal_key": key,
                                "sha256": file_sha256(path), "start_s": i0 / fs, "end_s": i1 / fs}))

@@ -280,13 +280,13 @@ def _write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing")
 
 def test_manifest_npy_csv(tmp_path):
     np.save(tmp_path / "a.npy", np.sin(np.arange(4096) * 0.1))
-    np.savetxt(tmp_path / "b.csv", np.c_[np.zeros(100), np.ones(100)], delimiter=",")
+    np.savetxt(tmp_path / "b.csv", np.c_[np.zeros(100), 1 + np.arange(100) % 2], delimiter=",")
     m = _write_manifest(tmp_path, ["a.npy,outer_race,12000,1797,skf6205,,0.18", "b.csv,healthy,12000,1797,skf6205,1,"],
                         header="path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm")
     recs = load_manifest(m)
     assert [r.label for r in recs] == ["outer_race", "healthy"]
     assert recs[0].defect_size_mm == pytest.approx(0.18)
-    assert np.all(recs[1].signal == 1)
+    assert np.array_equal(recs[1].signal, 1 + np.arange(100) % 2)  # column 1
     assert parse_real_spec(f"manifest:{m}")[0].name == "a"
 
 
@@ -312,16 +312,18 @@ def test_manifest_npy_csv(tmp_path):
      r"line 2: label_consistent: must be true or false, got '0'"),
 ])
 def test_manifest_errors(tmp_path, rows, header, match):
-    np.save(tmp_path / "a.npy", np.zeros(100))
+    np.save(tmp_path / "a.npy", np.sin(np.arange(100.0)))
     m = _write_manifest(tmp_path, rows, header or "path,label,fs_hz,speed_rpm,bearing")
     with pytest.raises(RealDataError, match=match):
         load_manifest(m)
 
 
 def test_manifest_label_consistent_column(tmp_path):
-    np.save(tmp_path / "a.npy", np.zeros(100))
-    rows = ["a.npy,healthy,12000,1797,skf6205,true", "a.npy,healthy,12000,1797,skf6205,false",
-            "a.npy,healthy,12000,1797,skf6205,", "a.npy,healthy,12000,1797,skf6205, FALSE "]
+    for k in range(4):
+        np.save(tmp_path / f"a{k}.npy", np.sin(np.arange(100.0) + k))
+    np.save(tmp_path / "a.npy", np.sin(np.arange(100.0)))
+    rows = ["a0.npy,healthy,12000,1797,skf6205,true", "a1.npy,healthy,12000,1797,skf6205,false",
+            "a2.npy,healthy,12000,1797,skf6205,", "a3.npy,healthy,12000,1797,skf6205, FALSE "]
     recs = load_manifest(_write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing,label_consistent"))
     assert [r.meta["label_consistent"] for r in recs] == [True, False, True, False]  # empty: the default, true
     # without the column every recording is consistent, and resampling keeps the flag
@@ -342,6 +344,31 @@ def signal_files(tmp_path):
     return tmp_path, x.ravel()
 
 
+@pytest.mark.parametrize(("signal", "rows", "match"), [
+    (np.zeros(100), ["a.npy,healthy,12000,1797,skf6205,,"], r"line 2: the signal is constant \(0 throughout\)"),
+    (np.exp(1j * np.arange(100.0)), ["a.npy,healthy,12000,1797,skf6205,,"], r"line 2: the signal is complex"),
+    (1e200 * np.sin(np.arange(100.0)), ["a.npy,healthy,12000,1797,skf6205,,"],
+     r"line 2: the signal reaches 1e\+200 m/s\^2, beyond any accelerometer's range"),
+    (np.sin(np.arange(100.0)), ["a.npy,healthy,12000,1797,skf6205,,0.3"],
+     r"line 2: defect_size_mm '0.3' on a healthy recording"),
+    (np.sin(np.arange(100.0)), ["a.npy,outer_race,12000,1797,skf6205,,0.3", "a.npy,outer_race,12000,1797,skf6205,,0.3"],
+     r"line 3: the same recording as line 2"),
+])
+def test_manifest_refuses_what_cannot_be_a_recording(tmp_path, signal, rows, match):
+    np.save(tmp_path / "a.npy", signal)
+    m = _write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm")
+    with pytest.raises(RealDataError, match=match):
+        load_manifest(m)
+
+
+def test_manifest_lists_a_file_twice_only_for_two_time_ranges(tmp_path):
+    np.save(tmp_path / "a.npy", np.sin(np.arange(1000.0)))
+    rows = ["a.npy,healthy,1000,1797,skf6205,0,0.5", "a.npy,healthy,1000,1797,skf6205,0.5,"]
+    first, second = load_manifest(_write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing,"
+                                                                          "start_s,end_s"))
+    assert len(first.signal) == len(second.signal) == 500
+
+
 def test_manifest_signal_keys(signal_files):
     d, x = signal_files
     rows = ["s.mat,healthy,12000,1797,skf6205,X001_FE_time", "s.mat,healthy,12000,1797,skf6205,rec.gs",
@@ -359,6 +386,8 @@ def test_manifest_signal_keys(signal_files):
     ("s.mat", "rec.acc", r"line 2: signal_key: .*s.mat: struct has no field 'acc' \(in signal_key 'rec.acc'\)"),
     ("s.mat", "X001RPM", r"line 2: signal must be one-dimensional with >= 16 samples, got shape \(\)"),
     ("s.csv", "2", r"line 2: s.csv has 2 columns, signal_key asks for 2"),
+    ("s.csv", "-1", r"line 2: signal_key of a .csv is a column number >= 0, got -1"),
+    ("s.csv", "first", r"line 2: signal_key of a .csv is a column number \(0, 1, ...\), got 'first'"),
     ("bad.mat", "X001_DE_time", r"line 2: .*bad.mat: cannot read as a MATLAB file"),
 ])
 def test_manifest_signal_key_errors(signal_files, file, key, match):
@@ -377,8 +406,9 @@ def test_manifest_bearing_yaml_relative_to_csv(tmp_path, monkeypatch):
     (sets / "b.yaml").write_text(CWRU48_BEARING.read_text())
     (tmp_path / "bearings" / "other.yaml").write_text(CWRU48_BEARING.read_text().replace(
         "n_balls: 9", "n_balls: 8").replace("name: skf6205_cwru", "name: other"))
-    np.save(tmp_path / "sig.npy", np.zeros(100))
-    m = _write_manifest(sets, ["../../sig.npy,healthy,48000,1796,b.yaml", "../../sig.npy,healthy,48000,1796,"
+    np.save(tmp_path / "sig.npy", np.sin(np.arange(100.0)))
+    np.save(tmp_path / "sig2.npy", np.cos(np.arange(100.0)))
+    m = _write_manifest(sets, ["../../sig.npy,healthy,48000,1796,b.yaml", "../../sig2.npy,healthy,48000,1796,"
                                "../../bearings/other.yaml"])
     monkeypatch.chdir(tmp_path / "bearings")
     a, b = load_manifest(Path("..") / m.relative_to(tmp_path))  # a relative CSV path, cwd elsewhere
