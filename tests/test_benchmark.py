@@ -585,3 +585,32 @@ def test_calibrate_runs_writes_what_training_writes(tiny_model, tmp_path, load_s
     assert "left as it is" in capsys.readouterr().out
     assert not list(old.parent.glob("*.tmp"))
     assert cal.main([str(tmp_path / "nowhere")]) == 2
+
+
+def test_a_damaged_checkpoint_is_named_never_scored(tiny_model, tmp_path, capsys):
+    import torch
+
+    from training.evaluate import load_checkpoint, weights_sha256
+
+    ckpt = torch.load(tiny_model, weights_only=True)
+    assert ckpt["weights_sha256"] == weights_sha256(ckpt["model_state"])
+    assert not list(tiny_model.parent.glob("*.tmp"))  # written under a temporary name, then renamed
+    key = next(k for k, v in ckpt["model_state"].items() if v.is_floating_point())
+    flipped = {**ckpt, "model_state": dict(ckpt["model_state"])}
+    w = flipped["model_state"][key].clone()
+    w.view(-1)[0] += 1e-3  # one weight off
+    flipped["model_state"][key] = w
+    torch.save(flipped, tmp_path / "flipped.pt")
+    with pytest.raises(ValueError, match="do not match the checkpoint's checksum: the file is damaged"):
+        load_checkpoint(tmp_path / "flipped.pt")
+    nan = {k: v for k, v in flipped.items() if k != "weights_sha256"}  # as a checkpoint from before the checksum
+    nan["model_state"] = dict(nan["model_state"], **{key: torch.full_like(w, float("nan"))})
+    torch.save(nan, tmp_path / "nan.pt")
+    with pytest.raises(ValueError, match=f"non-finite weights in {key}"):
+        load_checkpoint(tmp_path / "nan.pt")
+    assert main(["benchmark", "--model", str(tmp_path / "nan.pt"), "--real", _manifest(tmp_path), "--out",
+                 str(tmp_path / "r")]) == 2
+    assert "non-finite weights" in capsys.readouterr().err and not (tmp_path / "r").exists()
+    old = {k: v for k, v in ckpt.items() if k != "weights_sha256"}  # an intact checkpoint without the key loads
+    torch.save(old, tmp_path / "old.pt")
+    load_checkpoint(tmp_path / "old.pt")

@@ -27,8 +27,8 @@ from .model import WDCNN, ModelConfig
 __all__ = ["pool_members", "HEALTHY_PRIOR", "training_prior", "shift_prior", "fit_temperature", "calibrated_nll",
            "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
            "recording_metrics", "baseline", "plot_confusion",
-           "load_checkpoint", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics", "ensemble_report",
-           "evaluate_checkpoint"]
+           "load_checkpoint", "weights_sha256", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics",
+           "ensemble_report", "evaluate_checkpoint"]
 
 ENSEMBLE_FILE = "ensemble.json"  # RUN/ensemble.json: the members of a seed ensemble (acbb train --seeds N)
 
@@ -346,8 +346,24 @@ def plot_confusion(cm, labels, path, title: str = "") -> None:
     fig.savefig(path)
 
 
+def weights_sha256(state: dict) -> str:
+    """SHA-256 of a model's weights: every tensor of ``state`` in key order, its name, dtype, shape and bytes (on
+    the CPU, contiguous), so that one flipped bit of any weight changes it."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for key in sorted(state):
+        t = state[key].detach().cpu().contiguous()
+        h.update(f"{key}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.numpy().tobytes() if t.dtype != torch.bfloat16 else t.float().numpy().tobytes())
+    return h.hexdigest()
+
+
 def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
-    """The model (in eval mode) and the checkpoint dict written by ``training.train``."""
+    """The model (in eval mode) and the checkpoint dict written by ``training.train``.
+
+    A checkpoint that stores ``weights_sha256`` (since 2026-12-23) is checked against it, and any checkpoint's
+    weights against non-finite values: damage is named, never scored."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no such checkpoint")
@@ -362,6 +378,17 @@ def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
     for key in ("model_state", "model_config", "labels", "window", "normalisation"):
         if key not in ckpt:
             raise ValueError(f"{path}: not a training checkpoint (missing {key!r}); {hint}")
+    state = ckpt["model_state"]
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise ValueError(f"{path}: not a training checkpoint (model_state is not a set of tensors); {hint}")
+    stored = ckpt.get("weights_sha256")
+    if stored is not None and stored != weights_sha256(state):
+        raise ValueError(f"{path}: the weights do not match the checkpoint's checksum: the file is damaged; train the "
+                         f"model again (or restore the file from a copy)")
+    bad = [k for k, v in state.items() if v.is_floating_point() and not bool(torch.isfinite(v).all())]
+    if bad:
+        raise ValueError(f"{path}: non-finite weights in {', '.join(bad[:3])}{', ...' if len(bad) > 3 else ''}: a "
+                         f"damaged or diverged model; train it again")
     try:
         mc = dict(ckpt["model_config"])
         mc["widths"] = tuple(mc["widths"])

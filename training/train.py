@@ -33,6 +33,7 @@ from .evaluate import (
     predict,
     recording_metrics,
     report,
+    weights_sha256,
 )
 from .features import WHITEN_MODES
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
@@ -520,8 +521,13 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         # (training.evaluate.shift_prior)
         "class_prior": ((torch.ones(len(LABELS)) / len(LABELS)) if cfg.balance_classes
                         else counts / counts.sum()).tolist(),
-    }) | {"model_state": best_state}
-    torch.save(ckpt, out / "model.pt")
+    }) | {"model_state": best_state, "weights_sha256": weights_sha256(best_state)}  # checked on every load
+    tmp = out / ".model.pt.tmp"  # complete or absent: a full disk or a signal mid-write leaves no truncated model
+    try:
+        torch.save(ckpt, tmp)
+        tmp.replace(out / "model.pt")
+    finally:
+        tmp.unlink(missing_ok=True)
     (out / "config.yaml").write_text(yaml.safe_dump(json.loads(json.dumps(asdict(cfg))), sort_keys=False))
 
     # Evaluation on the held-out test split, with the classical baseline fitted on the same train split.
