@@ -54,6 +54,7 @@ __all__ = [
     "FORMAT",
     "EXTRA_COLUMNS",
     "DatasetFolderError",
+    "DiskSpaceError",
     "Condition",
     "Shard",
     "Plan",
@@ -279,6 +280,11 @@ def _assign_splits(grid: GridConfig, points: list[tuple]) -> tuple[list[str], li
     return split_of, notes
 
 
+PLAN_BYTES_PER_SAMPLE = 200
+"""Memory a plan holds per sample while it is built and run [bytes]: its id in a shard tuple and the summaries
+(a Python int and its slots, with a margin)."""
+
+
 def make_plan(grid: GridConfig) -> Plan:
     """Expand a grid into conditions, splits and shards (deterministic; independent of n_jobs).
 
@@ -290,10 +296,15 @@ def make_plan(grid: GridConfig) -> Plan:
     -------
     Plan
     """
+    from .checks import check_memory
+
     points = _conditions(grid)
+    spc = grid.samples_per_condition
+    n = len(points) * spc  # before any list of them is built: a plan of 1e8 samples is refused, not swapped
+    check_memory(PLAN_BYTES_PER_SAMPLE * n, f"the plan of {n:,} samples ({len(points):,} conditions x {spc:,})",
+                 "split the grid into several datasets (fewer conditions or samples_per_condition each)")
     split_of, notes = _assign_splits(grid, points)
     conditions = tuple(Condition(i, *p, split=s) for i, (p, s) in enumerate(zip(points, split_of, strict=True)))
-    spc = grid.samples_per_condition
     shards = []
     for name in grid.splits.names:
         ids = [c.condition_id * spc + k for c in conditions if c.split == name for k in range(spc)]
@@ -1158,6 +1169,34 @@ def estimate(plan: Plan, n_jobs: int) -> dict:
     return {"cpu_s": cpu, "wall_s": cpu / max(1, n_jobs) + 2.0, "disk_bytes": nbytes}
 
 
+class DiskSpaceError(ValueError):
+    """The dataset would not fit on the disk it is written to."""
+
+
+def disk_space_error(plan: Plan, out: Path, n_jobs: int, overwrite: bool = False) -> str | None:
+    """Why the rest of ``plan`` would not fit in ``out``'s file system (None: it fits): the estimate of ``estimate``
+    less the shards already in ``out`` (a resumed run; none with ``overwrite``), against the free space with a 2 %
+    margin."""
+    import shutil
+
+    from .checks import _existing_ancestor
+
+    total = estimate(plan, n_jobs)["disk_bytes"]
+    done = 0
+    data = out / DATA_DIR
+    if data.is_dir() and not overwrite:
+        done = sum(f.stat().st_size for f in data.glob("*.parquet"))
+    need = max(0.0, total - done)
+    try:
+        free = shutil.disk_usage(_existing_ancestor(out)).free
+    except OSError:
+        return None
+    if need > 0.98 * free:
+        return (f"--out: the dataset needs about {_fmt_bytes(need)} more, {_fmt_bytes(free)} are free on the disk "
+                f"of {out}: free space, or generate fewer or shorter samples")
+    return None
+
+
 def _fmt_bytes(n: float) -> str:
     for unit in ("B", "kB", "MB", "GB", "TB"):
         if n < 1000 or unit == "TB":
@@ -1201,6 +1240,9 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
                      f"{n_sh} shards")
     lines.extend(f"note: {n}" for n in plan.notes)
     lines.append(f"estimated disk size: {_fmt_bytes(est['disk_bytes'])}")
+    disk = disk_space_error(plan, out, n_jobs, overwrite)
+    if disk:
+        lines.append(f"would refuse: {disk.removeprefix('--out: ')}")
     lines.append(f"estimated time: {_fmt_time(est['wall_s'])} on {n_jobs} worker(s) (rough)")
     state, why = _folder_state(out, grid)
     if state == "new":
@@ -1311,6 +1353,9 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
     check_plan(plan, jobs if backend != "dask" else None)
     check_output_folder(out, "--out")
     with folder_lock(out, "--out"), _backend(backend, scheduler) as parallel_kw:  # one writer per dataset folder
+        msg = disk_space_error(plan, out, jobs, overwrite)
+        if msg:
+            raise DiskSpaceError(msg)
         summaries = _open_folder(out, plan, overwrite)
         for note in plan.notes:
             print(f"acbb: note: {note}", file=sys.stderr)
@@ -1352,6 +1397,12 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
     msg = sample_rate_warning(bearing, top_speed, grid.signal.fs_hz)
     if msg:
         warn(f"signal.{msg}")
+    if grid.noise.floor_rel is not None or (grid.background is not None):  # the per-condition reference fault
+        slowest = min(c.speed_rpm for c in plan.conditions)
+        ref_s = max(0.05, 8 * 60.0 / slowest)  # reference_level_m_s2: 8 revolutions
+        check_memory(simulation_bytes(ref_s, grid.signal.fs_hz), f"the reference-level simulation of the floor "
+                     f"({ref_s:.3g} s: 8 revolutions at {slowest:g} rpm, at fs_hz {grid.signal.fs_hz:g})",
+                     "raise the lowest speed, or give the floor absolutely (noise.rms_m_s2)")
     if n_jobs is not None:
         check_memory(n_jobs * CHUNK_SAMPLES * simulation_bytes(grid.signal.duration_s, grid.signal.fs_hz),
                      f"{n_jobs} worker(s) x {CHUNK_SAMPLES} samples of signal.duration_s {grid.signal.duration_s:g} "

@@ -906,6 +906,17 @@ def _construct_mapping(loader, node, deep=False):
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
+MAX_YAML_ALIASES = 16
+"""A grid file may reuse a value by a YAML alias (``*name``) this many times at most: a few aliases nested in each
+other expand to billions of values ("billion laughs"), which validation and the dataset's description would then
+walk; no grid needs more."""
+
+
+def count_yaml_aliases(text: str) -> int:
+    """The alias tokens (``*name``) of a YAML text, counted by the scanner without building anything."""
+    return sum(isinstance(t, yaml.AliasToken) for t in yaml.scan(text, Loader=yaml.SafeLoader))
+
+
 def load_grid(path: str | Path) -> GridConfig:
     """Read and validate a grid YAML file (see the module docstring for the schema).
 
@@ -932,7 +943,11 @@ def load_grid(path: str | Path) -> GridConfig:
         if path.suffix.lower() == ".json":  # JSON is not quite YAML 1.1 (1e-05 would be read as text)
             data = json.loads(path.read_text())
         else:
-            data = yaml.load(path.read_text(), Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
+            text = path.read_text()
+            if count_yaml_aliases(text) > MAX_YAML_ALIASES:
+                raise GridError(f"more than {MAX_YAML_ALIASES} YAML aliases (*name): a grid needs none, and nested "
+                                f"ones can expand beyond any memory; write the values out")
+            data = yaml.load(text, Loader=_UniqueKeyLoader)  # a SafeLoader subclass: safe
     except GridError as exc:
         raise GridError(f"{path.name}: {exc}") from None
     except json.JSONDecodeError as exc:

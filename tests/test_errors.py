@@ -303,3 +303,31 @@ def test_two_writers_of_one_dataset_or_run(tmp_path, capsys):
     with folder_lock(run):  # a second `acbb train` into one --out
         assert main(["train", "--data", str(out), "--out", str(run), "--epochs", "1"]) == 2
     assert "--out: " in capsys.readouterr().err and not run.exists()
+
+
+def test_resources_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(dict(GRID, samples_per_condition=10**9)))  # 4e9 samples: the plan alone is ~800 GB
+    for extra in (["--dry-run"], []):
+        assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress", *extra]) == 2
+        one_error_line(capsys, "the plan of 4,000,000,000 samples")
+    assert not (tmp_path / "ds").exists()
+    # a floor relative to the reference fault at 0.5 rpm: 8 revolutions are 960 s of signal at 51.2 kHz, simulated
+    slow = dict(GRID, signal={"fs_hz": 51200, "duration_s": 0.01},
+                grid=dict(GRID["grid"], speed_rpm=[0.5]), noise={"floor_rel": [0.01, 0.1]})
+    grid.write_text(json.dumps(slow))
+    monkeypatch.setattr("acbb_sim.checks.available_memory_bytes", lambda: 2e9)
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
+    one_error_line(capsys, "the reference-level simulation of the floor (960 s: 8 revolutions at 0.5 rpm")
+    # a disk with less free space than the dataset needs: refused before the folder is made, --dry-run says so
+    grid.write_text(json.dumps(dict(GRID, samples_per_condition=50)))
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 1000, 1000))
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
+    one_error_line(capsys, "more, 1.0 kB are free on the disk of")
+    assert not (tmp_path / "ds").exists()
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 0
+    assert "would refuse: the dataset needs about" in capsys.readouterr().out

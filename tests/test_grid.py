@@ -491,3 +491,17 @@ def test_every_shipped_grid_says_what_it_is_in_its_own_words():
     assert all(isinstance(t, str) and len(t) > 40 for t in texts.values()), \
         [k for k, t in texts.items() if not isinstance(t, str) or len(t) <= 40]
     assert len(set(texts.values())) == len(texts)
+
+
+def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path):
+    levels = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    levels += [f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 9)}]" for i in range(1, 9)]  # 9^9 values when walked
+    path = tmp_path / "bomb.yaml"
+    path.write_text("\n".join(levels) + "\n")
+    with pytest.raises(GridError, match=r"bomb.yaml: more than 16 YAML aliases"):
+        load_grid(path)
+    few = tmp_path / "few.yaml"  # a handful of aliases is a grid like any other (here: an invalid one)
+    few.write_text("x: &x 1\ny: *x\n")
+    with pytest.raises(GridError) as e:
+        load_grid(few)
+    assert "aliases" not in str(e.value)
