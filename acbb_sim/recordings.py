@@ -281,9 +281,16 @@ def read_signal(path, key: str | None, where: str) -> np.ndarray:
         except RealDataError as exc:  # name the manifest row, like every other manifest error
             raise RealDataError(f"{where}: signal_key: {exc}") from None
     elif suffix == ".npy":
-        x = np.load(path, allow_pickle=False)
+        try:
+            x = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError):  # never the file's content in the message: it may be anyone's
+            raise RealDataError(f"{where}: {path.name} is not a NumPy array file (.npy of numbers)") from None
     elif suffix == ".csv":
-        x = np.loadtxt(path, delimiter=",", ndmin=2)
+        try:
+            x = np.loadtxt(path, delimiter=",", ndmin=2)
+        except (ValueError, OSError, UnicodeDecodeError):
+            raise RealDataError(f"{where}: {path.name} is not a numeric CSV (comma-separated numbers, one column per "
+                                f"channel, no header)") from None
         try:
             col = int(key) if key else 0
         except ValueError:

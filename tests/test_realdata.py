@@ -419,3 +419,13 @@ def test_manifest_bearing_yaml_relative_to_csv(tmp_path, monkeypatch):
 def test_bad_spec():
     with pytest.raises(RealDataError, match="cwru:DIR or manifest"):
         parse_real_spec("s3://bucket")
+
+
+@pytest.mark.parametrize(("name", "match"), [("t.csv", "t.csv is not a numeric CSV"),
+                                             ("t.npy", "t.npy is not a NumPy array file")])
+def test_a_signal_file_that_is_not_one_is_named_not_quoted(tmp_path, name, match):
+    (tmp_path / name).write_text("root:x:0:0:the-secret-line\n")
+    m = _write_manifest(tmp_path, [f"{name},healthy,12000,1797,skf6205"])
+    with pytest.raises(RealDataError, match=match) as e:
+        load_manifest(m)
+    assert "secret" not in str(e.value)
