@@ -145,18 +145,19 @@ def test_benchmark_on_a_run_folder_equals_benchmark_on_its_checkpoints(tiny, tmp
     assert folder["n_members"] == 2 and folder.pop("model") == str(ens)
     files.pop("model")
     assert folder == files
-    # without ensemble.json, seed-*/model.pt are the members (in seed order: seed-10 after seed-2)
+    # members without ensemble.json (a pair whose training was stopped): refused, never scored as the model
     bare = tmp_path / "bare"
     for s in (0, 1):
         shutil.copytree(ens / f"seed-{s}", bare / f"seed-{s}")
     from training.evaluate import ensemble_checkpoints
 
-    assert ensemble_checkpoints(bare) == [bare / "seed-0" / "model.pt", bare / "seed-1" / "model.pt"]
-    (bare / "seed-10").mkdir()
-    (bare / "seed-10" / "model.pt").write_bytes(b"")
-    (bare / "seed-2").mkdir()
-    (bare / "seed-2" / "model.pt").write_bytes(b"")
-    assert [p.parent.name for p in ensemble_checkpoints(bare)] == ["seed-0", "seed-1", "seed-2", "seed-10"]
+    with pytest.raises(ValueError, match=r"holds ensemble members \(seed-0, seed-1\) but no ensemble.json"):
+        ensemble_checkpoints(bare)
+    assert main(["benchmark", "--model", str(bare), "--real", real, "--out", str(tmp_path / "r")]) == 2
+    assert not (tmp_path / "r").exists()
+    named = benchmark([bare / "seed-0" / "model.pt", bare / "seed-1" / "model.pt"], real, tmp_path / "named")
+    named.pop("model")
+    assert named == files  # named one by one, the same members are the ensemble
     # a folder with model.pt is that one model
     from training.benchmark import _load_members
 

@@ -71,9 +71,10 @@ def _load_members(model_path) -> tuple[list, dict, list[dict]]:
     """One checkpoint, or several trained alike (an ensemble): their models, the first one's checkpoint, and all.
 
     Each path is a checkpoint file or a run folder: a folder with ``model.pt`` is that model, a folder with
-    ``ensemble.json`` (``acbb train --seeds N``) or ``seed-*/model.pt`` is all of its members
-    (``training.evaluate.ensemble_checkpoints``). Members must agree on everything that shapes an input or an
-    output (labels, representation, window, size normalisation); only the weights may differ (e.g. training seeds).
+    ``ensemble.json`` (``acbb train``'s pair, ``--seeds N``) is all of its members
+    (``training.evaluate.ensemble_checkpoints``; members without it are refused). Members must agree on everything
+    that shapes an input or an output (labels, representation, window, size normalisation); only the weights may
+    differ (e.g. training seeds).
     """
     given = [model_path] if isinstance(model_path, str | Path) else list(model_path)
     paths = [q for p in given for q in (ensemble_checkpoints(p) if Path(p).is_dir() else [p])]

@@ -401,9 +401,10 @@ def load_checkpoint(path, device="cpu") -> tuple[WDCNN, dict]:
 
 
 def ensemble_checkpoints(folder) -> list[Path]:
-    """The checkpoints of a run folder: ``model.pt``; else the members of ``ensemble.json``; else ``seed-*/model.pt``.
+    """The checkpoints of a run folder: ``model.pt``; else the members of ``ensemble.json``.
 
-    Raises ``FileNotFoundError`` when the folder holds none of them.
+    Raises ``FileNotFoundError`` when the folder holds neither, ``ValueError`` when it holds ``seed-*/model.pt``
+    members without the ``ensemble.json`` that ``train_ensemble`` writes when all of them are done.
     """
     folder = Path(folder)
     if (folder / "model.pt").is_file():
@@ -415,10 +416,12 @@ def ensemble_checkpoints(folder) -> list[Path]:
             raise ValueError(f"{folder / ENSEMBLE_FILE}: lists no members")
         return paths
     seeded = [p for p in folder.glob("seed-*/model.pt") if re.fullmatch(r"seed-\d+(-[a-z]+)?", p.parent.name)]
-    if seeded:  # seed-<s> or seed-<s>-<view> (training.workflow.member_name), by seed, then view
-        return sorted(seeded, key=lambda p: (int(p.parent.name.split("-")[1]), p.parent.name))
-    raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt, {ENSEMBLE_FILE} or "
-                            f"seed-*/model.pt)")
+    if seeded:  # members without the manifest train_ensemble writes last: never scored as the whole model
+        names = sorted(p.parent.name for p in seeded)
+        raise ValueError(f"{folder}: holds ensemble members ({', '.join(names[:4])}{', ...' if len(names) > 4 else ''}"
+                         f") but no {ENSEMBLE_FILE}: an ensemble whose training did not finish. Train it again "
+                         f"(acbb train --overwrite), or name the members' model.pt files to score them as an ensemble")
+    raise FileNotFoundError(f"{folder}: no checkpoint in this folder (expected model.pt or {ENSEMBLE_FILE})")
 
 
 def window_spec(ckpt: dict) -> WindowSpec:
