@@ -22,7 +22,7 @@ __all__ = ["OutputPathError", "FolderBusyError", "folder_lock", "RUN_ARTEFACTS",
            "check_output_folder",
            "open_run_folder", "remove_new_folder", "warn", "os_error_message", "available_memory_bytes",
            "simulation_bytes", "check_memory", "static_load_rating_n", "equivalent_static_load_n", "load_warning",
-           "sample_rate_warning", "defect_size_error"]
+           "sample_rate_warning", "defect_size_error", "defect_size_warning", "MIN_DEFECT_MM"]
 
 RUN_ARTEFACTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png", "summary.md", "ensemble.json",
                  "evaluate")
@@ -363,6 +363,21 @@ def sample_rate_warning(bearing, speed_rpm: float, fs_hz: float) -> str | None:
         return (f"fs_hz = {fs_hz:g} Hz is below {FS_MARGIN:g} x {N_HARMONICS_OF_INTEREST} x BPFI = "
                 f"{FS_MARGIN * top:g} Hz at {speed_rpm:g} rpm: the fault lines and their harmonics fold back or are "
                 f"lost; raise fs_hz")
+    return None
+
+
+MIN_DEFECT_MM = 1e-3
+"""Below a micrometre a defect's drop (a fraction of its length, and less than the surface roughness of a bearing
+raceway, 0.05-0.2 um Ra) leaves the signal the healthy bearing's: its rows would carry a fault label on a healthy
+signal."""
+
+
+def defect_size_warning(fault: str, defect_length_mm: float) -> str | None:
+    """A warning when a fault's defect is too small to change the signal (``MIN_DEFECT_MM``), else None."""
+    if fault != "healthy" and 0 < defect_length_mm < MIN_DEFECT_MM:
+        return (f"defect_length_mm: {defect_length_mm:g} mm ({fault.replace('_', ' ')}) is below "
+                f"{MIN_DEFECT_MM * 1e3:g} um: the signal is the healthy bearing's, and its rows carry a fault label "
+                f"on a healthy signal")
     return None
 
 

@@ -146,7 +146,7 @@ def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, sp
                           fs_hz: float | None = None, fault: str | None = None,
                           defect_length_mm: float | None = None) -> None:
     """Errors for impossible and warnings for doubtful input (``acbb_sim.checks``), before the work starts."""
-    from .checks import defect_size_error, load_warning, sample_rate_warning, warn
+    from .checks import defect_size_error, defect_size_warning, load_warning, sample_rate_warning, warn
     from .quasi_static import speed_limit_error
 
     if speed_rpm is not None and speed_limit_error(bearing, speed_rpm):
@@ -155,7 +155,8 @@ def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, sp
         msg = defect_size_error(bearing, fault, defect_length_mm)
         if msg:
             raise UserError(msg)
-    for msg in (load_warning(bearing, radial_load_n, axial_load_n),
+    for msg in (defect_size_warning(fault, defect_length_mm) if fault is not None and defect_length_mm else None,
+                load_warning(bearing, radial_load_n, axial_load_n),
                 sample_rate_warning(bearing, speed_rpm, fs_hz) if fs_hz and speed_rpm else None):
         if msg:
             warn(msg)

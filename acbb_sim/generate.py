@@ -1377,7 +1377,15 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
     """Before any simulation: errors for impossible conditions (a defect longer than its part, a speed beyond the
     solver), warnings for doubtful ones (loads beyond the static load rating, fs below ``FS_MARGIN`` x 3 x BPFI),
     and a memory estimate for ``n_jobs`` local workers (None: remote workers, not checked)."""
-    from .checks import check_memory, defect_size_error, load_warning, sample_rate_warning, simulation_bytes, warn
+    from .checks import (
+        check_memory,
+        defect_size_error,
+        defect_size_warning,
+        load_warning,
+        sample_rate_warning,
+        simulation_bytes,
+        warn,
+    )
     from .quasi_static import speed_limit_error
 
     grid = plan.grid
@@ -1390,6 +1398,11 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
         msg = defect_size_error(bearing, fault, length)
         if msg:
             raise ValueError(f"grid.{msg} ({fault})")
+
+    for length in sorted({c.defect_length_mm for c in plan.conditions if c.fault != "healthy"}):
+        msg = defect_size_warning("a fault", length)  # once per length, for every fault class alike
+        if msg:
+            warn(f"grid.{msg}")
     for fr, fa in sorted({(c.radial_load_n, c.axial_load_n) for c in plan.conditions}):
         msg = load_warning(bearing, fr, fa)
         if msg:

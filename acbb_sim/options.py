@@ -217,7 +217,9 @@ OPTIONS: tuple[Option, ...] = (
            column_doc="defect angle [deg]"),
     # --- noise --------------------------------------------------------------------------------------------------
     Option("noise", "snr_db", "dB", None, "range", "uniform", "noise at this signal-to-noise ratio, fixed or "
-           "[low, high]; null: no SNR noise", stream=2, column="snr_db", column_kind="float_or_null",
+           "[low, high]; null: no SNR noise",
+           Bounds(ge=-40.0, le=140.0, reason="below -40 dB the signal is 1 % of the noise's amplitude, above 140 dB "
+                  "float32 rounding is the noise"), stream=2, column="snr_db", column_kind="float_or_null",
            quantity="a finite ratio", flag="--snr-db",
            column_doc="realised signal-to-noise ratio [dB] (null: no noise)"),
     Option("noise", "rms_m_s2", "m/s^2", None, "range", "uniform", "absolute noise floor added after the SNR noise, "

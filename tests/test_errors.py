@@ -331,3 +331,20 @@ def test_resources_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "ds").exists()
     assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 0
     assert "would refuse: the dataset needs about" in capsys.readouterr().out
+
+
+def test_implausible_noise_and_defects(tmp_path, capsys):
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(dict(GRID, noise={"snr_db": -200})))
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 2
+    one_error_line(capsys, "noise.snr_db: must be >= -40, got -200")
+    small = tmp_path / "g.json"
+    small.write_text(json.dumps(dict(GRID, grid=dict(GRID["grid"], defect_length_mm=[1e-9]))))
+    assert main(["generate", "--grid", str(small), "--out", str(tmp_path / "ds"), "--dry-run"]) == 0
+    warnings = [ln for ln in capsys.readouterr().err.splitlines() if "defect_length_mm" in ln]
+    assert warnings == ["acbb: warning: grid.defect_length_mm: 1e-09 mm (a fault) is below 1 um: the signal is the "
+                        "healthy bearing's, and its rows carry a fault label on a healthy signal"]
+    assert main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300",
+                 "--axial-load-n", "0", "--fault", "outer_race", "--defect-length-mm", "0.0005", "--duration-s", "0.01",
+                 "--fs-hz", "12000", "--out", str(tmp_path / "one.parquet")]) == 0
+    assert "0.0005 mm (outer race) is below 1 um" in capsys.readouterr().err
