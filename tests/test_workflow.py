@@ -211,6 +211,7 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
     assert ("| real set | accuracy | macro-F1 | balanced accuracy | healthy recall | false alarms | envelope "
             "baseline") in md and "recall ball" in md
     assert md.count("report-1-tiny_manifest/summary.md") == 1 and "| total |" in md
+    assert s["healthy_prior"] == 0.5 and "under a prior of 0.50 for healthy" in md
     assert "wrote" in captured.out and "tiny_manifest.csv: accuracy" in captured.out
 
 
@@ -307,6 +308,7 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
     s["rows"][0] |= {"balanced_accuracy": 0.8, "healthy_recall": 0.9, "false_alarm_rate": 0.1}
     md = _summary_md(s)
     assert "| 0.790 | 0.770 | 0.800 | 0.900 | 0.100 | 0.600 |" in md and "| 0.790 | 0.770 | - | - | - | 0.600 |" in md
+    assert "called by the network's own (training) prior" in md  # a summary without the key: no prior stated
 
 
 def test_dev_sets_means_over_the_five_sets(load_script):

@@ -228,6 +228,9 @@ def _summary_md(s: dict) -> str:
                  + [f"{r['per_class_recall'][lab]:.3f}" for lab in labels])
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "False alarms: the share of a set's healthy windows called faulty (-: the set has none)."]
+    prior = s.get("healthy_prior")
+    lines += ["", "Each window called by the network's own (training) prior." if prior is None else
+              f"Each window called under a prior of {prior:.2f} for healthy (`acbb benchmark --healthy-prior`)."]
     sec = s["seconds"]
     lines += ["", "| stage | wall seconds |", "|---|---|"]
     lines += [f"| {k} | {sec[k]:.1f} |" for k in ("generate", "train", "benchmark", "total")]
