@@ -220,13 +220,14 @@ def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
 
     from acbb_sim.recordings import parse_real_spec
     from training.benchmark import _inputs, benchmark
-    from training.evaluate import load_checkpoint
+    from training.evaluate import load_checkpoint, weights_sha256
 
     real = _manifest(tmp_path)
     ckpt = torch.load(tiny_model, weights_only=True)
     gen = torch.Generator().manual_seed(1)
     ckpt["model_state"] = {k: v + 0.5 * torch.randn(v.shape, generator=gen) if v.is_floating_point() else v
                            for k, v in ckpt["model_state"].items()}  # another member: other weights, same inputs
+    ckpt["weights_sha256"] = weights_sha256(ckpt["model_state"])  # as training would have written it
     other = tmp_path / "other.pt"
     torch.save(ckpt, other)
     m = benchmark([tiny_model, other], real, tmp_path / "ens", healthy_prior=None)
