@@ -13,7 +13,13 @@ learning
     windows, representations, the envelope-order spectrum, the envelope baseline, the model, training,
     evaluation, benchmark on real recordings, simulated-vs-measured comparison.
 cli
-    the command lines and the multi-stage workflows above both packages.
+    the command lines and the multi-stage workflows above both packages, and the Python API (``acbb_sim.api``),
+    the command lines' steps as functions.
+
+The package top re-exports the API lazily (PEP 562 ``__getattr__``: ``acbb_sim.simulate_signal`` imports
+``acbb_sim.api`` on first use, after the package is loaded); that one edge, from the package to its facade, is the
+only import allowed to point up (``FACADES``), and it is left out of the cycle check: it never runs while a layer
+is being imported.
 
 A module may import modules of its own layer and of lower ones. Physics and dataset modules live in ``acbb_sim``,
 learning modules in ``training``; CLI modules in either.
@@ -36,8 +42,9 @@ LAYERS = {
                 "acbb_sim.generate", "acbb_sim.shipped"),
     "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",
                  "training.data", "training.model", "training.evaluate", "training.train", "training.benchmark"),
-    "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow"),
+    "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow", "acbb_sim.api"),
 }
+FACADES = {"acbb_sim": {"acbb_sim.api"}}  # package -> the modules its __getattr__ imports on attribute access
 ORDER = tuple(LAYERS)  # lowest first
 HOME = {"physics": ("acbb_sim",), "dataset": ("acbb_sim",), "learning": ("training",), "cli": PACKAGES}
 # Deprecated re-export of the names that moved to acbb_sim.recordings, kept for code outside the project; no
@@ -87,7 +94,7 @@ def _imports(name: str, path: Path) -> set[str]:
     return found
 
 
-GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
+GRAPH = {name: _imports(name, path) - FACADES.get(name, set()) for name, path in MODULES.items()}
 
 
 def test_every_module_has_one_layer():
@@ -194,3 +201,16 @@ def test_one_label_list_one_band_one_windowing():
         starts = windows.window_starts(len(x), length, hop or length)
         np.testing.assert_array_equal(windows.cut_windows(x, length, hop),
                                       x[starts[:, None] + np.arange(length)].reshape(-1, length))
+
+
+def test_the_facade_edge_is_a_lazy_attribute_import_only():
+    """The package top reaches its facade only inside ``__getattr__``, never at import time."""
+    for pkg, facades in FACADES.items():
+        tree = ast.parse(MODULES[pkg].read_text())
+        top_level = {n.module for n in tree.body if isinstance(n, ast.ImportFrom) and n.module}
+        top_level |= {a.name for n in tree.body if isinstance(n, ast.Import) for a in n.names}
+        assert not {f.rpartition(".")[2] for f in facades} & top_level and not facades & top_level
+        getattr_fn = [n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "__getattr__"]
+        assert getattr_fn, f"{pkg} re-exports {facades} without a __getattr__"
+        inside = {a.name for n in ast.walk(getattr_fn[0]) if isinstance(n, ast.ImportFrom) for a in n.names}
+        assert {f.rpartition(".")[2] for f in facades} <= inside
