@@ -486,7 +486,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
         best_epoch = cfg.epochs
     model.load_state_dict(best_state)
     # Calibration: one temperature for the kept weights, fitted on the validation split (training.evaluate.
-    # fit_temperature), so that a probability of 0.9 is right nine times in ten on held-out synthetic windows; the
+    # fit_temperature: the logit scale of lowest class-balanced log-loss on held-out synthetic windows); the
     # benchmark divides the logits by it before pooling the members and calling each window.
     val_pred = predict(model, val_loader, size_mean, size_std, device)
     temperature = fit_temperature(val_pred["logits"], val_pred["y_true"], len(LABELS))
