@@ -437,52 +437,47 @@ def _grid_file(folder: Path, d: dict) -> Path:
     return path
 
 
-def test_kill_9_and_resume_equals_uninterrupted(tmp_path):
+def _generation_with_a_first_shard(tmp_path, **popen_kw):
+    """An uninterrupted tiny dataset (28 one-sample shards, ``tmp_path/full``) and a ``generate-dataset`` process of
+    the same grid into ``tmp_path/part``, returned once it has written its first shard: (grid, full, part, proc)."""
     d = copy.deepcopy(TINY)
-    d.update(samples_per_condition=4, shard_size=1)  # 28 one-sample shards: time to kill it mid-run
+    d.update(samples_per_condition=4, shard_size=1)  # 28 one-sample shards: time to stop it mid-run
     grid_path = _grid_file(tmp_path, d)
     full = tmp_path / "full"
     generate(grid_from_dict(d), full, n_jobs=1, progress=False)
-
     part = tmp_path / "part"
     cmd = [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid_path), "--out", str(part),
            "--n-jobs", "1", "--no-progress"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    try:
-        deadline = time.monotonic() + 120
-        while not list(part.glob("data/*.parquet")):
-            assert proc.poll() is None, "the run ended before it could be killed"
-            assert time.monotonic() < deadline
-            time.sleep(0.005)
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, **popen_kw)
+    deadline = time.monotonic() + 120
+    while not list(part.glob("data/*.parquet")):
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail("the run ended (or never wrote a shard) before it could be stopped")
+        time.sleep(0.005)
+    return grid_path, full, part, proc
+
+
+def _resumes_to(grid_path, part, full):
     done = list((part / "data").glob("*.parquet"))
     assert 0 < len(done) < 28
-    (part / "data" / ".train-00003-of-00016.parquet.tmp-999999").write_bytes(b"half a shard")  # as if killed mid-write
     assert main(["generate", "--grid", str(grid_path), "--out", str(part), "--n-jobs", "1", "--no-progress"]) == 0
     assert snapshot(part) == snapshot(full)
 
 
+def test_kill_9_and_resume_equals_uninterrupted(tmp_path):
+    grid_path, full, part, proc = _generation_with_a_first_shard(tmp_path, stderr=subprocess.DEVNULL,
+                                                                 start_new_session=True)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    (part / "data" / ".train-00003-of-00016.parquet.tmp-999999").write_bytes(b"half a shard")  # as if killed mid-write
+    _resumes_to(grid_path, part, full)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_takes_the_ctrl_c_path_and_resume_equals_uninterrupted(tmp_path, sig):
-    d = copy.deepcopy(TINY)
-    d.update(samples_per_condition=4, shard_size=1)
-    grid_path = _grid_file(tmp_path, d)
-    full = tmp_path / "full"
-    generate(grid_from_dict(d), full, n_jobs=1, progress=False)
-
-    part = tmp_path / "part"
-    cmd = [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid_path), "--out", str(part),
-           "--n-jobs", "1", "--no-progress"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    grid_path, full, part, proc = _generation_with_a_first_shard(tmp_path, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while not list(part.glob("data/*.parquet")):
-            assert proc.poll() is None, "the run ended before it could be stopped"
-            assert time.monotonic() < deadline
-            time.sleep(0.005)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -491,10 +486,7 @@ def test_sigterm_takes_the_ctrl_c_path_and_resume_equals_uninterrupted(tmp_path,
     assert proc.returncode == 128 + sig, err
     assert f"acbb: terminated ({signal.Signals(sig).name})" in err and "Traceback" not in err
     assert not [p for p in part.rglob("*") if ".tmp" in p.name]  # nothing half-written
-    done = list((part / "data").glob("*.parquet"))
-    assert 0 < len(done) < 28
-    assert main(["generate", "--grid", str(grid_path), "--out", str(part), "--n-jobs", "1", "--no-progress"]) == 0
-    assert snapshot(part) == snapshot(full)
+    _resumes_to(grid_path, part, full)
 
 
 def test_rerun_of_complete_dataset_is_a_no_op(reference, monkeypatch):
