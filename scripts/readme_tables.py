@@ -1,19 +1,20 @@
-"""Rewrite the README's generated tables from the code, so they cannot drift from it.
+"""Rewrite the documentation's generated tables from the code, so they cannot drift from it.
 
-    python scripts/readme_tables.py           # rewrite README.md in place
-    python scripts/readme_tables.py --check   # exit 1 (and say which) if README.md differs from what the code gives
+    python scripts/readme_tables.py           # rewrite docs/rows.md and docs/grid.md in place
+    python scripts/readme_tables.py --check   # exit 1 (and say which) if a file differs from what the code gives
 
-Two marked blocks:
+Two marked blocks, each in the page that documents it (``DOCS``):
 
-- ``<!-- columns:start -->`` ... ``<!-- columns:end -->``: the row schema of a dataset, one line per column of the
-  shards (``acbb_sim.generate.stored_schema`` of the quick grid: its types as a Parquet reader sees them) with its
-  line of ``acbb_sim.generate.COLUMN_DOCS``;
-- ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->``: every grid key, parsed from the schema block of the
-  ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's end), with the keys
-  of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and stream, meaning, bounds,
-  row column and ``acbb simulate`` flag).
+- ``<!-- columns:start -->`` ... ``<!-- columns:end -->`` in ``docs/rows.md``: the row schema of a dataset, one line
+  per column of the shards (``acbb_sim.generate.stored_schema`` of the quick grid: its types as a Parquet reader
+  sees them) with its line of ``acbb_sim.generate.COLUMN_DOCS``;
+- ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->`` in ``docs/grid.md``: every grid key, parsed from the
+  schema block of the ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's
+  end), with the keys of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and
+  stream, meaning, bounds, row column and ``acbb simulate`` flag).
 
-``tests/test_newcomer.py`` fails when either block differs from what this script writes.
+``tests/test_newcomer.py`` fails when either block differs from what this script writes. (The tables were in the
+README until the README became a user document; the script keeps its name.)
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
 
 _LINE = re.compile(r"^(?P<indent> *)(?P<key>[a-z_][a-z0-9_]*):(?P<value>[^#]*?)\s*(?:#\s?(?P<comment>.*))?$")
 _CONT = re.compile(r"^ +#\s*(?P<comment>.*)$")
@@ -100,14 +100,17 @@ def grid_keys_table() -> str:
 
 
 BLOCKS = {"columns": columns_table, "grid-keys": grid_keys_table}
+DOCS = {ROOT / "docs" / "rows.md": ("columns",), ROOT / "docs" / "grid.md": ("grid-keys",)}
+"""The page that holds each block."""
 
 
-def render(text: str) -> str:
-    """``text`` with every marked block replaced by what the code gives now."""
-    for name, make in BLOCKS.items():
+def render(text: str, names=tuple(BLOCKS), where: str = "the text") -> str:
+    """``text`` with every marked block of ``names`` replaced by what the code gives now."""
+    for name in names:
+        make = BLOCKS[name]
         start, end = f"<!-- {name}:start -->", f"<!-- {name}:end -->"
         if text.count(start) != 1 or text.count(end) != 1:
-            raise ValueError(f"README.md: expected one {start} and one {end}")
+            raise ValueError(f"{where}: expected one {start} and one {end}")
         head, rest = text.split(start)
         _, tail = rest.split(end)
         text = f"{head}{start}\n{make()}\n{end}{tail}"
@@ -116,19 +119,28 @@ def render(text: str) -> str:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--check", action="store_true", help="only compare; exit 1 when README.md is out of date")
+    ap.add_argument("--check", action="store_true", help="only compare; exit 1 when a page is out of date")
     args = ap.parse_args(argv)
-    text = README.read_text()
-    new = render(text)
+    stale = []
+    for path, names in DOCS.items():
+        where = path.relative_to(ROOT).as_posix()
+        text = path.read_text()
+        new = render(text, names, where)
+        if new == text:
+            continue
+        stale.append(where)
+        if not args.check:
+            path.write_text(new)
+            print(f"wrote {where}")
     if args.check:
-        if new != text:
-            print("README.md: the generated tables are out of date; run python scripts/readme_tables.py",
+        if stale:
+            print(f"{', '.join(stale)}: the generated tables are out of date; run python scripts/readme_tables.py",
                   file=sys.stderr)
             return 1
-        print("README.md: generated tables up to date")
+        print("generated tables up to date")
         return 0
-    README.write_text(new)
-    print(f"wrote {README}")
+    if not stale:
+        print("generated tables up to date")
     return 0
 
 

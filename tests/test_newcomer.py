@@ -1,5 +1,5 @@
 """What a newcomer meets first: the dataset card, the shipped grids and the wheel, the help texts, ``acbb plot``,
-the README's generated tables."""
+the documentation's generated tables."""
 
 import dataclasses
 import json
@@ -302,11 +302,20 @@ def test_healthy_spectrum_is_not_clipped_flat(monkeypatch, tmp_path, qin):
 # README
 
 
-def test_readme_generated_tables_are_up_to_date(load_script):
+def test_docs_generated_tables_are_up_to_date(load_script):
+    # the row schema and the grid keys are documented in docs/rows.md and docs/grid.md (linked from the README)
     mod = load_script("readme_tables")
-    text = (ROOT / "README.md").read_text()
-    assert mod.render(text) == text, "README.md is out of date: run python scripts/readme_tables.py"
-    assert "| `transfer_path` |" in text and "| `noise.floor_rel` |" in text
+    assert set(mod.DOCS) == {ROOT / "docs" / "rows.md", ROOT / "docs" / "grid.md"}
+    assert sorted(n for names in mod.DOCS.values() for n in names) == sorted(mod.BLOCKS)
+    for path, names in mod.DOCS.items():
+        text = path.read_text()
+        assert mod.render(text, names, path.name) == text, (
+            f"{path.name} is out of date: run python scripts/readme_tables.py")
+    assert "| `accel_y_m_s2` |" in (ROOT / "docs" / "rows.md").read_text()
+    grid = (ROOT / "docs" / "grid.md").read_text()
+    assert "| `transfer_path` |" in grid and "| `noise.floor_rel` |" in grid
+    readme = (ROOT / "README.md").read_text()
+    assert "(docs/rows.md)" in readme and "(docs/grid.md)" in readme
 
 
 def test_readme_keeps_the_ci_test_command():
