@@ -22,6 +22,8 @@ References
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 import scipy.fft
 import scipy.signal
@@ -198,13 +200,24 @@ def squared_envelope_spectrum(
             )
         if not _is_positive_int(filter_order):
             raise ValueError(f"filter_order: must be a positive integer, got {filter_order!r}")
-        sos = scipy.signal.butter(int(filter_order), (f_lo, f_hi), btype="bandpass", output="sos", fs=fs)
-        x = scipy.signal.sosfiltfilt(sos, x, axis=-1)
+        x = scipy.signal.sosfiltfilt(butter_bandpass(int(filter_order), f_lo, f_hi, fs), x, axis=-1)
     # Randall & Antoni 2011: squared magnitude of the analytic signal (squared envelope).
     env2 = np.abs(scipy.signal.hilbert(x, axis=-1)) ** 2
     env2 -= np.mean(env2, axis=-1, keepdims=True)
     ses = np.abs(scipy.fft.rfft(env2, axis=-1)) / n
     return scipy.fft.rfftfreq(n, d=1.0 / fs), ses
+
+
+def butter_bandpass(order: int, f_lo: float, f_hi: float, fs: float) -> np.ndarray:
+    """Butterworth band-pass ``(f_lo, f_hi)`` [Hz] at ``fs`` [Hz] as second-order sections, shape
+    ``(order, 6)`` (:func:`scipy.signal.butter`, ``output="sos"``), designed once per distinct argument: a training
+    set asks for the same band thousands of times, and the design costs more than the filtering. A fresh copy."""
+    return _butter_design(order, f_lo, f_hi, fs).copy()
+
+
+@lru_cache(maxsize=256)
+def _butter_design(order: int, f_lo: float, f_hi: float, fs: float) -> np.ndarray:
+    return scipy.signal.butter(order, (f_lo, f_hi), btype="bandpass", output="sos", fs=fs)
 
 
 def _band_mask(freqs: np.ndarray, spec: np.ndarray, f_lo: float, f_hi: float) -> np.ndarray:

@@ -317,3 +317,24 @@ def test_kurtogram_band_of_a_tone_ties_to_the_whole_band():
 def test_kurtogram_band_invalid_arguments_raise(kwargs, match):
     with pytest.raises(ValueError, match=match):
         kurtogram_band(np.ones(1024), 12_000.0, **kwargs)
+
+
+def test_band_passed_ses_is_that_of_a_freshly_designed_filter():
+    """The band-pass design is cached (``butter_bandpass``): the SES is bit for bit that of ``scipy.signal.butter``
+    designed for the call, and a caller changing the sections it was given changes nothing later."""
+    from acbb_sim.spectra import butter_bandpass
+
+    rng = np.random.default_rng(4)
+    x = rng.standard_normal((3, 4000))
+    fs, band = 12000.0, (1800.0, 5400.0)
+    sos = scipy.signal.butter(4, band, btype="bandpass", output="sos", fs=fs)
+    y = scipy.signal.sosfiltfilt(sos, x, axis=-1)
+    env2 = np.abs(scipy.signal.hilbert(y, axis=-1)) ** 2
+    env2 -= env2.mean(axis=-1, keepdims=True)
+    for _ in range(2):  # designed, then from the cache
+        _, ses = squared_envelope_spectrum(x, fs, band=band)
+        assert np.array_equal(ses, np.abs(np.fft.rfft(env2, axis=-1)) / x.shape[-1])
+    got = butter_bandpass(4, *band, fs)
+    assert np.array_equal(got, sos)
+    got[:] = 0.0
+    assert np.array_equal(butter_bandpass(4, *band, fs), sos)

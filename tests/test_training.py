@@ -894,3 +894,17 @@ def test_a_loss_that_turns_non_finite_stops_training_and_keeps_nothing(fixture_d
     err = capsys.readouterr().err
     assert "training diverged: the loss is nan at epoch 1, step 3; nothing is kept" in err
     assert not run.exists() and len(calls) == 3
+
+
+def test_classical_features_of_a_batch_are_those_of_each_window():
+    """The baseline computes a recording's windows in one batch: each row's features are those of the window alone
+    (to rounding), and one window keeps its (6,) shape."""
+    from training.features import FEATURE_NAMES, classical_features
+
+    rng = np.random.default_rng(7)
+    t = np.arange(2003) / 12000.0
+    w = rng.standard_normal((5, t.size)) * (1.0 + 0.5 * np.sin(2 * np.pi * 107.0 * t))  # modulated at "BPFO"
+    one = np.array([classical_features(r, 12000.0, 107.0, 162.0, 70.0) for r in w])
+    assert one.shape == (5, len(FEATURE_NAMES))
+    np.testing.assert_allclose(classical_features(w, 12000.0, 107.0, 162.0, 70.0), one, rtol=1e-12, atol=1e-15)
+    assert one[:, 3].min() > one[:, 4].max()  # the BPFO band holds more of the SES than the BPFI band

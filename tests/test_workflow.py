@@ -79,7 +79,7 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
     import torch
 
     from training.benchmark import benchmark
-    from training.evaluate import ensemble_test_metrics
+    from training.evaluate import ensemble_report, ensemble_test_metrics
     from training.train import load_config, train
 
     sets = [s for s in SETS if not s.startswith("--set=envelope_whiten")]
@@ -95,6 +95,10 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
            {k: v for k, v in b["config"].items() if k not in ("envelope_whiten", "out")}
     paths = [run / m["path"] for m in info["members"]]
     assert info["test_accuracy"] == ensemble_test_metrics(paths, tiny / "ds")["test_accuracy"]
+    # training pools the members' test predictions it has in hand; read back from disk, they pool the same
+    from_disk = ensemble_report(paths, tiny / "ds")
+    written = json.loads((run / "metrics.json").read_text())
+    assert {k: written[k] for k in from_disk} == json.loads(json.dumps(from_disk))
     # the pair the user gets has the files a single model has: metrics.json (the pooled model's) and the confusion
     pooled = json.loads((run / "metrics.json").read_text())
     assert pooled["test_accuracy"] == info["test_accuracy"] and pooled["n_members"] == 2
@@ -123,6 +127,28 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
             load_config(None, {"envelope_whiten": bad})
     assert load_config(None, {"envelope_whiten": ["whitened"]}).envelope_whiten == "whitened"
     assert load_config(None, {"representation": "raw"}).views == ("none",)
+
+
+def test_the_pair_fits_the_baseline_once_and_both_members_report_it(tiny, tmp_path):
+    """The classical baseline reads the raw windows, whatever the member's input view: the second member of a seed
+    takes the first one's fit, which is the fit ``baseline()`` makes afresh (on one thread or two: the forests'
+    trees depend on the seed only)."""
+    from training.data import WindowSpec, split_files
+    from training.evaluate import baseline
+
+    sets = [s for s in SETS if not s.startswith(("--set=envelope_whiten", "--set=baseline"))]
+    run = tmp_path / "pair"
+    assert main(["train", "--data", str(tiny / "ds"), "--out", str(run), "--set=baseline=true", *sets]) == 0
+    a, b = (json.loads((run / m / "metrics.json").read_text()) for m in ("seed-0-none", "seed-0-whitened"))
+    keys = [k for k in a if k.startswith("baseline_")]
+    assert "baseline_test_accuracy" in keys and all(a[k] == b[k] for k in keys)
+    assert b["seconds_by_stage"]["baseline"] < 1.0 <= a["seconds_by_stage"]["baseline"] + 1.0
+    spec = WindowSpec(window_length=512, representation="envelope_order")
+    files = [split_files(tiny / "ds", s) for s in ("train", "test")]
+    for n_jobs in (1, 2):
+        fresh = json.loads(json.dumps(baseline(*files, spec, ["healthy", "outer_race", "inner_race", "ball"], seed=0,
+                                               n_jobs=n_jobs)))
+        assert all(fresh[k] == a[k] for k in keys)
 
 
 def test_member_seeds_differ_only_in_the_seed(tiny):

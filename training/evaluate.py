@@ -295,27 +295,28 @@ def _feature_table(files, spec: WindowSpec, labels):
     for path in files:
         for rg in range(pq.ParquetFile(path).num_row_groups):
             for sig, m in iter_rows(path, rg, spec.channels[:1]):
-                for w in spec.cut(sig, m["fs_hz"], m["speed_rpm"])[:, 0]:
-                    X.append(classical_features(w, m["fs_hz"], m["bpfo_hz"], m["bpfi_hz"], m["bsf_hz"]))
-                    y.append(labels.index(m["fault"]))
-                    size.append(m["defect_length_mm"] if m["fault"] != "healthy" else 0.0)
-    return np.array(X), np.array(y), np.array(size)
+                w = spec.cut(sig, m["fs_hz"], m["speed_rpm"])[:, 0]  # (W, n): the row's windows, in one batch
+                X.append(classical_features(w, m["fs_hz"], m["bpfo_hz"], m["bpfi_hz"], m["bsf_hz"]))
+                y += [labels.index(m["fault"])] * len(w)
+                size += [m["defect_length_mm"] if m["fault"] != "healthy" else 0.0] * len(w)
+    return np.concatenate(X) if X else np.empty((0, len(FEATURE_NAMES))), np.array(y), np.array(size)
 
 
-def baseline(train_files, test_files, spec: WindowSpec, labels, seed: int = 0) -> dict:
+def baseline(train_files, test_files, spec: WindowSpec, labels, seed: int = 0, n_jobs: int = 1) -> dict:
     """Random forests on classical features (``FEATURE_NAMES``), trained and tested on the given splits.
 
     Windows are cut as for the CNN's evaluation (non-overlapping, of ``window_length`` samples or
-    ``window_revolutions`` turns). Returns ``baseline_test_*`` metrics (``report``) plus the feature names.
+    ``window_revolutions`` turns). Returns ``baseline_test_*`` metrics (``report``) plus the feature names. The
+    forests are grown on ``n_jobs`` threads; their trees depend on ``seed`` only, not on ``n_jobs``.
     """
     spec = WindowSpec(spec.window_length, None, spec.channels, "raw", window_revolutions=spec.window_revolutions)
     Xtr, ytr, str_ = _feature_table(train_files, spec, labels)
     Xte, yte, ste = _feature_table(test_files, spec, labels)
-    clf = RandomForestClassifier(n_estimators=300, min_samples_leaf=2, random_state=seed, n_jobs=1).fit(Xtr, ytr)
+    clf = RandomForestClassifier(n_estimators=300, min_samples_leaf=2, random_state=seed, n_jobs=n_jobs).fit(Xtr, ytr)
     faulty = ytr != labels.index("healthy")
     size_pred = None
     if faulty.any():
-        reg = RandomForestRegressor(n_estimators=300, min_samples_leaf=2, random_state=seed, n_jobs=1)
+        reg = RandomForestRegressor(n_estimators=300, min_samples_leaf=2, random_state=seed, n_jobs=n_jobs)
         size_pred = reg.fit(Xtr[faulty], str_[faulty]).predict(Xte)
     out = report(yte, clf.predict(Xte), ste, size_pred, list(labels), prefix="baseline_test")
     out.pop("labels")
@@ -452,7 +453,7 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
     ``VIEW_FIELDS``, which change the input, not the windows.
     """
     paths = [Path(p) for p in paths]
-    logits, first, spec0, sizes = [], None, None, None
+    preds, temperatures, first, spec0 = [], [], None, None
     for path in paths:
         model, ckpt = load_checkpoint(path, device)
         spec, labels, norm = window_spec(ckpt), list(ckpt["labels"]), ckpt["normalisation"]
@@ -463,17 +464,25 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
                              f"{paths[0]}: an ensemble's members may differ only in their seed and input view "
                              f"({', '.join(VIEW_FIELDS)})")
         ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
-        pred = predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"], device)
-        if not logits:
-            sizes, out = pred["size_pred_mm"] / len(paths), pred
-        elif not np.array_equal(pred["sample_id"], out["sample_id"]):
-            raise ValueError(f"{path}: its windows of the {split} split are not those of {paths[0]}")
-        else:
-            sizes = sizes + pred["size_pred_mm"] / len(paths)
-        logits.append(pred["logits"] / float(ckpt.get("temperature") or 1.0))  # (N, K), calibrated as benchmark
+        preds.append(predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"],
+                             device))
+        temperatures.append(float(ckpt.get("temperature") or 1.0))
+    return pool_predictions(preds, temperatures, [str(p) for p in paths], split), first, spec0
+
+
+def pool_predictions(preds, temperatures, names, split: str = "test") -> dict:
+    """Members' ``predict`` dicts on the same windows -> the ensemble's: class probabilities pooled by
+    ``pool_members`` from the logits each divided by its member's temperature (as ``acbb benchmark`` scores an
+    ensemble, under the training prior), sizes averaged. ``logits`` of the result is the log of the pooled
+    probabilities. ``names`` (one per member) name a member whose windows differ from the first's."""
+    out, sizes, logits = preds[0], 0.0, []
+    for pred, temperature, name in zip(preds, temperatures, names, strict=True):
+        if not np.array_equal(pred["sample_id"], out["sample_id"]):
+            raise ValueError(f"{name}: its windows of the {split} split are not those of {names[0]}")
+        sizes = sizes + pred["size_pred_mm"] / len(preds)
+        logits.append(pred["logits"] / temperature)  # (N, K), calibrated
     prob = pool_members(logits)
-    out = dict(out, y_pred=prob.argmax(-1), logits=np.log(np.maximum(prob, 1e-30)), size_pred_mm=sizes)
-    return out, first, spec0
+    return dict(out, y_pred=prob.argmax(-1), logits=np.log(np.maximum(prob, 1e-30)), size_pred_mm=sizes)
 
 
 def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
@@ -483,12 +492,21 @@ def ensemble_test_metrics(paths, data_dir, split: str = "test", batch_size: int 
     return {k: m[k] for k in ("test_accuracy", "test_macro_f1", "test_n_windows")}
 
 
-def ensemble_report(paths, data_dir, split: str = "test", batch_size: int = 256) -> dict:
+def ensemble_report(paths, data_dir, split: str = "test", batch_size: int = 256, *, predictions=None) -> dict:
     """What ``report`` and ``recording_metrics`` say of an ensemble (its pooled probabilities and mean size) on
     ``data_dir``'s ``split``: accuracy, macro-F1, per class, confusion matrix, size MAE, per recording; keys
-    ``test_*`` whatever the split, as a single model's ``metrics.json`` has them, plus ``labels``."""
+    ``test_*`` whatever the split, as a single model's ``metrics.json`` has them, plus ``labels``.
+
+    ``predictions``: the members' own ``predict`` dicts on that split, in the order of ``paths`` (training has
+    them in hand), pooled as they are instead of computing every member's inputs again."""
     device = "cuda" if torch.cuda.is_available() else "cpu"
-    pred, ckpt, _ = _predict_members(paths, data_dir, split, batch_size, device)
+    if predictions is None:
+        pred, ckpt, _ = _predict_members(paths, data_dir, split, batch_size, device)
+    else:
+        ckpts = [load_checkpoint(p, device)[1] for p in paths]
+        pred = pool_predictions(predictions, [float(c.get("temperature") or 1.0) for c in ckpts],
+                                [str(p) for p in paths], split)
+        ckpt = ckpts[0]
     labels = list(ckpt["labels"])
     m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], labels, prefix="test")
     return m | recording_metrics(pred, labels) | {"labels": labels}

@@ -182,24 +182,26 @@ FEATURE_NAMES = ("rms_m_s2", "kurtosis", "crest_factor", "ses_bpfo", "ses_bpfi",
 
 def classical_features(x: np.ndarray, fs_hz: float, bpfo_hz: float, bpfi_hz: float, bsf_hz: float,
                        n_harmonics: int = 3) -> np.ndarray:
-    """Classical condition indicators of one un-normalised window (see ``FEATURE_NAMES``).
+    """Classical condition indicators of un-normalised windows of one recording (see ``FEATURE_NAMES``).
 
     RMS [m/s^2], kurtosis, crest factor, and the squared-envelope-spectrum energy at the first ``n_harmonics``
-    harmonics of BPFO, BPFI and 2xBSF as a fraction of the total SES energy (scale-free).
+    harmonics of BPFO, BPFI and 2xBSF as a fraction of the total SES energy (scale-free; Randall & Antoni 2011).
 
     Parameters
     ----------
-    x : ndarray, shape (n,)
-        Acceleration window [m/s^2].
+    x : ndarray, shape (n,) or (B, n)
+        Acceleration window(s) [m/s^2], all at ``fs_hz`` from one shaft speed (the rows of a batch are computed
+        alone: a window's features do not depend on the others).
     fs_hz, bpfo_hz, bpfi_hz, bsf_hz : float
         Sample rate and the row's characteristic frequencies [Hz].
 
     Returns
     -------
-    ndarray, shape (6,)
+    ndarray, shape (6,) or (B, 6)
     """
-    freqs, ses = squared_envelope_spectrum(x, fs_hz)
-    total = float(ses.sum()) + 1e-30
+    x = np.asarray(x, dtype=np.float64)
+    freqs, ses = squared_envelope_spectrum(x, fs_hz)  # (..., n // 2 + 1)
+    total = ses.sum(axis=-1) + 1e-30
     tol = 2.5 * (freqs[1] - freqs[0])
     bands = [harmonic_energy(freqs, ses, f0, n_harmonics, tol) / total for f0 in (bpfo_hz, bpfi_hz, 2 * bsf_hz)]
-    return np.array([rms(x), kurtosis(x), crest_factor(x), *bands], dtype=np.float64)
+    return np.stack([rms(x), kurtosis(x), crest_factor(x), *bands], axis=-1).astype(np.float64)

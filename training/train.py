@@ -348,11 +348,14 @@ def check_device(cfg: TrainConfig) -> None:
                          f"{torch.__version__}); use --device cpu or auto")
 
 
-def train(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
+def train(cfg: TrainConfig, *, overwrite: bool = False, baseline_metrics: dict | None = None,
+          predictions: dict | None = None) -> dict:
     """Train, checkpoint and evaluate; returns the metrics written to ``RUN/metrics.json``.
 
     A run folder that already holds results is only replaced with ``overwrite``; a run that fails leaves no
-    folder it created.
+    folder it created. ``baseline_metrics``: the ``baseline_*`` keys of a run of the same dataset, windows and seed
+    (another input view of an ensemble: the baseline reads the raw windows, not the view), taken instead of fitting
+    the forests again. ``predictions``: a dict that receives the test split's ``predict`` output under ``"test"``.
     """
     check_device(cfg)
     if len(cfg.views) > 1:
@@ -364,13 +367,13 @@ def train(cfg: TrainConfig, *, overwrite: bool = False) -> dict:
     with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
         created = open_run_folder(out, "--out", overwrite)
         try:
-            return _train(cfg, info, out)
+            return _train(cfg, info, out, baseline_metrics, predictions)
         except BaseException:
             remove_new_folder(out, created)
             raise
 
 
-def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
+def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | None, predictions: dict | None) -> dict:
     t_start = time.time()
     torch.manual_seed(cfg.seed)  # seed once: weights, dropout; the data streams seed themselves from cfg.seed
     torch.set_num_threads(cfg.threads)
@@ -479,6 +482,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
             if bad_epochs >= cfg.patience:
                 tqdm.write(f"early stop: no better validation {cfg.select_on} loss for {cfg.patience} epochs")
                 break
+    t_trained = time.time()
     if cfg.average_from:  # the running average of the weights, with batch-norm statistics of its own
         reestimate_batchnorm(averaged, (x.to(device) for x, *_ in loader))
         best_state = {k.removeprefix("module."): v.detach().cpu().clone()
@@ -531,17 +535,29 @@ def _train(cfg: TrainConfig, info: dict, out: Path) -> dict:
     (out / "config.yaml").write_text(yaml.safe_dump(json.loads(json.dumps(asdict(cfg))), sort_keys=False))
 
     # Evaluation on the held-out test split, with the classical baseline fitted on the same train split.
+    t_calibrated = time.time()
     pred = predict(model, test_loader, size_mean, size_std, device)
+    t_tested = time.time()
     metrics = {"dataset_id": info["dataset_id"], "representation": cfg.representation, "best_epoch": best_epoch,
                "epochs_run": len(history), "n_train_windows": splits["train"].n_windows,
                "n_validation_windows": splits["validation"].n_windows, "temperature": temperature, **val_nll}
     metrics |= report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], LABELS, "test")
     metrics |= recording_metrics(pred, LABELS)
-    if cfg.baseline:
-        metrics |= baseline(splits["train"].files, splits["test"].files, eval_spec, LABELS, seed=cfg.seed)
+    if predictions is not None:
+        predictions["test"] = pred
+    if cfg.baseline and baseline_metrics:
+        metrics |= {k: v for k, v in baseline_metrics.items() if k.startswith("baseline_")}
+    elif cfg.baseline:
+        metrics |= baseline(splits["train"].files, splits["test"].files, eval_spec, LABELS, seed=cfg.seed,
+                            n_jobs=cfg.threads)
     else:
         metrics["baseline_test_accuracy"] = None
     metrics["history"] = history
+    # where the time went [s]: the first epoch also computes (and caches) the training and validation inputs
+    metrics["seconds_by_stage"] = {"first_epoch": history[0]["seconds"],
+                                   "later_epochs": sum(h["seconds"] for h in history[1:]),
+                                   "weights_and_calibration": t_calibrated - t_trained,
+                                   "test_split": t_tested - t_calibrated, "baseline": time.time() - t_tested}
     metrics["seconds_per_epoch"] = float(np.mean([h["seconds"] for h in history]))
     metrics["seconds_total"] = time.time() - t_start
     write_json(out / "metrics.json", metrics, indent=2)

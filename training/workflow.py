@@ -99,20 +99,23 @@ def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
     views = cfg.views
     n = n_seeds * len(views)
     created = open_run_folder(out, "--out", overwrite)
-    members = []
+    members, test_predictions, same_seed_baseline = [], [], {}
     try:
         for seed in range(cfg.seed, cfg.seed + n_seeds):
             for view in views:
                 name = member_name(seed, view, len(views))
                 print(f"acbb: ensemble member {len(members) + 1}/{n}: seed {seed}"
                       + (f", envelope_whiten {view}" if len(views) > 1 else "") + f" -> {out / name}", file=sys.stderr)
+                got = {}  # the member's test predictions, pooled below without computing its inputs again
                 m = train(dataclasses.replace(cfg, seed=seed, envelope_whiten=view, out=str(out / name)),
-                          overwrite=overwrite)
+                          overwrite=overwrite, baseline_metrics=same_seed_baseline.get(seed), predictions=got)
+                same_seed_baseline.setdefault(seed, m)  # the baseline reads raw windows: one fit per seed
+                test_predictions.append(got["test"])
                 members.append({"seed": seed, "view": view, "path": f"{name}/model.pt",
                                 "test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"]})
         # the model the user gets is the pooled ensemble: its own metrics.json and confusion matrix, beside the
         # members' (the same keys as a single model's, on the synthetic test split)
-        pooled = ensemble_report([out / m["path"] for m in members], cfg.data)
+        pooled = ensemble_report([out / m["path"] for m in members], cfg.data, predictions=test_predictions)
         joint = {"test_accuracy": pooled["test_accuracy"], "test_macro_f1": pooled["test_macro_f1"]}
         write_json(out / "metrics.json", {"dataset_id": read_dataset_info(cfg.data)["dataset_id"], "n_members": n,
                                           "members": [m["path"] for m in members], **pooled}, indent=2)
