@@ -58,8 +58,8 @@ The network is trained on class-balanced data (``TrainConfig.balance_classes``),
 of four equally likely classes?": a healthy machine is a priori one case in four. A machine under monitoring is
 healthy far more often than that; 0.5 says only "as likely healthy as faulty", the three faults sharing the other
 half in their training proportions. It is a statement about the machine, not a value fitted to any recording set
-(docs/experiments.md, "A healthy prior for the decision on real recordings"); ``acbb benchmark --healthy-prior``
-sets another, ``none`` keeps the training prior."""
+(docs/experiments.md, "The decision under a healthy prior, and calibrated members"); ``acbb benchmark
+--healthy-prior`` sets another, ``none`` keeps the training prior."""
 
 
 def training_prior(ckpt: dict, labels) -> np.ndarray:
