@@ -65,7 +65,7 @@ def simulate_signal(*, bearing="skf6205", speed_rpm: float = 1797.0, radial_load
 
 
 def generate_dataset(grid, out, *, n_jobs: int | None = None, overwrite: bool = False,
-                     progress: bool = True) -> dict:
+                     progress: bool = True, real_dir=None) -> dict:
     """Simulate a grid into a dataset folder: ``generate-dataset --grid GRID --out OUT`` as a function.
 
     Parameters
@@ -81,6 +81,9 @@ def generate_dataset(grid, out, *, n_jobs: int | None = None, overwrite: bool = 
         Replace a dataset of another grid in ``out`` (otherwise refused).
     progress : bool
         The progress bar.
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) of a hybrid grid's background manifest relative to it (``# root: data``,
+        ``docs/real-data.md``); None: the environment variable ``ACBB_REAL_DATA``.
 
     Returns
     -------
@@ -91,7 +94,7 @@ def generate_dataset(grid, out, *, n_jobs: int | None = None, overwrite: bool = 
     from .grid import GridConfig, load_grid
     from .shipped import resolve_grid
 
-    g = grid if isinstance(grid, GridConfig) else load_grid(resolve_grid(str(grid)))
+    g = grid if isinstance(grid, GridConfig) else load_grid(resolve_grid(str(grid)), real_dir=real_dir)
     return generate(g, out, n_jobs=n_jobs, overwrite=overwrite, progress=progress)
 
 
@@ -168,7 +171,8 @@ def train_model(data, out, *, seeds: int | None = None, overwrite: bool = False,
     return train_run(cfg, seeds, overwrite=overwrite)
 
 
-def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5, overwrite: bool = False) -> dict:
+def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5, overwrite: bool = False,
+                    real_dir=None) -> dict:
     """Score a trained model on real recordings: ``acbb benchmark --model MODEL --real REAL --out OUT``.
 
     Parameters
@@ -184,6 +188,9 @@ def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5,
         ``acbb benchmark``); None: the network's own (training) prior.
     overwrite : bool
         Replace a report already in ``out``.
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) of a manifest relative to it (the shipped ones); None:
+        ``ACBB_REAL_DATA``.
 
     Returns
     -------
@@ -193,4 +200,4 @@ def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5,
     """
     from training.benchmark import benchmark
 
-    return benchmark(model, real, out, overwrite=overwrite, healthy_prior=healthy_prior)
+    return benchmark(model, real, out, overwrite=overwrite, healthy_prior=healthy_prior, real_dir=real_dir)

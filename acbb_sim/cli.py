@@ -213,6 +213,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
 
 
 def _register_simulate(sub) -> None:
+    from .cli_generate import add_real_dir_argument
     from .dynamics import MODELS
     from .simulate import FAULTS
 
@@ -247,6 +248,7 @@ def _register_simulate(sub) -> None:
                if a.option_strings and a.dest not in ("help", "from_row")}
     p.add_argument("--out", required=True, help="output .parquet file")
     p.add_argument("--plot", help="optional PNG: time signal, spectrum, envelope spectrum")
+    add_real_dir_argument(p, "a hybrid dataset's background manifest (--from-row)")
     p.set_defaults(func=_cmd_simulate, simulation_options=options)
 
 
@@ -312,7 +314,7 @@ def _cmd_simulate(args) -> int:
         if Path(args.plot).resolve() == Path(args.out).resolve():
             raise UserError("--plot: must differ from --out")
     if args.from_row is not None:
-        row, metadata, note = _rebuild_from_row(args.from_row)
+        row, metadata, note = _rebuild_from_row(args.from_row, args.real_dir)
     else:
         row, metadata, note = _simulate_from_flags(args), {"command": "acbb simulate"}, ""
     if row["status"] != "ok":
@@ -342,7 +344,7 @@ def _cmd_simulate(args) -> int:
     return 0
 
 
-def _rebuild_from_row(spec: str) -> tuple[dict, dict, str]:
+def _rebuild_from_row(spec: str, real_dir=None) -> tuple[dict, dict, str]:
     """``--from-row DATASET:SAMPLE_ID``: the row simulated again (``generate.rebuild_row``), the file's metadata and
     what to say about it; warns if the signal differs from the stored one."""
     import numpy as np
@@ -358,7 +360,7 @@ def _rebuild_from_row(spec: str) -> tuple[dict, dict, str]:
     if not sep or not dataset or sample_id is None:
         raise UserError(f"--from-row: must be DATASET:SAMPLE_ID (a dataset folder and a row's sample_id), got "
                         f"{spec!r}")
-    row, stored = rebuild_row(dataset, sample_id)
+    row, stored = rebuild_row(dataset, sample_id, real_dir=real_dir)
     kept = [c for c in ("accel_y_m_s2", "accel_x_m_s2") if stored.get(c) is not None]
     same = row.get("status") == "ok" and all(
         np.array_equal(np.asarray(row[c], np.float32), np.asarray(stored[c], np.float32)) for c in kept)
@@ -478,7 +480,8 @@ def _register_grids(sub) -> None:
                        description="List the shipped grid files (generate-dataset --grid NAME uses one by name, "
                                    "e.g. --grid quick), the real-data manifests and the training config; with "
                                    "--copy NAME DEST, copy a grid (and the bearing file and background manifest "
-                                   "it names) to edit it.")
+                                   "it names, with the manifest's bearing files) to edit it; the copied manifest "
+                                   "still reads its recordings under --real-dir / ACBB_REAL_DATA.")
     p.add_argument("--copy", nargs=2, metavar=("NAME", "DEST"),
                    help="copy the shipped grid NAME to the file DEST, or into the folder DEST as NAME.yaml (an "
                         "existing folder, or a new one when DEST ends in /)")
@@ -502,8 +505,8 @@ def _cmd_grids(args) -> int:
         print(textwrap.fill(grid_summary(name), 116, initial_indent=f"  {name:20s} ", subsequent_indent=" " * 23,
                             break_on_hyphens=False))  # 0.1-0.5 mm stays on one line
     real = sorted(p.name for p in (datasets_dir() / "real").glob("*_manifest.csv"))
-    print(f"real-data manifests in {datasets_dir() / 'real'} (acbb benchmark --real manifest:FILE): "
-          + ", ".join(real))
+    print(f"real-data manifests in {datasets_dir() / 'real'} (acbb benchmark --real manifest:FILE, their recordings "
+          f"under --real-dir DIR or ACBB_REAL_DATA): " + ", ".join(real))
     print(f"training config with every default: {training_config_path()} (acbb train --config FILE)")
     return 0
 

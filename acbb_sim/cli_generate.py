@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-__all__ = ["register", "add_arguments", "positive_int"]
+__all__ = ["register", "add_arguments", "positive_int", "add_real_dir_argument"]
 
 
 def positive_int(name: str):
@@ -21,6 +21,14 @@ def positive_int(name: str):
         return v
 
     return conv
+
+
+def add_real_dir_argument(p: argparse.ArgumentParser, what: str = "the manifests") -> None:
+    """``--real-dir DIR``: the real-data root of the commands that read manifests (``acbb_sim.recordings``)."""
+    p.add_argument("--real-dir", metavar="DIR", default=None,
+                   help=f"real-data root: the folder that the recordings of {what} marked '# root: data' (the "
+                        f"shipped ones: cwru/..., mfpt/..., hitsm_mfs/...) are relative to (docs/real-data.md) "
+                        f"[default: the environment variable ACBB_REAL_DATA]")
 
 
 DESCRIPTION = (
@@ -57,6 +65,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dry-run", action="store_true",
                    help="print conditions, samples, shards, estimated disk size and time [s]; write nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_real_dir_argument(p, "a hybrid grid's background manifest")
     p.set_defaults(func=_cmd_generate)
 
 
@@ -65,7 +74,7 @@ def _cmd_generate(args) -> int:
     from .grid import load_grid
     from .shipped import resolve_grid
 
-    grid = load_grid(resolve_grid(args.grid)).with_shard_size(args.shard_size)
+    grid = load_grid(resolve_grid(args.grid), real_dir=args.real_dir).with_shard_size(args.shard_size)
     if args.backend != "dask" and args.scheduler is not None:
         raise ValueError("--scheduler: only used with --backend dask")
     if args.dry_run:

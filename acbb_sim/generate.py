@@ -541,7 +541,8 @@ def _simulate_chunk(shard_pos: int, chunk_pos: int, configs: list, labels: list)
 # Rebuilding one row from its columns
 
 
-def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> tuple[dict, GridConfig]:
+def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
+             real_dir: str | Path | None = None) -> tuple[dict, GridConfig]:
     """One stored row of a dataset folder and the dataset's grid (from its ``dataset_info.json``).
 
     Parameters
@@ -552,6 +553,8 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> 
         The row's ``sample_id``.
     where : str
         What the errors name (the command-line flag).
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) of a hybrid dataset's background manifest (``grid_from_dict``).
 
     Returns
     -------
@@ -590,7 +593,7 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> 
                                  f"{FORMAT_VERSION} and cannot rebuild its rows: rebuild them with the code that "
                                  f"writes format {info.get('format_version')}, or regenerate the dataset")
     try:
-        grid = grid_from_dict(info["grid"])
+        grid = grid_from_dict(info["grid"], real_dir=real_dir)
     except GridError as exc:
         raise DatasetFolderError(f"{where}: the grid in {info_path} does not load: {exc}") from None
     if grid.fingerprint() != info.get("grid_sha256") and info.get("acbb_sim_version") == __version__:
@@ -653,7 +656,8 @@ def config_from_row(row: dict, grid: GridConfig) -> tuple[SimulationConfig, dict
     return config, labels
 
 
-def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row") -> tuple[dict, dict]:
+def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
+                real_dir: str | Path | None = None) -> tuple[dict, dict]:
     """Simulate a stored row again from its columns, as the generator did (``acbb simulate --from-row``).
 
     Parameters
@@ -664,6 +668,8 @@ def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row") 
         The row's ``sample_id``.
     where : str
         What the errors name.
+    real_dir : str or Path, optional
+        The real-data root of a hybrid dataset's background manifest (:func:`load_row`).
 
     Returns
     -------
@@ -673,7 +679,7 @@ def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row") 
     stored : dict
         The row as stored.
     """
-    stored, grid = load_row(dataset, sample_id, where)
+    stored, grid = load_row(dataset, sample_id, where, real_dir=real_dir)
     config, labels = config_from_row(stored, grid)
     _, _, (row,) = _simulate_chunk(0, 0, [config], [labels])
     for name in set(CHANNELS) - set(grid.signal.channels):

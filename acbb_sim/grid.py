@@ -730,8 +730,9 @@ def _expand_realism(d: dict) -> dict:
 BACKGROUND_UNITS = ("m/s2", "g")
 
 
-def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> BackgroundOptions:
-    """The ``background`` section: its manifest read and checked against the grid (labels, speeds, lengths)."""
+def _background(d, base_dir: Path | None, cfg: GridConfig, key="background", real_dir=None) -> BackgroundOptions:
+    """The ``background`` section: its manifest read (``real_dir``: the real-data root of a ``# root: data``
+    manifest) and checked against the grid (labels, speeds, lengths)."""
     from .background import BackgroundRecording, span_s
     from .recordings import RealDataError, load_manifest
 
@@ -751,7 +752,7 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background") -> 
         _fail("signal.channels", f"a background is one measured sensor: name one channel (e.g. [accel_y_m_s2]), "
                                  f"got {list(cfg.signal.channels)}")
     try:
-        recs = load_manifest(path)
+        recs = load_manifest(path, real_dir=real_dir)
     except RealDataError as exc:
         _fail(f"{key}.manifest", str(exc))
     out = []
@@ -819,7 +820,7 @@ def _training(d, key="training") -> dict:
     return dict(d)
 
 
-def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
+def grid_from_dict(d, *, base_dir: str | Path | None = None, real_dir: str | Path | None = None) -> GridConfig:
     """Validate a parsed grid mapping into a :class:`GridConfig`.
 
     Parameters
@@ -828,6 +829,9 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
         The grid, as read from YAML (see the module docstring for the schema).
     base_dir : str or Path, optional
         Directory that a relative bearing path is resolved against (the grid file's folder).
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) of a ``background`` manifest whose recordings are relative to it
+        (``# root: data``, :mod:`acbb_sim.recordings`); None: the environment variable ``ACBB_REAL_DATA``.
 
     Returns
     -------
@@ -881,7 +885,7 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None) -> GridConfig:
                                               f"{top:g} Hz must be < fs_hz / 2")
     if d.get("background") is not None:
         cfg = replace(cfg, background=_background(d["background"], None if base_dir is None else Path(base_dir),
-                                                  cfg))
+                                                  cfg, real_dir=real_dir))
     return cfg
 
 
@@ -917,7 +921,7 @@ def count_yaml_aliases(text: str) -> int:
     return sum(isinstance(t, yaml.AliasToken) for t in yaml.scan(text, Loader=yaml.SafeLoader))
 
 
-def load_grid(path: str | Path) -> GridConfig:
+def load_grid(path: str | Path, real_dir: str | Path | None = None) -> GridConfig:
     """Read and validate a grid YAML file (see the module docstring for the schema).
 
     Parameters
@@ -926,6 +930,8 @@ def load_grid(path: str | Path) -> GridConfig:
         The grid file (YAML, or JSON by its ``.json`` suffix). A relative ``bearing`` path inside it is resolved
         against the file's folder first. A dataset folder's ``dataset_info.json`` stands for the grid it holds
         (its ``grid``), so ``generate-dataset --grid OUT/dataset_info.json`` rebuilds that dataset.
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) for a ``background`` manifest relative to it (``grid_from_dict``).
 
     Returns
     -------
@@ -963,4 +969,4 @@ def load_grid(path: str | Path) -> GridConfig:
         raise GridError(f"{path.name}: the grid file is empty")
     if isinstance(data, dict) and data.get("format") == DATASET_FORMAT and isinstance(data.get("grid"), dict):
         data = data["grid"]  # a dataset folder's dataset_info.json: the grid it was made from
-    return grid_from_dict(data, base_dir=path.parent)
+    return grid_from_dict(data, base_dir=path.parent, real_dir=real_dir)

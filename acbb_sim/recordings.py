@@ -10,14 +10,28 @@ CWRU Bearing Data Center files (Case Western Reserve University), renamed
 ``X<NNN>_DE_time`` [g], found by its suffix (one file stores ``X173_*`` under number 174), the measured shaft speed
 ``X<NNN>RPM`` [rev/min]. The healthy file ``normal/normal_0_97.mat`` is sampled at 48 kHz.
 
-Manifest: a CSV with columns ``path`` (relative to the CSV), ``label`` (healthy / outer_race / inner_race / ball),
-``fs_hz``, ``speed_rpm``, ``bearing`` (preset name or bearing YAML path, relative to the CSV), optional
+Manifest: a CSV with columns ``path`` (the signal file: see *Where the files are* below), ``label`` (healthy /
+outer_race / inner_race / ball), ``fs_hz``, ``speed_rpm``, ``bearing`` (preset name or bearing YAML path, relative
+to the CSV), optional
 ``signal_key`` (variable in a ``.mat``, dotted for structs, e.g. ``bearing.gs``; the column index for ``.csv``),
 optional ``defect_size_mm``, optional ``label_consistent`` (``true``/``false``, empty = true: whether the
 recording's own spectrum agrees with its label; the benchmark also scores the consistent ones on their own) and
 optional ``start_s`` / ``end_s`` (the part of the file to use [s], empty = from the start / to the end: one healthy
 file can be split in time, one part as a hybrid dataset's background, the rest scored).
 Signal files: ``.mat``, ``.npy``, ``.csv`` (one column, or the ``signal_key`` column).
+
+Where the files are (``docs/real-data.md``): lines starting with ``#`` before the header are comments, and one of
+them may be the directive ``# root: data`` or ``# root: manifest`` (the default, also without the line).
+
+- ``root: manifest``: a relative ``path`` is relative to the CSV's own folder (a user's manifest beside its
+  recordings, e.g. the ``my_machine`` template's).
+- ``root: data``: a relative ``path`` is relative to the *real-data root*, the folder the user names with
+  ``--real-dir DIR`` (``real_dir=``) or, without it, the environment variable ``ACBB_REAL_DATA`` (the flag wins):
+  ``cwru/12k_DE/12k_Drive_End_IR007_0_105.mat``. The shipped manifests (``datasets/real``) are of this kind, so
+  they read the same recordings from a source checkout and from an installed wheel. Without a root such a manifest
+  is refused, naming itself, ``--real-dir`` / ``ACBB_REAL_DATA`` and the first file it needs.
+- An absolute ``path`` is itself under either rule; a ``bearing`` YAML is always relative to the CSV (bearing files
+  ship beside the manifests, recordings do not).
 
 Every recording's ``meta`` holds ``sha256`` (of its file) and ``start_s`` / ``end_s`` (its range in the file's
 time): what ``acbb benchmark`` compares with a model's background recordings.
@@ -29,6 +43,7 @@ import csv
 import functools
 import hashlib
 import math
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,6 +64,10 @@ __all__ = [
     "CWRU48K_LABEL_INCONSISTENT",
     "load_cwru",
     "load_manifest",
+    "read_manifest",
+    "ManifestFile",
+    "REAL_DATA_ENV",
+    "real_data_root",
     "parse_real_spec",
     "read_signal",
     "file_sha256",
@@ -217,6 +236,107 @@ def load_cwru(folder, subsets=("12k_DE", "normal"), fs_hz: float | None = 12000.
     return recs
 
 
+REAL_DATA_ENV = "ACBB_REAL_DATA"
+"""The environment variable naming the real-data root when no ``--real-dir`` is given."""
+MANIFEST_ROOTS = ("manifest", "data")  # what a relative `path` is relative to: the CSV's folder, the real-data root
+_ROOT_LINE = re.compile(r"^#\s*root\s*:\s*(?P<value>.*?)\s*$", re.IGNORECASE)
+
+
+def real_data_root(real_dir=None) -> tuple[Path | None, str]:
+    """The real-data root and what named it: ``real_dir`` (``--real-dir``) when given, else the environment variable
+    ``ACBB_REAL_DATA``, else ``(None, "")``."""
+    if real_dir is not None and str(real_dir).strip():
+        return Path(real_dir).expanduser(), "--real-dir"
+    env = os.environ.get(REAL_DATA_ENV, "").strip()
+    if env:
+        return Path(env).expanduser(), REAL_DATA_ENV
+    return None, ""
+
+
+@dataclass
+class ManifestFile:
+    """A manifest CSV as written: its leading comment lines, the ``root`` they declare, the columns and the rows.
+
+    ``first_line`` is the file's line number of the first row (after the comments and the header)."""
+
+    path: Path
+    root: str
+    comments: list[str]
+    columns: list[str]
+    rows: list[dict]
+    first_line: int
+
+    def text(self, rows: list[dict] | None = None) -> str:
+        """The manifest's text again (the comments, the header and ``rows``, default its own)."""
+        import io
+
+        out = io.StringIO()
+        out.writelines(line + "\n" for line in self.comments)
+        writer = csv.DictWriter(out, self.columns, lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(self.rows if rows is None else rows)
+        return out.getvalue()
+
+
+def read_manifest(csv_path) -> ManifestFile:
+    """Read a manifest CSV without loading its recordings: comments, ``# root:`` directive, columns, rows."""
+    csv_path = Path(csv_path)
+    if not csv_path.is_file():
+        raise RealDataError(f"manifest not found: {csv_path}")
+    root, comments = "manifest", []
+    with open(csv_path, newline="") as fh:
+        while True:
+            pos = fh.tell()
+            line = fh.readline()
+            if not line or not (line.lstrip().startswith("#") or not line.strip()):
+                fh.seek(pos)
+                break
+            comments.append(line.rstrip("\r\n"))
+            m = _ROOT_LINE.match(line.strip())
+            if m:
+                value = m["value"].lower()
+                if value not in MANIFEST_ROOTS:
+                    raise RealDataError(f"{csv_path.name} line {len(comments)}: root must be data (paths relative to "
+                                        f"the real-data root, --real-dir / {REAL_DATA_ENV}) or manifest (relative to "
+                                        f"this file), got {m['value']!r}")
+                root = value
+        reader = csv.DictReader(fh)
+        cols = list(reader.fieldnames or [])
+        rows = list(reader)
+    return ManifestFile(csv_path, root, comments, cols, rows, len(comments) + 2)
+
+
+def _no_root_error(mf: ManifestFile, first: str) -> RealDataError:
+    return RealDataError(
+        f"{mf.path}: its recordings are relative to the real-data root (# root: data), and no root is given: pass "
+        f"--real-dir DIR or set {REAL_DATA_ENV}=DIR (the folder holding cwru/, mfpt/, hitsm_mfs/; see "
+        f"docs/real-data.md); the first file it needs is {first}")
+
+
+def _resolve_path(mf: ManifestFile, text: str, root: Path | None, source: str, where: str) -> Path:
+    """The signal file of a manifest row's ``path`` cell ``text`` (the module docstring's rule), checked to exist."""
+    given = Path(text)
+    if given.is_absolute():
+        path = given
+    elif mf.root == "manifest":
+        path = mf.path.parent / given
+    else:
+        if root is None:
+            raise _no_root_error(mf, text)
+        if not root.is_dir():
+            raise RealDataError(f"{where}: the real-data root {root} (from {source}) is not a folder; the manifest "
+                                f"reads {text} under it")
+        path = root / given
+    if not path.is_file():
+        hint = ""
+        if mf.root == "data" and not given.is_absolute():
+            hint = f" (path {text} under the real-data root {root}, from {source})"
+            if (root.parent / given).is_file():
+                hint += f"; it is under {root.parent}: give that folder as the root"
+        raise RealDataError(f"{where}: signal file not found: {path}{hint}")
+    return path
+
+
 _MANIFEST_REQUIRED = ("path", "label", "fs_hz", "speed_rpm", "bearing")
 _MANIFEST_OPTIONAL = ("signal_key", "defect_size_mm", "label_consistent", "start_s", "end_s")
 
@@ -339,28 +459,29 @@ def check_level(x: np.ndarray, where: str) -> None:
                             f"file")
 
 
-def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
+def load_manifest(csv_path, units_scale: float = 1.0, real_dir=None) -> list[Recording]:
     """Load the recordings listed in a manifest CSV (module docstring); every error names row and column.
 
-    ``units_scale`` multiplies every signal (e.g. ``G`` for signals stored in g).
+    ``units_scale`` multiplies every signal (e.g. ``G`` for signals stored in g). ``real_dir`` is the real-data root
+    (``--real-dir``) that the rows of a ``# root: data`` manifest are relative to; None: ``ACBB_REAL_DATA``.
     """
-    csv_path = Path(csv_path)
-    if not csv_path.is_file():
-        raise RealDataError(f"manifest not found: {csv_path}")
-    with open(csv_path, newline="") as fh:
-        reader = csv.DictReader(fh)
-        cols = reader.fieldnames or []
-        missing = [c for c in _MANIFEST_REQUIRED if c not in cols]
-        if missing:
-            raise RealDataError(f"{csv_path.name}: missing column(s) {missing}; required {list(_MANIFEST_REQUIRED)}")
-        unknown = [c for c in cols if c not in _MANIFEST_REQUIRED + _MANIFEST_OPTIONAL]
-        if unknown:
-            raise RealDataError(f"{csv_path.name}: unknown column(s) {unknown}")
-        rows = list(reader)
+    mf = read_manifest(csv_path)
+    csv_path, cols, rows = mf.path, mf.columns, mf.rows
+    missing = [c for c in _MANIFEST_REQUIRED if c not in cols]
+    if missing:
+        raise RealDataError(f"{csv_path.name}: missing column(s) {missing}; required {list(_MANIFEST_REQUIRED)}")
+    unknown = [c for c in cols if c not in _MANIFEST_REQUIRED + _MANIFEST_OPTIONAL]
+    if unknown:
+        raise RealDataError(f"{csv_path.name}: unknown column(s) {unknown}")
     if not rows:
         raise RealDataError(f"{csv_path.name}: no recordings listed")
+    root, source = real_data_root(real_dir) if mf.root == "data" else (None, "")
+    if mf.root == "data" and root is None:  # before any row: the one thing to fix is named first
+        first = next((t for t in ((r["path"] or "").strip() for r in rows) if t and not Path(t).is_absolute()), None)
+        if first is not None:
+            raise _no_root_error(mf, first)
     recs, seen = [], {}
-    for i, row in enumerate(rows, start=2):  # line 1 is the header
+    for i, row in enumerate(rows, start=mf.first_line):  # the file's own line numbers (comments, header before)
         where = f"{csv_path.name} line {i}"
         label = (row["label"] or "").strip()
         if label not in LABELS:
@@ -373,9 +494,10 @@ def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
             bearing = load_bearing(bpath if bspec.endswith((".yaml", ".yml")) else bspec)
         except ValueError as exc:
             raise RealDataError(f"{where}: bearing: {exc}") from None
-        path = csv_path.parent / (row["path"] or "").strip()
-        if not path.is_file():
-            raise RealDataError(f"{where}: signal file not found: {path}")
+        text = (row["path"] or "").strip()
+        if not text:
+            raise RealDataError(f"{where}: path is empty")
+        path = _resolve_path(mf, text, root, source, where)
         size = (row.get("defect_size_mm") or "").strip()
         if size and label == "healthy":
             raise RealDataError(f"{where}: defect_size_mm {size!r} on a healthy recording: a healthy bearing has no "
@@ -399,12 +521,12 @@ def load_manifest(csv_path, units_scale: float = 1.0) -> list[Recording]:
     return recs
 
 
-def parse_real_spec(spec: str, fs_hz: float | None = 12000.0) -> list[Recording]:
-    """``cwru:DIR`` or ``manifest:FILE.csv`` -> recordings."""
+def parse_real_spec(spec: str, fs_hz: float | None = 12000.0, real_dir=None) -> list[Recording]:
+    """``cwru:DIR`` or ``manifest:FILE.csv`` -> recordings (``real_dir``: the real-data root, ``load_manifest``)."""
     kind, _, target = spec.partition(":")
     if kind == "cwru" and target:
         return load_cwru(target, fs_hz=fs_hz)
     if kind == "manifest" and target:
-        recs = load_manifest(target)
+        recs = load_manifest(target, real_dir=real_dir)
         return [r.resampled(fs_hz) for r in recs] if fs_hz else recs
     raise RealDataError(f"--real: expected cwru:DIR or manifest:FILE.csv, got {spec!r}")

@@ -8,9 +8,7 @@ tree: a ``--grid`` that is not a file but the name of a shipped grid means that 
 
 from __future__ import annotations
 
-import csv
 import importlib.util
-import io
 import itertools
 import os
 import re
@@ -77,9 +75,11 @@ def copy_grid(name: str, dest: str | Path) -> list[Path]:
     relative path (kept at the same place relative to the copy, so the copy's references point to the copies).
 
     ``dest`` is a file, or a folder when it exists as one or ends in a path separator (then created): the copy is
-    ``dest/NAME.yaml``. The manifest's own relative paths (recordings, bearing files) become absolute paths of the
-    same files. Refuses to replace existing files or to create the folder of a file ``dest``; then nothing is
-    written.
+    ``dest/NAME.yaml``. The manifest keeps its comments and its ``# root:`` rule (``acbb_sim.recordings``): rows
+    relative to the real-data root stay so (the copy reads the recordings from ``--real-dir`` / ``ACBB_REAL_DATA``
+    like the shipped one), rows relative to the manifest become absolute paths of the same files, and the bearing
+    files it names by a relative path are copied beside it. Refuses to replace existing files or to create the
+    folder of a file ``dest``; then nothing is written.
 
     Returns
     -------
@@ -97,42 +97,52 @@ def copy_grid(name: str, dest: str | Path) -> list[Path]:
         raise FileNotFoundError(f"the folder {folder} does not exist; create it first, or end DEST with {os.sep} to "
                                 f"copy into a new folder DEST (nothing was copied)")
     d = yaml.safe_load(src.read_text()) or {}
-    copies = [(target, src)]  # (destination, source file or text)
+    copies = {target: src}  # destination -> source file or text
     bearing = d.get("bearing")
     if isinstance(bearing, str) and bearing.endswith((".yaml", ".yml")) and not Path(bearing).is_absolute():
-        copies.append((folder / bearing, src.parent / bearing))
+        copies[folder / bearing] = src.parent / bearing
     background = d.get("background")
-    manifest = background.get("manifest") if isinstance(background, dict) else None
-    if isinstance(manifest, str) and not Path(manifest).is_absolute():
-        copies.append((folder / manifest, _absolute_manifest(src.parent / manifest)))
-    for to, _ in copies:
+    manifests = [background.get("manifest")] if isinstance(background, dict) else []
+    for manifest in manifests:
+        if isinstance(manifest, str) and not Path(manifest).is_absolute():
+            text, bearings = _copied_manifest(src.parent / manifest)
+            copies[folder / manifest] = text
+            for rel in bearings:
+                copies.setdefault((folder / manifest).parent / rel, (src.parent / manifest).parent / rel)
+    for to in copies:
         if to.exists():
             raise FileExistsError(f"{to} exists; choose another destination (nothing was copied)")
-    for to, frm in copies:
+    for to, frm in copies.items():
         to.parent.mkdir(parents=True, exist_ok=True)
         if isinstance(frm, Path):
             shutil.copyfile(frm, to)
         else:
             to.write_text(frm)
-    return [to for to, _ in copies]
+    return list(copies)
 
 
-def _absolute_manifest(path: Path) -> str:
-    """The text of the manifest CSV ``path`` with its relative ``path`` and bearing-file entries (relative to the
-    CSV, ``acbb_sim.recordings``) made absolute: the same recordings from wherever the copy lies."""
-    with open(path, newline="") as fh:
-        reader = csv.DictReader(fh)
-        rows, columns = list(reader), reader.fieldnames or []
-    for row in rows:
-        for col in ("path", "bearing"):
-            v = (row.get(col) or "").strip()
-            if v and not Path(v).is_absolute() and (col == "path" or v.endswith((".yaml", ".yml"))):
-                row[col] = str((path.parent / v).resolve())
-    out = io.StringIO()
-    writer = csv.DictWriter(out, columns, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return out.getvalue()
+def _copied_manifest(path: Path) -> tuple[str, list[str]]:
+    """The text of a copy of the manifest CSV ``path`` that reads the same recordings from another folder, and the
+    bearing files (relative to the CSV) to copy beside it.
+
+    Rows relative to the real-data root (``# root: data``) stay as they are; rows relative to the manifest become
+    absolute. A bearing file named by a plain relative path (no ``..``) is copied with it; any other becomes
+    absolute."""
+    from .recordings import read_manifest
+
+    mf = read_manifest(path)
+    bearings = []
+    for row in mf.rows:
+        v = (row.get("path") or "").strip()
+        if v and not Path(v).is_absolute() and mf.root == "manifest":
+            row["path"] = str((path.parent / v).resolve())
+        b = (row.get("bearing") or "").strip()
+        if b.endswith((".yaml", ".yml")) and not Path(b).is_absolute():
+            if ".." in Path(b).parts or not (path.parent / b).is_file():
+                row["bearing"] = str((path.parent / b).resolve())
+            elif b not in bearings:
+                bearings.append(b)
+    return mf.text(), bearings
 
 
 def training_config_path() -> Path:

@@ -10,7 +10,9 @@ worktree) in the same run and prints the speed-up of this tree over it (e.g. ``-
 second grid in the same run and prints its time over the first's
 (e.g. a hybrid grid against its synthetic-only original: ``--grid datasets/cwru.yaml --against
 datasets/cwru_hybrid.yaml --samples-per-condition 3 --runs 2:auto``). ``--samples-per-condition`` runs smaller
-copies of the grids (written to a temporary folder, their relative paths made absolute).
+copies of the grids (written to a temporary folder, their relative paths made absolute). A hybrid grid's background
+manifest reads its recordings under the real-data root: ``ACBB_REAL_DATA`` where set, else the repository's
+``../shared/realdata``, passed to every run.
 
 Each run is N:BACKEND (``acbb generate --n-jobs N --backend BACKEND``); the default backend ``auto`` means threads
 for these job counts, so the default runs are the default command at 1 and 2 jobs, then loky processes at 2 jobs
@@ -42,6 +44,7 @@ from pathlib import Path
 from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script is run
 
 ROOT = Path(__file__).resolve().parents[1]
+REAL_DIR = ROOT.parent / "shared" / "realdata"  # the development checkout's real-data root
 
 
 def _digest(folder: Path) -> str:
@@ -53,9 +56,16 @@ def _digest(folder: Path) -> str:
     return h.hexdigest()
 
 
+def _real_dir() -> str | None:
+    """The real-data root of the runs: ``ACBB_REAL_DATA`` where set, else the development checkout's
+    ``../shared/realdata`` where it exists (``docs/real-data.md``)."""
+    return os.environ.get("ACBB_REAL_DATA") or (str(REAL_DIR) if REAL_DIR.is_dir() else None)
+
+
 def _env(code: Path) -> dict:
-    """The environment of a run of the code in ``code`` (its package first on the path)."""
-    return {**os.environ, "PYTHONPATH": str(code)}
+    """The environment of a run of the code in ``code`` (its package first on the path, the real-data root set)."""
+    root = _real_dir()
+    return {**os.environ, "PYTHONPATH": str(code), **({"ACBB_REAL_DATA": root} if root else {})}
 
 
 def _run(grid: Path, out: Path, n_jobs: int, backend: str, code: Path = ROOT) -> dict:
@@ -220,7 +230,7 @@ def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dic
     from acbb_sim.generate import default_n_jobs, make_plan, resolve_backend
     from acbb_sim.grid import load_grid
 
-    grid = load_grid(grid_path)
+    grid = load_grid(grid_path, real_dir=_real_dir())
     plan = make_plan(grid)
     n = plan.n_samples
     print(f"grid {grid.dataset_id}: {len(plan.conditions)} conditions, {n} samples of {grid.signal.duration_s:g} s "

@@ -35,7 +35,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-MANIFESTS = ROOT / "datasets" / "real"  # their paths point into ../shared/realdata beside the repository
+MANIFESTS = ROOT / "datasets" / "real"  # their paths are relative to the real-data root (--real-dir, passed on)
+REAL_DIR = ROOT.parent / "shared" / "realdata"  # the development checkout's real-data root, beside the repository
 WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, --real spec)
     "cwru": ("datasets/cwru.yaml", [("CWRU 12k DE", "cwru:{real}/cwru"),
                                     ("CWRU 48k DE", f"manifest:{MANIFESTS / 'cwru48k_manifest.csv'}"),
@@ -43,7 +44,7 @@ WORKFLOWS = {  # grid -> the real sets its model is scored on: (name, --real spe
     "mfpt": ("datasets/mfpt.yaml", [("MFPT", f"manifest:{MANIFESTS / 'mfpt_manifest.csv'}")]),
     "hitsm": ("datasets/hitsm_mfs.yaml", [("HIT-SM MFS", f"manifest:{MANIFESTS / 'hitsm_mfs_manifest.csv'}")]),
 }
-# The manifests point into ../shared/realdata beside the repository; which folder each needs, to skip cleanly.
+# Which folder of the real-data root each set needs, to skip cleanly.
 NEEDS = {"CWRU 12k DE": "cwru/12k_DE", "CWRU 48k DE": "cwru/48k_DE", "CWRU 12k FE": "cwru/12k_DE", "MFPT": "mfpt",
          "HIT-SM MFS": "hitsm_mfs"}
 DEV_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "MFPT", "HIT-SM MFS")
@@ -63,10 +64,11 @@ def merge_record(old: dict, new: dict) -> dict:
     return {**new, "rows": kept + new["rows"], "seconds": seconds}
 
 
-def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | None, calibrated: bool = True) -> dict:
+def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | None, calibrated: bool = True,
+            real_dir=None) -> dict:
     """Benchmark the trained run ``out/run_name`` on ``specs`` again, into the report folders ``acbb sim2real``
     uses, under the decision prior ``healthy_prior``; returns what ``sim2real`` returns (rows, seconds, synthetic
-    test accuracy from its summary)."""
+    test accuracy from its summary); ``real_dir`` is the manifests' real-data root."""
     from training.benchmark import benchmark
     from training.workflow import _row, real_set_name
 
@@ -77,7 +79,8 @@ def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | N
     for k, spec in enumerate(specs, start=1):
         report = out / f"report-{k}-{real_set_name(spec)}{tag}"
         rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
-                                                    healthy_prior=healthy_prior, calibrated=calibrated)))
+                                                    healthy_prior=healthy_prior, calibrated=calibrated,
+                                                    real_dir=real_dir)))
     sec = time.perf_counter() - t0
     return {"rows": rows, "synthetic_test_accuracy": old["synthetic_test_accuracy"],
             "seconds": {"generate": 0.0, "train": 0.0, "benchmark": sec, "total": sec}}
@@ -110,8 +113,9 @@ def main(argv=None) -> int:
     from training.cli import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
-                   help="folder with cwru/ and mfpt/ (default ../shared/realdata)")
+    p.add_argument("--real-dir", default=str(REAL_DIR),
+                   help="the real-data root, with cwru/, mfpt/ and hitsm_mfs/ (default ../shared/realdata beside "
+                        "the repository); passed to every manifest")
     p.add_argument("--out", default=str(ROOT / "out" / "dev_sets"), help="work folder (datasets are reused)")
     p.add_argument("--seeds", type=int, default=1, help="models per workflow (> 1: a seed ensemble) [1]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="training override")
@@ -154,11 +158,11 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         run_name = "run" + (f"-{args.tag}" if args.tag else "")
         if args.rescore:
-            s = rescore(out, run_name, [spec for _, spec in present], prior, not args.uncalibrated)
+            s = rescore(out, run_name, [spec for _, spec in present], prior, not args.uncalibrated, real_dir=real)
         else:
             grid_path = Path(args.grid_dir) / Path(grid).name if args.grid_dir else ROOT / grid
             s = sim2real(grid_path, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
-                         n_jobs=args.n_jobs, run_name=run_name, healthy_prior=prior)
+                         n_jobs=args.n_jobs, run_name=run_name, healthy_prior=prior, real_dir=real)
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0}
         for (label, _), r in zip(present, s["rows"], strict=True):
             rows.append({"set": label, "workflow": name, **r, "synthetic_test_accuracy": s["synthetic_test_accuracy"]})

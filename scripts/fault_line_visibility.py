@@ -16,12 +16,17 @@ trained model may still use other cues, such as sidebands or the shape of the lo
 Labels are used only to report; nothing is fitted or chosen here (the real data stays a test set).
 
     python scripts/fault_line_visibility.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
+        [--real-dir ../shared/realdata]
+
+A manifest's recordings relative to the real-data root (the shipped ones, ``docs/real-data.md``) are read under
+``--real-dir``: by default the repository's ``../shared/realdata`` where it exists, else ``ACBB_REAL_DATA``.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 
@@ -32,6 +37,9 @@ from training.windows import cut_windows
 
 BANDS = ((0.01, 0.10), (0.10, 0.20), (0.20, 0.30), (0.30, 0.40), (0.40, 0.49), (0.15, 0.45))  # x fs
 VARIANTS = tuple((lo, hi, white) for white in (False, True) for lo, hi in BANDS)
+
+# the development checkout's real-data root, beside the repository (a development script: not shipped)
+REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
 
 def _scores(windows: np.ndarray, fs_hz: float, freqs: dict) -> dict:
@@ -57,11 +65,14 @@ def shows_label(windows: np.ndarray, fs_hz: float, freqs: dict, label: str, thre
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("real", nargs="?", default="cwru:../shared/realdata/cwru")
+    ap.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else None,
+                    help="real-data root of a manifest relative to it [default: ../shared/realdata beside the "
+                         "repository where it exists, else ACBB_REAL_DATA]")
     ap.add_argument("--fs-hz", type=float, default=12000.0, help="resample every recording to this rate first")
     ap.add_argument("--window", type=int, default=2048)
     args = ap.parse_args(argv)
     try:
-        recs = parse_real_spec(args.real, fs_hz=args.fs_hz)
+        recs = parse_real_spec(args.real, fs_hz=args.fs_hz, real_dir=args.real_dir)
     except RealDataError as e:
         ap.error(str(e))  # one line and exit status 2, not a traceback
     # One set of thresholds, at the median speed (the fault frequencies move by a few percent over a set).

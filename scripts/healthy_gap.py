@@ -17,12 +17,17 @@ healthy recordings of one or more real sets. Labels are used only to pick the he
 (the real data stays a test set).
 
     python scripts/healthy_gap.py --data out/dev/hitsm/dataset --real manifest:datasets/real/hitsm_mfs_manifest.csv
+
+The recordings of a manifest relative to the real-data root (the shipped ones, and a hybrid dataset's background
+manifest) are read under ``--real-dir``: by default the repository's ``../shared/realdata`` where it exists, else
+``ACBB_REAL_DATA`` (``docs/real-data.md``).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -30,6 +35,8 @@ WINDOW_REVOLUTIONS = 5.0  # the trainer's default window (training/configs/defau
 BAND = (0.15, 0.45)  # the trainer's default demodulation band [x fs]
 MAX_ORDER, N_ORDERS = 32.0, 512
 STAT_NAMES = ("top_db", "n_lines", "shaft", "fault", "kurtosis")
+# the development checkout's real-data root, beside the repository (a development script: not shipped)
+REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
 
 def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders: np.ndarray) -> np.ndarray:
@@ -69,15 +76,17 @@ def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
     return cut_windows(signal, int(round(WINDOW_REVOLUTIONS * fs_hz * 60.0 / speed_rpm)))
 
 
-def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400) -> np.ndarray:
-    """Statistics of the healthy rows of one split of a generated dataset, (N, 5)."""
+def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_dir=None) -> np.ndarray:
+    """Statistics of the healthy rows of one split of a generated dataset, (N, 5) (``real_dir``: the real-data root
+    of a hybrid dataset's background manifest)."""
     import pyarrow.parquet as pq
 
     from acbb_sim.generate import fault_line_orders
     from acbb_sim.grid import grid_from_dict
     from training.data import read_dataset_info, split_files
 
-    bearing = grid_from_dict(read_dataset_info(data_dir)["grid"]).bearing  # the grid as the dataset recorded it
+    # the grid as the dataset recorded it
+    bearing = grid_from_dict(read_dataset_info(data_dir)["grid"], real_dir=real_dir).bearing
     out = []
     for path in split_files(data_dir, split):
         t = pq.read_table(path, columns=["fault", "fs_hz", "speed_rpm", "accel_y_m_s2"]).to_pylist()
@@ -94,14 +103,14 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400) -> np.
     return np.concatenate(out)
 
 
-def real_healthy(spec: str) -> np.ndarray:
+def real_healthy(spec: str, real_dir=None) -> np.ndarray:
     """Statistics of the windows of the healthy recordings of a ``--real`` spec, (N, 5)."""
     from acbb_sim.generate import fault_line_orders
     from acbb_sim.recordings import parse_real_spec
 
     out = [window_stats(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
                         fault_line_orders(r.bearing, r.speed_rpm))
-           for r in parse_real_spec(spec, fs_hz=None) if r.label == "healthy"]
+           for r in parse_real_spec(spec, fs_hz=None, real_dir=real_dir) if r.label == "healthy"]
     if not out:
         raise ValueError(f"{spec}: no healthy recording")
     return np.concatenate(out)
@@ -118,14 +127,17 @@ def main(argv=None) -> int:
     p.add_argument("--data", action="append", default=[], help="a generated dataset folder (its healthy test rows)")
     p.add_argument("--real", action="append", default=[], help="cwru:DIR or manifest:FILE.csv (its healthy recordings)")
     p.add_argument("--split", default="test", help="the dataset split read [test]")
+    p.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else None,
+                   help="real-data root of the manifests relative to it [default: ../shared/realdata beside the "
+                        "repository where it exists, else ACBB_REAL_DATA]")
     args = p.parse_args(argv)
     if not args.data and not args.real:
         p.error("give at least one --data or --real")
     print(f"{'healthy windows of':44s} {'n':>6s}  " + "  ".join(f"{s + ' p10/50/90':>20s}" for s in STAT_NAMES))
     for d in args.data:
-        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split)))
+        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split, real_dir=args.real_dir)))
     for spec in args.real:
-        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec)))
+        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec, real_dir=args.real_dir)))
     return 0
 
 

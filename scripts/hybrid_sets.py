@@ -27,7 +27,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-MANIFESTS = ROOT / "datasets" / "real"
+MANIFESTS = ROOT / "datasets" / "real"  # their paths are relative to the real-data root (--real-dir, passed on)
+REAL_DIR = ROOT.parent / "shared" / "realdata"  # the development checkout's real-data root, beside the repository
 DE = ("CWRU 12k DE held-out", f"manifest:{MANIFESTS / 'cwru12k_de_heldout_manifest.csv'}")
 FE = ("CWRU 12k FE held-out", f"manifest:{MANIFESTS / 'cwru12k_fe_heldout_manifest.csv'}")
 WORKFLOWS = {  # name -> (grid, the sets its model is scored on)
@@ -44,8 +45,9 @@ def _healthy_windows(report: str) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--real-dir", default=str(ROOT.parent / "shared" / "realdata"),
-                   help="folder with cwru/ (default ../shared/realdata; the manifests point there)")
+    p.add_argument("--real-dir", default=str(REAL_DIR),
+                   help="the real-data root, with cwru/ (default ../shared/realdata beside the repository); passed to "
+                        "the grids' background manifests and the held-out manifests")
     p.add_argument("--out", default=str(ROOT / "out" / "hybrid_sets"), help="work folder (datasets are reused)")
     p.add_argument("--seeds", type=int, default=1, help="models per workflow (> 1: a seed ensemble) [1]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="training override")
@@ -67,7 +69,8 @@ def main(argv=None) -> int:
             continue
         t0 = time.perf_counter()
         s = sim2real(ROOT / grid, [spec for _, spec in sets], Path(args.out) / name, n_seeds=args.seeds,
-                     overrides=overrides, n_jobs=args.n_jobs, run_name="run" + (f"-{args.tag}" if args.tag else ""))
+                     overrides=overrides, n_jobs=args.n_jobs, run_name="run" + (f"-{args.tag}" if args.tag else ""),
+                     real_dir=args.real_dir)
         seconds[name] = {**s["seconds"], "wall": time.perf_counter() - t0,
                          "synthetic_test_accuracy": s["synthetic_test_accuracy"]}
         for (label, _), r in zip(sets, s["rows"], strict=True):

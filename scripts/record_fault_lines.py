@@ -27,12 +27,17 @@ fault label and size, the mean RMS, kurtosis and own-family score of the recordi
 against the size. A size regressor that reads levels can carry to a set only where they rise with size.
 
     python scripts/record_fault_lines.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
+        [--real-dir ../shared/realdata]
+
+A manifest's recordings relative to the real-data root (the shipped ones, ``docs/real-data.md``) are read under
+``--real-dir``: by default the repository's ``../shared/realdata`` where it exists, else ``ACBB_REAL_DATA``.
 """
 
 from __future__ import annotations
 
 import argparse
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 import scipy.signal
@@ -44,6 +49,9 @@ from training.baseline import default_band
 
 FAMILIES = ("outer_race", "inner_race", "ball")
 SLIP = 0.01  # relative tolerance of a kinematic line (ball-bearing slip, Randall & Antoni 2011: 1-2 %)
+
+# the development checkout's real-data root, beside the repository (a development script: not shipped)
+REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
 
 
 def family_orders(freqs_hz: dict) -> dict:
@@ -184,6 +192,9 @@ def size_trends(rows) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("real", nargs="?", default="cwru:../shared/realdata/cwru")
+    ap.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else None,
+                    help="real-data root of a manifest relative to it [default: ../shared/realdata beside the "
+                         "repository where it exists, else ACBB_REAL_DATA]")
     ap.add_argument("--fs-hz", type=float, default=12000.0, help="resample every recording to this rate first")
     ap.add_argument("--segment", type=int, default=16384, help="samples per averaged segment")
     ap.add_argument("--window", type=int, default=2048, help="window length of the counts in the summary")
@@ -191,7 +202,7 @@ def main(argv=None) -> int:
     if args.segment < 256 or args.window < 2:
         ap.error("--segment must be >= 256 and --window >= 2")
     try:
-        recs = parse_real_spec(args.real, fs_hz=args.fs_hz)
+        recs = parse_real_spec(args.real, fs_hz=args.fs_hz, real_dir=args.real_dir)
     except RealDataError as e:
         ap.error(str(e))  # one line and exit status 2, not a traceback
     counts = defaultdict(lambda: defaultdict(int))  # label -> agreement -> windows

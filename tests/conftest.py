@@ -6,8 +6,21 @@ from pathlib import Path
 import pytest
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
-REALDATA = Path(os.environ.get("ACBB_REALDATA", SHARED / "realdata"))
+# The real-data root of the test session (docs/real-data.md): ACBB_REAL_DATA where set (or ACBB_REALDATA, the name
+# the tests read before), else ../shared/realdata beside the repository. The shipped manifests (`# root: data`) read
+# their recordings under it; tests that need recordings skip, naming the folder, when it lacks them.
+REALDATA = Path(os.environ.get("ACBB_REAL_DATA") or os.environ.get("ACBB_REALDATA") or SHARED / "realdata")
 SCRIPTS = Path(__file__).resolve().parents[1] / "scripts"
+
+
+@pytest.fixture(scope="session", autouse=True)
+def real_data_root():
+    """``ACBB_REAL_DATA`` set to ``REALDATA`` for the whole session (subprocesses included); a test of the manifest
+    rules removes or replaces it with ``monkeypatch``."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("ACBB_REAL_DATA", str(REALDATA))
+    yield REALDATA
+    mp.undo()
 
 
 @pytest.fixture(scope="session")

@@ -4,20 +4,20 @@
 import csv
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REALDATA
 
 from acbb_sim.cli import main
 
-REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 CWRU = REALDATA / "cwru"
-# The committed manifest's paths are relative to the CSV: ../shared/realdata beside the repository, not ACBB_REALDATA.
+# The committed manifest's paths are relative to the real-data root (`# root: data`): the conftest's REALDATA, set
+# as ACBB_REAL_DATA for the session.
 REPO = Path(__file__).resolve().parents[1]
 MANIFEST48 = REPO / "datasets" / "real" / "cwru48k_manifest.csv"
-CWRU48 = REPO.parent / "shared" / "realdata" / "cwru" / "48k_DE"
+CWRU48 = REALDATA / "cwru" / "48k_DE"
 REQUIRED_KEYS = ("accuracy", "macro_f1", "per_class_recall", "confusion_matrix", "labels", "baseline_envelope_accuracy")
 
 
@@ -143,13 +143,14 @@ def _check_report(m: dict, out: Path, n_recordings: int) -> dict:
 def test_benchmark_on_cwru48k_manifest_subset(tiny_model, tmp_path):
     # Four rows of the committed manifest (one per class, the shortest files), rewritten into tmp_path with
     # absolute paths to the same real files and bearing YAML: the full 14-recording run is the slow test below.
+    from acbb_sim.recordings import read_manifest
+
     keep = ("normal_0_97", "48k_Drive_End_OR007@3_0_148", "48k_Drive_End_IR014_0_174", "48k_Drive_End_B007_0_122")
-    with open(MANIFEST48, newline="") as fh:
-        reader = csv.DictReader(fh)
-        rows = [r for r in reader if Path(r["path"]).stem in keep]
-        fields = reader.fieldnames
+    shipped = read_manifest(MANIFEST48)
+    rows = [r for r in shipped.rows if Path(r["path"]).stem in keep]
+    fields = shipped.columns
     for r in rows:
-        r["path"] = str((MANIFEST48.parent / r["path"]).resolve())
+        r["path"] = str((REALDATA / r["path"]).resolve())
         r["bearing"] = str(MANIFEST48.parent / r["bearing"])
     with open(tmp_path / "subset.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fields)
@@ -168,12 +169,14 @@ def test_benchmark_on_cwru48k_manifest_subset(tiny_model, tmp_path):
 @pytest.mark.slow
 @needs_cwru48
 def test_benchmark_on_cwru48k_manifest(tiny_model, tmp_path, monkeypatch):
-    # The command of datasets/real/README.md, run from the repository root: the manifest's relative paths (signals
-    # and bearing YAML) resolve against the CSV. About 15-20 s on 2 cores, mostly the per-window envelope baseline.
+    # The command of datasets/real/README.md, run from the repository root: the manifest's signals resolve under
+    # --real-dir, its bearing YAML against the CSV. About 15-20 s on 2 cores, mostly the per-window envelope baseline.
     monkeypatch.chdir(REPO)
+    monkeypatch.delenv("ACBB_REAL_DATA")
     out = tmp_path / "cwru48k"
     spec = "manifest:datasets/real/cwru48k_manifest.csv"
-    assert main(["benchmark", "--model", str(tiny_model), "--real", spec, "--out", str(out)]) == 0
+    assert main(["benchmark", "--model", str(tiny_model), "--real", spec, "--out", str(out),
+                 "--real-dir", str(REALDATA)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     per = _check_report(m, out, 14)
     assert m["real"] == spec

@@ -1,4 +1,3 @@
-import csv
 import json
 import os
 import re
@@ -194,31 +193,37 @@ def test_grids_copy_to_a_missing_folder_names_it_and_writes_nothing(tmp_path, ca
     assert list(tmp_path.iterdir()) == []
 
 
-def test_grids_copy_carries_the_background_manifest(tmp_path, capsys):
+def test_grids_copy_carries_the_background_manifest(tmp_path, capsys, monkeypatch):
     from acbb_sim.grid import GridError, load_grid
+    from acbb_sim.recordings import read_manifest
 
     src = ROOT / "datasets" / "cwru_hybrid.yaml"
     assert main(["grids", "--copy", "cwru_hybrid", str(tmp_path)]) == 0
     copy = tmp_path / "cwru_hybrid.yaml"
     assert copy.read_text() == src.read_text()  # comments kept; its manifest: points to the copy beside it
     manifest = yaml.safe_load(src.read_text())["background"]["manifest"]
-    assert str(tmp_path / manifest) in capsys.readouterr().out
-    with open(tmp_path / manifest, newline="") as fh:
-        copied = list(csv.DictReader(fh))
-    with open(src.parent / manifest, newline="") as fh:
-        shipped = list(csv.DictReader(fh))
-    assert len(copied) == len(shipped)
-    for c, s in zip(copied, shipped, strict=True):  # the same files, now by absolute path
-        assert Path(c["path"]).is_absolute() and Path(c["path"]) == (src.parent / manifest).parent.joinpath(
-            s["path"]).resolve()
-        assert Path(c["bearing"]).is_absolute() and Path(c["bearing"]).is_file()
-        assert {k: v for k, v in c.items() if k not in ("path", "bearing")} == \
-            {k: v for k, v in s.items() if k not in ("path", "bearing")}
+    out = capsys.readouterr().out
+    assert str(tmp_path / manifest) in out
+    copied, shipped = read_manifest(tmp_path / manifest), read_manifest(src.parent / manifest)
+    # the same rows, still relative to the real-data root (no machine path), and the bearing file beside the copy
+    assert copied.root == shipped.root == "data" and copied.comments == shipped.comments
+    assert copied.rows == shipped.rows and not any(Path(r["path"]).is_absolute() for r in copied.rows)
+    for r in copied.rows:
+        bearing = (tmp_path / manifest).parent / r["bearing"]
+        assert bearing.is_file() and bearing.read_text() == ((src.parent / manifest).parent / r["bearing"]).read_text()
+        assert str(bearing) in out
     try:
         shipped_grid = load_grid(src)
-    except GridError as exc:  # the recordings (shared/realdata) are not on this machine
+    except GridError as exc:  # the recordings (the real-data root, ACBB_REAL_DATA) are not on this machine
         pytest.skip(str(exc))
     copied_grid = load_grid(copy)
     assert copied_grid.background.manifest == str((tmp_path / manifest).resolve())
     assert [r.sha256 for r in copied_grid.background.recordings] == \
         [r.sha256 for r in shipped_grid.background.recordings]
+    # and through --real-dir alone, as a user of the copy runs it
+    root = os.environ["ACBB_REAL_DATA"]
+    monkeypatch.delenv("ACBB_REAL_DATA")
+    assert main(["generate", "--grid", str(copy), "--out", str(tmp_path / "ds"), "--dry-run"]) == 2
+    assert "--real-dir" in capsys.readouterr().err
+    assert main(["generate", "--grid", str(copy), "--out", str(tmp_path / "ds"), "--dry-run", "--real-dir",
+                 root]) == 0

@@ -1,15 +1,13 @@
 import json
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REALDATA
 
 from acbb_sim.cli import main
 from training.compare import ENVELOPE_ORDERS, compare_signals
 from training.features import envelope_order
 
-REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 IR007 = REALDATA / "cwru" / "12k_DE" / "12k_Drive_End_IR007_0_105.mat"
 
 

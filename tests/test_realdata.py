@@ -1,10 +1,10 @@
 import csv
-import os
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import REALDATA
 
 from acbb_sim.bearing import get_preset, load_bearing
 from acbb_sim.kinematics import kinematic_frequencies
@@ -16,32 +16,31 @@ from acbb_sim.recordings import (
     load_cwru,
     load_manifest,
     parse_real_spec,
+    read_manifest,
 )
 from training.baseline import envelope_diagnosis
 from training.windows import cut_windows
 
-REALDATA = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata"))
 CWRU = REALDATA / "cwru"
 needs_cwru = pytest.mark.skipif(not CWRU.is_dir(), reason=f"real CWRU data not found at {CWRU}")
 
-# The committed 48 kHz CWRU manifest: its paths are relative to the CSV and point at ../shared/realdata beside the
-# repository (not at ACBB_REALDATA), so its skip condition is resolved the same way, from this file, not the cwd.
+# The committed manifests: their recordings are relative to the real-data root (`# root: data`), which the conftest
+# sets for the session (ACBB_REAL_DATA = REALDATA), so their skip conditions look under REALDATA too.
 REPO = Path(__file__).resolve().parents[1]
 REAL_SETS = REPO / "datasets" / "real"
 CWRU48_MANIFEST = REAL_SETS / "cwru48k_manifest.csv"
 CWRU48_BEARING = REAL_SETS / "skf6205_cwru.yaml"
-CWRU48 = REPO.parent / "shared" / "realdata" / "cwru" / "48k_DE"
+CWRU48 = REALDATA / "cwru" / "48k_DE"
 needs_cwru48 = pytest.mark.skipif(
     not CWRU48.is_dir(), reason=f"real CWRU 48 kHz data not found at {CWRU48} (used by {CWRU48_MANIFEST.name})")
-# The other committed manifests, resolved the same way.
 CWRU12_DE_MANIFEST = REAL_SETS / "cwru12k_de_manifest.csv"
 CWRU12_FE_MANIFEST = REAL_SETS / "cwru12k_fe_manifest.csv"
-CWRU12 = REPO.parent / "shared" / "realdata" / "cwru" / "12k_DE"
+CWRU12 = REALDATA / "cwru" / "12k_DE"
 needs_cwru12 = pytest.mark.skipif(
     not CWRU12.is_dir(), reason=f"real CWRU 12 kHz data not found at {CWRU12} (used by {CWRU12_DE_MANIFEST.name})")
 MFPT_MANIFEST = REAL_SETS / "mfpt_manifest.csv"
 MFPT_BEARING = REAL_SETS / "mfpt_nice.yaml"
-MFPT = REPO.parent / "shared" / "realdata" / "mfpt"
+MFPT = REALDATA / "mfpt"
 needs_mfpt = pytest.mark.skipif(
     not MFPT.is_dir(), reason=f"real MFPT data not found at {MFPT} (used by {MFPT_MANIFEST.name})")
 # shared/realdata/README.md, scoring rule: OR014@6 (files 197-200) and B021 (files 222-225) contradict their label.
@@ -49,7 +48,7 @@ CWRU12_INCONSISTENT = {f"12k_Drive_End_OR014@6_{hp}_{197 + hp}" for hp in range(
     f"12k_Drive_End_B021_{hp}_{222 + hp}" for hp in range(4)}
 CWRU48_INCONSISTENT = {"48k_Drive_End_B021_0_226", "48k_Drive_End_OR014@6_0_201", "48k_Drive_End_IR014_0_174"}
 HITSM_MANIFEST = REAL_SETS / "hitsm_mfs_manifest.csv"
-HITSM = REPO.parent / "shared" / "realdata" / "hitsm_mfs"
+HITSM = REALDATA / "hitsm_mfs"
 needs_hitsm = pytest.mark.skipif(
     not HITSM.is_dir(), reason=f"real HIT-SM MFS data not found at {HITSM} (used by {HITSM_MANIFEST.name})")
 
@@ -176,10 +175,7 @@ def test_cwru12k_de_manifest_matches_the_cwru_loader():
 def test_cwru12k_fe_manifest_is_the_de_manifest_on_the_fan_end_channel():
     import scipy.io
 
-    with open(CWRU12_DE_MANIFEST, newline="") as fh:
-        de = list(csv.DictReader(fh))
-    with open(CWRU12_FE_MANIFEST, newline="") as fh:
-        fe = list(csv.DictReader(fh))
+    de, fe = read_manifest(CWRU12_DE_MANIFEST).rows, read_manifest(CWRU12_FE_MANIFEST).rows
     assert len(fe) == 37
     for a, b in zip(de, fe, strict=True):  # same rows, same flags; only the channel differs
         assert {k: v for k, v in a.items() if k != "signal_key"} == {k: v for k, v in b.items() if k != "signal_key"}

@@ -1,15 +1,13 @@
 """scripts/record_fault_lines.py: which fault family a whole recording shows, against its own null."""
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import REALDATA
 
 from acbb_sim.bearing import get_preset
 from acbb_sim.kinematics import kinematic_frequencies
 
-CWRU = Path(os.environ.get("ACBB_REALDATA", Path(__file__).resolve().parents[2] / "shared" / "realdata")) / "cwru"
+CWRU = REALDATA / "cwru"
 
 
 @pytest.fixture(scope="module")

@@ -127,7 +127,7 @@ def check_disjoint(recs: list[Recording], background: list[dict]) -> None:
 @torch.no_grad()
 def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch_size: int = 256,
               fs_hz: float | None = None, overwrite: bool = False,
-              healthy_prior: float | None = HEALTHY_PRIOR, calibrated: bool = True) -> dict:
+              healthy_prior: float | None = HEALTHY_PRIOR, calibrated: bool = True, real_dir=None) -> dict:
     """Evaluate a checkpoint on real recordings; writes ``metrics.json``, PNGs and ``summary.md`` to ``out_dir``.
 
     ``model_path`` may be a list of checkpoints trained alike (different seeds or input views): the ensemble's
@@ -136,7 +136,8 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     the mean of theirs (deep ensembles: Lakshminarayanan et al., NeurIPS 2017). Each window is then called by its
     probabilities under the prior of a monitored machine, ``healthy_prior`` for healthy (``shift_prior``; None: the
     training prior, the network's own argmax). ``calibrated`` False leaves out the members' temperatures (to measure
-    what calibration changes). A report already in ``out_dir`` is only replaced with ``overwrite``.
+    what calibration changes). A report already in ``out_dir`` is only replaced with ``overwrite``. ``real_dir`` is
+    the real-data root of a manifest whose recordings are relative to it (``--real-dir``; None: ``ACBB_REAL_DATA``).
     """
     if healthy_prior is not None and not (isinstance(healthy_prior, int | float) and 0.0 < healthy_prior < 1.0):
         raise ValueError(f"--healthy-prior: must be a probability strictly between 0 and 1 (or none: the training "
@@ -145,11 +146,12 @@ def benchmark(model_path, real_spec: str, out_dir, *, adabn: bool = False, batch
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=sources)  # a bad --out fails at once
     with folder_lock(out_dir, "--out"):  # one writer per report folder
         return _benchmark(model_path, real_spec, out_dir, sources, adabn=adabn, batch_size=batch_size, fs_hz=fs_hz,
-                          overwrite=overwrite, healthy_prior=healthy_prior, calibrated=calibrated)
+                          overwrite=overwrite, healthy_prior=healthy_prior, calibrated=calibrated,
+                          real_dir=real_dir)
 
 
 def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs_hz, overwrite, healthy_prior,
-               calibrated) -> dict:
+               calibrated, real_dir=None) -> dict:
     models, ckpt, members_ckpts = _load_members(model_path)
     if adabn and not any(isinstance(m, torch.nn.modules.batchnorm._BatchNorm) for mod in models for m in mod.modules()):
         raise ValueError("--adabn: the model has no batch norm to adapt (model.norm: group normalises each window by "
@@ -161,7 +163,7 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
     # Every recording is resampled to the training rate (checkpoints before train_fs_hz: 12 kHz): a window is a
     # fixed number of samples and the envelope band a fraction of fs, so another rate would be another input.
     fs_hz = fs_hz or ckpt.get("train_fs_hz") or 12000.0
-    recs = parse_real_spec(real_spec, fs_hz=fs_hz)
+    recs = parse_real_spec(real_spec, fs_hz=fs_hz, real_dir=real_dir)
     check_disjoint(recs, [r for m in members_ckpts for r in m.get("background", [])])
     prepared = [(_inputs(r, members_ckpts), r) for r in recs]
     dropped = []

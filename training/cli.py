@@ -10,7 +10,7 @@ from pathlib import Path
 
 import yaml
 
-from acbb_sim.cli_generate import positive_int
+from acbb_sim.cli_generate import add_real_dir_argument, positive_int
 
 __all__ = ["register", "add_train_arguments", "key_value", "config_keys"]
 
@@ -107,6 +107,7 @@ def register(subparsers) -> None:
     p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
                    help=_PRIOR_HELP)
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
+    add_real_dir_argument(p, "a --real manifest")
     p.set_defaults(func=_cmd_benchmark)
 
     p = subparsers.add_parser(
@@ -127,6 +128,7 @@ def register(subparsers) -> None:
                    help="generator workers [default: all usable cores]")
     p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
                    help=_PRIOR_HELP)
+    add_real_dir_argument(p, "the --real manifests and a hybrid grid's background manifest")
     p.set_defaults(func=_cmd_sim2real)
 
 
@@ -199,7 +201,7 @@ def _cmd_benchmark(args) -> int:
 
     model = args.model[0] if len(args.model) == 1 else args.model
     m = benchmark(model, args.real, args.out, adabn=args.adabn, overwrite=args.overwrite,
-                  healthy_prior=args.healthy_prior)
+                  healthy_prior=args.healthy_prior, real_dir=args.real_dir)
     print(f"wrote {args.out}/metrics.json, summary.md, PNGs: accuracy {m['accuracy']:.3f}, macro-F1 "
           f"{m['macro_f1']:.3f}; envelope baseline accuracy {m['baseline_envelope_accuracy']:.3f}; "
           f"per-class recall " + ", ".join(f"{k} {v:.3f}" for k, v in m["per_class_recall"].items()))
@@ -213,7 +215,7 @@ def _cmd_sim2real(args) -> int:
 
     s = sim2real(str(resolve_grid(args.grid)), args.real, args.out, n_seeds=args.seeds,
                  overrides=dict(key_value(t) for t in args.set), n_jobs=args.n_jobs,
-                 healthy_prior=args.healthy_prior)
+                 healthy_prior=args.healthy_prior, real_dir=args.real_dir)
     for r in s["rows"]:
         lc = r["label_consistent_accuracy"]
         print(f"{r['real']}: accuracy {r['accuracy']:.3f}, macro-F1 {r['macro_f1']:.3f}, envelope baseline "

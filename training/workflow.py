@@ -168,7 +168,7 @@ def real_set_name(spec: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "real"
 
 
-def _check_real_spec(spec: str, background: list[dict] = ()) -> None:
+def _check_real_spec(spec: str, background: list[dict] = (), real_dir=None) -> None:
     """Fail before the long stages run: the spec's form, that its folder / manifest exists, that every
     recording it names loads (a bad manifest row is reported now, not after generation and training), and that
     none overlaps the grid's measured ``background`` recordings (``benchmark.check_disjoint``)."""
@@ -183,7 +183,8 @@ def _check_real_spec(spec: str, background: list[dict] = ()) -> None:
         raise FileNotFoundError(f"--real {spec}: no such folder {target}")
     if kind == "manifest" and not Path(target).is_file():
         raise FileNotFoundError(f"--real {spec}: no such file {target}")
-    check_disjoint(parse_real_spec(spec, fs_hz=None), list(background))  # errors name file, row and column
+    # errors name file, row and column
+    check_disjoint(parse_real_spec(spec, fs_hz=None, real_dir=real_dir), list(background))
 
 
 def _row(k: int, spec: str, report: Path, m: dict) -> dict:
@@ -243,7 +244,7 @@ def _summary_md(s: dict) -> str:
 
 def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrides: dict | None = None,
              n_jobs: int | None = None, progress: bool = True, run_name: str = "run",
-             healthy_prior: float | None = HEALTHY_PRIOR) -> dict:
+             healthy_prior: float | None = HEALTHY_PRIOR, real_dir=None) -> dict:
     """Generate, train and benchmark in one go; writes ``out/summary.json`` and ``out/summary.md``.
 
     Parameters
@@ -268,6 +269,9 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
         (``report-<k>-<name>-<run_name>``, ``summary-<run_name>.json``), so several recipes share one dataset.
     healthy_prior : float or None
         The benchmarks' prior of a healthy bearing (``training.benchmark.benchmark``; None: the training prior).
+    real_dir : str or Path, optional
+        The real-data root (``--real-dir``) of the manifests relative to it, the grid's background manifest and the
+        ``--real`` ones (``acbb_sim.recordings``); None: the environment variable ``ACBB_REAL_DATA``.
 
     Returns
     -------
@@ -288,10 +292,10 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     # Everything that can be checked is checked before the long stages start.
     if not real_specs:
         raise ValueError("--real: at least one real set is needed")
-    grid = load_grid(grid_path)
+    grid = load_grid(grid_path, real_dir=real_dir)
     background = [] if grid.background is None else [r.to_dict() for r in grid.background.recordings]
     for spec in real_specs:
-        _check_real_spec(spec, background)
+        _check_real_spec(spec, background, real_dir)
     for key in ("data", "out"):
         if key in overrides:
             raise ValueError(f"--set {key}: sim2real sets it (the dataset is OUT/dataset, the run OUT/run)")
@@ -325,7 +329,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
         report = out / f"report-{k}-{real_set_name(spec)}{tag}"
         _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
         rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
-                                                    healthy_prior=healthy_prior)))
+                                                    healthy_prior=healthy_prior, real_dir=real_dir)))
     seconds["benchmark"] = time.perf_counter() - t0
     seconds["total"] = time.perf_counter() - t_start
 
