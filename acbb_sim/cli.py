@@ -47,7 +47,7 @@ def _add_bearing_source(p: argparse.ArgumentParser, required: bool = True) -> No
     g = p.add_mutually_exclusive_group(required=required)
     g.add_argument("--preset", help="bearing preset name: qin2020 (Qin et al. 2020, Table 1) or skf6205 (CWRU drive "
                                     "end)")
-    g.add_argument("--bearing", help="path to a bearing YAML file (README: the bearing file)")
+    g.add_argument("--bearing", help="path to a bearing YAML file (docs/grid.md, Bearing files)")
 
 
 def _bearing_from_args(args):

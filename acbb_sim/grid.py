@@ -61,7 +61,7 @@ Schema (``schema_version: 1``); defaults in brackets::
 
 The keys of ``defect``, ``noise``, ``interference``, ``transfer_path``, ``variation`` and ``solver`` are the
 per-sample options, each declared once in :data:`acbb_sim.options.OPTIONS` with its unit, default, bounds, how it is
-drawn and the row column it gives (the README's grid-key table lists them). A range ``[low, high]`` is drawn per
+drawn and the row column it gives (docs/grid.md's key table lists them). A range ``[low, high]`` is drawn per
 sample from the option's own stream; a single number is a fixed value. ``splits.group_by`` names the grid keys
 that define a group of conditions kept together in one split (default: all five, i.e. one grid point;
 ``[speed_rpm]`` keeps every speed in a single split).
@@ -657,7 +657,7 @@ def profile_speed_jitter_rpm(speeds_rpm) -> float:
 def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
     """The grid sections a realism profile stands for, scaled to the machine.
 
-    ``standard`` is the signal chain measured on the CWRU rig (README, "Results"), written relative to the
+    ``standard`` is the signal chain measured on the CWRU rig (docs/experiments.md), written relative to the
     machine so that one profile is right at 600 rpm / 51.2 kHz and at 1797 rpm / 12 kHz:
 
     - noise: 0-20 dB SNR and a white floor of 0.006-0.25 times the RMS of the grid's reference fault at each

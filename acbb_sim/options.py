@@ -13,7 +13,7 @@ of that column, and one line of docs. Everything else is derived from the table:
 - :mod:`acbb_sim.generate` draws each option from its own stream (:func:`option_rng`), takes the Arrow type of a
   column from :func:`arrow_kind` and its docs from :func:`column_docs`;
 - :mod:`acbb_sim.cli` adds one ``acbb simulate`` flag per column (:func:`parse_flag`);
-- the README's grid-key table (``scripts/readme_tables.py``) lists the entries.
+- the grid-key table of docs/grid.md (``scripts/readme_tables.py``) lists the entries.
 
 Random streams: option ``o`` of sample ``i`` draws from
 ``np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i, 0, o.stream)))``. The keys are fixed and never
@@ -587,7 +587,7 @@ def _plain(v):
 
 
 def keys_table() -> list[tuple[str, str, str, str]]:
-    """``(dotted key, default, draw, meaning)`` per entry, for the README's grid-key table."""
+    """``(dotted key, default, draw, meaning)`` per entry, for the grid-key table of docs/grid.md."""
     out = []
     for o in OPTIONS:
         d = _plain(o.default)

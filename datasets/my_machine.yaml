@@ -1,5 +1,5 @@
 # Template: a grid for your own machine. Copy it and change the machine: the bearing (a preset or a bearing
-# YAML file, see README "Bearing files"), the shaft speeds your machine runs at, the accelerometer's sample rate,
+# YAML file, see docs/grid.md "Bearing files"), the shaft speeds your machine runs at, the accelerometer's sample rate,
 # the loads, and the defect sizes you want to recognise. The signal chain (noise floor relative to the simulated
 # fault level, shaft and mains modulation, a random transfer path at fractions of fs, speed and ball-track
 # variation, and the recommended demodulation band) comes from the `standard` realism profile, scaled to the
