@@ -107,3 +107,54 @@ def test_relative_links_resolve(page):
         elif anchor and resolved.suffix == ".md" and anchor not in anchors(resolved):
             broken.append(f"{target} (no such heading)")
     assert not broken, f"{page.relative_to(ROOT)}: links to missing files: {broken}"
+
+
+# A figure or table made from generated data carries a stamp naming the data it was made from:
+#   <!-- from-data: grid=datasets/a.yaml[,datasets/b.yaml] fingerprint=HEX12[,HEX12] [train=HEX12] -->
+# fingerprint: each grid's ``GridConfig.fingerprint()`` (grid, package and data-format version: equal fingerprints
+# give identical data); train: ``train_defaults_stamp()``, the trainer's default config. A change to a grid, to the
+# data format or to the training defaults fails this test until the figure is made again (its command stands beside
+# it) and the stamp updated.
+STAMP = re.compile(r"<!-- from-data: (?P<body>[^>]*?) -->")
+
+
+def train_defaults_stamp() -> str:
+    """The first 12 hex digits of the SHA-256 of the trainer's default config (without data and out) and the
+    benchmark's default healthy prior: what a results table trained and scored with the defaults depends on."""
+    import dataclasses
+    import hashlib
+    import json
+
+    from training.evaluate import HEALTHY_PRIOR
+    from training.train import load_config
+
+    cfg = {k: v for k, v in dataclasses.asdict(load_config(None)).items() if k not in ("data", "out")}
+    text = json.dumps({"train": cfg, "healthy_prior": HEALTHY_PRIOR}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _stamps():
+    for path in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for m in STAMP.finditer(path.read_text()):
+            fields = dict(part.split("=", 1) for part in m.group("body").split())
+            yield path.name, fields
+
+
+def test_figures_made_from_data_name_the_data_they_were_made_from():
+    from acbb_sim.grid import load_grid
+
+    stamps = list(_stamps())
+    named = {f["grid"] for _, f in stamps}
+    assert "datasets/quick.yaml" in named  # the quick figure and the quick RMS table
+    assert any("datasets/hitsm_mfs.yaml" in g for g in named)  # the results table
+    for where, f in stamps:
+        grids, prints = f["grid"].split(","), f["fingerprint"].split(",")
+        assert len(grids) == len(prints), (where, f)
+        for grid, fp in zip(grids, prints, strict=True):
+            now = load_grid(ROOT / grid).fingerprint()[:12]
+            assert now == fp, (f"{where}: made from {grid} with fingerprint {fp}, which is {now} now: make the "
+                               f"figure again with the command beside it and update its stamp")
+        if "train" in f:
+            assert f["train"] == train_defaults_stamp(), (
+                f"{where}: made with other training defaults (stamp {f['train']}, now {train_defaults_stamp()}): "
+                f"measure it again with today's defaults and update its stamp")
