@@ -39,7 +39,7 @@ LAYERS = {
                 "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.options",
                 "acbb_sim.simulate", "acbb_sim.plotting"),
     "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
-                "acbb_sim.generate", "acbb_sim.shipped"),
+                "acbb_sim.generate", "acbb_sim.timing", "acbb_sim.shipped"),
     "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",
                  "training.data", "training.model", "training.evaluate", "training.train", "training.benchmark"),
     "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow", "acbb_sim.api"),

@@ -1,0 +1,89 @@
+"""How long a dataset will take on this machine: a few samples of the plan itself, timed (``generate-dataset
+--dry-run``).
+
+The rough formula of ``generate.estimate`` was fitted once on one machine and missed by 2-5x on others (a 120-sample
+MFPT grid: 44 s estimated, 17.8 s taken; the CWRU grid 30.5 min against 6.8). Here the plan's own samples are
+simulated, exactly as the run would (``generate.sample_config``, ``simulate.simulate_batch``), so the estimate
+follows the machine, the grid's rate and duration, and its classes:
+
+- per class of the plan, two samples of one condition: the first pays the condition's one-off costs (the
+  quasi-static force table of its speed and loads, the reference fault level of ``noise.floor_rel``), the second
+  only its own;
+- the run's CPU time is the sum over the plan of its class's per-sample time, plus the one-off cost once per
+  distinct (speed, loads) and worker process (loky; threads share one); with speed jitter every sample builds its
+  own force table, which is then part of its per-sample time;
+- its wall time divides that by the speed-up of ``n_jobs`` workers, ``PARALLEL_EFFICIENCY`` per added worker (the
+  two-core development machine: 1.5x-1.96x from one job to two, ``scripts/bench_generate.py``), capped at the cores.
+
+A cold numba cache adds the compile, timed as it happens (the first probe compiles it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections import Counter
+
+__all__ = ["PARALLEL_EFFICIENCY", "timed_estimate"]
+
+PARALLEL_EFFICIENCY = 0.75  # speed-up per worker beyond the first (two cores: 1.5x-1.96x, scripts/bench_generate.py)
+
+
+def _probe_ids(plan) -> dict:
+    """Per fault class of the plan, the ids of the first two samples of its first condition (sample ids are
+    ``condition index * samples_per_condition + k``)."""
+    spc = plan.grid.samples_per_condition
+    first = {}
+    for i, c in enumerate(plan.conditions):
+        first.setdefault(c.fault, i)
+    return {f: [i * spc + k for k in range(min(2, spc))] for f, i in first.items()}
+
+
+def timed_estimate(plan, n_jobs: int, *, cores: int | None = None, clock=time.perf_counter) -> dict:
+    """Wall and CPU time [s] of generating ``plan`` on ``n_jobs`` workers, from its own samples timed here.
+
+    Returns ``{"wall_s", "cpu_s", "compile_s", "per_sample_s": {fault: s}, "per_condition_s": s, "probes": n}``.
+    Nothing is written; a probe that fails (the run would record that sample as failed) counts at its time.
+    """
+    from .generate import _integrator_cached, default_n_jobs, resolve_backend, sample_config
+    from .simulate import simulate_batch
+
+    grid = plan.grid
+    compile_s = 0.0
+    if not _integrator_cached():  # the first simulation compiles: time it alone, on a sample cut short
+        cfg, _ = sample_config(grid, plan.conditions, 0)
+        t0 = clock()
+        try:
+            simulate_batch([dataclasses.replace(cfg, duration_s=min(cfg.duration_s, 0.01))], parallel=False)
+        except Exception:
+            pass
+        compile_s = clock() - t0
+    per_sample, one_off, probes = {}, [], 0
+    for fault, ids in _probe_ids(plan).items():
+        times = []
+        for sid in ids:
+            cfg, _ = sample_config(grid, plan.conditions, sid)  # the first of a condition also sets its level
+            t0 = clock()
+            try:
+                simulate_batch([cfg], parallel=False)
+            except Exception:
+                pass
+            times.append(clock() - t0)
+            probes += 1
+        per_sample[fault] = times[-1]
+        if len(times) == 2:
+            one_off.append(max(0.0, times[0] - times[1]))
+    per_condition = sum(one_off) / len(one_off) if one_off else 0.0
+    spc = grid.samples_per_condition
+    by_fault = Counter(c.fault for c in plan.conditions)
+    cpu = sum(per_sample[f] * n * spc for f, n in by_fault.items())
+    # one-off costs once per distinct (speed, loads) and worker process (loky; threads share one process); with speed
+    # jitter every sample builds its own force table, which its probes' times already hold
+    ops = {(c.speed_rpm, c.radial_load_n, c.axial_load_n) for c in plan.conditions}
+    workers = n_jobs if resolve_backend("auto", n_jobs) == "loky" else 1
+    n_tables = len(ops) * workers
+    cpu += per_condition * n_tables
+    usable = max(1, min(n_jobs, cores or default_n_jobs()))
+    speedup = 1.0 + PARALLEL_EFFICIENCY * (usable - 1)
+    return {"wall_s": cpu / speedup + compile_s, "cpu_s": cpu, "compile_s": compile_s, "per_sample_s": per_sample,
+            "per_condition_s": per_condition, "probes": probes}
