@@ -6,28 +6,42 @@ path fails in a second with one clear line instead of after the simulation or th
 (``open_run_folder``), like a dataset folder. A simulation that cannot fit in memory is refused before it starts
 (``check_memory``). Impossible input is an error (``defect_size_error``); legal but doubtful input is a warning
 on stderr, ``acbb: warning: ...`` (``load_warning``, ``sample_rate_warning``).
+
+Runs that overlap, stop or meet damaged files: one writer per folder and no writer under a reader (``folder_lock``,
+whose handle can hand a writer's lock on to the reading stages that follow, ``share``); a failed or interrupted run
+removes what it wrote and nothing else (``remove_new_folder``: its results by name, its temporary files, and the
+folder only where it made it and nothing else is left in it); files are checked against a SHA-256 read in one
+streaming pass (``sha256_file``); and an error of a library (pyarrow, torch) about a file it read or wrote becomes
+one line naming the file (``reading`` at the places that read, ``library_error`` for the command line's last resort).
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import sys
+import time
 from pathlib import Path
 
-__all__ = ["OutputPathError", "FolderBusyError", "folder_lock", "RUN_ARTEFACTS", "FS_MARGIN", "check_output_file",
-           "check_output_folder",
-           "open_run_folder", "remove_new_folder", "warn", "os_error_message", "available_memory_bytes",
-           "simulation_bytes", "check_memory", "static_load_rating_n", "equivalent_static_load_n", "load_warning",
-           "sample_rate_warning", "defect_size_error", "defect_size_warning", "MIN_DEFECT_MM"]
+__all__ = ["OutputPathError", "FolderBusyError", "FolderLock", "folder_lock", "held_lock", "RUN_ARTEFACTS",
+           "FS_MARGIN", "check_output_file", "check_output_folder", "open_run_folder", "remove_new_folder",
+           "remove_run_files", "sha256_file", "FileReadError", "reading", "library_error", "warn", "os_error_message",
+           "available_memory_bytes", "simulation_bytes", "check_memory", "static_load_rating_n",
+           "equivalent_static_load_n", "load_warning", "sample_rate_warning", "defect_size_error",
+           "defect_size_warning", "MIN_DEFECT_MM"]
 
 RUN_ARTEFACTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png", "summary.md", "ensemble.json",
-                 "evaluate")
+                 "windows.csv", "evaluate")
 """What a run or report folder holds (plus ``seed-*/`` members and ``envelope_*.png``); ``--overwrite`` removes
-these and nothing else."""
+these and nothing else, and so does the clean-up of a failed run (``remove_new_folder``)."""
+
+_TEMPORARY = re.compile(r"^\..+\.tmp(-\d+)?$")
+"""The temporary names the writers use beside their file (``.NAME.tmp-PID``, ``.model.pt.tmp``)."""
 
 
 class OutputPathError(ValueError):
@@ -133,6 +147,51 @@ def _holder(lock: Path) -> str:
     return ""
 
 
+class FolderLock:
+    """The handle ``folder_lock`` yields: ``share`` hands a writer's lock on to the readers of what it wrote; ``memo``
+    is a dict for what the holders in this process want to keep while the lock is held (the trainer: the identity
+    of the dataset it read first, ``training.data.scan_split``)."""
+
+    def __init__(self, folder: Path, fd: int | None, shared: bool):
+        self.folder, self._fd, self.shared = folder, fd, shared
+        self.memo: dict = {}
+
+    def share(self) -> None:
+        """Turn an exclusive lock into a shared one: readers (the training of the dataset just written) may join, a
+        writer still may not. ``flock(2)`` converts the lock held; other acbb processes only try a lock, never wait
+        for one, so none slips in between."""
+        if self._fd is not None and not self.shared:
+            import fcntl
+
+            fcntl.flock(self._fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        self.shared = True
+
+
+_HELD: dict[str, list[FolderLock]] = {}  # resolved folder -> the locks this process holds on it, outermost first
+
+
+def _key(folder) -> str:
+    return str(Path(folder).resolve())
+
+
+def held_lock(folder) -> FolderLock | None:
+    """The outermost lock this process holds on ``folder`` (``folder_lock``), or None."""
+    held = _HELD.get(_key(folder))
+    return held[0] if held else None
+
+
+@contextlib.contextmanager
+def _holding(handle: FolderLock):
+    key = _key(handle.folder)
+    _HELD.setdefault(key, []).append(handle)
+    try:
+        yield handle
+    finally:
+        _HELD[key].remove(handle)
+        if not _HELD[key]:
+            del _HELD[key]
+
+
 @contextlib.contextmanager
 def folder_lock(folder, flag: str = "--out", shared: bool = False):
     """Hold an advisory lock on ``folder`` for the body: one writer at a time, and no writer while readers read.
@@ -141,7 +200,8 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
     writer, or a writer while a reader reads, gets :class:`FolderBusyError` at once, naming the holder, instead of
     both going on and one silently replacing the other's files. The lock is ``flock(2)`` on a hidden file beside the
     folder (``.NAME.acbb-lock``), so it goes with its process, also when that is killed; the last holder removes the
-    file. Where the file system has no locks (some network mounts) the body runs unlocked, with a warning.
+    file. Where the file system has no locks (some network mounts) the body runs unlocked, with a warning. The body
+    gets a :class:`FolderLock` (``share``: from writing to reading without letting a writer in between).
     """
     import fcntl
 
@@ -155,7 +215,8 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
             warn(f"{flag}: cannot lock {folder} ({os_error_message(exc)}); going on without a lock")
-            yield
+            with _holding(FolderLock(folder, None, shared)) as handle:
+                yield handle
             return
         try:
             fcntl.flock(fd, mode | fcntl.LOCK_NB)
@@ -167,7 +228,8 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
         except OSError as exc:  # ENOLCK: no locks on this file system
             os.close(fd)
             warn(f"{flag}: cannot lock {folder} ({os_error_message(exc)}); going on without a lock")
-            yield
+            with _holding(FolderLock(folder, None, shared)) as handle:
+                yield handle
             return
         try:  # the file may have been removed by its last holder between our open and our lock: take the new one
             same = os.stat(lock).st_ino == os.fstat(fd).st_ino
@@ -180,7 +242,8 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
         os.ftruncate(fd, 0)
         os.write(fd, f"{os.getpid()}, {' '.join(sys.argv[:3])}".encode())
     try:
-        yield
+        with _holding(FolderLock(folder, fd, shared)) as handle:
+            yield handle
     finally:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # the last holder: nobody else shares it
@@ -192,11 +255,34 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
         os.close(fd)
 
 
+def remove_run_files(path) -> None:
+    """Remove the results a run wrote in the run folder ``path`` (``RUN_ARTEFACTS``, ``envelope_*.png``, the members'
+    ``seed-*/`` and ``evaluate/`` folders in the same way, and the writers' hidden temporary files); anything else
+    (a file or folder a user put there) stays, and so does a member folder that still holds some."""
+    path = Path(path)
+    if not path.is_dir():
+        return
+    for p in _artefacts(path) + [p for p in path.iterdir() if _TEMPORARY.match(p.name)]:
+        with contextlib.suppress(OSError):
+            if p.is_dir() and not p.is_symlink():
+                remove_run_files(p)
+                p.rmdir()  # only when nothing else is left in it
+            else:
+                p.unlink()
+
+
 def remove_new_folder(path, created: bool) -> None:
-    """After a failure: remove a folder this run created (it holds nothing of anyone else's)."""
+    """After a failure: remove what this run wrote in its run folder ``path``, and the folder itself where this run
+    created it (``created``) and nothing else is left in it.
+
+    ``open_run_folder`` let the run start only in a folder without results (or removed them, ``--overwrite``), so the
+    results found now are this run's (``remove_run_files``); a file someone else put in the folder, before or while
+    the run ran, stays, and with it the folder. A folder this run did not create is never removed.
+    """
+    remove_run_files(path)
     if created:
         with contextlib.suppress(OSError):
-            shutil.rmtree(path)
+            Path(path).rmdir()  # fails, and keeps it, where anything else is left in it
 
 
 def finite_json(obj):
@@ -247,6 +333,100 @@ def os_error_message(exc: OSError) -> str:
         errno.ENOENT: "check the path",
     }.get(exc.errno, "check the path")
     return f"{name}: {what}; {hint}"
+
+
+# ----------------------------------------------------------------------------------------------
+# Checksums and the errors of libraries about files
+
+SETTLED_S = 2.0
+"""A file's checksum is kept for the process (``sha256_file``) once the file had not changed for this long when it
+was read: a file written within the file system's timestamp resolution can change again without its times
+changing."""
+_DIGESTS: dict[tuple, str] = {}
+
+
+def sha256_file(path) -> tuple[str, int]:
+    """SHA-256 (hex) and size [bytes] of a file, read in one streaming pass.
+
+    Kept per process while the file's identity (device, inode, size, modification and change times) stays the same
+    (see ``SETTLED_S``), so that the stages of one process (generate, then train, then the members of an ensemble)
+    read each file once."""
+    with open(path, "rb") as f:
+        st = os.fstat(f.fileno())
+        key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        if key in _DIGESTS:
+            return _DIGESTS[key], st.st_size
+        digest = hashlib.file_digest(f, "sha256").hexdigest()
+        size = f.tell()
+    if size == st.st_size and time.time_ns() - max(st.st_mtime_ns, st.st_ctime_ns) > SETTLED_S * 1e9:
+        _DIGESTS[key] = digest
+    return digest, size
+
+
+class FileReadError(ValueError):
+    """A library (pyarrow, torch) could not read or write a file: damaged, truncated, or not of its kind."""
+
+
+LIBRARIES = ("pyarrow", "torch", "pickle", "_pickle", "zipfile")
+"""Top-level modules whose errors about a file are reported as one line naming the file (``library_error``)."""
+_PATH_ARGUMENTS = ("f", "source", "where", "path", "file", "filename", "name_or_buffer")
+
+
+def _library_frames(exc: BaseException) -> list:
+    """The frames of the library call ``exc`` came out of (outermost first), or [] if it was raised elsewhere."""
+    frames, tb = [], exc.__traceback__
+    while tb is not None:
+        frames.append(tb.tb_frame)
+        tb = tb.tb_next
+
+    def in_library(frame) -> bool:
+        return str(frame.f_globals.get("__name__", "")).partition(".")[0] in LIBRARIES
+
+    if not frames or not (in_library(frames[-1]) or type(exc).__module__.partition(".")[0] in LIBRARIES):
+        return []
+    k = len(frames)
+    while k > 0 and in_library(frames[k - 1]):
+        k -= 1
+    return frames[k:]
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0][:300] if text else type(exc).__name__
+
+
+@contextlib.contextmanager
+def reading(path, hint: str = ""):
+    """Turn a library's error raised in the body (pyarrow's ``ArrowInvalid`` on a damaged Parquet file, torch's
+    ``RuntimeError`` on a truncated checkpoint, ...) into one :class:`FileReadError` ``PATH: what; hint``. The body's
+    other errors pass unchanged."""
+    try:
+        yield
+    except Exception as exc:
+        if isinstance(exc, FileReadError) or not _library_frames(exc):
+            raise
+        raise FileReadError(f"{path}: {_first_line(exc)}" + (f"; {hint}" if hint else "")) from exc
+
+
+def library_error(exc: BaseException) -> str | None:
+    """``FILE: what`` for an error a library raised about a file it was reading or writing (the path the library
+    call was given, or the error's own ``filename``), else None: the command line's last resort for the library
+    errors no ``reading`` named."""
+    frames = _library_frames(exc)
+    if not frames:
+        return None
+    path = getattr(exc, "filename", None) if isinstance(exc, OSError) else None
+    for frame in frames:
+        if path is not None:
+            break
+        for name in _PATH_ARGUMENTS:
+            value = frame.f_locals.get(name)
+            if isinstance(value, str | os.PathLike) and str(value):
+                path = os.fspath(value)
+                break
+    if path is None:
+        return None
+    return f"{path}: {_first_line(exc)}"
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1,8 +1,10 @@
 """Command-line interface: ``acbb <subcommand>``.
 
 Every user error (bad flag, bad file, impossible geometry) ends in one line on stderr and a non-zero
-exit status, never a traceback. The simulator and the trainer (NumPy, SciPy, numba, torch) are imported by the
-commands that use them, not by this module: ``acbb --version`` answers at once.
+exit status, never a traceback; so does an error a library (pyarrow, torch) raises about a file it reads or writes
+(a damaged shard or checkpoint): ``acbb: error: FILE: what`` (``acbb_sim.checks.library_error``). The simulator and
+the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module:
+``acbb --version`` answers at once.
 """
 
 from __future__ import annotations
@@ -634,18 +636,24 @@ def _run(argv, parser) -> int:
                f"pip install 'acbb-sim[{extra}]'" + (" (or first pip install torch==2.13.0 for the CPU wheel)"
                                                     if top == "torch" else ""))
     except (UserError, ValueError) as exc:  # acbb_sim.bearing.BearingError included
-        msg = str(exc)
-    except OSError as exc:  # unreadable or unwritable paths, a full disk
-        from .checks import os_error_message
+        from .checks import library_error
 
-        msg = os_error_message(exc)
+        msg = library_error(exc) or str(exc)  # pyarrow's ArrowInvalid about a file: the file named
+    except OSError as exc:  # unreadable or unwritable paths, a full disk
+        from .checks import library_error, os_error_message
+
+        msg = (library_error(exc) if exc.filename is None else None) or os_error_message(exc)
     except RuntimeError as exc:
+        from .checks import library_error
         from .quasi_static import QuasiStaticError  # here, not above: it imports the solver
 
-        if not isinstance(exc, QuasiStaticError):
-            raise
-        msg = (f"the quasi-static solver found no equilibrium: {exc}; the loads or the speed are beyond what it "
-               f"represents (a load under ~1 N, or far beyond the static load rating): change them")
+        if isinstance(exc, QuasiStaticError):
+            msg = (f"the quasi-static solver found no equilibrium: {exc}; the loads or the speed are beyond what it "
+                   f"represents (a load under ~1 N, or far beyond the static load rating): change them")
+        else:  # torch's errors on a damaged or unwritable file (a truncated checkpoint, a full disk): FILE: what
+            msg = library_error(exc)
+            if msg is None:
+                raise
     except MemoryError as exc:
         msg = f"out of memory{': ' + str(exc) if str(exc) else ''}"
     except Terminated as exc:
@@ -654,6 +662,12 @@ def _run(argv, parser) -> int:
     except KeyboardInterrupt:
         print("acbb: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # other library errors about a file (an unpickler's, pyarrow's type errors): FILE: what
+        from .checks import library_error
+
+        msg = library_error(exc)
+        if msg is None:
+            raise
     print(f"acbb: error: {_one_line(msg)}", file=sys.stderr)
     return 2
 

@@ -16,11 +16,20 @@ One sample is followed from the grid to a row like this:
 3. Workers (joblib: threads or loky processes locally, or a Dask cluster) simulate chunks of a shard, one thread each;
    the parent assembles each shard in sample order and writes it atomically (temporary name, fsync,
    rename). A rerun skips the shards already on disk, so an interrupted run resumes to the same bytes.
-4. ``OUT/dataset_info.json`` (resolved grid, version, schema, counts, completion state, failed samples) and
-   ``OUT/README.md`` (a Hugging Face dataset card) describe the folder. The resolved grid is a grid file itself
-   (``generate-dataset --grid OUT/dataset_info.json`` rebuilds the folder).
+4. ``OUT/dataset_info.json`` (resolved grid, version, schema, counts, completion state, failed samples, shard
+   checksums) and ``OUT/README.md`` (a Hugging Face dataset card) describe the folder. The resolved grid is a grid
+   file itself (``generate-dataset --grid OUT/dataset_info.json`` rebuilds the folder).
 5. A row holds every value of its simulation, so :func:`rebuild_row` (``acbb simulate --from-row``) simulates one
    stored row again from its columns (:func:`config_from_row`) and the grid's bearing (and background), bit for bit.
+
+Checksums: ``dataset_info.json`` lists every finished shard under ``shard_checksums`` (file name -> ``{"sha256",
+"bytes"}``: the SHA-256 of the file and its size, taken from the temporary file before it is renamed into place; the
+shard's bytes are what they were without it). A rerun (resume) checks every shard on disk against it, in one
+streaming pass, and writes again a shard that differs (damaged after it was written) as it does one that is truncated
+or not a shard of the grid; a shard with no record (a folder written before the checksums, or a run killed between a
+shard and the next rewrite of ``dataset_info.json``) is taken as it is and recorded. The trainer
+(``training.data.scan_split``) checks the shards against the list before it reads them; a folder with no list is
+read as before.
 
 Splits: the conditions are grouped by ``splits.group_by``; groups are stratified by fault class (when the
 fault is part of the grouping), shuffled with ``SeedSequence(seed)`` and allotted to splits by largest
@@ -34,6 +43,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import sys
 import time
 from collections import Counter
@@ -44,7 +54,7 @@ from string import Template
 import numpy as np
 
 from . import DATA_FORMAT_VERSION, __version__
-from .checks import check_output_folder, folder_lock
+from .checks import check_output_folder, folder_lock, held_lock, sha256_file, warn
 from .grid import CHANNELS, DATASET_FORMAT, GRID_AXES, GridConfig
 from .options import arrow_kind, column_docs, column_options, option, option_rng
 from .sensor import random_modes
@@ -158,6 +168,13 @@ _KNOWN_COLUMNS = {*ROW_COLUMNS, *EXTRA_COLUMNS, *BACKGROUND_COLUMNS}
 
 class DatasetFolderError(ValueError):
     """The output folder cannot be used as asked (different grid, foreign content, ...)."""
+
+
+SHARD_NAME = re.compile(r"^[a-z][a-z0-9_]*-\d{5}-of-\d{5}\.parquet$")
+"""The name of a shard (``Shard.name``) of any split and shard count: what the generator may remove from
+``data/`` (a user's other files there are left alone)."""
+TEMPORARY_NAME = re.compile(r"^\..+\.tmp-\d+$")
+"""The temporary name of a file being written (``_atomic_write_bytes``), left behind by a run that was killed."""
 
 
 class GenerationFailedError(ValueError):
@@ -758,19 +775,25 @@ def rows_to_table(rows: list[dict], metadata: dict | None = None, schema=None):
     return pa.Table.from_arrays(arrays, schema=schema.with_metadata(meta))
 
 
-def _atomic_write_bytes(path: Path, write) -> None:
-    """Write via ``write(file)`` to a hidden temporary name, fsync, then rename over ``path``."""
+def _atomic_write_bytes(path: Path, write, checksum: bool = False) -> dict | None:
+    """Write via ``write(file)`` to a hidden temporary name, fsync, then rename over ``path``. With ``checksum``:
+    returns ``{"sha256", "bytes"}`` of the file as written, read back before the rename."""
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         with open(tmp, "wb") as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        digest = None
+        if checksum:
+            sha, size = sha256_file(tmp)
+            digest = {"sha256": sha, "bytes": size}
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+    return digest
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
@@ -830,8 +853,8 @@ def _write_shard(path: Path, plan: Plan, shard: Shard, rows: list[dict]) -> dict
                                "acbb_grid": grid.to_dict()}, shard_schema(grid))  # acbb_sim_version: added there
     # Dictionary encoding only for the label strings: on float signals it costs ~50 % more disk for nothing.
     labels = [f.name for f in table.schema if str(f.type) == "string"]
-    _atomic_write_bytes(path, lambda f: pq.write_table(table, f, use_dictionary=labels))
-    return summary
+    checksum = _atomic_write_bytes(path, lambda f: pq.write_table(table, f, use_dictionary=labels), checksum=True)
+    return {**summary, "checksum": checksum}  # the checksum: for dataset_info.json, not in the shard
 
 
 def _read_summary(path: Path, fingerprint: str, shard: Shard) -> dict | None:
@@ -891,6 +914,9 @@ def _info(plan: Plan, summaries: dict[str, dict], state: str) -> dict:
                      "samples_failed": len(failed)},
         "counts_by_fault": dict(sorted(total.items())),
         "splits": splits,
+        # SHA-256 and size of each finished shard: checked by a rerun and by the trainer before they read it
+        "shard_checksums": {s.name: summaries[s.name]["checksum"] for s in plan.shards
+                            if "checksum" in summaries.get(s.name, {})},
         "failed_samples": failed,
         "schema": [{"name": f.name, "type": str(f.type), "description": COLUMN_DOCS.get(f.name, "")}
                    for f in stored_schema(grid)],
@@ -1138,9 +1164,15 @@ def _folder_state(out: Path, grid: GridConfig) -> tuple[str, str]:
 
 
 def _clear(out: Path) -> None:
-    import shutil
-
-    shutil.rmtree(out / DATA_DIR, ignore_errors=True)
+    """``--overwrite``: remove the dataset's own files (its shards, temporary files, description and card); a file
+    anyone else put in the folder or in ``data/`` stays, and ``data/`` with it."""
+    data = out / DATA_DIR
+    if data.is_dir():
+        for p in data.iterdir():
+            if (SHARD_NAME.match(p.name) or TEMPORARY_NAME.match(p.name)) and p.is_file():
+                p.unlink()
+        with contextlib.suppress(OSError):
+            data.rmdir()  # only when nothing else is left in it
     for name in (INFO_FILE, CARD_FILE):
         with contextlib.suppress(FileNotFoundError):
             (out / name).unlink()
@@ -1318,7 +1350,7 @@ def _backend(backend: str, scheduler: str | None):
 
 
 def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, backend: str = "auto",
-             scheduler: str | None = None, overwrite: bool = False, progress: bool = True) -> dict:
+             scheduler: str | None = None, overwrite: bool = False, progress: bool = True, lock: bool = True) -> dict:
     """Simulate a grid into a dataset folder, resuming whatever is already there.
 
     Parameters
@@ -1339,6 +1371,9 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
         Replace a dataset folder made from another grid (or this one) instead of refusing / resuming.
     progress : bool
         Show a tqdm progress bar (samples, rate, ETA) on stderr.
+    lock : bool
+        Take the folder's writer lock (``checks.folder_lock``) for the run. False only where the caller holds it
+        exclusively already (``acbb sim2real``, which hands it on to its training: ``FolderLock.share``).
 
     Returns
     -------
@@ -1358,8 +1393,12 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
     backend = resolve_backend(backend, jobs)
     check_plan(plan, jobs if backend != "dask" else None)
     check_output_folder(out, "--out")
-    with folder_lock(out, "--out"), _backend(backend, scheduler) as parallel_kw:  # one writer per dataset folder
-        msg = disk_space_error(plan, out, jobs, overwrite)
+    if not lock:
+        held = held_lock(out)
+        if held is None or held.shared:
+            raise ValueError(f"generate(lock=False): the caller must hold folder_lock({str(out)!r}) exclusively")
+    with folder_lock(out, "--out") if lock else contextlib.nullcontext(), _backend(backend, scheduler) as parallel_kw:
+        msg = disk_space_error(plan, out, jobs, overwrite)  # (one writer per dataset folder: the lock above)
         if msg:
             raise DiskSpaceError(msg)
         summaries = _open_folder(out, plan, overwrite)
@@ -1368,7 +1407,12 @@ def generate(grid: GridConfig, out: str | Path, *, n_jobs: int | None = None, ba
         todo = [s for s in plan.shards if s.name not in summaries]
         if todo:
             jobs = jobs if backend != "dask" else -1  # dask: every worker of the cluster
-            _run_shards(out, plan, todo, summaries, joblib_kw={"n_jobs": jobs, **parallel_kw}, progress=progress)
+            try:
+                _run_shards(out, plan, todo, summaries, joblib_kw={"n_jobs": jobs, **parallel_kw}, progress=progress)
+            except BaseException:  # interrupted or failed: record the shards finished so far, checksums included
+                with contextlib.suppress(Exception):
+                    _write_description(out, plan, summaries, "running")
+                raise
         n_failed = sum(len(d["failed_samples"]) for d in summaries.values())
         if n_failed > MAX_FAILED_SHARE * plan.n_samples:
             _write_description(out, plan, summaries, "failed")
@@ -1436,25 +1480,51 @@ def _open_folder(out: Path, plan: Plan, overwrite: bool) -> dict[str, dict]:
         raise DatasetFolderError(f"--out: {why}; use --overwrite to replace it or choose another folder")
     if overwrite and state != "new":
         _clear(out)
+    recorded = _recorded_checksums(out) if state == "same" and not overwrite else {}
     data = out / DATA_DIR
     data.mkdir(parents=True, exist_ok=True)
-    for stale in data.glob(".*.tmp-*"):  # left by an interrupted run
-        stale.unlink()
+    for stale in data.iterdir():  # left by an interrupted run
+        if TEMPORARY_NAME.match(stale.name) and stale.is_file():
+            stale.unlink()
     planned = {shard.name for shard in plan.shards}
-    for stray in data.glob("*.parquet"):  # a shard of another shard count: a Hugging Face loader would read it
-        if stray.name not in planned:
+    for stray in sorted(data.glob("*.parquet")):
+        if stray.name in planned:
+            continue
+        if SHARD_NAME.match(stray.name):  # a shard of another shard count: a Hugging Face loader would read it
             stray.unlink()
+        else:
+            warn(f"--out: {stray} is not a shard of this dataset; left in place (a Parquet reader of {data} "
+                 f"reads it too)")
     summaries = {}
     for shard in plan.shards:
         path = data / shard.name
         if path.exists():
             summary = _read_summary(path, grid.fingerprint(), shard)
+            if summary is not None:
+                digest, size = sha256_file(path)
+                want = recorded.get(shard.name)
+                if isinstance(want, dict) and (want.get("sha256"), want.get("bytes")) != (digest, size):
+                    print(f"acbb: note: {path} differs from the checksum recorded when it was written ({size} "
+                          f"bytes, SHA-256 {digest[:12]}...; recorded {want.get('bytes')} bytes, "
+                          f"{str(want.get('sha256'))[:12]}...): damaged; writing it again", file=sys.stderr)
+                    summary = None
+                else:
+                    summary["checksum"] = {"sha256": digest, "bytes": size}
             if summary is None:
-                path.unlink()  # not a complete shard of this grid: redo it
+                path.unlink()  # not a complete, intact shard of this grid: redo it
             else:
                 summaries[shard.name] = summary
     _write_description(out, plan, summaries, "running")
     return summaries
+
+
+def _recorded_checksums(out: Path) -> dict:
+    """The ``shard_checksums`` of the folder's ``dataset_info.json`` ({} where it records none)."""
+    try:
+        sums = json.loads((out / INFO_FILE).read_text()).get("shard_checksums")
+    except (OSError, ValueError, AttributeError):
+        return {}
+    return sums if isinstance(sums, dict) else {}
 
 
 def _integrator_cached() -> bool:

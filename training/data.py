@@ -7,12 +7,30 @@ buffer), so memory does not grow with the dataset.
 
 One row of ``n`` samples gives ``1 + (n - window_length) // hop`` windows. Each window is z-scored per channel
 before it becomes a model input (``training.features.represent``), so absolute amplitude cannot leak labels.
+
+Nothing is read that is not what was written, and nothing from two datasets at once:
+
+- ``scan_split`` checks each shard against the SHA-256 and size that ``dataset_info.json`` records for it
+  (``shard_checksums``, written by ``acbb generate``; one streaming pass per file, kept for the process while the
+  file stays the same) and each shard's own grid fingerprint against the folder's, and names a damaged or foreign
+  shard with what to do (rerun ``generate-dataset``, which regenerates it). A folder written before the checksums
+  records none and is read as before.
+- Under the dataset's lock (``acbb_sim.checks.folder_lock``, which ``acbb train`` holds for the whole run) the first
+  scan remembers the dataset's identity (``dataset_id``, grid fingerprint, shard checksums) and every later scan of
+  the run (the other splits, the other members of an ensemble) must find the same, so a folder regenerated between
+  two scans is an error, not a model trained on one dataset and tested on another.
+- ``ShardWindows`` checks, before and after every pass over its shards, that each file is the one it was given
+  (device, inode, size, modification time), and under the dataset's lock that every shard the run's scans read, of
+  every split, is still the one they read: a shard replaced or changed while training is an error at the end of the
+  pass it happened in, at the latest at the validation pass the trainer makes just before it writes the model.
+- A file that pyarrow cannot read is one ``DatasetError``-like line naming it (``acbb_sim.checks.reading``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,13 +42,14 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from acbb_sim import DATA_FORMAT_VERSION
+from acbb_sim.checks import held_lock, reading, sha256_file
 from acbb_sim.simulate import FAULTS
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
 from .windows import window_starts
 
 __all__ = ["LABELS", "SPLITS", "DatasetError", "WindowSpec", "Augment", "SplitSummary", "read_dataset_info",
-           "split_files", "scan_split", "iter_rows", "ShardWindows"]
+           "split_files", "verify_shards", "scan_split", "iter_rows", "ShardWindows"]
 
 LABELS = FAULTS  # label vocabulary, index = class id: healthy, outer_race, inner_race, ball
 SPLITS = ("train", "validation", "test")
@@ -233,6 +252,90 @@ def split_files(data_dir, split: str) -> list[Path]:
     return files
 
 
+def _regenerate_hint(data_dir) -> str:
+    return (f"rerun generate-dataset with this dataset's grid and --out {data_dir} (e.g. --grid "
+            f"{Path(data_dir) / 'dataset_info.json'}): it checks every shard and writes a damaged one again")
+
+
+def _info_or_empty(data_dir) -> dict:
+    """``dataset_info.json`` as it is, or {} where it is missing or not a JSON object (``read_dataset_info`` is what
+    reports a bad one; a scan only takes the checksums and the fingerprint from it)."""
+    try:
+        info = json.loads(Path(data_dir, "dataset_info.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
+def verify_shards(data_dir, files, info: dict) -> None:
+    """Check each of ``files`` against the SHA-256 and size ``info`` (``dataset_info.json``) records for it under
+    ``shard_checksums``; a dataset that records none (written before the checksums) is not checked.
+
+    Raises ``DatasetError`` naming the first shard that is not listed, has another size (truncated) or another
+    SHA-256 (damaged), and what to do.
+    """
+    sums = info.get("shard_checksums")
+    if not isinstance(sums, dict) or not sums:
+        return
+    for path in files:
+        path = Path(path)
+        want = sums.get(path.name)
+        if not isinstance(want, dict):
+            raise DatasetError(f"{path}: not listed in dataset_info.json's shard_checksums: the generation that wrote "
+                               f"it did not finish recording it; {_regenerate_hint(data_dir)}")
+        digest, size = sha256_file(path)
+        if size != want.get("bytes"):
+            raise DatasetError(f"{path}: damaged: {size} bytes, {want.get('bytes')} when it was written (truncated or "
+                               f"changed since); {_regenerate_hint(data_dir)}")
+        if digest != want.get("sha256"):
+            raise DatasetError(f"{path}: damaged: its SHA-256 {digest[:12]}... is not the "
+                               f"{str(want.get('sha256'))[:12]}... recorded in dataset_info.json when it was written; "
+                               f"{_regenerate_hint(data_dir)}")
+
+
+def _identity(info: dict) -> dict:
+    return {k: info.get(k) for k in ("dataset_id", "grid_sha256", "shard_checksums")}
+
+
+def _check_same_dataset(data_dir, info: dict) -> None:
+    """Under the dataset's lock: the first scan's dataset identity is remembered, a later scan must see the same."""
+    lock = held_lock(data_dir)
+    if lock is None:
+        return
+    first = lock.memo.setdefault("dataset_identity", _identity(info))
+    now = _identity(info)
+    if now != first:
+        what = next(k for k in now if now[k] != first[k])
+        raise DatasetError(f"{data_dir}: the dataset changed while this run read it (its {what} is not what the first "
+                           f"split's scan found: {str(first[what])[:40]!r} -> {str(now[what])[:40]!r}): it was "
+                           f"regenerated meanwhile; nothing is kept: train again once it is complete")
+
+
+def _check_shard_grid(path: Path, pf: pq.ParquetFile, info: dict, data_dir) -> None:
+    """A shard's own grid fingerprint (its ``acbb_shard`` summary) must be the folder's (``dataset_info.json``)."""
+    want = info.get("grid_sha256")
+    meta = pf.schema_arrow.metadata or {}
+    raw = meta.get(b"acbb_shard") or meta.get(b"acbb_dataset")
+    if not want or raw is None:
+        return
+    try:
+        got = json.loads(raw).get("grid_sha256")
+    except (ValueError, AttributeError):
+        return
+    if got and got != want:
+        raise DatasetError(f"{path}: a shard of another dataset (grid fingerprint {got[:12]}..., the folder's is "
+                           f"{want[:12]}...): the folder mixes two generations; {_regenerate_hint(data_dir)}")
+
+
+def _file_identity(path) -> tuple | None:
+    """(device, inode, size, modification time) of a file, None where it does not exist."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns
+
+
 def _check_schema(path: Path, schema: pa.Schema, channels) -> None:
     for name in channels:
         if name not in schema.names:
@@ -252,21 +355,32 @@ def scan_split(data_dir, split: str | tuple[str, ...], spec: WindowSpec, labels=
     """A metadata-only pass over a split (or several, taken as one: their files in turn, e.g. ``("train",
     "validation")``): counts, class balance, defect-size statistics, and every check.
 
-    Raises ``DatasetError`` for a missing or empty split, a schema mismatch, a fault label outside ``labels``, or
+    Raises ``DatasetError`` for a missing or empty split, a damaged shard (``verify_shards``), a shard of another
+    grid, a dataset that changed since the run's first scan, a schema mismatch, a fault label outside ``labels``, or
     rows shorter than one window.
     """
     names = (split,) if isinstance(split, str) else tuple(split)
     split = "+".join(names)
     files = [f for name in names for f in split_files(data_dir, name)]
+    info = _info_or_empty(data_dir)
+    _check_same_dataset(data_dir, info)
+    lock = held_lock(data_dir)
+    if lock is not None:  # every shard this run read, as it read it: what ShardWindows checks again
+        lock.memo.setdefault("files", {}).update({Path(path): _file_identity(path) for path in files})
+    verify_shards(data_dir, files, info)
+    hint = _regenerate_hint(data_dir)
     n_rows = n_windows = 0
     counts = dict.fromkeys(labels, 0)
     s1 = s2 = n_size = 0.0
     for path in files:
-        pf = pq.ParquetFile(path)
+        with reading(path, hint):
+            pf = pq.ParquetFile(path)
         _check_schema(path, pf.schema_arrow, spec.channels)
+        _check_shard_grid(path, pf, info, data_dir)
         for rg in range(pf.num_row_groups):
-            t = pf.read_row_group(rg, columns=["fault", "status", "fs_hz", "duration_s", "defect_length_mm",
-                                               "speed_rpm"])
+            with reading(path, hint):
+                t = pf.read_row_group(rg, columns=["fault", "status", "fs_hz", "duration_s", "defect_length_mm",
+                                                   "speed_rpm"])
             ok = np.asarray(t.column("status").to_pylist()) == "ok"
             faults = np.asarray(t.column("fault").to_pylist(), dtype=object)[ok]
             unknown = sorted(set(faults) - set(labels))
@@ -301,7 +415,8 @@ def scan_split(data_dir, split: str | tuple[str, ...], spec: WindowSpec, labels=
 def iter_rows(path, rg: int, channels):
     """The ``status == 'ok'`` rows of one row group: ``(signals (C, n) float64, metadata dict)``."""
     cols = [*channels, *META_COLUMNS]
-    t = pq.ParquetFile(path).read_row_group(rg, columns=cols)
+    with reading(path, "the shard is damaged or was replaced while it was read"):
+        t = pq.ParquetFile(path).read_row_group(rg, columns=cols)
     meta = {c: t.column(c).to_pylist() for c in META_COLUMNS}
     signals = []  # per channel: (offsets, values) of the list column, without a copy
     for c in channels:
@@ -335,6 +450,10 @@ class ShardWindows(IterableDataset):
         self._cache: dict = {}
         self._cached_bytes = 0
         self.files = [Path(f) for f in files]
+        # each file as it is now (and, under the dataset's lock, as the run's scans found it): a pass that finds
+        # another is an error
+        self._identity = {f: _file_identity(f) for f in self.files}
+        self._data_dir = self.files[0].parent.parent if self.files else None
         self.spec = spec
         self.label_id = {lab: i for i, lab in enumerate(labels)}
         self.shuffle = shuffle
@@ -346,8 +465,25 @@ class ShardWindows(IterableDataset):
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
 
+    def _check_unchanged(self) -> None:
+        """Every file is the one this dataset was given (``_file_identity``), and so is every shard the run's scans
+        read under the dataset's lock (``acbb_sim.checks.held_lock``), else ``DatasetError``."""
+        lock = held_lock(self._data_dir) if self._data_dir is not None else None
+        files = {**self._identity, **(lock.memo.get("files", {}) if lock is not None else {})}  # the scans' first
+        for f, was in files.items():
+            if was is None:
+                continue
+            now = _file_identity(f)
+            if now != was:
+                what = "removed" if now is None else "replaced or changed"
+                raise DatasetError(f"{f}: {what} while it was being read (the dataset was regenerated or edited during "
+                                   f"training); nothing is kept: train again once the dataset is complete")
+
     def _units(self, rng: np.random.Generator) -> list[tuple[Path, int]]:
-        units = [(f, rg) for f in self.files for rg in range(pq.ParquetFile(f).num_row_groups)]
+        units = []
+        for f in self.files:
+            with reading(f, "the shard is damaged or was replaced while it was read"):
+                units += [(f, rg) for rg in range(pq.ParquetFile(f).num_row_groups)]
         if self.shuffle:
             units = [units[i] for i in rng.permutation(len(units))]
         info = get_worker_info()
@@ -386,6 +522,7 @@ class ShardWindows(IterableDataset):
                 torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
 
     def __iter__(self):
+        self._check_unchanged()
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.epoch,)))
         buffer = []
         for path, rg in self._units(rng):
@@ -409,6 +546,7 @@ class ShardWindows(IterableDataset):
                     j = int(rng.integers(len(buffer)))
                     yield buffer[j]
                     buffer[j] = item
+        self._check_unchanged()  # the pass read the files the scan checked (cached inputs: still the same files)
         if buffer:
             for j in rng.permutation(len(buffer)):
                 yield buffer[j]

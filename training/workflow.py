@@ -8,6 +8,11 @@ Each step calls the stage's own Python API (``acbb_sim.generate.generate``, ``tr
     DIR/run/                     acbb train --data DIR/dataset --out DIR/run [--seeds N]
     DIR/report-<k>-<name>/       acbb benchmark --model DIR/run --real SPEC_k --out DIR/report-<k>-<name>
     DIR/summary.md, summary.json one row per real set, and the wall seconds of each stage
+
+``sim2real`` holds the dataset's lock from the first stage to the last: exclusive while it generates (also where the
+dataset is complete and the generator only checks it), shared from then on, so that a second ``sim2real`` (or a
+``generate``) on the same folder is refused at once instead of regenerating the dataset, or replacing the run, under
+the first.
 """
 
 from __future__ import annotations
@@ -307,37 +312,46 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
     seconds = {}
 
-    _stage(f"sim2real 1/3: generate {grid_path} -> {out / 'dataset'}")
-    t0 = time.perf_counter()
-    info = generate(grid, out / "dataset", n_jobs=n_jobs, progress=progress)
-    seconds["generate"] = time.perf_counter() - t0
-    # again, now that the dataset exists: it may recommend training keys (its grid's `training:`), as for acbb train
-    cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
+    # The dataset's writer lock from the first stage to the last: exclusive while it is generated (also when it is
+    # complete already and the generator only checks it), then shared (FolderLock.share) while it is trained on and
+    # its model benchmarked, so that another sim2real (or generate) on this folder is refused at once instead of
+    # regenerating the dataset, or replacing the run, under this one.
+    with folder_lock(out / "dataset", "--out") as dataset_lock:
+        _stage(f"sim2real 1/3: generate {grid_path} -> {out / 'dataset'}")
+        t0 = time.perf_counter()
+        info = generate(grid, out / "dataset", n_jobs=n_jobs, progress=progress, lock=False)  # under dataset_lock
+        dataset_lock.share()  # the training may read it now; still no other writer
+        seconds["generate"] = time.perf_counter() - t0
+        # again, now that the dataset exists: it may recommend training keys (its grid's `training:`), as for
+        # acbb train
+        cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
 
-    n_members = n_seeds * len(cfg.views)
-    _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_members) if n_members > 1 else 'one model'} -> {cfg.out}")
-    t0 = time.perf_counter()
-    # OUT/run belongs to this workflow: a rerun replaces it (also with another --seeds: nothing of the previous run,
-    # which `benchmark --model OUT/run` could pick, stays).
-    run = train_run(cfg, n_seeds if n_seeds > 1 else None, overwrite=True)
-    synthetic_accuracy = run["test_accuracy"]
-    seconds["train"] = time.perf_counter() - t0
+        n_members = n_seeds * len(cfg.views)
+        _stage(f"sim2real 2/3: train {'an ensemble of ' + str(n_members) if n_members > 1 else 'one model'} "
+               f"-> {cfg.out}")
+        t0 = time.perf_counter()
+        # OUT/run belongs to this workflow: a rerun replaces it (also with another --seeds: nothing of the previous
+        # run, which `benchmark --model OUT/run` could pick, stays).
+        run = train_run(cfg, n_seeds if n_seeds > 1 else None, overwrite=True)
+        synthetic_accuracy = run["test_accuracy"]
+        seconds["train"] = time.perf_counter() - t0
 
-    rows = []
-    t0 = time.perf_counter()
-    for k, spec in enumerate(real_specs, start=1):
-        report = out / f"report-{k}-{real_set_name(spec)}{tag}"
-        _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
-        rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
-                                                    healthy_prior=healthy_prior, real_dir=real_dir)))
-    seconds["benchmark"] = time.perf_counter() - t0
-    seconds["total"] = time.perf_counter() - t_start
+        rows = []
+        t0 = time.perf_counter()
+        for k, spec in enumerate(real_specs, start=1):
+            report = out / f"report-{k}-{real_set_name(spec)}{tag}"
+            _stage(f"sim2real 3/3: benchmark {k}/{len(real_specs)}: {spec} -> {report}")
+            rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
+                                                        healthy_prior=healthy_prior, real_dir=real_dir)))
+        seconds["benchmark"] = time.perf_counter() - t0
+        seconds["total"] = time.perf_counter() - t_start
 
-    summary = {
-        "grid": str(grid_path), "dataset": str(out / "dataset"), "dataset_id": info["dataset_id"],
-        "run": str(out / run_name), "n_members": n_members, "synthetic_test_accuracy": synthetic_accuracy,
-        "config": _plain(dataclasses.asdict(cfg)), "healthy_prior": healthy_prior, "rows": rows, "seconds": seconds,
-    }
-    write_json(out / f"summary{tag}.json", _plain(summary), indent=2)
-    _write_text(out / f"summary{tag}.md", _summary_md(summary))
-    return summary
+        summary = {
+            "grid": str(grid_path), "dataset": str(out / "dataset"), "dataset_id": info["dataset_id"],
+            "run": str(out / run_name), "n_members": n_members, "synthetic_test_accuracy": synthetic_accuracy,
+            "config": _plain(dataclasses.asdict(cfg)), "healthy_prior": healthy_prior, "rows": rows,
+            "seconds": seconds,
+        }
+        write_json(out / f"summary{tag}.json", _plain(summary), indent=2)
+        _write_text(out / f"summary{tag}.md", _summary_md(summary))
+        return summary

@@ -1,0 +1,232 @@
+"""Soak test of interrupted dataset generation, run by hand: nothing lost, nothing silently wrong.
+
+    python scripts/soak.py [--runs 20] [--seed 0] [--samples-per-condition 2] [--n-jobs 2] [--out DIR] [--keep]
+
+1. Generates a tiny grid (2 speeds x 4 classes of the CWRU bearing, 0.1 s at 12 kHz, one sample per shard) once
+   without interruption, with ``generate-dataset`` in a subprocess: the reference.
+2. ``--runs`` times, starts ``generate-dataset`` on a second folder and stops it at a random moment with SIGKILL or
+   SIGTERM, chosen at random; each run resumes what the one before left. A quarter of the moments fall in the start-up
+   (imports, lock, the check of the shards already there: uniform up to when the reference run wrote its first
+   shard); the others while shards are written: once the run has described the folder as running (its start-up
+   done) and written 0, 1 or 2 shards of its own, a random fraction of the reference's time per shard later (so
+   that the moments follow the run, whatever the machine's load). The signals and moments come from ``--seed``.
+3. One more run finishes the dataset. It must be byte-identical to the reference: every file, the shards, the
+   ``dataset_info.json`` with its shard checksums and the ``README.md`` card.
+4. ``acbb train`` (one epoch, small windows, no baseline) must run on it.
+
+Prints each interruption (signal, seconds after the start, exit status, shards on disk, the folder's state) and the
+verdict; the exit status is 0 only if the dataset is identical and the training ran. A run that ended before its
+signal came is reported as such (the later runs of a complete dataset only check it). The folders are removed at the
+end unless ``--keep`` (or something failed: then they are kept and named).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+GRID = """\
+schema_version: 1
+dataset_id: soak
+seed: 3
+bearing: skf6205
+model: original
+signal: {{fs_hz: 12000, duration_s: 0.1}}
+grid: {{speed_rpm: [1730, 1797], radial_load_n: [300], axial_load_n: [0],
+        fault: [healthy, outer_race, inner_race, ball], defect_length_mm: [0.356]}}
+samples_per_condition: {spc}
+shard_size: 1
+noise: {{snr_db: 10, rms_m_s2: 1.0}}
+splits: {{fractions: {{train: 0.34, validation: 0.33, test: 0.33}}}}
+"""
+"""The tiny grid (``tests/test_workflow.py``'s, one sample per shard so that a run has many moments to stop at)."""
+
+TRAIN_SETS = {"representation": "envelope_order", "window_length": 512, "train_hop": 256, "epochs": 1,
+              "batch_size": 16, "threads": 1, "baseline": "false", "window_revolutions": "null",
+              "envelope_whiten": "none"}
+"""A small, fast training: 512-sample windows of the 1200-sample rows, one epoch, no classical baseline."""
+
+SIGNALS = (signal.SIGKILL, signal.SIGTERM)
+
+
+def _generate_cmd(grid: Path, out: Path, n_jobs: int) -> list[str]:
+    return [sys.executable, "-m", "acbb_sim.cli", "generate", "--grid", str(grid), "--out", str(out),
+            "--n-jobs", str(n_jobs), "--no-progress"]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file of a folder, by relative path -> bytes."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _state(folder: Path) -> str:
+    try:
+        return json.loads((folder / "dataset_info.json").read_text())["state"]
+    except (OSError, ValueError, KeyError):
+        return "none"
+
+
+def _shards(folder: Path) -> int:
+    return len(list(folder.glob("data/*.parquet")))
+
+
+def _shard_files(folder: Path) -> set[tuple[str, int]]:
+    """The shards on disk as (name, inode): a shard written again is a new one."""
+    out = set()
+    for p in folder.glob("data/*.parquet"):
+        try:
+            out.add((p.name, p.stat().st_ino))
+        except FileNotFoundError:
+            pass
+    return out
+
+
+def _info_identity(folder: Path) -> tuple | None:
+    try:
+        st = (folder / "dataset_info.json").stat()
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_mtime_ns
+
+
+def interrupted_run(cmd: list[str], sig: signal.Signals, folder: Path, delay_s: float,
+                    after_shards: int | None = None) -> tuple[int | None, float | None]:
+    """Start ``cmd`` (a run into ``folder``) and send it ``sig`` ``delay_s`` seconds after it starts, or, with
+    ``after_shards``, ``delay_s`` seconds after it has rewritten ``dataset_info.json`` (the start-up done: the shards
+    on disk checked, the folder described as running) and written that many shards; returns (exit status, seconds
+    from the start to the signal; None: the run ended before it)."""
+    before, info = _shard_files(folder), _info_identity(folder)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    if after_shards is not None:
+        while _info_identity(folder) in (None, info) or len(_shard_files(folder) - before) < after_shards:
+            if proc.poll() is not None:
+                return proc.returncode, None
+            time.sleep(0.002)
+    try:
+        proc.wait(timeout=delay_s)
+        return proc.returncode, None  # it ended before the signal
+    except subprocess.TimeoutExpired:
+        pass
+    at = time.perf_counter() - t0
+    if sig == signal.SIGKILL:
+        os.killpg(proc.pid, signal.SIGKILL)  # the process group: worker processes too, as a kill -9 of a job would
+    else:
+        proc.send_signal(sig)
+    try:
+        proc.wait(timeout=120)
+    except subprocess.TimeoutExpired:  # never expected: SIGTERM takes Ctrl-C's clean-up path
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    return proc.returncode, at
+
+
+def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_jobs: int = 2) -> bool:
+    """The soak test in ``folder``; returns whether it passed (and prints as it goes)."""
+    rng = random.Random(seed)
+    grid = folder / "grid.yaml"
+    grid.write_text(GRID.format(spc=samples_per_condition))
+    reference, part = folder / "reference", folder / "interrupted"
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(_generate_cmd(grid, reference, n_jobs), cwd=ROOT, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    first_s = None
+    while proc.poll() is None:  # when the first shard appears: the start-up ends
+        if first_s is None and _shards(reference):
+            first_s = time.perf_counter() - t0
+        time.sleep(0.005)
+    ref_s = time.perf_counter() - t0
+    if proc.returncode != 0:
+        print(f"soak: FAILED: the reference run exited {proc.returncode}:\n{proc.stderr.read()}", flush=True)
+        return False
+    first_s = ref_s if first_s is None else first_s
+    total = _shards(reference)
+    print(f"soak: reference: {total} shards in {ref_s:.2f} s (the first after {first_s:.2f} s); {runs} interrupted "
+          f"runs, seed {seed}", flush=True)
+    counts = {s.name: 0 for s in SIGNALS}
+    per_shard_s = (ref_s - first_s) / max(total, 1)
+    for i in range(1, runs + 1):
+        sig = rng.choice(SIGNALS)
+        left = total - _shards(part) if _state(part) != "complete" else 0
+        if rng.random() < 0.25 or left == 0:
+            when, delay, after = "in the start-up", rng.uniform(0.0, first_s), None
+        else:
+            after = rng.randrange(min(left, 3))
+            delay = rng.uniform(0.0, per_shard_s)
+            when = f"{after} shard(s) into the run"
+        rc, at = interrupted_run(_generate_cmd(grid, part, n_jobs), sig, part, delay, after)
+        on_disk = f"{_shards(part)}/{total} shards on disk, state {_state(part)}"
+        if at is not None:
+            counts[sig.name] += 1
+            print(f"run {i:3d}/{runs}: {sig.name} after {at:5.2f} s ({when}) -> exit {rc} ({on_disk})", flush=True)
+        else:
+            print(f"run {i:3d}/{runs}: ended before the {sig.name} ({when}), exit {rc} ({on_disk})", flush=True)
+        if at is None and rc != 0:
+            print(f"soak: FAILED: run {i} exited {rc} without a signal", flush=True)
+            return False
+    done = subprocess.run(_generate_cmd(grid, part, n_jobs), cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        print(f"soak: FAILED: the last (resuming) run exited {done.returncode}:\n{done.stderr}", flush=True)
+        return False
+    want, got = snapshot(reference), snapshot(part)
+    if want != got:
+        differ = sorted(k for k in want.keys() | got.keys() if want.get(k) != got.get(k))
+        print(f"soak: FAILED: the resumed dataset differs from the uninterrupted one in {len(differ)} file(s): "
+              f"{', '.join(differ[:8])}{', ...' if len(differ) > 8 else ''}", flush=True)
+        return False
+    train = [sys.executable, "-m", "acbb_sim.cli", "train", "--data", str(part), "--out", str(folder / "run"),
+             *[f"--set={k}={v}" for k, v in TRAIN_SETS.items()]]
+    done = subprocess.run(train, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0 or not (folder / "run" / "model.pt").is_file():
+        print(f"soak: FAILED: acbb train on the resumed dataset exited {done.returncode}:\n{done.stderr[-2000:]}",
+              flush=True)
+        return False
+    first = runs - sum(counts.values())
+    print(f"soak: identical: after {runs} runs ({counts['SIGKILL']} killed by SIGKILL, {counts['SIGTERM']} by "
+          f"SIGTERM{f', {first} ended first' if first else ''}) the resumed dataset equals the uninterrupted one byte "
+          f"for byte ({len(got)} files); acbb train ran on it", flush=True)
+    return True
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--runs", type=int, default=20, help="interrupted runs [default: 20]")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the signals and moments [default: 0]")
+    ap.add_argument("--samples-per-condition", type=int, default=2,
+                    help="samples (and shards) per condition of the tiny grid [default: 2]")
+    ap.add_argument("--n-jobs", type=int, default=2, help="generate-dataset --n-jobs [default: 2]")
+    ap.add_argument("--out", help="work folder (created; default: a temporary folder)")
+    ap.add_argument("--keep", action="store_true", help="keep the work folder")
+    args = ap.parse_args(argv)
+    if args.runs < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
+        ap.error("--runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
+    if args.out:
+        folder = Path(args.out)
+        if folder.exists() and any(folder.iterdir()):
+            ap.error(f"--out: {folder} is not empty; give a new or empty folder")
+        folder.mkdir(parents=True, exist_ok=True)
+    else:
+        folder = Path(tempfile.mkdtemp(prefix="acbb-soak-"))
+    ok = soak(args.runs, args.seed, folder, args.samples_per_condition, args.n_jobs)
+    if ok and not args.keep:
+        shutil.rmtree(folder, ignore_errors=True)
+    else:
+        print(f"soak: the work folder is {folder}", flush=True)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
