@@ -10,8 +10,9 @@ dataset
     grid, plan, generation and the Parquet shards; the pure I/O of measured recordings (``acbb_sim.recordings``),
     which the hybrid datasets' backgrounds read; run-folder and input checks.
 learning
-    windows, representations, the envelope-order spectrum, the envelope baseline, the model, training,
-    evaluation, benchmark on real recordings, simulated-vs-measured comparison.
+    windows, representations, the envelope-order spectrum, the envelope baseline, the model, the table of
+    ``acbb train`` keys (``training.keys``), training, evaluation, benchmark on real recordings,
+    simulated-vs-measured comparison.
 cli
     the command lines and the multi-stage workflows above both packages, and the Python API (``acbb_sim.api``),
     the command lines' steps as functions.
@@ -41,7 +42,8 @@ LAYERS = {
     "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
                 "acbb_sim.generate", "acbb_sim.shipped"),
     "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",
-                 "training.data", "training.model", "training.evaluate", "training.train", "training.benchmark"),
+                 "training.data", "training.model", "training.keys", "training.evaluate", "training.train",
+                 "training.benchmark"),
     "cli": ("acbb_sim.cli", "acbb_sim.cli_generate", "training.cli", "training.workflow", "acbb_sim.api"),
 }
 FACADES = {"acbb_sim": {"acbb_sim.api"}}  # package -> the modules its __getattr__ imports on attribute access

@@ -12,39 +12,40 @@ import yaml
 
 from acbb_sim.cli_generate import add_real_dir_argument, positive_int
 
+from .keys import TRAIN_KEYS, check_override, key_names, train_key
+
 __all__ = ["register", "add_train_arguments", "key_value", "config_keys"]
 
 TRAIN_DESCRIPTION = (
     "Train the 1D-CNN fault classifier and defect-size regressor on a dataset folder's train split (the weights "
-    "averaged over epochs 3.., the validation split only reporting) and report its test split: accuracy, "
-    "macro-F1, per-class recall, confusion matrix, size MAE, next to a classical-feature baseline. Config: the "
-    "defaults (training/configs/default.yaml) <- the dataset's recommended keys <- --config <- the flags here <- "
-    "--set. Needs the 'train' extra.")
+    f"averaged over epochs {train_key('average_from').default}.., the validation split only reporting) and report its "
+    "test split: accuracy, macro-F1, per-class recall, confusion matrix, size MAE, next to a classical-feature "
+    "baseline. Config: the defaults (training/configs/default.yaml) <- the dataset's recommended keys <- --config <- "
+    "the flags here <- --set. Needs the 'train' extra.")
 
 
 def config_keys() -> list[str]:
-    """The names of the ``TrainConfig`` fields, read from ``training/train.py`` without importing it (that imports
-    torch, which the data-generation commands must not need)."""
-    import ast
-    import importlib.util
-    from pathlib import Path
-
-    tree = ast.parse(Path(importlib.util.find_spec("training.train").origin).read_text())
-    cls = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == "TrainConfig")
-    return [s.target.id for s in cls.body if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)]
+    """The ``acbb train`` keys (``training.keys.TRAIN_KEYS``: the ``TrainConfig`` fields), in table order."""
+    return key_names()
 
 
 def key_value(text: str) -> tuple[str, object]:
-    """``--set KEY=VALUE`` -> ``(KEY, VALUE parsed as YAML)``; a bad form or bad YAML is a ValueError."""
+    """``--set KEY=VALUE`` -> ``(KEY, VALUE parsed as YAML)``, checked against the key table
+    (``training.keys.check_override``: a known key, a value of its type within its bounds or choices;
+    ``model.<field>`` is checked with the architecture); a bad form, bad YAML or a bad key or value is a
+    ValueError."""
     key, sep, value = text.partition("=")
     if not sep or not key:
         raise ValueError(f"--set: expected KEY=VALUE, got {text!r}")
     try:
-        return key.strip(), yaml.safe_load(value)
+        parsed = yaml.safe_load(value)
     except yaml.YAMLError as exc:
         problem = getattr(exc, "problem", None) or type(exc).__name__
         raise ValueError(f"--set {text}: the value is not valid YAML ({problem}); quote strings, e.g. "
                          f"--set 'key=\"a: b\"'") from None
+    key = key.strip()
+    check_override(key, parsed)
+    return key, parsed
 
 
 def healthy_prior(text: str) -> float | None:
@@ -134,26 +135,31 @@ def register(subparsers) -> None:
 
 def add_train_arguments(p) -> None:
     """The options of ``acbb train`` / ``train-diagnosis``."""
-    p.add_argument("--data", required=True, help="dataset folder (dataset_info.json + data/*.parquet)")
-    p.add_argument("--out", required=True, help="run folder for model.pt, metrics.json, confusion_matrix.png")
-    p.add_argument("--input", choices=["raw", "envelope_order"],
+    rep, epochs, average_from = train_key("representation"), train_key("epochs"), train_key("average_from")
+    p.add_argument(train_key("data").flag, required=True, help="dataset folder (dataset_info.json + data/*.parquet)")
+    p.add_argument(train_key("out").flag, required=True,
+                   help="run folder for model.pt, metrics.json, confusion_matrix.png")
+    p.add_argument(rep.flag, choices=list(rep.choices),
                    help="input representation: the z-scored time window, or its squared envelope spectrum on a "
-                        "shaft-order axis [default: envelope_order]")
-    p.add_argument("--epochs", type=int,
-                   help="epochs; the kept weights average epochs 3.. of them (average_from; 0: early stopping on the "
-                        "validation split) [default: 12]")
+                        f"shaft-order axis [default: {rep.default}]")
+    p.add_argument(epochs.flag, type=int,
+                   help=f"epochs; the kept weights average epochs {average_from.default}.. of them (average_from; 0: "
+                        f"early stopping on the validation split) [default: {epochs.default}]")
     p.add_argument("--config", help="YAML file of TrainConfig keys (see training/configs/default.yaml, or the path "
                                     "`acbb grids` prints)")
-    p.add_argument("--seed", type=int, help="training seed [default: 0]")
-    p.add_argument("--device", choices=["auto", "cpu", "cuda"], help="auto: CUDA when present [default: auto]")
+    p.add_argument(train_key("seed").flag, type=int, help=f"training seed [default: {train_key('seed').default}]")
+    device = train_key("device")
+    p.add_argument(device.flag, choices=list(device.choices),
+                   help=f"auto: CUDA when present [default: {device.default}]")
     p.add_argument("--seeds", type=positive_int("--seeds"), metavar="N",
                    help="train seeds SEED, SEED+1, ... (one network per seed and envelope_whiten view) into "
                         "OUT/seed-<s>[-<view>]/ with OUT/ensemble.json [default: one seed; with the default pair of "
                         "views that is an ensemble folder too, with one view OUT/model.pt]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config key, e.g. --set window_revolutions=5 --set model.dropout=0.2 (window "
-                        "lengths in shaft revolutions or samples, envelope_band in fractions of fs, lr per step); "
-                        "keys: " + ", ".join(config_keys()))
+                        "lengths in shaft revolutions or samples, envelope_band in fractions of fs, lr per step; "
+                        "docs/cli.md lists each key's type, default and allowed values); keys: "
+                        + ", ".join(config_keys()))
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_train)
 
@@ -169,10 +175,9 @@ def _cmd_train(args) -> int:
     from .train import load_config, train
 
     overrides = dict(key_value(s) for s in args.set)
-    overrides |= {"data": args.data, "out": args.out}
-    for flag, key in (("input", "representation"), ("epochs", "epochs"), ("seed", "seed"), ("device", "device")):
-        if getattr(args, flag) is not None:
-            overrides[key] = getattr(args, flag)
+    for k in TRAIN_KEYS:  # the flags of the keys that have one (--data, --out, --input, --epochs, ...)
+        if k.flag is not None and getattr(args, k.flag.removeprefix("--")) is not None:
+            overrides[k.name] = getattr(args, k.flag.removeprefix("--"))
     cfg = load_config(args.config, overrides)
     if args.seeds is not None or len(cfg.views) > 1:
         from .workflow import train_ensemble

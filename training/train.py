@@ -11,7 +11,7 @@ import dataclasses
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +22,6 @@ from torch.utils.data import DataLoader
 from tqdm import tqdm
 
 from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, warn, write_json
-from acbb_sim.spectra import DEMODULATION_BAND
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import (
@@ -35,123 +34,40 @@ from .evaluate import (
     report,
     weights_sha256,
 )
-from .features import WHITEN_MODES
+from .keys import SELECT_ON, TRAIN_SPLITS, TrainConfig, resolve
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
-__all__ = ["TrainConfig", "load_config", "train"]
+__all__ = ["TrainConfig", "load_config", "train", "SELECT_ON", "TRAIN_SPLITS"]
 
 
 # -----------------------------------------------------------------------------------------------------------------
-# Config: defaults with their reasons; YAML file, then command-line overrides, validated once here.
+# Config: the keys, their defaults and checks are declared once (training.keys); the sources are merged here.
 
-@dataclass
-class TrainConfig:
-    data: str = ""  # dataset folder (dataset_info.json + data/*.parquet)
-    out: str = ""  # run folder
-    # The defaults are the recipe that measured best across the development sets (README, "Results"): the
-    # log-compressed squared-envelope spectrum on a shaft-order axis, demodulated in [0.15, 0.45] fs, of windows of
-    # five shaft revolutions.
-    representation: str = "envelope_order"  # raw | envelope_order
-    # window length in shaft revolutions, cut from each row's (recording's) own speed: the envelope-order
-    # resolution is then 1 / window_revolutions orders at any speed and fs (5: 0.2 orders, enough to tell BPFO,
-    # 2xBSF and BPFI apart; 2048 samples at the CWRU 1797 rpm / 12 kHz were 5.1 revolutions); null: window_length
-    window_revolutions: float | None = 5.0
-    train_overlap: float = 0.5  # revolution windows: 50 % overlap while training; evaluation never overlaps
-    samples_per_revolution: int = 512  # raw + revolution windows: order-tracked input length per revolution
-    window_length: int = 2048  # samples (WDCNN's input length); used when window_revolutions is null
-    train_hop: int = 1024  # samples between training windows when window_revolutions is null
-    channels: tuple[str, ...] = ("accel_y_m_s2",)
-    max_order: float = 32.0  # envelope_order axis: 3 harmonics of BPFI (~10.8 shaft orders) fit
-    n_orders: int = 512
-    # envelope_order: demodulation band as fractions of fs, e.g. [0.15, 0.45] (above the shaft and mains lines,
-    # below the anti-alias roll-off; the realism profile's transfer-path modes sit in [0.125, 0.46] fs);
-    # null: the whole band; "kurtogram": chosen per window by spectral kurtosis (acbb_sim.spectra.kurtogram_band)
-    envelope_band: tuple[float, float] | str | None = DEMODULATION_BAND
-    amplitude_input: bool = False
-    envelope_log: bool = True  # envelope_order: log-compressed spectrum (training.features.envelope_order)
-    # envelope_order: cepstrum pre-whitening (represent): none | whitened | both (stacked in one network), or a
-    # list of them: one network per entry (a "view"), trained alike, their class probabilities pooled
-    # (training.evaluate.pool_members: the normalised geometric mean)
-    # (acbb train / sim2real write the members as an ensemble folder). The default pair: the plain spectrum reads
-    # the fault lines over the machine's own resonances and lines, the whitened one the impulse timing with the
-    # transfer path taken out (Borghesani et al. 2013); on the development sets each alone is right where the
-    # other fails (README, "Results")
-    envelope_whiten: str | tuple[str, ...] = ("none", "whitened")
-    epochs: int = 12  # with average_from: every epoch runs, the learning rate decays to 0 over them
-    batch_size: int = 64
-    lr: float = 3e-3  # AdamW peak rate; BN lets a small CNN take a large rate
-    weight_decay: float = 1e-2
-    warmup_steps: int = 50  # linear warm-up, then cosine decay to 0 over all epochs
-    patience: int = 6  # early stopping (average_from 0): epochs without a better validation loss before stopping
-    # the validation loss that picks the epoch kept and stops training: "total" (cross-entropy + size MSE) or
-    # "class" (cross-entropy alone: the size MSE, which a real machine's unknown gain makes the least transferable
-    # part, then no longer chooses the classifier)
-    select_on: str = "total"
-    balance_classes: bool = True  # inverse-frequency class weights: healthy rows are rarer than each fault's
-    size_loss_weight: float = 1.0  # size MSE is on the standardised size, so 1 balances it with cross-entropy
-    noise_std: float = 0.0  # augmentation (training only): white noise relative to the window's std
-    gain: float = 0.0  # augmentation: gain from U(1 - gain, 1 + gain)
-    max_shift: int = 0  # augmentation: random delay of the window grid [samples]
-    speed_error: float = 0.0  # augmentation: relative error of the speed each row is order-tracked with, U(-e, e)
-    # augmentation of the model input (envelope_order only): order_masks spans per window, each up to
-    # order_mask_width shaft orders wide at a uniform position, set to the z-scored spectrum's mean (0); frequency
-    # masking (SpecAugment, Park et al., Interspeech 2019): no single line may carry the decision
-    order_masks: int = 0
-    order_mask_width: float = 1.0
-    # cross-entropy against (1 - e) one-hot + e / K (label smoothing, Szegedy et al., CVPR 2016; Mueller et al.,
-    # NeurIPS 2019): no window is trained to an infinitely sure logit, so a real window unlike every training one
-    # is less likely to be called with confidence by one network of a pooled pair
-    label_smoothing: float = 0.0
-    # mixup (Zhang et al., ICLR 2018), training only: each batch is blended with a shuffled copy of itself,
-    # x = lam x_i + (1 - lam) x_j with lam ~ Beta(mixup, mixup), and the loss is blended alike; 0: off
-    mixup: float = 0.0
-    # 0: keep the epoch of the best validation loss (early stopping). k >= 1: train all `epochs` and keep the
-    # average of the weights after epochs k..epochs (the last epoch alone if epochs < k; stochastic weight
-    # averaging, Izmailov et al., UAI 2018), its batch-norm statistics re-estimated on the training windows;
-    # validation then only reports. One model whose real-data accuracy no longer swings with the epoch an early
-    # stop happens to pick (README, "Results")
-    average_from: int = 3
-    # the dataset splits trained on. With weight averaging (average_from >= 1) no epoch is selected, so the
-    # validation split only reports and may be trained on too ([train, validation]); early stopping needs it held
-    # out. The test split is never trained on.
-    train_splits: tuple[str, ...] = ("train",)
-    shuffle_buffer: int = 4096  # windows; bounds memory whatever the dataset size
-    # model inputs kept in memory between epochs (train and validation splits each), so the envelope spectra are
-    # computed once; what does not fit is recomputed every epoch (the same values either way)
-    cache_mb: int = 1024
-    num_workers: int = 0  # DataLoader workers; 0 keeps one process (CPU default of two cores)
-    threads: int = 2  # torch CPU threads
-    device: str = "auto"  # auto (CUDA when present, else CPU) | cpu | cuda
-    seed: int = 0
-    baseline: bool = True  # fit the classical-feature baseline on the same split
-    model: dict = field(default_factory=dict)  # overrides of MODEL_PRESETS[representation]
-
-    @property
-    def views(self) -> tuple[str, ...]:
-        """The networks a run trains, one per ``envelope_whiten`` mode (raw windows: one, the mode unused)."""
-        modes = (self.envelope_whiten,) if isinstance(self.envelope_whiten, str) else tuple(self.envelope_whiten)
-        return modes if self.representation == "envelope_order" else modes[:1]
+def _check_model_keys(model: dict, representation: str) -> None:
+    """``model.<field>`` overrides against the architecture of ``representation`` (``MODEL_PRESETS``)."""
+    preset = MODEL_PRESETS[representation]
+    for k, v in model.items():
+        if not hasattr(preset, k) or k in ("in_channels", "n_classes"):
+            raise ValueError(f"config.model.{k}: unknown key")
+        _coerce(k, v, getattr(preset, k), "config.model.")
+    if model.get("norm", "batch") not in NORMS:
+        raise ValueError(f"config.model.norm: must be one of {', '.join(NORMS)}, got {model['norm']!r}")
 
 
 def _coerce(key: str, value, default, where: str):
-    """A YAML/CLI value checked against the type of its default."""
+    """A ``model.<field>`` value checked against the type of the preset's value."""
     if isinstance(default, bool):
         ok = isinstance(value, bool)
     elif isinstance(default, int):
         ok = isinstance(value, int) and not isinstance(value, bool)
     elif isinstance(default, float):
         ok = isinstance(value, int | float) and not isinstance(value, bool)
-        value = float(value) if ok else value
     elif isinstance(default, tuple):
         ok = isinstance(value, list | tuple)
-        value = tuple(value) if ok else value
-    elif isinstance(default, dict):
-        ok = isinstance(value, dict)
     else:
         ok = isinstance(value, str)
     if not ok:
         raise ValueError(f"{where}{key}: expected {type(default).__name__}, got {value!r}")
-    return value
 
 
 def recommended_config(data_dir) -> dict:
@@ -168,7 +84,8 @@ def recommended_config(data_dir) -> dict:
 
 def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
     """Defaults <- the dataset's recommended keys (``recommended_config(overrides["data"])``) <- YAML file ``path``
-    <- ``overrides`` (flat keys; ``model.<field>`` for the architecture)."""
+    <- ``overrides`` (flat keys; ``model.<field>`` for the architecture), validated against the key table
+    (``training.keys.resolve``) and the architecture's fields (``model``)."""
     values = recommended_config((overrides or {}).get("data"))
     if path is not None:
         text = Path(path).read_text() if Path(path).is_file() else None
@@ -186,86 +103,9 @@ def load_config(path=None, overrides: dict | None = None) -> TrainConfig:
             values.setdefault("model", {})[key.removeprefix("model.")] = v
         else:
             values[key] = v
-    defaults = TrainConfig()
-    names = [f.name for f in dataclasses.fields(TrainConfig)]
-    for key in values:
-        if key not in names:
-            raise ValueError(f"config.{key}: unknown key (valid: {', '.join(names)})")
-    given = "envelope_band" in values
-    whiten = values.pop("envelope_whiten", defaults.envelope_whiten)
-    modes = (whiten,) if isinstance(whiten, str) else tuple(whiten) if isinstance(whiten, list | tuple) else ()
-    if not modes or any(not isinstance(m, str) or m not in WHITEN_MODES for m in modes) \
-            or len(set(modes)) < len(modes):
-        raise ValueError(f"config.envelope_whiten: must be one of {', '.join(WHITEN_MODES)} or a list of them (one "
-                         f"network each, no repeats), got {whiten!r}")
-    band = values.pop("envelope_band", None)
-    revolutions = values.pop("window_revolutions", defaults.window_revolutions)
-    cfg = TrainConfig(**{k: _coerce(k, v, getattr(defaults, k), "config.") for k, v in values.items()})
-    if revolutions is not None:
-        if isinstance(revolutions, bool) or not isinstance(revolutions, int | float) or not revolutions > 0:
-            raise ValueError(f"config.window_revolutions: must be a number > 0 or null, got {revolutions!r}")
-        revolutions = float(revolutions)
-    cfg = dataclasses.replace(cfg, window_revolutions=revolutions,
-                              envelope_whiten=modes[0] if len(modes) == 1 else modes)
-    if not 0.0 <= cfg.train_overlap < 1.0:
-        raise ValueError(f"config.train_overlap: must be in [0, 1), got {cfg.train_overlap}")
-    if not given:
-        pass
-    elif band is None or band == "kurtogram":
-        cfg = dataclasses.replace(cfg, envelope_band=band)
-    else:  # a pair of fractions of fs, 0 < lo < hi < 0.5
-        if not (isinstance(band, list | tuple) and len(band) == 2
-                and all(isinstance(b, int | float) and not isinstance(b, bool) for b in band)
-                and 0 < band[0] < band[1] < 0.5):
-            raise ValueError(f"config.envelope_band: must be [lo, hi] fractions of fs with 0 < lo < hi < 0.5, "
-                             f"null (the whole band) or \"kurtogram\", got {band!r}")
-        cfg = dataclasses.replace(cfg, envelope_band=(float(band[0]), float(band[1])))
-    preset = MODEL_PRESETS.get(cfg.representation)
-    if preset is None:
-        raise ValueError(f"config.representation: must be one of {', '.join(MODEL_PRESETS)}, "
-                         f"got {cfg.representation!r}")
-    for k, v in cfg.model.items():
-        if not hasattr(preset, k) or k in ("in_channels", "n_classes"):
-            raise ValueError(f"config.model.{k}: unknown key")
-        _coerce(k, v, getattr(preset, k), "config.model.")
-    if cfg.model.get("norm", "batch") not in NORMS:
-        raise ValueError(f"config.model.norm: must be one of {', '.join(NORMS)}, got {cfg.model['norm']!r}")
-    if cfg.device not in ("auto", "cpu", "cuda"):
-        raise ValueError(f"config.device: must be auto, cpu or cuda, got {cfg.device!r}")
-    if cfg.order_masks < 0 or not cfg.order_mask_width > 0:
-        raise ValueError(f"config.order_masks / order_mask_width: must be >= 0 / > 0, got {cfg.order_masks} / "
-                         f"{cfg.order_mask_width}")
-    if cfg.order_masks and cfg.representation != "envelope_order":
-        raise ValueError("config.order_masks: masks shaft-order spans, so it needs representation envelope_order")
-    if not 0.0 <= cfg.speed_error < 0.5:
-        raise ValueError(f"config.speed_error: must be a relative error in [0, 0.5), got {cfg.speed_error}")
-    if not (math.isfinite(cfg.label_smoothing) and 0.0 <= cfg.label_smoothing < 1.0):
-        raise ValueError(f"config.label_smoothing: must be in [0, 1), got {cfg.label_smoothing}")
-    if not (math.isfinite(cfg.mixup) and cfg.mixup >= 0.0):
-        raise ValueError(f"config.mixup: must be the Beta parameter > 0, or 0 (off), got {cfg.mixup}")
-    for k in ("lr", "weight_decay", "size_loss_weight"):
-        v = getattr(cfg, k)
-        if not (math.isfinite(v) and (v > 0 if k == "lr" else v >= 0)):
-            raise ValueError(f"config.{k}: must be a finite number {'> 0' if k == 'lr' else '>= 0'}, got {v}")
-    if cfg.average_from < 0:
-        raise ValueError(f"config.average_from: must be 0 (early stopping) or an epoch >= 1, got {cfg.average_from}")
-    if cfg.select_on not in SELECT_ON:
-        raise ValueError(f"config.select_on: must be one of {', '.join(SELECT_ON)}, got {cfg.select_on!r}")
-    names = cfg.train_splits
-    if "train" not in names or any(s not in TRAIN_SPLITS for s in names) or len(set(names)) < len(names):
-        raise ValueError(f"config.train_splits: must list train, and validation at most once besides (never test), "
-                         f"got {list(names)}")
-    if "validation" in names and not cfg.average_from:
-        raise ValueError("config.train_splits: early stopping (average_from 0) selects the epoch on the validation "
-                         "split, so it cannot be trained on; set average_from >= 1 or train_splits [train]")
-    for k in ("epochs", "batch_size", "patience", "threads"):
-        if getattr(cfg, k) < 1:
-            raise ValueError(f"config.{k}: must be >= 1, got {getattr(cfg, k)}")
+    cfg = resolve(values, "config.")
+    _check_model_keys(cfg.model, cfg.representation)
     return cfg
-
-
-SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
-TRAIN_SPLITS = ("train", "validation")  # what TrainConfig.train_splits may name
 
 
 def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generator) -> torch.Tensor:
