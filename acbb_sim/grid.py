@@ -55,7 +55,8 @@ Schema (``schema_version: 1``); defaults in brackets::
       recordings: null                #   written in the resolved grid of dataset_info.json: the recordings the
                                       #   data was made from; the manifest must list exactly these (by checksum) [null]
     training:                         # recommended `acbb train` keys (TrainConfig's), written to dataset_info.json
-                                      #   and applied by `acbb train` under --config / --set [{}]
+                                      #   and applied by `acbb train` under --config / --set, which checks them
+                                      #   against its key table (docs/cli.md) [{}]
       envelope_band: [0.15, 0.45]     #   e.g. the demodulation band, in fractions of fs
     solver:                           # the solver's options (acbb_sim.options.OPTIONS)
 
@@ -810,13 +811,14 @@ def _check_recordings(given, found: list, manifest: Path, key: str) -> None:
 
 
 def _training(d, key="training") -> dict:
-    """Recommended `acbb train` keys: a mapping of names to plain values (the trainer validates them)."""
+    """Recommended `acbb train` keys: a mapping of key names to values, copied to dataset_info.json as given. The
+    names and values are `acbb train`'s to check, against its key table (``training.keys.check_recommended``, where
+    training reads them: ``acbb train``, and ``acbb sim2real`` before it generates); the dataset layer knows no
+    training keys."""
     d = _mapping(d, key)
-    for k, v in d.items():
-        if not isinstance(k, str) or not re.match(r"^[a-z][a-z0-9_.]*$", k):
+    for k in d:
+        if not isinstance(k, str):
             _fail(_join(key, str(k)), "keys must be acbb train config names (e.g. envelope_band)")
-        if isinstance(v, dict):
-            _fail(_join(key, k), f"must be a plain value or a list, got {_describe(v)}")
     return dict(d)
 
 

@@ -2,13 +2,18 @@
 --set parser come."""
 
 import dataclasses
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+import yaml
 
 from training.keys import TRAIN_KEYS, TrainConfig, check_value, resolve, train_key
 from training.train import load_config
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # The resolved default config as the trainer stored it in every checkpoint (``asdict(cfg)``) before the key table,
 # in its order: a model trained then loads and scores the same only while these keys, values and types stay.
@@ -95,6 +100,36 @@ def test_a_bad_value_names_the_key_and_the_value(given, message):
     with pytest.raises(ValueError) as exc:
         load_config(None, given)
     assert str(exc.value).startswith(message), str(exc.value)
+
+
+def test_recommended_keys_are_checked_where_training_reads_them(tmp_path):
+    """A grid's `training:` section is the dataset layer's to copy, not to check (acbb_sim knows no training keys):
+    acbb train checks it against the table when it reads dataset_info.json, acbb sim2real before it generates."""
+    from acbb_sim.grid import GridError, grid_from_dict
+    from training.workflow import sim2real
+
+    grid = yaml.safe_load((ROOT / "datasets" / "quick.yaml").read_text())
+    assert grid_from_dict(grid | {"training": {"epochz": 1}}).training["epochz"] == 1
+    assert grid_from_dict(grid | {"training": {"model": {"dropout": 0.2}}}).training["model"] == {"dropout": 0.2}
+    for bad in ([1], {1: 2}):
+        with pytest.raises(GridError, match="training"):
+            grid_from_dict(grid | {"training": bad})
+
+    d = tmp_path / "ds"
+    d.mkdir()
+    (d / "dataset_info.json").write_text(json.dumps({"training": {"epochz": 1}}))
+    with pytest.raises(ValueError, match=r"dataset_info.json: training.epochz: unknown key \(valid: data, out"):
+        load_config(None, {"data": str(d)})
+    (d / "dataset_info.json").write_text(json.dumps({"training": {"envelope_band": [0.3, 0.2]}}))
+    with pytest.raises(ValueError, match=r"dataset_info.json: training.envelope_band: must be \[lo, hi\]"):
+        load_config(None, {"data": str(d)})
+    (d / "dataset_info.json").write_text(json.dumps({"training": {"model": {"norm": "batch"}, "n_orders": 256}}))
+    assert load_config(None, {"data": str(d), "model.dropout": 0.2}).model == {"norm": "batch", "dropout": 0.2}
+
+    (tmp_path / "g.yaml").write_text(yaml.safe_dump(grid | {"training": {"window_revolutions": 0}}))
+    with pytest.raises(ValueError, match=r"g.yaml: training.window_revolutions: must be a number > 0"):
+        sim2real(tmp_path / "g.yaml", [f"cwru:{tmp_path}"], tmp_path / "s2r", progress=False)
+    assert not (tmp_path / "s2r").exists()  # nothing generated
 
 
 def test_set_parser_checks_the_key_and_value_against_the_table():

@@ -8,6 +8,8 @@ and nothing else restates them. Everything else is derived from it:
 
 - :func:`resolve` validates a mapping of keys (types, bounds, choices, list -> tuple, the cross-key rules) into a
   frozen ``TrainConfig``; :func:`training.train.load_config` merges the sources and calls it;
+- :func:`check_recommended` checks the keys a dataset recommends (its grid's ``training:`` section, stored in
+  ``dataset_info.json``) where training reads them; :mod:`acbb_sim.grid` only checks that the section is a mapping;
 - :mod:`training.cli` checks ``--set KEY=VALUE`` with :func:`check_override`, lists the keys in its help and takes
   the choices and defaults of the ``acbb train`` flags (``flag``) from the table.
 
@@ -31,8 +33,8 @@ from acbb_sim.spectra import DEMODULATION_BAND
 from .features import REPRESENTATIONS, WHITEN_MODES
 
 __all__ = ["TrainKey", "TrainConfig", "TRAIN_KEYS", "SELECT_ON", "TRAIN_SPLITS", "DEVICES", "key", "train_key",
-           "key_names", "must_text", "check_value", "check_override", "resolve", "type_text", "allowed_text",
-           "default_text"]
+           "key_names", "must_text", "check_value", "check_override", "check_recommended", "resolve", "type_text",
+           "allowed_text", "default_text"]
 
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
 TRAIN_SPLITS = ("train", "validation")  # what TrainConfig.train_splits may name
@@ -476,6 +478,17 @@ def check_override(name: str, value, where: str = "config."):
     if name.startswith("model.") and len(name) > len("model."):
         return value
     return check_value(name, value, where)
+
+
+def check_recommended(values, where: str) -> dict:
+    """The keys a dataset or grid recommends (``training:``): a mapping of table keys, each value valid on its own
+    (the rules between keys are checked on the merged config). Errors start with ``where`` (e.g.
+    ``"DIR/dataset_info.json: training."``); returns the mapping as given."""
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where.rstrip('.')}: must be a mapping of acbb train keys, got {values!r}")
+    for name, v in values.items():
+        check_value(str(name), v, where)
+    return dict(values)
 
 
 def resolve(values: Mapping, where: str = "config.") -> TrainConfig:

@@ -34,7 +34,7 @@ from .evaluate import (
     report,
     weights_sha256,
 )
-from .keys import SELECT_ON, TRAIN_SPLITS, TrainConfig, resolve
+from .keys import SELECT_ON, TRAIN_SPLITS, TrainConfig, check_recommended, resolve
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
 __all__ = ["TrainConfig", "load_config", "train", "SELECT_ON", "TRAIN_SPLITS"]
@@ -71,7 +71,8 @@ def _coerce(key: str, value, default, where: str):
 
 
 def recommended_config(data_dir) -> dict:
-    """The training keys a dataset recommends (``dataset_info.json`` -> ``training``, from its grid), or {}."""
+    """The training keys a dataset recommends (``dataset_info.json`` -> ``training``, from its grid), or {}; each key
+    checked against the key table (``training.keys.check_recommended``), the errors naming the file."""
     if not data_dir:
         return {}
     path = Path(data_dir) / "dataset_info.json"
@@ -79,7 +80,7 @@ def recommended_config(data_dir) -> dict:
         rec = json.loads(path.read_text()).get("training") or {}
     except (OSError, json.JSONDecodeError):
         return {}  # read_dataset_info reports a bad folder with its own message when training starts
-    return dict(rec) if isinstance(rec, dict) else {}
+    return check_recommended(rec, f"{path}: training.") if isinstance(rec, dict) else {}
 
 
 def load_config(path=None, overrides: dict | None = None) -> TrainConfig:

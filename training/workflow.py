@@ -284,6 +284,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     from acbb_sim.grid import load_grid
 
     from .benchmark import benchmark
+    from .keys import check_recommended
     from .train import load_config
 
     t_start = time.perf_counter()
@@ -293,6 +294,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
     if not real_specs:
         raise ValueError("--real: at least one real set is needed")
     grid = load_grid(grid_path, real_dir=real_dir)
+    check_recommended(grid.training, f"{grid_path}: training.")  # the keys the dataset will recommend
     background = [] if grid.background is None else [r.to_dict() for r in grid.background.recordings]
     for spec in real_specs:
         _check_real_spec(spec, background, real_dir)
