@@ -1,9 +1,10 @@
-"""Rewrite the documentation's generated tables from the code, so they cannot drift from it.
+"""Rewrite the documentation's generated tables and files from the code, so they cannot drift from it.
 
-    python scripts/readme_tables.py           # rewrite docs/rows.md and docs/grid.md in place
+    python scripts/readme_tables.py           # rewrite docs/rows.md, docs/grid.md, docs/cli.md and
+                                              # training/configs/default.yaml in place
     python scripts/readme_tables.py --check   # exit 1 (and say which) if a file differs from what the code gives
 
-Two marked blocks, each in the page that documents it (``DOCS``):
+Three marked blocks, each in the page that documents it (``DOCS``):
 
 - ``<!-- columns:start -->`` ... ``<!-- columns:end -->`` in ``docs/rows.md``: the row schema of a dataset, one line
   per column of the shards (``acbb_sim.generate.stored_schema`` of the quick grid: its types as a Parquet reader
@@ -11,10 +12,16 @@ Two marked blocks, each in the page that documents it (``DOCS``):
 - ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->`` in ``docs/grid.md``: every grid key, parsed from the
   schema block of the ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's
   end), with the keys of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and
-  stream, meaning, bounds, row column and ``acbb simulate`` flag).
+  stream, meaning, bounds, row column and ``acbb simulate`` flag);
+- ``<!-- train-keys:start -->`` ... ``<!-- train-keys:end -->`` in ``docs/cli.md``: every ``acbb train`` key with its
+  type, default, allowed values and meaning, from the key table ``training.keys.TRAIN_KEYS``.
 
-``tests/test_newcomer.py`` fails when either block differs from what this script writes. (The tables were in the
-README until the README became a user document; the script keeps its name.)
+And one whole file (``FILES``): ``training/configs/default.yaml``, every ``acbb train`` key with its default
+(``training.keys.default_yaml``).
+
+``tests/test_newcomer.py`` fails when a block differs from what this script writes, ``tests/test_training.py`` when
+default.yaml does. (The tables were in the README until the README became a user document; the script keeps its
+name.)
 """
 
 from __future__ import annotations
@@ -99,9 +106,24 @@ def grid_keys_table() -> str:
     return "\n".join(lines)
 
 
-BLOCKS = {"columns": columns_table, "grid-keys": grid_keys_table}
-DOCS = {ROOT / "docs" / "rows.md": ("columns",), ROOT / "docs" / "grid.md": ("grid-keys",)}
+def train_keys_table() -> str:
+    from training.keys import keys_table
+
+    return keys_table()
+
+
+def default_config() -> str:
+    from training.keys import default_yaml
+
+    return default_yaml()
+
+
+BLOCKS = {"columns": columns_table, "grid-keys": grid_keys_table, "train-keys": train_keys_table}
+DOCS = {ROOT / "docs" / "rows.md": ("columns",), ROOT / "docs" / "grid.md": ("grid-keys",),
+        ROOT / "docs" / "cli.md": ("train-keys",)}
 """The page that holds each block."""
+FILES = {ROOT / "training" / "configs" / "default.yaml": default_config}
+"""The files written whole, each by its function."""
 
 
 def render(text: str, names=tuple(BLOCKS), where: str = "the text") -> str:
@@ -117,15 +139,22 @@ def render(text: str, names=tuple(BLOCKS), where: str = "the text") -> str:
     return text
 
 
+def generated(path: Path, text: str) -> str:
+    """What the code gives for ``path`` (a page of ``DOCS`` whose text is ``text`` now, or a file of ``FILES``)."""
+    if path in FILES:
+        return FILES[path]()
+    return render(text, DOCS[path], path.relative_to(ROOT).as_posix())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--check", action="store_true", help="only compare; exit 1 when a page is out of date")
     args = ap.parse_args(argv)
     stale = []
-    for path, names in DOCS.items():
+    for path in [*DOCS, *FILES]:
         where = path.relative_to(ROOT).as_posix()
         text = path.read_text()
-        new = render(text, names, where)
+        new = generated(path, text)
         if new == text:
             continue
         stale.append(where)

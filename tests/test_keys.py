@@ -1,5 +1,5 @@
-"""The ``acbb train`` key table (training.keys): one declaration per key, from which the config, its checks and the
---set parser come."""
+"""The ``acbb train`` key table (training.keys): one declaration per key, from which the config, its checks, the
+--set parser, default.yaml and the docs table come."""
 
 import dataclasses
 import json

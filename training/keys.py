@@ -11,7 +11,9 @@ and nothing else restates them. Everything else is derived from it:
 - :func:`check_recommended` checks the keys a dataset recommends (its grid's ``training:`` section, stored in
   ``dataset_info.json``) where training reads them; :mod:`acbb_sim.grid` only checks that the section is a mapping;
 - :mod:`training.cli` checks ``--set KEY=VALUE`` with :func:`check_override`, lists the keys in its help and takes
-  the choices and defaults of the ``acbb train`` flags (``flag``) from the table.
+  the choices and defaults of the ``acbb train`` flags (``flag``) from the table;
+- :func:`default_yaml` writes ``training/configs/default.yaml`` and :func:`keys_table` the key table of
+  docs/cli.md (both by ``scripts/readme_tables.py``; tests check that the shipped files are what the table gives).
 
 Imports neither torch nor the training loop: ``acbb train --help`` and the docs read the table without them.
 """
@@ -20,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import textwrap
 import types
 import typing
 from collections.abc import Callable, Mapping
@@ -34,7 +37,7 @@ from .features import REPRESENTATIONS, WHITEN_MODES
 
 __all__ = ["TrainKey", "TrainConfig", "TRAIN_KEYS", "SELECT_ON", "TRAIN_SPLITS", "DEVICES", "key", "train_key",
            "key_names", "must_text", "check_value", "check_override", "check_recommended", "resolve", "type_text",
-           "allowed_text", "default_text"]
+           "allowed_text", "default_text", "default_yaml", "keys_table"]
 
 SELECT_ON = {"total": "val_loss", "class": "val_ce"}  # TrainConfig.select_on -> the validate() key it minimises
 TRAIN_SPLITS = ("train", "validation")  # what TrainConfig.train_splits may name
@@ -503,3 +506,44 @@ def resolve(values: Mapping, where: str = "config.") -> TrainConfig:
             if not rule(cfg):
                 raise ValueError(f"{where}{k.name}: {message}")
     return cfg
+
+
+# ----------------------------------------------------------------------------------------------
+# Generated files: training/configs/default.yaml and the key table of docs/cli.md
+
+_YAML_HEAD = """\
+# The `acbb train` keys with their defaults, the recipe measured best across the development sets (README,
+# "Results"). Generated from the key table (training/keys.py) by `python scripts/readme_tables.py`; do not edit
+# (tests/test_training.py checks that it is what the table gives). Use it as `acbb train --config FILE`; any key may
+# be overridden with `--set KEY=VALUE`. A key given here wins over the one a dataset recommends; `data` and `out`
+# are set by --data and --out.
+"""
+
+
+def default_yaml() -> str:
+    """The text of ``training/configs/default.yaml``: every key but ``data`` and ``out`` with its default, its help
+    and allowed values as the comment above it."""
+    parts = [_YAML_HEAD]
+    for k in TRAIN_KEYS:
+        if k.required:
+            continue
+        allowed = allowed_text(k)
+        text = f"{k.name} ({type_text(k)}{'; ' + allowed if allowed else ''}): {k.help}"
+        parts.append("\n" + textwrap.fill(text, width=118, initial_indent="# ", subsequent_indent="#   ",
+                                          break_on_hyphens=False) + f"\n{k.name}: {default_text(k)}\n")
+    return "".join(parts)
+
+
+def _cell(text: str) -> str:
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def keys_table() -> str:
+    """The Markdown table of every key: name, type, default, allowed values, meaning (and the flag that sets it)."""
+    lines = ["| key | type | default | allowed | meaning |", "|---|---|---|---|---|"]
+    for k in TRAIN_KEYS:
+        default = f"required (`{k.flag}`)" if k.required else f"`{default_text(k)}`"
+        flag = f" (`acbb train {k.flag}`)" if k.flag and not k.required else ""
+        lines.append(f"| `{k.name}` | {_cell(type_text(k))} | {_cell(default)} | {_cell(allowed_text(k))} | "
+                     f"{_cell(k.help + flag)} |")
+    return "\n".join(lines)

@@ -1,35 +1,170 @@
-# TrainConfig defaults (training/train.py), the recipe measured best across the development sets (README,
-# "Results"); any key may be overridden with `acbb train --set KEY=VALUE`. tests/test_training.py checks that this
-# file and the dataclass agree.
-representation: envelope_order   # raw | envelope_order
-window_revolutions: 5.0          # windows of 5 shaft turns from each row's own speed; null: window_length samples
-train_overlap: 0.5               # revolution windows: training windows overlap by half
-samples_per_revolution: 512      # raw + revolution windows: order-tracked input length per turn
-window_length: 2048              # samples, when window_revolutions is null
-train_hop: 1024                  # samples, when window_revolutions is null
+# The `acbb train` keys with their defaults, the recipe measured best across the development sets (README,
+# "Results"). Generated from the key table (training/keys.py) by `python scripts/readme_tables.py`; do not edit
+# (tests/test_training.py checks that it is what the table gives). Use it as `acbb train --config FILE`; any key may
+# be overridden with `--set KEY=VALUE`. A key given here wins over the one a dataset recommends; `data` and `out`
+# are set by --data and --out.
+
+# representation (str; one of raw, envelope_order): model input: envelope_order, the squared envelope spectrum on a
+#   shaft-order axis (0 to max_order orders in n_orders bins), z-scored; raw: the z-scored time window
+representation: envelope_order
+
+# window_revolutions (float or null; a number > 0 or null): window length in shaft revolutions, cut from each row's
+#   (recording's) own speed: the envelope-order resolution is then 1 / window_revolutions orders at any speed and fs
+#   (5: 0.2 orders, enough to tell BPFO, 2xBSF and BPFI apart; 2048 samples at the CWRU 1797 rpm / 12 kHz were 5.1
+#   revolutions); null: window_length samples
+window_revolutions: 5.0
+
+# train_overlap (float; in [0, 1)): revolution windows: the share of a training window that the next one overlaps
+#   (evaluation windows never overlap)
+train_overlap: 0.5
+
+# samples_per_revolution (int): raw input with revolution windows: each window resampled to this many samples per
+#   shaft turn (computed order tracking), so a raw model is speed-invariant too
+samples_per_revolution: 512
+
+# window_length (int): window length [samples] (WDCNN's input length) when window_revolutions is null
+window_length: 2048
+
+# train_hop (int): samples between training windows when window_revolutions is null
+train_hop: 1024
+
+# channels (list of str): signal columns of the rows, one input channel each
 channels: [accel_y_m_s2]
+
+# max_order (float): envelope_order axis: the highest shaft order (32: three harmonics of BPFI, about 10.8 orders,
+#   fit)
 max_order: 32.0
+
+# n_orders (int): envelope_order axis: bins from order 0 to max_order
 n_orders: 512
-envelope_band: [0.15, 0.45]      # fractions of fs; null: the whole band; kurtogram: per window by spectral kurtosis
-envelope_log: true               # envelope_order: log1p(SES / median) before the z-score
-envelope_whiten: [none, whitened]  # one network per view (none | whitened | both), probabilities pooled
-amplitude_input: false           # true: also feed log10(window RMS) (absolute level); for sim-to-real keep false
+
+# envelope_band ([float, float] or str or null; [lo, hi] fractions of fs with 0 < lo < hi < 0.5, null (the whole band)
+#   or "kurtogram"): envelope_order: the demodulation band as fractions of fs, above the shaft and mains lines and
+#   below the anti-alias roll-off (the realism profile's transfer-path modes sit in [0.125, 0.46] fs); null: the whole
+#   band; kurtogram: each window's own band of largest spectral kurtosis (Antoni's fast kurtogram,
+#   acbb_sim.spectra.kurtogram_band)
+envelope_band: [0.15, 0.45]
+
+# amplitude_input (bool): one more input channel per signal channel: log10 of the window's RMS, the absolute level.
+#   Windows are z-scored one by one otherwise, so a real sensor's unknown gain never reaches the model: for
+#   sim-to-real keep false
+amplitude_input: false
+
+# envelope_log (bool): envelope_order: log1p(SES / median) before the z-score, so lines count against the window's own
+#   floor (training.features.envelope_order)
+envelope_log: true
+
+# envelope_whiten (str or list of str; one of none, whitened, both or a list of them (one network each, no repeats)):
+#   envelope_order: cepstrum pre-whitening (spectra.prewhiten, Borghesani et al. 2013: every Fourier coefficient at
+#   unit magnitude, so the transfer path's resonances and the discrete lines are gone and the impulse timing is left):
+#   none, whitened, or both stacked as the channels of one network. A list: one network per entry (a view), trained
+#   alike on the same windows, their class probabilities pooled (normalised geometric mean,
+#   training.evaluate.pool_members; acbb train writes an ensemble folder). The default pair: the plain spectrum reads
+#   the fault lines over the machine's own resonances and lines, the whitened one the impulse timing with the transfer
+#   path taken out; on the development sets each alone is right where the other fails
+envelope_whiten: [none, whitened]
+
+# epochs (int; an integer >= 1): training epochs; with weight averaging every epoch runs, and the learning rate decays
+#   to 0 over them (cosine, after warmup_steps)
 epochs: 12
+
+# batch_size (int; an integer >= 1): training windows per batch (a train split of fewer windows: one smaller batch)
 batch_size: 64
+
+# lr (float; a finite number > 0): AdamW peak learning rate (per step); normalisation lets a small CNN take a large
+#   rate
 lr: 0.003
+
+# weight_decay (float; a finite number >= 0): AdamW weight decay
 weight_decay: 0.01
+
+# warmup_steps (int): linear warm-up steps (at most a quarter of all steps), then cosine decay to 0 over all epochs
+warmup_steps: 50
+
+# patience (int; an integer >= 1): early stopping (average_from 0): epochs without a better validation loss before
+#   training stops
 patience: 6
-select_on: total                 # the validation loss that picks the epoch kept: total (cross-entropy + size MSE) | class
-balance_classes: true            # inverse-frequency class weights (healthy weighs as much as each fault)
+
+# select_on (str; one of total, class): the validation loss that picks the epoch kept under early stopping: total
+#   (cross-entropy + size MSE) or class (cross-entropy alone: the size MSE, which a real machine's unknown gain makes
+#   the least transferable part, then no longer chooses the classifier)
+select_on: total
+
+# balance_classes (bool): inverse-frequency class weights: healthy rows, rarer than each fault's, weigh as much as
+#   each fault
+balance_classes: true
+
+# size_loss_weight (float; a finite number >= 0): weight of the size MSE beside the cross-entropy (the size is
+#   standardised, so 1 balances the two)
+size_loss_weight: 1.0
+
+# noise_std (float): augmentation (training only): white noise, relative to the window's std
 noise_std: 0.0
+
+# gain (float): augmentation: a gain drawn from U(1 - gain, 1 + gain)
 gain: 0.0
+
+# max_shift (int): augmentation: a random delay of the window grid [samples]
 max_shift: 0
-speed_error: 0.0                 # augmentation: each row order-tracked at its speed x U(1 - e, 1 + e)
-order_masks: 0                   # envelope_order input: spans per window set to 0 while training
-order_mask_width: 1.0            # the widest span [shaft orders]
-label_smoothing: 0.0             # cross-entropy against (1 - e) one-hot + e / 4 (measured and not kept)
-mixup: 0.0                       # Beta parameter of mixup's blend weights; 0: off (measured and not kept)
-average_from: 3                  # train all epochs, keep the weight average of epochs 3.. (SWA); 0: early stopping
-train_splits: [train]            # the splits trained on; with average_from >= 1 also [train, validation]
+
+# speed_error (float; in [0, 0.5)): augmentation: relative error of the speed each training row is cut and
+#   order-tracked at, drawn from U(-e, e) (a tachometer error; measured and not kept)
+speed_error: 0.0
+
+# order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
+#   to the z-scored spectrum's mean (0), each up to order_mask_width shaft orders wide at a uniform position
+#   (frequency masking, SpecAugment, Park et al. 2019): no single line may carry the decision
+order_masks: 0
+
+# order_mask_width (float; a number > 0): the widest order_masks span [shaft orders]
+order_mask_width: 1.0
+
+# label_smoothing (float; in [0, 1)): cross-entropy against (1 - e) one-hot + e / 4 (label smoothing, Szegedy et al.
+#   2016): no window is trained to an infinitely sure logit (measured and not kept)
+label_smoothing: 0.0
+
+# mixup (float; the Beta parameter > 0, or 0 (off)): mixup (Zhang et al. 2018), training only: each batch blended with
+#   a shuffled copy of itself, x = lam x_i + (1 - lam) x_j with lam ~ Beta(mixup, mixup), the loss blended alike; 0:
+#   off (measured and not kept)
+mixup: 0.0
+
+# average_from (int; 0 (early stopping) or an epoch >= 1): k >= 1: train all epochs and keep the average of the
+#   weights after epochs k..epochs (the last epoch alone if epochs < k; stochastic weight averaging, Izmailov et al.
+#   2018), batch-norm statistics re-estimated on the training windows, the validation split only reporting: one model
+#   whose real-data accuracy no longer swings with the epoch an early stop happens to pick. 0: early stopping, the
+#   epoch of the best validation loss (select_on, patience)
+average_from: 3
+
+# train_splits (list of str; list train, and validation at most once besides (never test)): the dataset splits trained
+#   on: [train], or with weight averaging (the validation split then only reports) [train, validation]; early stopping
+#   needs the validation split held out, and the test split is never trained on
+train_splits: [train]
+
+# shuffle_buffer (int): windows in the shuffle buffer; bounds memory whatever the dataset size
+shuffle_buffer: 4096
+
+# cache_mb (int): MiB of model inputs kept in memory between epochs (train and validation splits each), so the
+#   envelope spectra are computed once; what does not fit is recomputed every epoch (the same values either way)
+cache_mb: 1024
+
+# num_workers (int): DataLoader worker processes; 0 keeps one process
+num_workers: 0
+
+# threads (int; an integer >= 1): torch CPU threads (and the baseline's jobs)
+threads: 2
+
+# device (str; one of auto, cpu, cuda): auto: CUDA when present, else the CPU
+device: auto
+
+# seed (int): seed of the weights, the window order, the augmentation and the baseline
 seed: 0
-model: {}                        # e.g. {dropout: 0.2}; defaults: training.model.MODEL_PRESETS[representation]
+
+# baseline (bool): fit the classical-feature baseline on the same split and report it beside the network
+baseline: true
+
+# model (mapping): overrides of the architecture, training.model.MODEL_PRESETS[representation] (--set
+#   model.FIELD=VALUE sets one), e.g. {dropout: 0.2}. norm: group (the envelope_order preset: group norm after each
+#   convolution and layer norm in the dense layer, Wu & He 2018, so each window, synthetic or real, is normalised by
+#   itself) or batch (raw: WDCNN's batch norm, whose statistics are the synthetic training set's; needed by acbb
+#   benchmark --adabn)
+model: {}
