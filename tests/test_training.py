@@ -762,6 +762,27 @@ def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(f
         load_config(None, {"average_from": -1})
 
 
+def test_val_every_validates_every_nth_and_the_last_epoch_and_keeps_the_same_weights(fixture_dataset, tmp_path):
+    """val_every: with weight averaging the validation split only reports, so it may be read every n-th epoch (and
+    after the last); the first epoch, before any validation, trains alike. Early stopping needs every epoch's
+    validation loss."""
+    cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "average_from": 1,
+           "baseline": False, "envelope_whiten": "none"}
+    every = train(load_config(None, {**cfg, "out": str(tmp_path / "a")}))
+    second = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "val_every": 2}))
+    assert ["val_loss" in h for h in every["history"]] == [True, True, True]
+    assert ["val_loss" in h for h in second["history"]] == [False, True, True]  # epoch 2, and the last
+    assert second["history"][0]["train_loss"] == every["history"][0]["train_loss"]
+    assert second["best_epoch"] == 3 and second["n_validation_windows"] == every["n_validation_windows"]
+    a, b = (torch.load(tmp_path / r / "model.pt", weights_only=True) for r in ("a", "b"))
+    assert (a["config"]["val_every"], b["config"]["val_every"]) == (1, 2)
+    assert load_config(None, {}).val_every == 1
+    with pytest.raises(ValueError, match="config.val_every: must be an integer >= 1, got 0"):
+        load_config(None, {"val_every": 0})
+    with pytest.raises(ValueError, match=r"config.val_every: early stopping \(average_from 0\)"):
+        load_config(None, {"val_every": 2, "average_from": 0})
+
+
 def test_order_masks_zero_spans_and_need_the_order_axis():
     from training.train import mask_orders
 

@@ -303,13 +303,18 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
             sched.step()
             run_loss, run_n = run_loss + loss.item() * len(y), run_n + len(y)
             bar.set_postfix(loss=f"{loss.item():.3f}", ce=f"{ce.item():.3f}")
-        val = validate(model, val_loader, size_mean, size_std, cfg.size_loss_weight, device)
-        history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), **val,
-                        "seconds": time.time() - t0})
-        mae = "n/a" if val["val_size_mae_mm"] is None else f"{val['val_size_mae_mm']:.4f}"  # None: no faulty window
-        tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss {val['val_loss']:.4f} "
-                   f"(cross-entropy {val['val_ce']:.4f}), val acc {val['val_accuracy']:.4f}, "
-                   f"val size MAE {mae} mm, {history[-1]['seconds']:.1f} s")
+        if (epoch + 1) % cfg.val_every and epoch + 1 < cfg.epochs:  # weight averaging: validation only reports
+            history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), "seconds": time.time() - t0})
+            tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, "
+                       f"{history[-1]['seconds']:.1f} s (validated every {cfg.val_every} epochs)")
+        else:
+            val = validate(model, val_loader, size_mean, size_std, cfg.size_loss_weight, device)
+            history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), **val,
+                            "seconds": time.time() - t0})
+            mae = "n/a" if val["val_size_mae_mm"] is None else f"{val['val_size_mae_mm']:.4f}"  # None: no faulty
+            tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, val loss "
+                       f"{val['val_loss']:.4f} (cross-entropy {val['val_ce']:.4f}), val acc "
+                       f"{val['val_accuracy']:.4f}, val size MAE {mae} mm, {history[-1]['seconds']:.1f} s")
         if cfg.average_from:
             if epoch + 1 >= min(cfg.average_from, cfg.epochs):  # fewer epochs than that: the last one alone
                 averaged.update_parameters(model)

@@ -135,6 +135,12 @@ mixup: 0.0
 #   epoch of the best validation loss (select_on, patience)
 average_from: 3
 
+# val_every (int; an integer >= 1): with weight averaging, where the validation split only reports: validate after
+#   every val_every-th epoch and after the last one (the other epochs' history and log lines have no validation
+#   figures). Each validation draws one number of torch's random stream (its DataLoader's seed), so another val_every
+#   trains with other dropout draws, as another seed would
+val_every: 1
+
 # train_splits (list of str; list train, and validation at most once besides (never test)): the dataset splits trained
 #   on: [train], or with weight averaging (the validation split then only reports) [train, validation]; early stopping
 #   needs the validation split held out, and the test split is never trained on
