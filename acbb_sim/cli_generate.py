@@ -63,7 +63,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overwrite", action="store_true",
                    help="replace the dataset in --out even if it was made from another grid")
     p.add_argument("--dry-run", action="store_true",
-                   help="print conditions, samples, shards, estimated disk size and time [s]; write nothing")
+                   help="print conditions, samples, shards, estimated disk size and time (from a few of the "
+                        "plan's samples simulated here: seconds); write nothing")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_real_dir_argument(p, "a hybrid grid's background manifest")
     p.set_defaults(func=_cmd_generate)

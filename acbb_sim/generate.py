@@ -1259,9 +1259,12 @@ def default_n_jobs() -> int:
         return os.cpu_count() or 1
 
 
-def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwrite: bool = False) -> str:
+def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwrite: bool = False,
+            timed: bool = True) -> str:
     """What :func:`generate` would do, as text; reads ``out`` but writes nothing. The same errors and warnings as
-    a real run (``check_plan``) come first."""
+    a real run (``check_plan``) come first. The time is estimated from a few of the plan's own samples simulated
+    here (``acbb_sim.timing.timed_estimate``: two per class, a few seconds); ``timed`` False: the rough formula of
+    ``estimate`` alone, nothing simulated."""
     plan = make_plan(grid)
     n_jobs = n_jobs or default_n_jobs()
     check_plan(plan, n_jobs)
@@ -1281,7 +1284,17 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
     disk = disk_space_error(plan, out, n_jobs, overwrite)
     if disk:
         lines.append(f"would refuse: {disk.removeprefix('--out: ')}")
-    lines.append(f"estimated time: {_fmt_time(est['wall_s'])} on {n_jobs} worker(s) (rough)")
+    if timed:
+        from .timing import timed_estimate
+
+        t = timed_estimate(plan, n_jobs)
+        each = ", ".join(f"{f} {v:.2g} s" for f, v in t["per_sample_s"].items())
+        lines.append(f"estimated time: {_fmt_time(t['wall_s'])} on {n_jobs} worker(s), from {t['probes']} of its "
+                     f"samples simulated here ({each} each"
+                     + (f"; the integrator's compile {t['compile_s']:.0f} s included" if t["compile_s"] else "")
+                     + f"; the rough formula: {_fmt_time(est['wall_s'])})")
+    else:
+        lines.append(f"estimated time: {_fmt_time(est['wall_s'])} on {n_jobs} worker(s) (rough)")
     state, why = _folder_state(out, grid)
     if state == "new":
         lines.append(f"{out}: new dataset folder")

@@ -50,7 +50,7 @@ def _real_dir() -> str | None:
     return os.environ.get("ACBB_REAL_DATA") or (str(REAL_DIR) if REAL_DIR.is_dir() else None)
 
 
-def run_stage(args: list[str], code: Path, numba_cache: Path) -> dict:
+def run_stage(args: list[str], code: Path, numba_cache: Path, stdout: bool = False) -> dict:
     """Run ``python -m acbb_sim.cli ARGS`` with the code in ``code``: wall time [s], peak RSS of the process tree
     [bytes], and the seconds each of its ``acbb: ==`` stages took (from the time each such stderr line appeared to
     the next one, or to the end)."""
@@ -61,7 +61,8 @@ def run_stage(args: list[str], code: Path, numba_cache: Path) -> dict:
         env["ACBB_REAL_DATA"] = _real_dir()
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "acbb_sim.cli", *args], cwd=code, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, errors="replace")
+                            stdout=subprocess.PIPE if stdout else subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, errors="replace")
     marks, tail = [], []
 
     def read():  # stage lines with the time they appeared; the last lines for an error message
@@ -80,6 +81,7 @@ def run_stage(args: list[str], code: Path, numba_cache: Path) -> dict:
         except psutil.Error:
             pass
         time.sleep(0.2)
+    out = proc.stdout.read() if stdout else ""
     reader.join()
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
@@ -87,7 +89,7 @@ def run_stage(args: list[str], code: Path, numba_cache: Path) -> dict:
     ends = [t for t, _ in marks[1:]] + [wall] * bool(marks)
     stages = {" ".join(re.sub(r"^sim2real \d/\d: ", "", name).split()[:2]).rstrip(":"): end - t
               for (t, name), end in zip(marks, ends, strict=True)}
-    return {"wall_s": wall, "peak_bytes": peak, "stages": stages}
+    return {"wall_s": wall, "peak_bytes": peak, "stages": stages, "stdout": out}
 
 
 def stages_of(code: Path, work: Path, stages: list[str], cwru_samples: int | None) -> dict:
@@ -100,8 +102,12 @@ def stages_of(code: Path, work: Path, stages: list[str], cwru_samples: int | Non
         res["generate quick, cold"] = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out",
                                                  str(work / "quick"), "--no-progress"], code, cache)
         if "quick" in stages:
+            dry = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out", str(work / "quick-warm"),
+                             "--dry-run"], code, cache, stdout=True)
             res["generate quick, warm"] = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out",
                                                      str(work / "quick-warm"), "--no-progress"], code, cache)
+            said = re.search(r"estimated time: ([^,(]+)", dry["stdout"])
+            res["generate quick, warm"]["estimate"] = said.group(1).strip() if said else None
     if "train_quick" in stages:
         res["train quick (default pair)"] = run_stage(["train", "--data", str(work / "quick"), "--out",
                                                        str(work / "quick-run")], code, work / "numba-cold")
@@ -188,6 +194,8 @@ def main(argv=None) -> int:
             got = runs[n].get(k) or {}
             if len(got.get("stages") or {}) > 1:
                 print(f"  {k}, {n}: stages " + ", ".join(f"{s} {v:.0f} s" for s, v in got["stages"].items()))
+            if got.get("estimate"):
+                print(f"  {k}, {n}: the dry run's estimate beforehand: {got['estimate']}")
             members = got.get("members")
             if members:
                 print(f"  {k}, {n}: networks' seconds by stage (summed): "

@@ -3,9 +3,10 @@ simulator whose cost is known (a fake clock), and its figures on a real tiny pla
 
 import pytest
 
+from acbb_sim import timing as timing_module
 from acbb_sim.generate import make_plan
 from acbb_sim.grid import load_grid
-from acbb_sim.timing import PARALLEL_EFFICIENCY, timed_estimate
+from acbb_sim.timing import timed_estimate
 
 GRID = ("schema_version: 1\ndataset_id: tiny-timing\nseed: 3\nbearing: skf6205\nmodel: original\n"
         "signal: {fs_hz: 12000, duration_s: 0.1}\n"
@@ -24,7 +25,7 @@ def plan(tmp_path):
 def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
     """A fake simulator that takes 0.1 s per healthy sample, 0.2 s per faulty one and 0.5 s more on the first sample
     of a (speed, loads): the estimate is the plan's samples at their class's time plus the one-off cost per
-    distinct (speed, loads), divided by the workers' speed-up."""
+    distinct (speed, loads), divided by the workers' speed-up, plus the writing of every row."""
     import acbb_sim.generate
     import acbb_sim.simulate
 
@@ -40,6 +41,8 @@ def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
 
     monkeypatch.setattr(acbb_sim.simulate, "simulate_batch", fake)
     monkeypatch.setattr(acbb_sim.generate, "_integrator_cached", lambda: True)
+    # the machine's speed-up of two workers and the Parquet writing per row, as if measured: 1.5x, 10 ms
+    monkeypatch.setattr(timing_module, "_speedup_and_write", lambda grid, again, usable, clock: (1.5, 0.01))
     e = timed_estimate(plan, n_jobs=2, cores=2, clock=lambda: now[0])
     n = {f: sum(c.fault == f for c in plan.conditions) * 3 for f in ("healthy", "outer_race", "inner_race", "ball")}
     assert e["per_sample_s"] == pytest.approx({"healthy": 0.1, "outer_race": 0.2, "inner_race": 0.2, "ball": 0.2})
@@ -47,17 +50,20 @@ def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
     assert e["per_condition_s"] == pytest.approx(0.5 / 4)
     cpu = 0.1 * n["healthy"] + 0.2 * (n["outer_race"] + n["inner_race"] + n["ball"]) + 0.5 / 4 * 2  # 2 speeds
     assert e["cpu_s"] == pytest.approx(cpu)
-    assert e["wall_s"] == pytest.approx(cpu / (1 + PARALLEL_EFFICIENCY))
+    assert e["wall_s"] == pytest.approx(cpu / 1.5 + 0.01 * plan.n_samples)
     seen.clear()  # more workers than cores add nothing; loky workers each build their own tables
     from acbb_sim.generate import AUTO_THREADS_MAX
 
     many = timed_estimate(plan, n_jobs=AUTO_THREADS_MAX + 1, cores=2, clock=lambda: now[0])
     assert many["cpu_s"] == pytest.approx(cpu + 0.5 / 4 * 2 * AUTO_THREADS_MAX)
-    assert many["wall_s"] == pytest.approx(many["cpu_s"] / (1 + PARALLEL_EFFICIENCY))
+    assert many["wall_s"] == pytest.approx(many["cpu_s"] / 1.5 + 0.01 * plan.n_samples)
 
 
 def test_real_probes_of_a_tiny_plan(plan):
+    e = timed_estimate(plan, n_jobs=2, cores=2)
+    assert 1.0 <= e["speedup"] <= 2.0 and 0 < e["write_s"] < 1.0  # two threads at most twice one; ms per row
     e = timed_estimate(plan, n_jobs=1)
+    assert e["speedup"] == 1.0
     assert e["probes"] == 8 and set(e["per_sample_s"]) == {"healthy", "outer_race", "inner_race", "ball"}
     assert all(0 < t < 30 for t in e["per_sample_s"].values())
     assert e["wall_s"] >= sum(e["per_sample_s"].values())  # 24 samples cost more than one of each class
