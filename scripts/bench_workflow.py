@@ -153,7 +153,7 @@ def main(argv=None) -> int:
     bad = sorted(set(stages) - set(STAGES))
     if bad:
         ap.error(f"--stages: unknown {', '.join(bad)} (known: {', '.join(STAGES)})")
-    work = Path(a.work) if a.work else Path(tempfile.mkdtemp(prefix="acbb-bench-workflow-"))
+    work = Path(a.work).resolve() if a.work else Path(tempfile.mkdtemp(prefix="acbb-bench-workflow-"))
     print(f"machine yardstick before: {machine_speed_s():.2f} s (about 1.9 s quiet)")
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                           text=True).stdout.strip()
