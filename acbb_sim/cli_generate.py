@@ -79,7 +79,9 @@ def _cmd_generate(args) -> int:
     if args.backend != "dask" and args.scheduler is not None:
         raise ValueError("--scheduler: only used with --backend dask")
     if args.dry_run:
-        print(dry_run(grid, args.out, n_jobs=args.n_jobs, overwrite=args.overwrite))
+        from .timing import timed_estimate
+
+        print(dry_run(grid, args.out, n_jobs=args.n_jobs, overwrite=args.overwrite, timer=timed_estimate))
         return 0
     t0 = time.perf_counter()
     info = generate(grid, args.out, n_jobs=args.n_jobs, backend=args.backend, scheduler=args.scheduler,

@@ -1260,11 +1260,12 @@ def default_n_jobs() -> int:
 
 
 def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwrite: bool = False,
-            timed: bool = True) -> str:
+            timer=None) -> str:
     """What :func:`generate` would do, as text; reads ``out`` but writes nothing. The same errors and warnings as
-    a real run (``check_plan``) come first. The time is estimated from a few of the plan's own samples simulated
-    here (``acbb_sim.timing.timed_estimate``: two per class, a few seconds); ``timed`` False: the rough formula of
-    ``estimate`` alone, nothing simulated."""
+    a real run (``check_plan``) come first. ``timer``: a function ``(plan, n_jobs) -> dict`` that estimates the
+    time from a few of the plan's own samples simulated here (``acbb_sim.timing.timed_estimate``, which
+    ``generate-dataset --dry-run`` passes: two per class, a few seconds); None: the rough formula of ``estimate``
+    alone, nothing simulated."""
     plan = make_plan(grid)
     n_jobs = n_jobs or default_n_jobs()
     check_plan(plan, n_jobs)
@@ -1284,10 +1285,8 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
     disk = disk_space_error(plan, out, n_jobs, overwrite)
     if disk:
         lines.append(f"would refuse: {disk.removeprefix('--out: ')}")
-    if timed:
-        from .timing import timed_estimate
-
-        t = timed_estimate(plan, n_jobs)
+    if timer is not None:
+        t = timer(plan, n_jobs)
         each = ", ".join(f"{f} {v:.2g} s" for f, v in t["per_sample_s"].items())
         lines.append(f"estimated time: {_fmt_time(t['wall_s'])} on {n_jobs} worker(s), from {t['probes']} of its "
                      f"samples simulated here ({each} each"
