@@ -42,7 +42,7 @@ def test_the_resolved_form_of_every_shipped_grid_is_that_grid(name):
     try:
         g = load_grid(DATASETS / f"{name}.yaml")
     except GridError as exc:  # a hybrid grid whose recordings (shared/realdata) this machine lacks
-        if "not found" not in str(exc):
+        if "not found" not in str(exc) and "is not a folder" not in str(exc):  # no file, or no real-data root
             raise
         pytest.skip(str(exc))
     again = grid_from_dict(json.loads(json.dumps(g.to_dict())))
