@@ -16,14 +16,8 @@ import numpy as np
 from . import __version__
 from .bearing import Bearing
 from .defects import DefectSpec
-from .dynamics import (
-    FORCE_TOLERANCE,
-    MODELS,
-    STATUS_NAMES,
-    build_setup,
-    integrate_batch,
-    key_lock,
-)
+from .dynamics import FORCE_TOLERANCE, MODELS, STATUS_NAMES, integrate_batch
+from .dynamics_setup import build_setup, key_lock
 from .kinematics import kinematic_frequencies
 from .options import check_simulation, column_options, config_fields, config_values, make_record, row_values
 from .quasi_static import quasi_static_result

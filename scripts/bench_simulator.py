@@ -72,16 +72,9 @@ from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script 
 
 from acbb_sim.bearing import get_preset
 from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import (
-    FORCE_TOLERANCE,
-    STATUS_NAMES,
-    build_setup,
-    force_model_speed,
-    force_speed_lattice,
-    integrate,
-    integrate_batch,
-    solve_ivp_reference,
-)
+from acbb_sim.dynamics import FORCE_TOLERANCE, STATUS_NAMES, integrate, integrate_batch
+from acbb_sim.dynamics_reference import solve_ivp_reference
+from acbb_sim.dynamics_setup import build_setup, force_model_speed, force_speed_lattice
 from acbb_sim.quasi_static import solve_quasi_static
 from acbb_sim.sensor import resample
 from acbb_sim.simulate import oversample_factor

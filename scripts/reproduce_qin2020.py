@@ -75,11 +75,8 @@ import numpy as np
 import scipy.signal
 
 from acbb_sim.bearing import get_preset
-from acbb_sim.dynamics import (
-    STATUS_NAMES,
-    build_setup,
-    integrate_batch,
-)
+from acbb_sim.dynamics import STATUS_NAMES, integrate_batch
+from acbb_sim.dynamics_setup import build_setup
 from acbb_sim.hertz import bearing_hertz_constants
 from acbb_sim.kinematics import kinematic_frequencies
 from acbb_sim.quasi_static import ball_equilibrium, solve_quasi_static

@@ -37,7 +37,8 @@ PACKAGES = ("acbb_sim", "training")
 
 LAYERS = {
     "physics": ("acbb_sim", "acbb_sim.bearing", "acbb_sim.hertz", "acbb_sim.kinematics", "acbb_sim.quasi_static",
-                "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.options",
+                "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.dynamics_setup", "acbb_sim.dynamics_reference",
+                "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.options",
                 "acbb_sim.simulate", "acbb_sim.plotting"),
     "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
                 "acbb_sim.generate", "acbb_sim.timing", "acbb_sim.shipped"),

@@ -8,17 +8,14 @@ import numpy as np
 import pytest
 
 from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import (
-    FORCE_TOLERANCE,
+from acbb_sim.dynamics import FORCE_TOLERANCE, _hermite_state, integrate, integrate_batch
+from acbb_sim.dynamics_reference import solve_ivp_reference
+from acbb_sim.dynamics_setup import (
     _force_table,
-    _hermite_state,
     build_setup,
     force_model_speed,
     force_speed_lattice,
-    integrate,
-    integrate_batch,
     long_step_rule,
-    solve_ivp_reference,
     steps_per_transit_for,
 )
 from acbb_sim.quasi_static import solve_quasi_static
