@@ -590,7 +590,8 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
     import pyarrow.parquet as pq
 
     from .checks import warn
-    from .grid import GridError, grid_from_dict
+    from .grid import grid_from_dict
+    from .validate import GridError
 
     folder = Path(dataset)
     info_path = folder / INFO_FILE

@@ -71,9 +71,7 @@ that define a group of conditions kept together in one split (default: all five,
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
-import math
 import re
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -84,20 +82,28 @@ from . import DATA_FORMAT_VERSION, __version__
 from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from .dynamics import MODELS
 from .options import MAX_TONES_AM, Option, Range, make_record, option, section_fields, section_options
+from .realism import _expand_realism
 from .simulate import CHANNELS, FAULTS
-from .spectra import DEMODULATION_BAND
-
-try:  # the simulator's recording rate is k * fs_hz, k >= 4
-    from .simulate import oversample_factor as _oversample_factor
-except ImportError:  # pragma: no cover - older simulator: a fixed factor of 4
-    def _oversample_factor(fs_hz: float) -> int:
-        return 4
+from .validate import (
+    GridError,
+    _bool,
+    _check_keys,
+    _choice,
+    _describe,
+    _fail,
+    _int,
+    _join,
+    _list,
+    _mapping,
+    _pair,
+    _range,
+    _real,
+)
 
 __all__ = [
     "SCHEMA_VERSION",
     "CHANNELS",
     "GRID_AXES",
-    "GridError",
     "Range",
     "SignalSpec",
     "GridAxes",
@@ -110,11 +116,15 @@ __all__ = [
     "SplitOptions",
     "SolverOptions",
     "GridConfig",
-    "REALISM_PROFILES",
-    "realism_sections",
     "load_grid",
     "grid_from_dict",
 ]
+
+try:  # the simulator's recording rate is k * fs_hz, k >= 4
+    from .simulate import oversample_factor as _oversample_factor
+except ImportError:  # pragma: no cover - older simulator: a fixed factor of 4
+    def _oversample_factor(fs_hz: float) -> int:
+        return 4
 
 SCHEMA_VERSION = 1
 DATASET_FORMAT = "acbb-sim dataset"
@@ -129,10 +139,6 @@ DEFAULT_SPLITS = (("train", 0.8), ("validation", 0.1), ("test", 0.1))
 
 _ID_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 _SPLIT_RE = re.compile(r"^[a-z][a-z0-9_]{0,31}$")
-
-
-class GridError(ValueError):
-    """An invalid grid; the message starts with the dotted key."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -288,136 +294,6 @@ class GridConfig:
         text = json.dumps({"grid": d, "acbb_sim_version": __version__, "format_version": DATA_FORMAT_VERSION},
                           sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
-
-
-# ----------------------------------------------------------------------------------------------
-# Validation helpers: each takes the value and its dotted key, returns the typed value or raises.
-
-
-def _fail(key: str, message: str):
-    raise GridError(f"{key}: {message}")
-
-
-def _join(parent: str, child: str) -> str:
-    return f"{parent}.{child}" if parent else child
-
-
-def _describe(v) -> str:
-    if isinstance(v, str):
-        hint = ""
-        try:
-            float(v)
-            hint = " (YAML read it as text; write e.g. 10000 or 1.0e4, with a decimal point before the 'e')"
-        except ValueError:
-            pass
-        return f"{v!r} (a string){hint}"
-    if v is None:
-        return "null"
-    if isinstance(v, bool):
-        return f"{str(v).lower()} (a boolean)"
-    if isinstance(v, dict):
-        return "a mapping"
-    if isinstance(v, list):
-        return "a list"
-    return repr(v)
-
-
-def _mapping(v, key: str) -> dict:
-    if not isinstance(v, dict):
-        _fail(key or "grid file", f"must be a mapping of keys to values, got {_describe(v)}")
-    return v
-
-
-def _check_keys(d: dict, key: str, required: tuple[str, ...], optional: tuple[str, ...]) -> None:
-    allowed = (*required, *optional)
-    for k in d:
-        if not isinstance(k, str):
-            _fail(_join(key, str(k)), "keys must be strings")
-        if k not in allowed:
-            close = [a for a in allowed if a.replace("_", "") == k.replace("_", "").replace("-", "")]
-            extra = f" (did you mean {close[0]!r}?)" if close else ""
-            _fail(_join(key, k), f"unknown key{extra}; allowed keys{' of ' + key if key else ''}: "
-                                 f"{', '.join(allowed)}")
-    for k in required:
-        if k not in d:
-            _fail(_join(key, k), "required key is missing")
-
-
-def _real(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None,
-          le: float | None = None) -> float:
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        _fail(key, f"must be a number, got {_describe(v)}")
-    if not math.isfinite(v):
-        _fail(key, f"must be a finite number, got {v}")
-    if gt is not None and not v > gt:
-        _fail(key, f"must be > {gt:g}, got {v:g}")
-    if ge is not None and not v >= ge:
-        _fail(key, f"must be >= {ge:g}, got {v:g}")
-    if lt is not None and not v < lt:
-        _fail(key, f"must be < {lt:g}, got {v:g}")
-    if le is not None and not v <= le:
-        _fail(key, f"must be <= {le:g}, got {v:g}")
-    return float(v)
-
-
-def _int(v, key: str, *, ge: int | None = None) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        if isinstance(v, float) and v.is_integer():
-            _fail(key, f"must be an integer, got {v!r} (write it without a decimal point)")
-        _fail(key, f"must be an integer, got {_describe(v)}")
-    if ge is not None and v < ge:
-        _fail(key, f"must be >= {ge}, got {v}")
-    return int(v)
-
-
-def _bool(v, key: str) -> bool:
-    if not isinstance(v, bool):
-        _fail(key, f"must be true or false, got {_describe(v)}")
-    return v
-
-
-def _choice(v, key: str, choices) -> str:
-    if not isinstance(v, str) or v not in choices:
-        _fail(key, f"must be one of {', '.join(choices)}, got {_describe(v)}")
-    return v
-
-
-def _list(v, key: str, item, *, unique: bool = True) -> tuple:
-    if not isinstance(v, list):
-        _fail(key, f"must be a non-empty list, got {_describe(v)}")
-    if not v:
-        _fail(key, "must be a non-empty list, got []")
-    out = tuple(item(x, f"{key}[{i}]") for i, x in enumerate(v))
-    if unique:
-        seen = {}
-        for i, x in enumerate(out):
-            if x in seen:
-                _fail(f"{key}[{i}]", f"duplicate of {key}[{seen[x]}] ({v[i]!r}); each value may appear once")
-            seen[x] = i
-    return out
-
-
-def _range(v, key: str, *, gt: float | None = None, ge: float | None = None, lt: float | None = None,
-           le: float | None = None) -> Range:
-    """A fixed number or a ``[low, high]`` pair with ``low <= high``."""
-    if isinstance(v, list):
-        if len(v) != 2:
-            _fail(key, f"must be a number or a pair [low, high], got a list of {len(v)}")
-        lo = _real(v[0], f"{key}[0]", gt=gt, ge=ge, lt=lt, le=le)
-        hi = _real(v[1], f"{key}[1]", gt=gt, ge=ge, lt=lt, le=le)
-        if lo > hi:
-            _fail(key, f"must satisfy low <= high, got [{lo:g}, {hi:g}]")
-        return Range(lo, hi)
-    if isinstance(v, bool) or not isinstance(v, int | float):
-        _fail(key, f"must be a number or a pair [low, high], got {_describe(v)}")
-    x = _real(v, key, gt=gt, ge=ge, lt=lt, le=le)
-    return Range(x, x)
-
-
-def _pair(v, key: str, **bounds) -> Range:
-    if not isinstance(v, list):
-        _fail(key, f"must be a pair [low, high], got {_describe(v)}")
-    return _range(v, key, **bounds)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -627,105 +503,6 @@ _TOP_REQUIRED = ("schema_version", "dataset_id", "seed", "bearing", "model", "si
                  "samples_per_condition")
 _TOP_OPTIONAL = ("description", "shard_size", "realism", "defect", "noise", "interference", "transfer_path",
                  "variation", "splits", "solver", "training", "background")
-
-REALISM_PROFILES = ("none", "standard")
-"""Names accepted by the grid key ``realism`` (:func:`realism_sections`)."""
-REALISM_SECTIONS = ("noise", "interference", "transfer_path", "variation", "training")
-
-
-CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
-
-
-def profile_speed_jitter_rpm(speeds_rpm) -> float:
-    """The ``standard`` profile's ``variation.speed_jitter_rpm`` [rpm] for a grid's speeds [rpm].
-
-    Half the widest gap between neighbouring speeds, so that the samples of all conditions together cover the
-    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or speeds closer than
-    that) and at most 10 % of it (a sparse grid keeps its holes). The CWRU speeds, 16-17 rpm apart, give 8.5 rpm;
-    the template's 600-1200 rpm in steps of 100, 50 rpm.
-    Why: a line of fixed frequency (the mains modulation at 2 x and 4 x ``line_hz``) sits at the order
-    ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
-    few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test
-    condition at 700 rpm, whose 100 Hz line sits at 8.57 orders, seen at no training speed, was right in 8 of its
-    90 windows, 74 called ball (docs/experiments.md, "Speed jitter that fills the gaps between grid speeds",
-    2026-12-22).
-    """
-    s = sorted({float(v) for v in speeds_rpm})
-    gap = max((b - a for a, b in itertools.pairwise(s)), default=0.0)
-    return max(0.0045 * s[0], min(0.5 * gap, 0.1 * s[0]))
-
-
-def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
-    """The grid sections a realism profile stands for, scaled to the machine.
-
-    ``standard`` is the signal chain measured on the CWRU rig (docs/experiments.md), written relative to the
-    machine so that one profile is right at 600 rpm / 51.2 kHz and at 1797 rpm / 12 kHz:
-
-    - noise: 0-20 dB SNR and a white floor of 0.006-0.25 times the RMS of the grid's reference fault at each
-      condition (``noise.floor_rel``; the CWRU grid's 0.5-20 m/s^2 against its 75-88 m/s^2 reference), so the
-      floor buries the weaker faults as far at any speed and rate; it is what a healthy bearing's record is;
-    - interference: a once-per-revolution raised-cosine shaft modulation (depth 0-1, power 0.5-8) of the bearing
-      signal and a 2x / 4x ``line_hz`` modulation (depth 0-0.6) of the floor, left out of a sample where either
-      line falls within ``CLEAR_ORDERS`` shaft orders of a fault line (``interference.clear_orders``: a healthy
-      floor with a line at BPFI is an inner-race record to any envelope reading, so it would teach a model to
-      call inner-race faults healthy; the MFPT rig's BPFI, 4.76 orders of 25 Hz, is 119 Hz);
-    - transfer path: 1-3 damped modes at 0.125-0.458 fs (the CWRU housing modes, 1.5-5.5 kHz at 12 kHz);
-    - variation: ball-pass jitter 0-2 %, a speed offset of half the widest gap between neighbouring grid speeds
-      (``profile_speed_jitter_rpm``), ball faults that strike at 20-100 % of their contacts in runs of 0.5-4
-      contacts;
-    - training: the demodulation band [0.15, 0.45] fs, inside the path's modes.
-
-    ``none`` adds nothing. Keys the grid gives itself override the profile's, key by key.
-
-    Parameters
-    ----------
-    name : one of ``REALISM_PROFILES``
-    fs_hz : float
-        Output sample rate [Hz].
-    speeds_rpm : sequence of float
-        The grid's speeds [rev/min].
-    line_hz : float
-        Mains frequency [Hz].
-
-    Returns
-    -------
-    dict
-        Section name -> mapping of grid keys (``REALISM_SECTIONS``), in the grid file's form.
-    """
-    if name not in REALISM_PROFILES:
-        _fail("realism", f"must be one of {', '.join(REALISM_PROFILES)}, got {_describe(name)}")
-    if name == "none":
-        return {}
-    return {
-        "noise": {"snr_db": [0.0, 20.0], "floor_rel": [0.006, 0.25], "color": "white"},
-        "interference": {"shaft_am": [0.0, 1.0], "shaft_power": [0.5, 8.0], "line_hz": line_hz,
-                         "line_am": [0.0, 0.6], "clear_orders": CLEAR_ORDERS},
-        "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
-        "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": profile_speed_jitter_rpm(speeds_rpm),
-                      "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},
-        "training": {"envelope_band": list(DEMODULATION_BAND)},
-    }
-
-
-def _expand_realism(d: dict) -> dict:
-    """The grid mapping with its ``realism`` profile's sections merged under the keys the grid gives itself."""
-    name = d.get("realism")
-    if name is None:
-        return d
-    signal, axes = _mapping(d.get("signal"), "signal"), _mapping(d.get("grid"), "grid")
-    fs = _real(signal.get("fs_hz"), "signal.fs_hz", gt=0)
-    speeds = _list(axes.get("speed_rpm"), "grid.speed_rpm", lambda x, k: _real(x, k, gt=0))
-    line_hz = (d.get("interference") or {}).get("line_hz", 60.0)
-    profile = realism_sections(name, fs, speeds, _real(line_hz, "interference.line_hz", gt=0))
-    own_noise = _mapping(d.get("noise") or {}, "noise")
-    if "noise" in profile and "rms_m_s2" in own_noise:  # an absolute floor of the grid's own replaces the relative
-        profile["noise"].pop("floor_rel")
-    if d.get("background") is not None:  # a measured background is the floor: the profile adds no noise
-        profile.pop("noise", None)
-    out = dict(d)
-    for section, keys in profile.items():
-        out[section] = {**keys, **_mapping(d.get(section) or {}, section)}
-    return out
 
 
 BACKGROUND_UNITS = ("m/s2", "g")

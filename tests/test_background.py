@@ -10,8 +10,9 @@ import pytest
 from acbb_sim.background import Draw, overlaps, segment
 from acbb_sim.cli import main
 from acbb_sim.generate import generate, make_plan
-from acbb_sim.grid import GridError, grid_from_dict, load_grid
+from acbb_sim.grid import grid_from_dict, load_grid
 from acbb_sim.recordings import RealDataError, load_manifest
+from acbb_sim.validate import GridError
 
 FS = 12000.0
 RPM_BG = 1796.0

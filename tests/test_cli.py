@@ -194,8 +194,9 @@ def test_grids_copy_to_a_missing_folder_names_it_and_writes_nothing(tmp_path, ca
 
 
 def test_grids_copy_carries_the_background_manifest(tmp_path, capsys, monkeypatch):
-    from acbb_sim.grid import GridError, load_grid
+    from acbb_sim.grid import load_grid
     from acbb_sim.recordings import read_manifest
+    from acbb_sim.validate import GridError
 
     src = ROOT / "datasets" / "cwru_hybrid.yaml"
     assert main(["grids", "--copy", "cwru_hybrid", str(tmp_path)]) == 0

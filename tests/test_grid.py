@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from acbb_sim.cli import main
-from acbb_sim.grid import GridError, Range, grid_from_dict, load_grid
+from acbb_sim.grid import Range, grid_from_dict, load_grid
+from acbb_sim.validate import GridError
 
 DATASETS = Path(__file__).resolve().parents[1] / "datasets"
 

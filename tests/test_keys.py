@@ -105,7 +105,8 @@ def test_a_bad_value_names_the_key_and_the_value(given, message):
 def test_recommended_keys_are_checked_where_training_reads_them(tmp_path):
     """A grid's `training:` section is the dataset layer's to copy, not to check (acbb_sim knows no training keys):
     acbb train checks it against the table when it reads dataset_info.json, acbb sim2real before it generates."""
-    from acbb_sim.grid import GridError, grid_from_dict
+    from acbb_sim.grid import grid_from_dict
+    from acbb_sim.validate import GridError
     from training.workflow import sim2real
 
     grid = yaml.safe_load((ROOT / "datasets" / "quick.yaml").read_text())

@@ -40,7 +40,8 @@ LAYERS = {
                 "acbb_sim.defects", "acbb_sim.dynamics", "acbb_sim.dynamics_setup", "acbb_sim.dynamics_reference",
                 "acbb_sim.sensor", "acbb_sim.spectra", "acbb_sim.options",
                 "acbb_sim.simulate", "acbb_sim.plotting"),
-    "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.grid",
+    "dataset": ("acbb_sim.checks", "acbb_sim.recordings", "acbb_sim.background", "acbb_sim.validate",
+                "acbb_sim.realism", "acbb_sim.grid",
                 "acbb_sim.generate", "acbb_sim.timing", "acbb_sim.shipped"),
     "learning": ("training", "training.windows", "training.features", "training.baseline", "training.compare",
                  "training.data", "training.model", "training.keys", "training.evaluate", "training.train",
@@ -186,7 +187,7 @@ def test_the_shim_warns_and_re_exports_the_recording_io():
 
 def test_one_label_list_one_band_one_windowing():
     """The label vocabulary, the demodulation band and the windowing rule each have one definition."""
-    from acbb_sim.grid import realism_sections
+    from acbb_sim.realism import realism_sections
     from acbb_sim.recordings import LABELS as RECORDING_LABELS
     from acbb_sim.simulate import FAULTS
     from acbb_sim.spectra import DEMODULATION_BAND

@@ -116,7 +116,7 @@ def test_a_simulation_config_is_checked_by_the_table(field, value, match):
 
 
 def test_grid_errors_keep_the_dotted_key_style():
-    from acbb_sim.grid import GridError
+    from acbb_sim.validate import GridError
 
     with pytest.raises(GridError, match=r"^variation\.slip_std\[1\]: must be < 0.5, got 0.6$"):
         grid_from_dict(BASE | {"variation": {"slip_std": [0, 0.6]}})

@@ -10,8 +10,9 @@ import pytest
 import yaml
 
 from acbb_sim.cli import main
-from acbb_sim.grid import GridError, grid_from_dict, load_grid
+from acbb_sim.grid import grid_from_dict, load_grid
 from acbb_sim.recordings import RealDataError, load_manifest, parse_real_spec, read_manifest
+from acbb_sim.validate import GridError
 
 REPO = Path(__file__).resolve().parents[1]
 HEADER = "path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm,start_s,end_s\n"
