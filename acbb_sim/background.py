@@ -15,7 +15,7 @@ recorded and only recordings within the tolerance serve.
 
 Level: the background plays the noise floor, and its level follows the same law as ``noise.floor_rel``: the
 simulated signal is multiplied by ``gain = rms(segment) / (floor_rel * reference)``, where ``reference`` is the RMS
-of the grid's reference fault at the sample's condition (:func:`acbb_sim.generate.reference_level_m_s2`) and
+of the grid's reference fault at the sample's condition (:func:`acbb_sim.sampling.reference_level_m_s2`) and
 ``floor_rel`` is drawn per sample (default 0.006-0.25, the standard profile's floor). The background then stands at
 ``floor_rel`` times the reference fault, and every other fault keeps its simulated level relative to it (larger
 defects, louder samples).

@@ -295,7 +295,7 @@ def _cmd_simulate(args) -> int:
     import numpy as np
 
     from .checks import check_output_file
-    from .generate import write_rows
+    from .shards import write_rows
 
     if args.from_row is not None:
         given = [flag for dest, (flag, default) in args.simulation_options.items() if getattr(args, dest) != default]
@@ -352,7 +352,7 @@ def _rebuild_from_row(spec: str, real_dir=None) -> tuple[dict, dict, str]:
     import numpy as np
 
     from .checks import warn
-    from .generate import rebuild_row
+    from .rebuild import rebuild_row
 
     dataset, sep, ident = spec.rpartition(":")
     try:

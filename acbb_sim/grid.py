@@ -128,7 +128,7 @@ except ImportError:  # pragma: no cover - older simulator: a fixed factor of 4
 
 SCHEMA_VERSION = 1
 DATASET_FORMAT = "acbb-sim dataset"
-"""The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.generate.FORMAT``): given as the grid
+"""The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.folder.FORMAT``): given as the grid
 file, its ``grid`` is the grid."""
 # CHANNELS (acbb_sim.simulate): the signal columns a grid may keep and make (``signal.channels``).
 GRID_AXES = ("speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm")

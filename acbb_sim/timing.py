@@ -46,7 +46,8 @@ def timed_estimate(plan, n_jobs: int, *, cores: int | None = None, clock=time.pe
     "speedup": x, "write_s": s per row}``.
     Nothing is written; a probe that fails (the run would record that sample as failed) counts at its time.
     """
-    from .generate import _integrator_cached, default_n_jobs, resolve_backend, sample_config
+    from .generate import _integrator_cached, default_n_jobs, resolve_backend
+    from .sampling import sample_config
     from .simulate import simulate_batch
 
     grid = plan.grid
@@ -102,7 +103,8 @@ def _speedup_and_write(grid, again, usable: int, clock) -> tuple[float, float]:
     import joblib
     import pyarrow.parquet as pq
 
-    from .generate import _simulate_chunk, rows_to_table, shard_schema
+    from .generate import _simulate_chunk
+    from .shards import rows_to_table, shard_schema
 
     if usable > 1 and len(again) > 1:
         t0 = clock()

@@ -227,8 +227,9 @@ def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dic
         runs.append((int(j), b or "auto"))
 
     sys.path.insert(0, str(ROOT))
-    from acbb_sim.generate import default_n_jobs, make_plan, resolve_backend
+    from acbb_sim.generate import default_n_jobs, resolve_backend
     from acbb_sim.grid import load_grid
+    from acbb_sim.plan import make_plan
 
     grid = load_grid(grid_path, real_dir=_real_dir())
     plan = make_plan(grid)

@@ -7,8 +7,8 @@
 Three marked blocks, each in the page that documents it (``DOCS``):
 
 - ``<!-- columns:start -->`` ... ``<!-- columns:end -->`` in ``docs/rows.md``: the row schema of a dataset, one line
-  per column of the shards (``acbb_sim.generate.stored_schema`` of the quick grid: its types as a Parquet reader
-  sees them) with its line of ``acbb_sim.generate.COLUMN_DOCS``;
+  per column of the shards (``acbb_sim.shards.stored_schema`` of the quick grid: its types as a Parquet reader
+  sees them) with its line of ``acbb_sim.shards.COLUMN_DOCS``;
 - ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->`` in ``docs/grid.md``: every grid key, parsed from the
   schema block of the ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's
   end), with the keys of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and
@@ -43,8 +43,8 @@ def _cell(text: str) -> str:
 
 def columns_table() -> str:
     """The row schema: column, type as stored, meaning."""
-    from acbb_sim.generate import COLUMN_DOCS, stored_schema
     from acbb_sim.grid import load_grid
+    from acbb_sim.shards import COLUMN_DOCS, stored_schema
 
     grid = load_grid(ROOT / "datasets" / "quick.yaml")
     lines = ["| column | type | meaning |", "|---|---|---|"]

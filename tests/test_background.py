@@ -9,8 +9,9 @@ import pytest
 
 from acbb_sim.background import Draw, overlaps, segment
 from acbb_sim.cli import main
-from acbb_sim.generate import generate, make_plan
+from acbb_sim.generate import generate
 from acbb_sim.grid import grid_from_dict, load_grid
+from acbb_sim.plan import make_plan
 from acbb_sim.recordings import RealDataError, load_manifest
 from acbb_sim.validate import GridError
 
@@ -151,7 +152,7 @@ def test_hybrid_rows_are_background_plus_scaled_simulation(folder, tmp_path):
     """Healthy rows are the segment exactly; fault rows minus the segment are the simulation of the same grid
     without a background times the documented gain; every row carries its provenance."""
     from acbb_sim.background import mix
-    from acbb_sim.generate import reference_level_m_s2
+    from acbb_sim.sampling import reference_level_m_s2
 
     d = _grid(folder)
     g = grid_from_dict(d, base_dir=folder)
@@ -196,7 +197,7 @@ def test_hybrid_generation_is_the_same_for_any_n_jobs_and_backend(folder, tmp_pa
 
 
 def test_from_row_rebuilds_hybrid_rows_while_their_recording_is_where_the_dataset_says(folder, tmp_path, capsys):
-    from acbb_sim.generate import rebuild_row
+    from acbb_sim.rebuild import rebuild_row
 
     g = grid_from_dict(_grid(folder), base_dir=folder)
     generate(g, tmp_path / "hy", n_jobs=1, progress=False)

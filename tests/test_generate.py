@@ -16,18 +16,15 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from acbb_sim import __version__
+from acbb_sim import __version__, rebuild, shards
 from acbb_sim import generate as gen
 from acbb_sim.cli import main
-from acbb_sim.generate import (
-    DatasetFolderError,
-    generate,
-    make_plan,
-    sample_config,
-    sample_seed,
-    shard_schema,
-)
+from acbb_sim.folder import DatasetFolderError
+from acbb_sim.generate import generate
 from acbb_sim.grid import grid_from_dict, load_grid
+from acbb_sim.plan import make_plan
+from acbb_sim.sampling import sample_config, sample_seed
+from acbb_sim.shards import shard_schema
 from acbb_sim.simulate import FAULTS, ROW_COLUMNS, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -145,8 +142,8 @@ def test_custom_transfer_path_is_stored_in_the_row():
 def test_every_row_column_has_a_type_and_a_description():
     g = tiny()
     names = shard_schema(g).names
-    assert set(ROW_COLUMNS) <= set(names) and set(gen.EXTRA_COLUMNS) <= set(names)
-    assert all(gen.COLUMN_DOCS.get(n) for n in names)
+    assert set(ROW_COLUMNS) <= set(names) and set(shards.EXTRA_COLUMNS) <= set(names)
+    assert all(shards.COLUMN_DOCS.get(n) for n in names)
     assert "accel_x_m_s2" not in shard_schema(tiny(signal={"fs_hz": 12000, "duration_s": 0.02,
                                                            "channels": ["accel_y_m_s2"]})).names
 
@@ -292,7 +289,7 @@ def test_every_simulation_value_of_a_cwru_row_is_in_its_columns(cwru):
         got = config_from_row(row, grid.bearing)
         for name in sorted(fields):
             assert getattr(got, name) == getattr(want, name), (row["sample_id"], name)
-        assert gen.config_from_row(row, grid) == (want, labels)
+        assert rebuild.config_from_row(row, grid) == (want, labels)
 
 
 def test_a_row_with_every_option_keeps_every_value_through_parquet():
@@ -367,7 +364,7 @@ def test_from_row_of_a_failed_sample_says_it_has_no_signal(tmp_path, monkeypatch
     assert "sample 3 of" in capsys.readouterr().err and not (tmp_path / "x.parquet").exists()
     with pytest.raises(DatasetFolderError, match=r"failed when it was generated \(status 'diverged'\): it has no "
                                                  r"signal to rebuild"):
-        gen.rebuild_row(tmp_path / "ds", 3)
+        rebuild.rebuild_row(tmp_path / "ds", 3)
 
 
 def test_n_jobs_2_is_bit_identical(reference, tmp_path, monkeypatch):

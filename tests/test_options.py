@@ -5,9 +5,9 @@ import dataclasses
 import pytest
 
 from acbb_sim import grid as grid_module
-from acbb_sim.generate import COLUMN_DOCS, shard_schema
 from acbb_sim.grid import OPTION_SECTIONS, grid_from_dict
 from acbb_sim.options import OPTIONS, SECTIONS, column_options, section_options
+from acbb_sim.shards import COLUMN_DOCS, shard_schema
 from acbb_sim.simulate import ROW_COLUMNS, SimulationConfig
 
 BASE = {
@@ -129,7 +129,8 @@ def test_grid_errors_keep_the_dotted_key_style():
 
 
 def _configs(d: dict) -> list:
-    from acbb_sim.generate import make_plan, sample_config
+    from acbb_sim.plan import make_plan
+    from acbb_sim.sampling import sample_config
 
     g = grid_from_dict(d)
     plan = make_plan(g)

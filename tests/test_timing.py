@@ -4,8 +4,8 @@ simulator whose cost is known (a fake clock), and its figures on a real tiny pla
 import pytest
 
 from acbb_sim import timing as timing_module
-from acbb_sim.generate import make_plan
 from acbb_sim.grid import load_grid
+from acbb_sim.plan import make_plan
 from acbb_sim.timing import timed_estimate
 
 GRID = ("schema_version: 1\ndataset_id: tiny-timing\nseed: 3\nbearing: skf6205\nmodel: original\n"

@@ -39,7 +39,7 @@ TINY = {"window_length": 512, "train_hop": 256, "batch_size": 16, "epochs": 1, "
 
 
 def _write_dataset(out, rows_by_split, dataset_id="test-fixture", row_group_size=None):
-    from acbb_sim.generate import rows_to_table
+    from acbb_sim.shards import rows_to_table
 
     for split, rows in rows_by_split.items():
         if rows:

@@ -1,0 +1,181 @@
+"""The plan of a dataset, before any simulation: conditions, splits and shards (:func:`make_plan`).
+
+The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths), the
+condition groups are allotted to splits (stratified by fault class, shuffled with the root seed), and each split's
+samples, in id order, are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
+(:mod:`acbb_sim.generate` runs the plan).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grid import GRID_AXES, GridConfig
+from .simulate import FAULTS
+
+__all__ = [
+    "Condition",
+    "Shard",
+    "Plan",
+    "make_plan",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# Plan
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One grid point: an operating condition and a defect, with the split it belongs to."""
+
+    condition_id: int
+    speed_rpm: float
+    radial_load_n: float
+    axial_load_n: float
+    fault: str
+    defect_length_mm: float
+    split: str
+
+    def as_dict(self) -> dict:
+        return {"condition_id": self.condition_id, "split": self.split, "speed_rpm": self.speed_rpm,
+                "radial_load_n": self.radial_load_n, "axial_load_n": self.axial_load_n, "fault": self.fault,
+                "defect_length_mm": self.defect_length_mm}
+
+
+@dataclass(frozen=True)
+class Shard:
+    """One Parquet file of a split: its position and the ids of the samples planned in it."""
+
+    split: str
+    index: int
+    count: int
+    sample_ids: tuple[int, ...]
+
+    @property
+    def name(self) -> str:
+        return f"{self.split}-{self.index:05d}-of-{self.count:05d}.parquet"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The whole dataset, before any simulation: conditions, splits and shards."""
+
+    grid: GridConfig
+    conditions: tuple[Condition, ...]
+    shards: tuple[Shard, ...]
+    notes: tuple[str, ...]
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.conditions) * self.grid.samples_per_condition
+
+    def split_names(self) -> tuple[str, ...]:
+        return self.grid.splits.names
+
+
+def _conditions(grid: GridConfig) -> list[tuple]:
+    g = grid.grid
+    out = []
+    for speed in g.speed_rpm:
+        for radial in g.radial_load_n:
+            for axial in g.axial_load_n:
+                for fault in g.fault:
+                    for length in (g.defect_length_mm if fault != "healthy" else (0.0,)):
+                        out.append((speed, radial, axial, fault, length))
+    return out
+
+
+def _allocate(n: int, fractions: np.ndarray, so_far: np.ndarray) -> np.ndarray:
+    """Split n groups by fractions: largest remainder, ties to the split with the fewest groups so far
+    (so small classes spread over the splits); every split gets one when n allows."""
+    exact = n * fractions
+    counts = np.floor(exact).astype(int)
+    order = sorted(range(len(fractions)), key=lambda s: (-(exact[s] - counts[s]), so_far[s], s))
+    counts[order[: n - counts.sum()]] += 1
+    if n >= len(fractions):
+        for s in range(len(fractions)):
+            if counts[s] == 0:
+                donor = int(np.argmax(counts))
+                counts[donor] -= 1
+                counts[s] += 1
+    return counts
+
+
+def _assign_splits(grid: GridConfig, points: list[tuple]) -> tuple[list[str], list[str]]:
+    names = grid.splits.names
+    fractions = np.array([f for _, f in grid.splits.fractions])
+    pos = [GRID_AXES.index(a) for a in grid.splits.group_by]
+    groups: dict[tuple, list[int]] = {}
+    for i, p in enumerate(points):
+        groups.setdefault(tuple(p[j] for j in pos), []).append(i)
+    keys = list(groups)
+    by_fault = "fault" in grid.splits.group_by
+    fault_pos = grid.splits.group_by.index("fault") if by_fault else None
+    strata: dict[str, list[tuple]] = {}
+    for k in keys:
+        strata.setdefault(k[fault_pos] if by_fault else "all", []).append(k)
+    rng = np.random.default_rng(np.random.SeedSequence(grid.seed))  # the root stream: only the split shuffle
+    split_of = [""] * len(points)
+    so_far = np.zeros(len(names), dtype=int)
+    notes = []
+    for stratum in sorted(strata, key=lambda s: FAULTS.index(s) if s in FAULTS else -1):
+        members = strata[stratum]
+        counts = _allocate(len(members), fractions, so_far)
+        so_far += counts
+        perm = rng.permutation(len(members))
+        bounds = np.concatenate([[0], np.cumsum(counts)])
+        for s, name in enumerate(names):
+            for m in perm[bounds[s]:bounds[s + 1]]:
+                for i in groups[members[m]]:
+                    split_of[i] = name
+        missing = [name for name, c in zip(names, counts, strict=True) if c == 0]
+        if missing:
+            what = f"class {stratum!r}" if by_fault else "the grid"
+            notes.append(f"{what} has {len(members)} condition group(s), too few for {len(names)} splits; "
+                         f"it is absent from: {', '.join(missing)}")
+    return split_of, notes
+
+
+PLAN_BYTES_PER_SAMPLE = 200
+"""Memory a plan holds per sample while it is built and run [bytes]: its id in a shard tuple and the summaries
+(a Python int and its slots, with a margin)."""
+
+
+def make_plan(grid: GridConfig) -> Plan:
+    """Expand a grid into conditions, splits and shards (deterministic; independent of n_jobs).
+
+    Parameters
+    ----------
+    grid : GridConfig
+
+    Returns
+    -------
+    Plan
+    """
+    from .checks import check_memory
+
+    points = _conditions(grid)
+    spc = grid.samples_per_condition
+    n = len(points) * spc  # before any list of them is built: a plan of 1e8 samples is refused, not swapped
+    check_memory(PLAN_BYTES_PER_SAMPLE * n, f"the plan of {n:,} samples ({len(points):,} conditions x {spc:,})",
+                 "split the grid into several datasets (fewer conditions or samples_per_condition each)")
+    split_of, notes = _assign_splits(grid, points)
+    conditions = tuple(Condition(i, *p, split=s) for i, (p, s) in enumerate(zip(points, split_of, strict=True)))
+    shards = []
+    for name in grid.splits.names:
+        ids = [c.condition_id * spc + k for c in conditions if c.split == name for k in range(spc)]
+        if not ids:
+            notes.append(f"split {name!r} received no conditions and is not written")
+            continue
+        count = math.ceil(len(ids) / grid.shard_size)
+        base, extra = divmod(len(ids), count)  # balanced shards: sizes differ by at most one
+        start = 0
+        for i in range(count):
+            size = base + (1 if i < extra else 0)
+            shards.append(Shard(name, i, count, tuple(ids[start:start + size])))
+            start += size
+    return Plan(grid, conditions, tuple(shards), tuple(notes))
