@@ -52,9 +52,6 @@ LAYERS = {
 FACADES = {"acbb_sim": {"acbb_sim.api"}}  # package -> the modules its __getattr__ imports on attribute access
 ORDER = tuple(LAYERS)  # lowest first
 HOME = {"physics": ("acbb_sim",), "dataset": ("acbb_sim",), "learning": ("training",), "cli": PACKAGES}
-# Deprecated re-export of the names that moved to acbb_sim.recordings, kept for code outside the project; no
-# module of the project may import it (checked below), so it is outside the layers.
-SHIMS = ("acbb_sim.realdata",)
 LAYER_OF = {m: layer for layer, mods in LAYERS.items() for m in mods}
 
 
@@ -105,7 +102,7 @@ GRAPH = {name: _imports(name, path) - FACADES.get(name, set()) for name, path in
 def test_every_module_has_one_layer():
     placed = [m for mods in LAYERS.values() for m in mods]
     assert len(placed) == len(set(placed)), "a module is listed in two layers"
-    unplaced = sorted(set(MODULES) - set(placed) - set(SHIMS))
+    unplaced = sorted(set(MODULES) - set(placed))
     assert not unplaced, f"modules in no layer of tests/test_layers.py: {unplaced}"
     gone = sorted(set(placed) - set(MODULES))
     assert not gone, f"LAYERS lists modules that do not exist: {gone}"
@@ -121,11 +118,6 @@ def test_no_import_reaches_up_a_layer(name):
     mine = ORDER.index(LAYER_OF[name])
     up = sorted(t for t in GRAPH[name] if t in LAYER_OF and ORDER.index(LAYER_OF[t]) > mine)
     assert not up, f"{name} ({LAYER_OF[name]}) imports {', '.join(f'{t} ({LAYER_OF[t]})' for t in up)}"
-
-
-def test_no_module_imports_a_shim():
-    users = sorted(m for m, deps in GRAPH.items() if set(deps) & set(SHIMS) and m not in SHIMS)
-    assert not users, f"{users} import a deprecated shim ({SHIMS}); import from the new home"
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -172,18 +164,6 @@ def test_the_import_parser_sees_relative_and_lazy_imports():
 
 def test_no_import_cycle():
     assert _cycles(GRAPH) == []
-
-
-def test_the_shim_warns_and_re_exports_the_recording_io():
-    import importlib
-    import sys
-
-    import acbb_sim.recordings as recordings
-
-    sys.modules.pop("acbb_sim.realdata", None)
-    with pytest.warns(DeprecationWarning, match="acbb_sim.recordings"):
-        shim = importlib.import_module("acbb_sim.realdata")
-    assert shim.parse_real_spec is recordings.parse_real_spec and shim.load_manifest is recordings.load_manifest
 
 
 def test_one_label_list_one_band_one_windowing():
