@@ -7,7 +7,7 @@ format version is never resumed, and ``tests/test_format_version.py`` fails when
 it stays the same. What each version changed, and when, is in ``CHANGELOG.md`` at the repository root."""
 
 API = ("simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model")
-"""The Python API (:mod:`acbb_sim.api`), re-exported here and imported on first use: ``import acbb_sim`` stays
+"""The Python API (:mod:`acbb_sim.cli.api`), re-exported here and imported on first use: ``import acbb_sim`` stays
 light (``acbb --version`` reads this module alone)."""
 
 __all__ = ["__version__", "DATA_FORMAT_VERSION", *API]
@@ -15,7 +15,7 @@ __all__ = ["__version__", "DATA_FORMAT_VERSION", *API]
 
 def __getattr__(name):
     if name in API:
-        from . import api
+        from .cli import api
 
         return getattr(api, name)
     raise AttributeError(f"module 'acbb_sim' has no attribute {name!r}")

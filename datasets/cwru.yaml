@@ -4,7 +4,7 @@
 # the inner race and a ball, and the healthy bearing.
 #
 # The grid states the machine only; the signal chain (noise floor, shaft and mains modulation, transfer path,
-# ball-track wander, speed jitter) is the `standard` realism profile (acbb_sim.realism.realism_sections), scaled to
+# ball-track wander, speed jitter) is the `standard` realism profile (acbb_sim.dataset.realism.realism_sections), scaled to
 # this fs and these speeds. Modelling choices the profile does not make (CWRU does not publish the bearing load):
 # - radial load 200 or 600 N around the ~300 N weight of the rotor share carried by the drive-end bearing plus the
 #   coupling misalignment force: the load sets how many balls carry load and so how deeply the load zone modulates

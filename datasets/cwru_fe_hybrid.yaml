@@ -1,5 +1,5 @@
 # A hybrid dataset of the CWRU rig: datasets/cwru.yaml (the machine, the standard realism profile) with every
-# sample laid on a segment of the measured healthy fan-end recording of the same rig (acbb_sim.background).
+# sample laid on a segment of the measured healthy fan-end recording of the same rig (acbb_sim.dataset.background).
 #
 # Protocol: the only healthy CWRU file, normal/normal_0_97.mat (0 hp, 1796 rpm, 5.08 s
 # at 48 kHz), is split in time. Its first half (0-2.541 s, real/cwru12k_fe_background.csv) is the background;

@@ -3,7 +3,7 @@
 # at a 25 Hz (1500 rpm) shaft, sampled at 48 828 Hz, radially loaded at 25-300 lbf (111-1334 N).
 #
 # The grid states the machine only: bearing, speed, fs, loads, faults and sizes; the signal chain is the
-# `standard` realism profile (acbb_sim.realism.realism_sections) scaled to this fs and speed. MFPT does not publish
+# `standard` realism profile (acbb_sim.dataset.realism.realism_sections) scaled to this fs and speed. MFPT does not publish
 # its fault sizes: 0.2 / 0.4 / 0.6 mm spans small to large pits on a 6 mm ball. No recording of this rig is used
 # for any choice (the MFPT files are a test set only).
 #

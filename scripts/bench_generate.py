@@ -107,9 +107,9 @@ def _run(grid: Path, out: Path, n_jobs: int, backend: str, code: Path = ROOT) ->
 
 _WARM = """
 import sys
-from acbb_sim.generate import make_plan, sample_config
-from acbb_sim.grid import load_grid
-from acbb_sim.simulate import simulate_batch
+from acbb_sim.dataset.generate import make_plan, sample_config
+from acbb_sim.dataset.grid import load_grid
+from acbb_sim.dataset.simulate import simulate_batch
 grid = load_grid(sys.argv[1])
 plan = make_plan(grid)
 simulate_batch([sample_config(grid, plan.conditions, 0)[0]], parallel=False)
@@ -118,10 +118,10 @@ simulate_batch([sample_config(grid, plan.conditions, 0)[0]], parallel=False)
 
 _PROBE = """
 import sys, threading, time
-from acbb_sim.dynamics import integrate_batch
-from acbb_sim.generate import make_plan, sample_config
-from acbb_sim.grid import load_grid
-from acbb_sim.simulate import _prepare
+from acbb_sim.physics.dynamics import integrate_batch
+from acbb_sim.dataset.generate import make_plan, sample_config
+from acbb_sim.dataset.grid import load_grid
+from acbb_sim.dataset.simulate import _prepare
 grid = load_grid(sys.argv[1])
 plan = make_plan(grid)
 n = min(plan.n_samples, 48) // 2 * 2
@@ -227,9 +227,9 @@ def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dic
         runs.append((int(j), b or "auto"))
 
     sys.path.insert(0, str(ROOT))
-    from acbb_sim.generate import default_n_jobs, resolve_backend
-    from acbb_sim.grid import load_grid
-    from acbb_sim.plan import make_plan
+    from acbb_sim.dataset.generate import default_n_jobs, resolve_backend
+    from acbb_sim.dataset.grid import load_grid
+    from acbb_sim.dataset.plan import make_plan
 
     grid = load_grid(grid_path, real_dir=_real_dir())
     plan = make_plan(grid)

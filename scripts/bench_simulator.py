@@ -70,14 +70,14 @@ import numba
 import numpy as np
 from _yardstick import machine_speed_s  # scripts/ is on sys.path when a script is run
 
-from acbb_sim.bearing import get_preset
-from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import FORCE_TOLERANCE, STATUS_NAMES, integrate, integrate_batch
-from acbb_sim.dynamics_reference import solve_ivp_reference
-from acbb_sim.dynamics_setup import build_setup, force_model_speed, force_speed_lattice
-from acbb_sim.quasi_static import solve_quasi_static
-from acbb_sim.sensor import resample
-from acbb_sim.simulate import oversample_factor
+from acbb_sim.dataset.simulate import oversample_factor
+from acbb_sim.physics.bearing import get_preset
+from acbb_sim.physics.defects import DefectSpec
+from acbb_sim.physics.dynamics import FORCE_TOLERANCE, STATUS_NAMES, integrate, integrate_batch
+from acbb_sim.physics.dynamics_reference import solve_ivp_reference
+from acbb_sim.physics.dynamics_setup import build_setup, force_model_speed, force_speed_lattice
+from acbb_sim.physics.quasi_static import solve_quasi_static
+from acbb_sim.physics.sensor import resample
 
 FS = 51200.0
 LOADS = (500.0, 500.0)  # axial, radial [N]

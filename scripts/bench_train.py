@@ -27,7 +27,7 @@ FS_HZ = 51200.0
 
 
 def _rows(n_rows: int, split: str, start: int, rng: np.random.Generator) -> list[dict]:
-    from acbb_sim.simulate import FAULTS
+    from acbb_sim.dataset.simulate import FAULTS
 
     t = np.arange(N_SAMPLES) / FS_HZ
     rows = []
@@ -47,7 +47,7 @@ def _rows(n_rows: int, split: str, start: int, rng: np.random.Generator) -> list
 
 
 def write_dataset(folder: Path, n_windows: int, hop: int = 1024, window: int = 2048) -> None:
-    from acbb_sim.shards import rows_to_table
+    from acbb_sim.dataset.shards import rows_to_table
 
     per_row = 1 + (N_SAMPLES - window) // hop
     n_train = -(-n_windows // per_row)

@@ -69,8 +69,8 @@ def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | N
     """Benchmark the trained run ``out/run_name`` on ``specs`` again, into the report folders ``acbb sim2real``
     uses, under the decision prior ``healthy_prior``; returns what ``sim2real`` returns (rows, seconds, synthetic
     test accuracy from its summary); ``real_dir`` is the manifests' real-data root."""
+    from acbb_sim.cli.workflow import _row, real_set_name
     from training.benchmark import benchmark
-    from training.workflow import _row, real_set_name
 
     tag = "" if run_name == "run" else f"-{run_name}"
     old = json.loads((out / f"summary{tag}.json").read_text())
@@ -110,7 +110,7 @@ def development_means(rows: list[dict]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    from training.cli import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
+    from acbb_sim.cli.train import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--real-dir", default=str(REAL_DIR),
@@ -136,7 +136,7 @@ def main(argv=None) -> int:
     if args.uncalibrated and not args.rescore:
         p.error("--uncalibrated: only with --rescore (training always calibrates)")
 
-    from training.workflow import sim2real
+    from acbb_sim.cli.workflow import sim2real
 
     prior = args.healthy_prior
     recipe = args.set + ([f"grid-dir={args.grid_dir}"] if args.grid_dir else []) \

@@ -3,7 +3,7 @@
 For every window of every recording, the envelope diagnosis (``training.baseline.envelope_diagnosis``: energy at
 three harmonics of BPFO, BPFI and 2xBSF over a flat floor at the median squared-envelope level) is computed in
 several demodulation bands, on the window as recorded and after cepstrum pre-whitening
-(``acbb_sim.spectra.prewhiten``). A window *shows* its label in a band when the labelled fault has the largest
+(``acbb_sim.physics.spectra.prewhiten``). A window *shows* its label in a band when the labelled fault has the largest
 score and that score clears the band's noise threshold: twice the 99.9th percentile of the largest score of
 white-noise windows in the same band and processing (a narrow band leaves the squared envelope of noise a
 triangle that ends at the bandwidth, so the score's floor, the median over all bins, differs from band to band;
@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from acbb_sim.recordings import RealDataError, parse_real_spec
-from acbb_sim.spectra import prewhiten
+from acbb_sim.dataset.recordings import RealDataError, parse_real_spec
+from acbb_sim.physics.spectra import prewhiten
 from training.baseline import envelope_diagnosis
 from training.windows import cut_windows
 

@@ -9,8 +9,8 @@ to 32 orders, ``training.features.envelope_order``, not z-scored), for each wind
 - ``n_lines``: bins between 0.5 and 20 orders standing 10 dB or more over that median;
 - ``shaft``: the share of the five strongest lines within 0.15 orders of a shaft harmonic (1x-20x);
 - ``fault``: the share of them within 0.15 orders of a fault line (1-3 x BPFO, BPFI, 2 x BSF: the lines the
-  classes are told apart by; ``acbb_sim.sampling.fault_line_orders``);
-- ``kurtosis``: the time window's kurtosis (3 for Gaussian noise; ``acbb_sim.spectra.kurtosis``).
+  classes are told apart by; ``acbb_sim.dataset.sampling.fault_line_orders``);
+- ``kurtosis``: the time window's kurtosis (3 for Gaussian noise; ``acbb_sim.physics.spectra.kurtosis``).
 
 It prints the 10th / 50th / 90th percentiles of each, for the healthy rows of a generated dataset and for the
 healthy recordings of one or more real sets. Labels are used only to pick the healthy windows; nothing is fitted
@@ -52,7 +52,7 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
     -------
     (B, 5) float64
     """
-    from acbb_sim.spectra import kurtosis
+    from acbb_sim.physics.spectra import kurtosis
     from training.features import envelope_order, order_axis
 
     orders = order_axis(MAX_ORDER, N_ORDERS)
@@ -81,8 +81,8 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
     of a hybrid dataset's background manifest)."""
     import pyarrow.parquet as pq
 
-    from acbb_sim.grid import grid_from_dict
-    from acbb_sim.sampling import fault_line_orders
+    from acbb_sim.dataset.grid import grid_from_dict
+    from acbb_sim.dataset.sampling import fault_line_orders
     from training.data import read_dataset_info, split_files
 
     # the grid as the dataset recorded it
@@ -105,8 +105,8 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
 
 def real_healthy(spec: str, real_dir=None) -> np.ndarray:
     """Statistics of the windows of the healthy recordings of a ``--real`` spec, (N, 5)."""
-    from acbb_sim.recordings import parse_real_spec
-    from acbb_sim.sampling import fault_line_orders
+    from acbb_sim.dataset.recordings import parse_real_spec
+    from acbb_sim.dataset.sampling import fault_line_orders
 
     out = [window_stats(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
                         fault_line_orders(r.bearing, r.speed_rpm))

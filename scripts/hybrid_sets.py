@@ -59,8 +59,8 @@ def main(argv=None) -> int:
         print(f"note: {Path(args.real_dir) / 'cwru' / '12k_DE'} not found: nothing to score", file=sys.stderr)
         return 0
 
-    from training.cli import key_value
-    from training.workflow import sim2real
+    from acbb_sim.cli.train import key_value
+    from acbb_sim.cli.workflow import sim2real
 
     overrides = dict(key_value(s) for s in args.set)
     results, seconds = {}, {}

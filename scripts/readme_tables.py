@@ -7,11 +7,12 @@
 Three marked blocks, each in the page that documents it (``DOCS``):
 
 - ``<!-- columns:start -->`` ... ``<!-- columns:end -->`` in ``docs/rows.md``: the row schema of a dataset, one line
-  per column of the shards (``acbb_sim.shards.stored_schema`` of the quick grid: its types as a Parquet reader
-  sees them) with its line of ``acbb_sim.shards.COLUMN_DOCS``;
+  per column of the shards (``acbb_sim.dataset.shards.stored_schema`` of the quick grid: its types as a Parquet reader
+  sees them) with its line of ``acbb_sim.dataset.shards.COLUMN_DOCS``;
 - ``<!-- grid-keys:start -->`` ... ``<!-- grid-keys:end -->`` in ``docs/grid.md``: every grid key, parsed from the
-  schema block of the ``acbb_sim.grid`` module docstring (key, its comment, the default in brackets at the comment's
-  end), with the keys of the option sections from their table, ``acbb_sim.options.OPTIONS`` (default, draw and
+  schema block of the ``acbb_sim.dataset.grid`` module docstring (key, its comment, the default in brackets at the
+  comment's
+  end), with the keys of the option sections from their table, ``acbb_sim.dataset.options.OPTIONS`` (default, draw and
   stream, meaning, bounds, row column and ``acbb simulate`` flag);
 - ``<!-- train-keys:start -->`` ... ``<!-- train-keys:end -->`` in ``docs/cli.md``: every ``acbb train`` key with its
   type, default, allowed values and meaning, from the key table ``training.keys.TRAIN_KEYS``.
@@ -43,8 +44,8 @@ def _cell(text: str) -> str:
 
 def columns_table() -> str:
     """The row schema: column, type as stored, meaning."""
-    from acbb_sim.grid import load_grid
-    from acbb_sim.shards import COLUMN_DOCS, stored_schema
+    from acbb_sim.dataset.grid import load_grid
+    from acbb_sim.dataset.shards import COLUMN_DOCS, stored_schema
 
     grid = load_grid(ROOT / "datasets" / "quick.yaml")
     lines = ["| column | type | meaning |", "|---|---|---|"]
@@ -54,11 +55,12 @@ def columns_table() -> str:
 
 
 def grid_keys() -> list[tuple[str, str, str]]:
-    """``(dotted key, example, default, meaning)`` for every key of the grid schema in ``acbb_sim.grid.__doc__``; for
-    a per-sample option (``acbb_sim.options.OPTIONS``) the example column says how it is drawn."""
-    import acbb_sim.grid
+    """``(dotted key, example, default, meaning)`` for every key of the grid schema in
+    ``acbb_sim.dataset.grid.__doc__``; for
+    a per-sample option (``acbb_sim.dataset.options.OPTIONS``) the example column says how it is drawn."""
+    import acbb_sim.dataset.grid
 
-    doc = acbb_sim.grid.__doc__
+    doc = acbb_sim.dataset.grid.__doc__
     block = doc.split("defaults in brackets::", 1)[1].split("\n\n", 2)[1]
     rows: list[list[str]] = []
     stack: list[tuple[int, str]] = []
@@ -67,7 +69,7 @@ def grid_keys() -> list[tuple[str, str, str]]:
         if m is None:
             c = _CONT.match(line)
             if c is None or not rows:
-                raise ValueError(f"acbb_sim.grid docstring: cannot read the schema line {line!r}")
+                raise ValueError(f"acbb_sim.dataset.grid docstring: cannot read the schema line {line!r}")
             rows[-1][1] += " " + c["comment"].strip()
             continue
         indent = len(m["indent"])
@@ -76,8 +78,8 @@ def grid_keys() -> list[tuple[str, str, str]]:
         key = ".".join([k for _, k in stack] + [m["key"]])
         stack.append((indent, m["key"]))
         rows.append([key, (m["comment"] or "").strip(), m["value"].strip()])
-    from acbb_sim.grid import OPTION_SECTIONS
-    from acbb_sim.options import keys_table
+    from acbb_sim.dataset.grid import OPTION_SECTIONS
+    from acbb_sim.dataset.options import keys_table
 
     out = []
     options = keys_table()

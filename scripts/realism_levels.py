@@ -6,14 +6,15 @@ Prints the RMS [m/s^2] of noiseless outer-race, inner-race and ball faults (0.35
 400 N radial) at 600, 1200 and 1797 rpm, at 12 kHz and at 51.2 kHz, each through three random transfer paths of
 1-3 modes at 0.125-0.458 fs (the `standard` profile's range), mean of the three. Measured on 2026-12-16: OR
 23 -> 51 m/s^2 from 600 to 1797 rpm at 12 kHz (2.2x), 24 -> 129 m/s^2 at 51.2 kHz (5.5x), so no floor fixed in
-m/s^2 buries the weak faults equally on every machine (``noise.floor_rel``, ``acbb_sim.sampling.reference_level_m_s2``).
+m/s^2 buries the weak faults equally on every machine (``noise.floor_rel``,
+``acbb_sim.dataset.sampling.reference_level_m_s2``).
 """
 
 import numpy as np
 
-from acbb_sim.bearing import load_bearing
-from acbb_sim.sensor import random_modes
-from acbb_sim.simulate import SimulationConfig, simulate
+from acbb_sim.dataset.simulate import SimulationConfig, simulate
+from acbb_sim.physics.bearing import load_bearing
+from acbb_sim.physics.sensor import random_modes
 
 
 def main() -> None:

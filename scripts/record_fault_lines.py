@@ -43,8 +43,8 @@ import numpy as np
 import scipy.signal
 import scipy.stats
 
-from acbb_sim.recordings import RealDataError, parse_real_spec
-from acbb_sim.spectra import squared_envelope_spectrum
+from acbb_sim.dataset.recordings import RealDataError, parse_real_spec
+from acbb_sim.physics.spectra import squared_envelope_spectrum
 from training.baseline import default_band
 
 FAMILIES = ("outer_race", "inner_race", "ball")

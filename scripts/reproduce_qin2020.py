@@ -74,15 +74,22 @@ from pathlib import Path
 import numpy as np
 import scipy.signal
 
-from acbb_sim.bearing import get_preset
-from acbb_sim.dynamics import STATUS_NAMES, integrate_batch
-from acbb_sim.dynamics_setup import build_setup
-from acbb_sim.hertz import bearing_hertz_constants
-from acbb_sim.kinematics import kinematic_frequencies
-from acbb_sim.quasi_static import ball_equilibrium, solve_quasi_static
-from acbb_sim.sensor import resample
-from acbb_sim.simulate import SimulationConfig, oversample_factor, simulate_batch
-from acbb_sim.spectra import amplitude_spectrum, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
+from acbb_sim.dataset.simulate import SimulationConfig, oversample_factor, simulate_batch
+from acbb_sim.physics.bearing import get_preset
+from acbb_sim.physics.dynamics import STATUS_NAMES, integrate_batch
+from acbb_sim.physics.dynamics_setup import build_setup
+from acbb_sim.physics.hertz import bearing_hertz_constants
+from acbb_sim.physics.kinematics import kinematic_frequencies
+from acbb_sim.physics.quasi_static import ball_equilibrium, solve_quasi_static
+from acbb_sim.physics.sensor import resample
+from acbb_sim.physics.spectra import (
+    amplitude_spectrum,
+    crest_factor,
+    kurtosis,
+    rms,
+    spectral_peak,
+    squared_envelope_spectrum,
+)
 
 BEARING = get_preset("qin2020")
 DEFECTS_MM = {1: 0.1, 2: 0.3, 3: 0.5}  # Table 2, length L; B = H = 0.1 mm

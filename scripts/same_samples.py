@@ -2,8 +2,9 @@
 
     python scripts/same_samples.py GRID_A GRID_B
 
-For each sample id of the plans (``acbb_sim.plan.make_plan``, which must have the same conditions), the
-``SimulationConfig`` and label columns ``acbb_sim.sampling.sample_config`` builds: the simulator is deterministic
+For each sample id of the plans (``acbb_sim.dataset.plan.make_plan``, which must have the same conditions), the
+``SimulationConfig`` and label columns ``acbb_sim.dataset.sampling.sample_config`` builds: the simulator is
+deterministic
 in its config (its random streams come from the config's seed), so equal configs give byte-identical signals, and
 a grid change that leaves every config equal changes no row's signal. Prints the number of samples that differ, the
 first few with the fields that differ, and exits 1 when any does. Nothing is simulated but each condition's
@@ -26,9 +27,9 @@ def differing_fields(a, b) -> list[str]:
 
 def compare(grid_a, grid_b, show: int = 5) -> tuple[int, int, list[str]]:
     """Samples of two grids compared: ``(n_samples, n_differing, lines describing the first differences)``."""
-    from acbb_sim.grid import load_grid
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.grid import load_grid
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     a, b = load_grid(grid_a), load_grid(grid_b)
     pa, pb = make_plan(a), make_plan(b)

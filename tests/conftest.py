@@ -39,13 +39,13 @@ def load_script():
 
 @pytest.fixture(scope="session")
 def qin():
-    from acbb_sim.bearing import get_preset
+    from acbb_sim.physics.bearing import get_preset
 
     return get_preset("qin2020")
 
 
 @pytest.fixture(scope="session")
 def skf():
-    from acbb_sim.bearing import get_preset
+    from acbb_sim.physics.bearing import get_preset
 
     return get_preset("skf6205")

@@ -1,4 +1,4 @@
-"""The Python API (acbb_sim.api, re-exported at the package top): each function is its command's step, with the
+"""The Python API (acbb_sim.cli.api, re-exported at the package top): each function is its command's step, with the
 command's files and checks; ``import acbb_sim`` imports none of the heavy libraries."""
 
 import json
@@ -35,8 +35,8 @@ def test_import_is_light_and_lists_the_api():
 
 
 def test_simulate_signal_is_acbb_simulate():
-    from acbb_sim.bearing import get_preset
-    from acbb_sim.simulate import SimulationConfig, simulate
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
+    from acbb_sim.physics.bearing import get_preset
 
     row = acbb_sim.simulate_signal(fault="outer_race", defect_length_mm=0.356, speed_rpm=1797, fs_hz=12000,
                                    duration_s=0.05, model="original", snr_db=10, seed=3)

@@ -7,13 +7,13 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from acbb_sim.background import Draw, overlaps, segment
-from acbb_sim.cli import main
-from acbb_sim.generate import generate
-from acbb_sim.grid import grid_from_dict, load_grid
-from acbb_sim.plan import make_plan
-from acbb_sim.recordings import RealDataError, load_manifest
-from acbb_sim.validate import GridError
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset.background import Draw, overlaps, segment
+from acbb_sim.dataset.generate import generate
+from acbb_sim.dataset.grid import grid_from_dict, load_grid
+from acbb_sim.dataset.plan import make_plan
+from acbb_sim.dataset.recordings import RealDataError, load_manifest
+from acbb_sim.dataset.validate import GridError
 
 FS = 12000.0
 RPM_BG = 1796.0
@@ -151,8 +151,8 @@ def test_order_resampling_moves_shaft_lines_to_the_samples_speed(folder):
 def test_hybrid_rows_are_background_plus_scaled_simulation(folder, tmp_path):
     """Healthy rows are the segment exactly; fault rows minus the segment are the simulation of the same grid
     without a background times the documented gain; every row carries its provenance."""
-    from acbb_sim.background import mix
-    from acbb_sim.sampling import reference_level_m_s2
+    from acbb_sim.dataset.background import mix
+    from acbb_sim.dataset.sampling import reference_level_m_s2
 
     d = _grid(folder)
     g = grid_from_dict(d, base_dir=folder)
@@ -197,7 +197,7 @@ def test_hybrid_generation_is_the_same_for_any_n_jobs_and_backend(folder, tmp_pa
 
 
 def test_from_row_rebuilds_hybrid_rows_while_their_recording_is_where_the_dataset_says(folder, tmp_path, capsys):
-    from acbb_sim.rebuild import rebuild_row
+    from acbb_sim.dataset.rebuild import rebuild_row
 
     g = grid_from_dict(_grid(folder), base_dir=folder)
     generate(g, tmp_path / "hy", n_jobs=1, progress=False)
@@ -274,7 +274,7 @@ def test_benchmark_refuses_the_background_and_scores_the_rest(folder, tmp_path, 
 @pytest.mark.parametrize("ratio", [0.51, 0.96, 1.0, 1.04, 1.49])
 @pytest.mark.parametrize("fs", [12000.0, 25600.0])
 def test_the_latest_start_a_draw_can_give_still_yields_a_whole_segment(folder, ratio, fs):
-    from acbb_sim.background import span_s
+    from acbb_sim.dataset.background import span_s
 
     (rec,) = grid_from_dict(_grid(folder), base_dir=folder).background.recordings
     n = int(round(0.2 * fs))

@@ -3,7 +3,7 @@ import math
 import pytest
 import yaml
 
-from acbb_sim.bearing import PRESETS, BearingError, bearing_from_dict, get_preset, load_bearing
+from acbb_sim.physics.bearing import PRESETS, BearingError, bearing_from_dict, get_preset, load_bearing
 
 
 def test_qin2020_table1_as_printed(qin):

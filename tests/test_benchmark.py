@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import REALDATA
 
-from acbb_sim.cli import main
+from acbb_sim.cli.acbb import main
 
 CWRU = REALDATA / "cwru"
 # The committed manifest's paths are relative to the real-data root (`# root: data`): the conftest's REALDATA, set
@@ -23,8 +23,8 @@ REQUIRED_KEYS = ("accuracy", "macro_f1", "per_class_recall", "confusion_matrix",
 
 @pytest.fixture(scope="module")
 def tiny_model(tmp_path_factory):
-    from acbb_sim.generate import generate
-    from acbb_sim.grid import load_grid
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import load_grid
     from training.train import load_config, train
 
     d = tmp_path_factory.mktemp("bench")
@@ -143,7 +143,7 @@ def _check_report(m: dict, out: Path, n_recordings: int) -> dict:
 def test_benchmark_on_cwru48k_manifest_subset(tiny_model, tmp_path):
     # Four rows of the committed manifest (one per class, the shortest files), rewritten into tmp_path with
     # absolute paths to the same real files and bearing YAML: the full 14-recording run is the slow test below.
-    from acbb_sim.recordings import read_manifest
+    from acbb_sim.dataset.recordings import read_manifest
 
     keep = ("normal_0_97", "48k_Drive_End_OR007@3_0_148", "48k_Drive_End_IR014_0_174", "48k_Drive_End_B007_0_122")
     shipped = read_manifest(MANIFEST48)
@@ -221,7 +221,7 @@ def test_pool_members_is_the_normalised_geometric_mean():
 def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
     import torch
 
-    from acbb_sim.recordings import parse_real_spec
+    from acbb_sim.dataset.recordings import parse_real_spec
     from training.benchmark import _inputs, benchmark
     from training.evaluate import load_checkpoint, weights_sha256
 
@@ -507,7 +507,7 @@ def test_benchmark_calls_windows_under_the_healthy_prior(tiny_model, tmp_path):
 
 
 def test_healthy_prior_flag(tiny_model, tmp_path, capsys):
-    from training.cli import HEALTHY_PRIOR_DEFAULT, healthy_prior
+    from acbb_sim.cli.train import HEALTHY_PRIOR_DEFAULT, healthy_prior
     from training.evaluate import HEALTHY_PRIOR
 
     assert HEALTHY_PRIOR_DEFAULT == HEALTHY_PRIOR  # the CLI's copy, kept free of the torch import

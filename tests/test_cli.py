@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from acbb_sim.cli import main
+from acbb_sim.cli.acbb import main
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,7 +82,7 @@ def test_bearing_cites_only_what_ships(argv, capsys):
 def _subcommands() -> dict:
     import argparse
 
-    from acbb_sim.cli import build_parser
+    from acbb_sim.cli.acbb import build_parser
 
     return next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)).choices
 
@@ -93,7 +93,7 @@ def _option_help(parser, flag: str) -> str:
 
 
 def test_tones_help_gives_the_form_the_flag_takes():
-    from acbb_sim.cli import build_parser
+    from acbb_sim.cli.acbb import build_parser
 
     text = _option_help(_subcommands()["simulate"], "--tones")
     assert "FREQUENCY_HZ:DEPTH" in text and "JSON" not in text
@@ -162,7 +162,7 @@ def _listed(out: str) -> dict[str, str]:
 
 
 def test_grids_lists_each_grid_by_its_own_line(capsys):
-    from acbb_sim.shipped import grid_names, grid_path
+    from acbb_sim.dataset.shipped import grid_names, grid_path
 
     assert main(["grids"]) == 0
     shown = _listed(capsys.readouterr().out)
@@ -175,7 +175,7 @@ def test_grids_lists_each_grid_by_its_own_line(capsys):
 
 
 def test_grids_copy_into_a_new_folder(tmp_path, capsys):
-    from acbb_sim.grid import load_grid
+    from acbb_sim.dataset.grid import load_grid
 
     dest = tmp_path / "mine" / "grids"
     assert main(["grids", "--copy", "mfpt", f"{dest}{os.sep}"]) == 0  # a trailing separator: a folder, made
@@ -194,9 +194,9 @@ def test_grids_copy_to_a_missing_folder_names_it_and_writes_nothing(tmp_path, ca
 
 
 def test_grids_copy_carries_the_background_manifest(tmp_path, capsys, monkeypatch):
-    from acbb_sim.grid import load_grid
-    from acbb_sim.recordings import read_manifest
-    from acbb_sim.validate import GridError
+    from acbb_sim.dataset.grid import load_grid
+    from acbb_sim.dataset.recordings import read_manifest
+    from acbb_sim.dataset.validate import GridError
 
     src = ROOT / "datasets" / "cwru_hybrid.yaml"
     assert main(["grids", "--copy", "cwru_hybrid", str(tmp_path)]) == 0

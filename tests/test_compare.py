@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import REALDATA
 
-from acbb_sim.cli import main
+from acbb_sim.cli.acbb import main
 from training.compare import ENVELOPE_ORDERS, compare_signals
 from training.features import envelope_order
 

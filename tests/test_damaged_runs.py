@@ -18,10 +18,10 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from acbb_sim import generate as gen
-from acbb_sim.checks import FolderBusyError, folder_lock, remove_new_folder
-from acbb_sim.cli import main
-from acbb_sim.grid import grid_from_dict
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset import generate as gen
+from acbb_sim.dataset.checks import FolderBusyError, folder_lock, remove_new_folder
+from acbb_sim.dataset.grid import grid_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -351,8 +351,8 @@ def test_a_damaged_shard_of_an_old_dataset_is_one_line_naming_it(dataset, tmp_pa
 # --- 5. sim2real: the dataset's lock, exclusive while it generates ------------------------------------------------
 
 def test_sim2real_holds_the_dataset_lock_from_generation_to_the_end(dataset, tmp_path, monkeypatch):
-    import acbb_sim.generate
-    import training.workflow
+    import acbb_sim.cli.workflow
+    import acbb_sim.dataset.generate
 
     w = tmp_path / "w"
     _copy(dataset, w / "dataset")  # complete already: the generator only checks it
@@ -366,7 +366,7 @@ def test_sim2real_holds_the_dataset_lock_from_generation_to_the_end(dataset, tmp
     (rec / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n" + "\n".join(rows))
     real_spec = f"manifest:{rec / 'm.csv'}"
     seen = []
-    real_generate = acbb_sim.generate.generate
+    real_generate = acbb_sim.dataset.generate.generate
 
     def generate(*args, **kw):
         with pytest.raises(FolderBusyError, match="is being written by another acbb process"):
@@ -385,14 +385,14 @@ def test_sim2real_holds_the_dataset_lock_from_generation_to_the_end(dataset, tmp
         with pytest.raises(FolderBusyError, match="is being used by another acbb process"):
             real_generate(grid(), w / "dataset", n_jobs=1, progress=False)
         with pytest.raises(FolderBusyError, match="is being used by another acbb process"):
-            training.workflow.sim2real(tmp_path / "g.yaml", [real_spec], w, progress=False)
+            acbb_sim.cli.workflow.sim2real(tmp_path / "g.yaml", [real_spec], w, progress=False)
         seen.append("train")
         raise Stop
 
-    monkeypatch.setattr(acbb_sim.generate, "generate", generate)
-    monkeypatch.setattr(training.workflow, "train_run", train_run)
+    monkeypatch.setattr(acbb_sim.dataset.generate, "generate", generate)
+    monkeypatch.setattr(acbb_sim.cli.workflow, "train_run", train_run)
     with pytest.raises(Stop):
-        training.workflow.sim2real(tmp_path / "g.yaml", [real_spec], w, progress=False)
+        acbb_sim.cli.workflow.sim2real(tmp_path / "g.yaml", [real_spec], w, progress=False)
     assert seen == ["generate", "train"]
     with folder_lock(w / "dataset"):  # released at the end
         pass

@@ -1,4 +1,4 @@
-"""Tests for acbb_sim.defects: defect profiles, geometric cap and the excitation table."""
+"""Tests for acbb_sim.physics.defects: defect profiles, geometric cap and the excitation table."""
 
 import dataclasses
 import math
@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 from scipy.interpolate import CubicSpline
 from scipy.stats import truncnorm
 
-from acbb_sim.defects import (
+from acbb_sim.physics.defects import (
     CAP_MODES,
     DEFECT_LOCATIONS,
     EXCITATIONS,

@@ -141,7 +141,7 @@ def _stamps():
 
 
 def test_figures_made_from_data_name_the_data_they_were_made_from():
-    from acbb_sim.grid import load_grid
+    from acbb_sim.dataset.grid import load_grid
 
     stamps = list(_stamps())
     named = {f["grid"] for _, f in stamps}

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import integrate, integrate_batch
-from acbb_sim.dynamics_reference import solve_ivp_reference
-from acbb_sim.dynamics_setup import build_setup
-from acbb_sim.quasi_static import solve_quasi_static
-from acbb_sim.sensor import resample
-from acbb_sim.simulate import SimulationConfig, simulate
-from acbb_sim.spectra import amplitude_spectrum, kurtosis, rms, spectral_peak, squared_envelope_spectrum
+from acbb_sim.dataset.simulate import SimulationConfig, simulate
+from acbb_sim.physics.defects import DefectSpec
+from acbb_sim.physics.dynamics import integrate, integrate_batch
+from acbb_sim.physics.dynamics_reference import solve_ivp_reference
+from acbb_sim.physics.dynamics_setup import build_setup
+from acbb_sim.physics.quasi_static import solve_quasi_static
+from acbb_sim.physics.sensor import resample
+from acbb_sim.physics.spectra import amplitude_spectrum, kurtosis, rms, spectral_peak, squared_envelope_spectrum
 
 FS = 51200.0
 
@@ -265,7 +265,7 @@ def test_ring_params_pack_every_slot_once(qin, qs10):
     # The named record packs into the kernel's vector: one slot per number, every slot used, and back.
     from dataclasses import fields, replace
 
-    from acbb_sim.dynamics import RingParams
+    from acbb_sim.physics.dynamics import RingParams
 
     s = _setup(qin, qs10, DefectSpec("ball", 0.3e-3, 0.1e-3, 0.1e-3, coupling=True), duration=0.001)
     base = s.params.to_vector()
@@ -321,7 +321,7 @@ def test_reference_table_interpolation(qin, qs30):
     # reproduces a quadratic in A2 exactly (linear in A1) - an independent check of the scheme the kernel uses.
     from dataclasses import replace
 
-    from acbb_sim.dynamics_reference import ReferenceRHS
+    from acbb_sim.physics.dynamics_reference import ReferenceRHS
 
     s = _setup(qin, qs30, DefectSpec("none", 0, 0, 0), duration=0.001)
     r = ReferenceRHS(s)
@@ -340,7 +340,7 @@ def test_reference_table_interpolation(qin, qs30):
 def _reference_rk4(s):
     """The tableau-driven RK4 step (``explicit_rk_step(RK4)``) over the setup's step grid on the independent NumPy
     RHS: final state (6,)."""
-    from acbb_sim.dynamics_reference import RK4, ReferenceRHS, explicit_rk_step
+    from acbb_sim.physics.dynamics_reference import RK4, ReferenceRHS, explicit_rk_step
 
     rhs, y, g = ReferenceRHS(s), np.array(s.params.y0), s.grid
     for n in range(len(g) - 1):  # eps: the kernel's one-sided stage times at the step ends
@@ -360,7 +360,7 @@ def test_kernel_rhs_matches_reference_rhs(qin, qs30):
 
 
 def test_ball_gate_share_and_memory():
-    from acbb_sim.dynamics_setup import _ball_gate
+    from acbb_sim.physics.dynamics_setup import _ball_gate
 
     def mean_run(g):  # mean length of the runs of contacts that meet the defect
         edges = np.flatnonzero(np.diff(np.concatenate([[0], g, [0]])))
@@ -413,7 +413,7 @@ def test_ball_track_fraction_scales_impact_energy_and_blurs_the_2bsf_line():
     # (rms^2 over a small floor) falls to about 30 % and the 2xBSF line stands out far less above its floor.
     # The share is a random draw per contact, in runs: one record's energy ratio scatters widely (seeds 1-4 of
     # data format 5: 0.41, 0.10, 0.40, 0.34), so the ratio is taken over eight records (seeds 1-8) pooled (0.29).
-    from acbb_sim.bearing import get_preset
+    from acbb_sim.physics.bearing import get_preset
 
     skf = get_preset("skf6205")
     energy, line = {1.0: 0.0, 0.3: 0.0}, {1.0: 0.0, 0.3: 0.0}
@@ -439,9 +439,9 @@ def test_ball_track_fraction_scales_impact_energy_and_blurs_the_2bsf_line():
 def test_force_fit_matches_ball_equilibrium(qin, rpm):
     # At points of its box it never saw (neither fitted nor checked), the fit gives the quasi-static ball force
     # to 1e-6 of the largest force; the 97 x 97 table, for comparison, is good to ~1e-5 there.
-    from acbb_sim.dynamics import FIT_N1, FIT_N2
-    from acbb_sim.dynamics_setup import _force_fit
-    from acbb_sim.quasi_static import ball_equilibrium
+    from acbb_sim.physics.dynamics import FIT_N1, FIT_N2
+    from acbb_sim.physics.dynamics_setup import _force_fit
+    from acbb_sim.physics.quasi_static import ball_equilibrium
 
     qs = solve_quasi_static(qin, rpm, 500, 500)
     fit = _force_fit(qin, qs)
@@ -465,7 +465,7 @@ def test_force_fit_matches_ball_equilibrium(qin, rpm):
 def test_force_fit_refused_where_contact_is_lost(qin):
     # Radial load four times the axial one at 10 krpm: the unloaded balls lose inner contact inside the box,
     # where no polynomial is accurate; no fit, and the simulation uses the table alone.
-    from acbb_sim.dynamics_setup import _force_fit
+    from acbb_sim.physics.dynamics_setup import _force_fit
 
     qs = solve_quasi_static(qin, 10000, 200, 2000)
     assert _force_fit(qin, qs) is None
@@ -479,7 +479,7 @@ def test_force_fit_converged_signal(qin, qs30, monkeypatch):
     # the fit removes it. Reference: the same simulation with the table alone at 385 x 385.
     import functools
 
-    from acbb_sim import dynamics_setup
+    from acbb_sim.physics import dynamics_setup
 
     d = _outer(0.1e-3)
     fit = integrate(_setup(qin, qs30, d)).accel[:, 1]
@@ -519,7 +519,7 @@ def test_varying_compliance_force_from_the_ball_equilibrium(qin):
     # Independent of the fit and the table: the exact ball equilibrium of 19 balls at the quasi-static ring position,
     # summed, as the cage turns through one ball spacing. All balls loaded (500 N axial): constant to 1e-9 N; radial
     # load alone (balls leave the load zone): a real varying-compliance force of ~16 N peak to peak.
-    from acbb_sim.quasi_static import ball_equilibrium
+    from acbb_sim.physics.quasi_static import ball_equilibrium
 
     def ptp(axial, radial):
         qs = solve_quasi_static(qin, 10000, axial, radial)
@@ -540,7 +540,7 @@ def test_varying_compliance_force_from_the_ball_equilibrium(qin):
 def test_defect_kinematics_windows_halves_and_transit(qin, qs10):
     # Race defect: the windows are where a ball is over the defect, the halves split each on its centre line, and
     # a window lasts one transit (no slip: the cage turns uniformly).
-    from acbb_sim.dynamics_setup import _run_length, defect_kinematics
+    from acbb_sim.physics.dynamics_setup import _run_length, defect_kinematics
 
     kw = dict(model="high_speed", slip_std=0.0, cage_angle0=0.4, n_table=65, ball_track_fraction=1.0,
               ball_track_memory=2.0)
@@ -560,8 +560,8 @@ def test_defect_kinematics_windows_halves_and_transit(qin, qs10):
 
 
 def test_force_model_per_model(qin, qs30):
-    from acbb_sim.dynamics_setup import _force_poly, force_model
-    from acbb_sim.hertz import bearing_hertz_constants
+    from acbb_sim.physics.dynamics_setup import _force_poly, force_model
+    from acbb_sim.physics.hertz import bearing_hertz_constants
 
     hz = bearing_hertz_constants(qin)
     hs = force_model(qin, qs30, model="high_speed")
@@ -578,8 +578,8 @@ def test_force_model_per_model(qin, qs30):
 @pytest.mark.parametrize("model", ["high_speed", "original"])
 def test_initial_state_is_the_equilibrium(qin, qs10, model):
     # The ring starts at rest at its model's equilibrium: the accelerations there are a vanishing share of W / m.
-    from acbb_sim.dynamics_reference import ReferenceRHS
-    from acbb_sim.dynamics_setup import initial_state
+    from acbb_sim.physics.dynamics_reference import ReferenceRHS
+    from acbb_sim.physics.dynamics_setup import initial_state
 
     s = _setup(qin, qs10, DefectSpec("none", 0, 0, 0), duration=0.001, model=model)
     assert s.params.y0 == initial_state(qin, qs10, model)
@@ -588,7 +588,7 @@ def test_initial_state_is_the_equilibrium(qin, qs10, model):
 
 
 def test_step_grid_refuses_a_uniform_step_that_does_not_divide():
-    import acbb_sim.dynamics_setup as setup
+    import acbb_sim.physics.dynamics_setup as setup
 
     with pytest.raises(ValueError, match="uniform_dt must divide dt_coarse"):
         setup.step_grid(None, None, None, t_end=1e-3, dt_coarse=1e-5, uniform_dt=0.3e-5)
@@ -598,7 +598,7 @@ def test_step_grid_refuses_a_uniform_step_that_does_not_divide():
 
 def _observed_order(tableau, n_steps=(20, 40, 80)):
     """log2 of the error ratios of ``explicit_rk_step`` with ``tableau`` on a damped oscillator (exact solution)."""
-    from acbb_sim.dynamics_reference import explicit_rk_step
+    from acbb_sim.physics.dynamics_reference import explicit_rk_step
 
     w, zeta, t_end = 2 * np.pi, 0.1, 1.0
     wd = w * np.sqrt(1 - zeta**2)
@@ -623,7 +623,7 @@ def _observed_order(tableau, n_steps=(20, 40, 80)):
 def test_tableau_observed_order_matches_declared():
     # The error of a tableau's step on a smooth problem falls like h^order; the measurement tells RK4 from a
     # second-order method (Heun's), so it checks the declared order, not just convergence.
-    from acbb_sim.dynamics_reference import RK4, ButcherTableau
+    from acbb_sim.physics.dynamics_reference import RK4, ButcherTableau
 
     assert RK4.order == 4 and sum(RK4.b) == pytest.approx(1.0)
     assert_allclose(_observed_order(RK4), RK4.order, atol=0.1)
@@ -641,7 +641,7 @@ def test_kernel_observed_order_is_the_declared_order(qin, qs10, model):
     # RK4's declared order (measured 4.02-4.04).
     from dataclasses import replace
 
-    from acbb_sim.dynamics_reference import RK4
+    from acbb_sim.physics.dynamics_reference import RK4
 
     dt = 1 / (4 * FS)
 

@@ -11,10 +11,10 @@ import pyarrow.parquet as pq
 import pytest
 import torch
 
-from acbb_sim import generate as gen
-from acbb_sim.checks import static_load_rating_n
-from acbb_sim.cli import main
-from acbb_sim.grid import grid_from_dict
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset import generate as gen
+from acbb_sim.dataset.checks import static_load_rating_n
+from acbb_sim.dataset.grid import grid_from_dict
 
 SIM = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n", "500",
        "--fault", "healthy", "--duration-s", "0.005", "--fs-hz", "51200"]
@@ -51,7 +51,7 @@ def test_output_path_errors_are_one_line_and_leave_nothing(tmp_path, capsys):
         one_error_line(capsys, match)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["adir.parquet", "afile"]  # no Parquet, no *.tmp-PID
     # a failure while writing (here: the figure) leaves neither output nor a temporary file
-    import acbb_sim.plotting as plotting
+    import acbb_sim.cli.plotting as plotting
 
     def broken(row, path, **kw):
         raise PermissionError(13, "Permission denied", str(path))
@@ -164,7 +164,7 @@ def test_a_run_in_which_every_sample_failed_exits_non_zero(tmp_path, capsys, mon
 
 
 def test_run_folder_is_not_replaced_without_overwrite(tmp_path, capsys):
-    from acbb_sim.checks import OutputPathError, open_run_folder
+    from acbb_sim.dataset.checks import OutputPathError, open_run_folder
 
     run = tmp_path / "run"
     run.mkdir()
@@ -239,7 +239,7 @@ def test_no_traceback_for_bad_input(tmp_path, capsys, argv):
 def test_json_output_never_holds_nan(tmp_path):
     import math
 
-    from acbb_sim.checks import finite_json, json_text, write_json
+    from acbb_sim.dataset.checks import finite_json, json_text, write_json
 
     obj = {"a": float("nan"), "b": [1.0, float("inf"), (np.float64("-inf"), np.float32(2.5))], "c": "NaN",
            "d": {"e": np.int64(3), "f": None, "g": True}}
@@ -259,7 +259,7 @@ def test_json_output_never_holds_nan(tmp_path):
 
 
 def test_a_folder_has_one_writer_and_no_writer_while_it_is_read(tmp_path):
-    from acbb_sim.checks import FolderBusyError, folder_lock
+    from acbb_sim.dataset.checks import FolderBusyError, folder_lock
 
     out = tmp_path / "run"
     with folder_lock(out):
@@ -281,7 +281,7 @@ def test_a_folder_has_one_writer_and_no_writer_while_it_is_read(tmp_path):
 
 
 def test_two_writers_of_one_dataset_or_run(tmp_path, capsys):
-    from acbb_sim.checks import folder_lock
+    from acbb_sim.dataset.checks import folder_lock
 
     grid = tmp_path / "g.yaml"
     grid.write_text(json.dumps(GRID))
@@ -319,7 +319,7 @@ def test_resources_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
     slow = dict(GRID, signal={"fs_hz": 51200, "duration_s": 0.01},
                 grid=dict(GRID["grid"], speed_rpm=[0.5]), noise={"floor_rel": [0.01, 0.1]})
     grid.write_text(json.dumps(slow))
-    monkeypatch.setattr("acbb_sim.checks.available_memory_bytes", lambda: 2e9)
+    monkeypatch.setattr("acbb_sim.dataset.checks.available_memory_bytes", lambda: 2e9)
     assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
     one_error_line(capsys, "the reference-level simulation of the floor (960 s: 8 revolutions at 0.5 rpm")
     # a disk with less free space than the dataset needs: refused before the folder is made, --dry-run says so

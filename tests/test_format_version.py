@@ -39,10 +39,10 @@ GRIDS = {
 
 def figures() -> dict:
     """Per case and sample: a few figures of every signal column and the drawn parameters."""
-    from acbb_sim.grid import grid_from_dict
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
-    from acbb_sim.simulate import simulate_batch
+    from acbb_sim.dataset.grid import grid_from_dict
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
+    from acbb_sim.dataset.simulate import simulate_batch
 
     out = {}
     for name, d in GRIDS.items():
@@ -84,9 +84,9 @@ def test_a_fixed_seeds_output_changes_only_with_the_format_version():
 
 def test_resume_refuses_a_folder_of_another_format_version(tmp_path):
     from acbb_sim import DATA_FORMAT_VERSION as v
-    from acbb_sim.folder import DatasetFolderError
-    from acbb_sim.generate import generate
-    from acbb_sim.grid import grid_from_dict
+    from acbb_sim.dataset.folder import DatasetFolderError
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import grid_from_dict
 
     grid = grid_from_dict(GRIDS["qin_high_speed"] | {"signal": {"fs_hz": 51200, "duration_s": 0.005}})
     generate(grid, tmp_path / "ds", n_jobs=1, progress=False)

@@ -16,16 +16,17 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from acbb_sim import __version__, rebuild, shards
-from acbb_sim import generate as gen
-from acbb_sim.cli import main
-from acbb_sim.folder import DatasetFolderError
-from acbb_sim.generate import generate
-from acbb_sim.grid import grid_from_dict, load_grid
-from acbb_sim.plan import make_plan
-from acbb_sim.sampling import sample_config, sample_seed
-from acbb_sim.shards import shard_schema
-from acbb_sim.simulate import FAULTS, ROW_COLUMNS, simulate
+from acbb_sim import __version__
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset import generate as gen
+from acbb_sim.dataset import rebuild, shards
+from acbb_sim.dataset.folder import DatasetFolderError
+from acbb_sim.dataset.generate import generate
+from acbb_sim.dataset.grid import grid_from_dict, load_grid
+from acbb_sim.dataset.plan import make_plan
+from acbb_sim.dataset.sampling import sample_config, sample_seed
+from acbb_sim.dataset.shards import shard_schema
+from acbb_sim.dataset.simulate import FAULTS, ROW_COLUMNS, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -276,7 +277,7 @@ def test_from_row_rebuilds_rows_of_every_class_of_the_cwru_grid_bit_for_bit(cwru
 def test_every_simulation_value_of_a_cwru_row_is_in_its_columns(cwru):
     import dataclasses
 
-    from acbb_sim.simulate import SimulationConfig, config_from_row
+    from acbb_sim.dataset.simulate import SimulationConfig, config_from_row
 
     out, grid = cwru
     plan = make_plan(grid)
@@ -297,7 +298,7 @@ def test_a_row_with_every_option_keeps_every_value_through_parquet():
     solver and defect switches), drawn, through the shard schema and back."""
     import pyarrow as pa
 
-    from acbb_sim.simulate import config_from_row
+    from acbb_sim.dataset.simulate import config_from_row
 
     g = tiny(noise={"snr_db": [0, 20], "rms_m_s2": [0.5, 2.0], "structural": [0.2, 1.0], "color": "pink"},
              interference={"shaft_am": [0, 0.5], "line_am": [0, 0.6], "line_hz": 50, "random_am": [0, 0.5],
@@ -597,8 +598,8 @@ def test_hugging_face_datasets_loads_the_folder(reference):
 def test_a_channel_left_out_is_not_simulated_and_the_kept_one_is_unchanged():
     """signal.channels: the generator makes only the channels a grid keeps; y is the same bit for bit, with its own
     noise and floor streams, whether or not x is made beside it."""
-    from acbb_sim.bearing import load_bearing
-    from acbb_sim.simulate import SimulationConfig, config_from_row
+    from acbb_sim.dataset.simulate import SimulationConfig, config_from_row
+    from acbb_sim.physics.bearing import load_bearing
 
     kw = {"bearing": load_bearing("skf6205"), "speed_rpm": 1797, "radial_load_n": 300, "axial_load_n": 0,
           "fault": "inner_race", "defect_length_mm": 0.178, "duration_s": 0.02, "fs_hz": 12000, "seed": 5,

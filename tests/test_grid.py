@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from acbb_sim.cli import main
-from acbb_sim.grid import Range, grid_from_dict, load_grid
-from acbb_sim.validate import GridError
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset.grid import Range, grid_from_dict, load_grid
+from acbb_sim.dataset.validate import GridError
 
 DATASETS = Path(__file__).resolve().parents[1] / "datasets"
 
@@ -247,8 +247,8 @@ def test_bad_flags(tmp_path, capsys, argv, match):
 
 
 def test_pulse_shaft_and_random_am_options_resolve_and_reach_the_samples():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     d = copy.deepcopy(BASE)
     d["interference"] = {"shaft_am": [0.2, 1.0], "shaft_power": [0.5, 8], "random_am": [0, 0.8]}
@@ -271,8 +271,8 @@ def test_pulse_shaft_and_random_am_options_resolve_and_reach_the_samples():
 
 
 def test_ball_track_options_resolve_and_reach_the_samples():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     d = copy.deepcopy(BASE)
     d["grid"]["fault"] = ["healthy", "ball"]
@@ -294,9 +294,9 @@ def test_ball_track_options_resolve_and_reach_the_samples():
 
 
 def test_structural_noise_option_resolves_and_reaches_the_samples():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
-    from acbb_sim.simulate import SimulationConfig
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
+    from acbb_sim.dataset.simulate import SimulationConfig
 
     d = copy.deepcopy(BASE)
     d["noise"] = {"rms_m_s2": [0.5, 2.0], "structural": [0.2, 0.9]}
@@ -319,9 +319,9 @@ def test_structural_noise_option_resolves_and_reaches_the_samples():
 
 
 def test_tone_options_resolve_and_reach_the_samples():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
-    from acbb_sim.simulate import SimulationConfig
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
+    from acbb_sim.dataset.simulate import SimulationConfig
 
     d = copy.deepcopy(BASE)
     d["samples_per_condition"] = 10
@@ -348,8 +348,8 @@ def test_tone_options_resolve_and_reach_the_samples():
 
 
 def test_line_harmonics_become_tones_at_multiples_of_the_mains():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     d = copy.deepcopy(BASE)
     d["noise"] = {"rms_m_s2": 1.0}
@@ -426,8 +426,8 @@ def test_mfpt_grid_states_the_machine():
 
 
 def test_floor_rel_follows_the_reference_fault_and_shaft_harmonics_follow_the_speed():
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import reference_level_m_s2, sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import reference_level_m_s2, sample_config
 
     d = copy.deepcopy(BASE)
     d["grid"]["speed_rpm"] = [600, 1797]
@@ -451,8 +451,8 @@ def test_floor_rel_follows_the_reference_fault_and_shaft_harmonics_follow_the_sp
 def test_floor_lines_on_a_fault_line_are_left_out():
     """interference.clear_orders: the mains AM (2x, 4x line_hz) and any floor tone within that many shaft orders of
     1-3 x BPFO / BPFI / 2xBSF is dropped from the sample (after its draws); lines clear of them are kept."""
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import fault_line_orders, sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import fault_line_orders, sample_config
 
     d = copy.deepcopy(BASE)
     d["grid"]["fault"] = ["healthy"]
@@ -482,8 +482,8 @@ def test_floor_lines_on_a_fault_line_are_left_out():
 def test_standard_profile_keeps_the_mains_off_the_mfpt_inner_race_line():
     """At 1500 rpm the MFPT bearing's BPFI (4.76 orders, 119 Hz) sits on 2 x 60 Hz: the profile leaves the mains
     AM out of every sample there and keeps it on the CWRU machine, whose fault lines are clear of 120 / 240 Hz."""
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     for name, on in (("mfpt.yaml", False), ("cwru.yaml", True)):
         g = load_grid(DATASETS / name)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from acbb_sim.hertz import bearing_hertz_constants, contact_ellipse, effective_modulus, series_constant
+from acbb_sim.physics.hertz import bearing_hertz_constants, contact_ellipse, effective_modulus, series_constant
 
 
 def test_effective_modulus_table1(qin):

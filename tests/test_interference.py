@@ -4,9 +4,9 @@ envelope spectrum."""
 import numpy as np
 import pytest
 
-from acbb_sim.bearing import get_preset
-from acbb_sim.simulate import SimulationConfig, simulate
-from acbb_sim.spectra import squared_envelope_spectrum
+from acbb_sim.dataset.simulate import SimulationConfig, simulate
+from acbb_sim.physics.bearing import get_preset
+from acbb_sim.physics.spectra import squared_envelope_spectrum
 
 FS = 12000.0
 
@@ -65,7 +65,7 @@ def test_modulation_depth_validated(skf):
 
 
 def test_pulse_modulation_mean_one_and_bounds():
-    from acbb_sim.simulate import _pulse_modulation
+    from acbb_sim.dataset.simulate import _pulse_modulation
 
     f0, n = 30.0, 120000  # 300 whole periods at 12 kHz
     t = np.arange(n) / FS
@@ -107,7 +107,7 @@ def test_pulse_modulation_validated(skf):
 
 
 def test_random_modulation_is_slow_positive_and_mean_one():
-    from acbb_sim.simulate import _random_modulation
+    from acbb_sim.dataset.simulate import _random_modulation
 
     n, fs = 2**17, 12000.0
     m = _random_modulation(n, fs, 60.0, 0.8, np.random.default_rng(2))
@@ -132,7 +132,7 @@ def test_random_modulation_puts_a_low_order_hump_into_every_fault(skf):
 
 
 def test_structural_floor_puts_a_hump_into_a_healthy_envelope_and_zero_keeps_the_stream(skf):
-    from acbb_sim.sensor import Mode
+    from acbb_sim.physics.sensor import Mode
 
     modes = (Mode(3200.0, 0.03),)
     plain = simulate(_cfg(skf, noise_rms_m_s2=5.0, transfer_modes=modes))

@@ -105,9 +105,9 @@ def test_a_bad_value_names_the_key_and_the_value(given, message):
 def test_recommended_keys_are_checked_where_training_reads_them(tmp_path):
     """A grid's `training:` section is the dataset layer's to copy, not to check (acbb_sim knows no training keys):
     acbb train checks it against the table when it reads dataset_info.json, acbb sim2real before it generates."""
-    from acbb_sim.grid import grid_from_dict
-    from acbb_sim.validate import GridError
-    from training.workflow import sim2real
+    from acbb_sim.cli.workflow import sim2real
+    from acbb_sim.dataset.grid import grid_from_dict
+    from acbb_sim.dataset.validate import GridError
 
     grid = yaml.safe_load((ROOT / "datasets" / "quick.yaml").read_text())
     assert grid_from_dict(grid | {"training": {"epochz": 1}}).training["epochz"] == 1
@@ -134,7 +134,7 @@ def test_recommended_keys_are_checked_where_training_reads_them(tmp_path):
 
 
 def test_set_parser_checks_the_key_and_value_against_the_table():
-    from training.cli import key_value
+    from acbb_sim.cli.train import key_value
 
     assert key_value("envelope_band=[0.1, 0.4]") == ("envelope_band", [0.1, 0.4])
     assert key_value("model.dropout=0.2") == ("model.dropout", 0.2)
@@ -148,7 +148,7 @@ def test_set_parser_checks_the_key_and_value_against_the_table():
 
 
 def test_train_flags_take_their_choices_and_defaults_from_the_table():
-    from acbb_sim.cli import build_parser
+    from acbb_sim.cli.acbb import build_parser
 
     sub = next(a for a in build_parser()._actions if a.__class__.__name__ == "_SubParsersAction").choices["train"]
     flags = {a.option_strings[0]: a for a in sub._actions if a.option_strings}
@@ -159,7 +159,7 @@ def test_train_flags_take_their_choices_and_defaults_from_the_table():
 
 
 def test_the_table_imports_no_torch():
-    code = "import sys, training.keys, training.cli; print('torch' in sys.modules)"
+    code = "import sys, training.keys, acbb_sim.cli.train; print('torch' in sys.modules)"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"

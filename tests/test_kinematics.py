@@ -1,6 +1,6 @@
 import pytest
 
-from acbb_sim.kinematics import kinematic_frequencies
+from acbb_sim.physics.kinematics import kinematic_frequencies
 
 
 def test_cwru_ratios(skf):

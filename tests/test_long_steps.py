@@ -7,10 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from acbb_sim.defects import DefectSpec
-from acbb_sim.dynamics import FORCE_TOLERANCE, _hermite_state, integrate, integrate_batch
-from acbb_sim.dynamics_reference import solve_ivp_reference
-from acbb_sim.dynamics_setup import (
+from acbb_sim.dataset.simulate import oversample_factor
+from acbb_sim.physics.defects import DefectSpec
+from acbb_sim.physics.dynamics import FORCE_TOLERANCE, _hermite_state, integrate, integrate_batch
+from acbb_sim.physics.dynamics_reference import solve_ivp_reference
+from acbb_sim.physics.dynamics_setup import (
     _force_table,
     build_setup,
     force_model_speed,
@@ -18,9 +19,8 @@ from acbb_sim.dynamics_setup import (
     long_step_rule,
     steps_per_transit_for,
 )
-from acbb_sim.quasi_static import solve_quasi_static
-from acbb_sim.sensor import resample
-from acbb_sim.simulate import oversample_factor
+from acbb_sim.physics.quasi_static import solve_quasi_static
+from acbb_sim.physics.sensor import resample
 
 CWRU_FS = 12000.0
 
@@ -159,7 +159,7 @@ def test_force_speed_lattice_shares_tables_within_tolerance(qin, skf):
     ta, tb = _force_table(qin, qa, lattice=lat_fast), _force_table(qin, qb, lattice=lat_fast)
     assert ta is tb
     # the worst offset (half a cell) changes the ball forces by at most the tolerance (of the largest), over the box
-    from acbb_sim.quasi_static import ball_equilibrium
+    from acbb_sim.physics.quasi_static import ball_equilibrium
 
     q_edge = solve_quasi_static(qin, s0 * math.exp(0.4999 * lat_fast), 500, 500)
     a10, a20 = q_edge.groove_separation

@@ -15,9 +15,9 @@ import pytest
 import yaml
 
 from acbb_sim import __version__
-from acbb_sim.cli import build_parser, generate_main, main
-from acbb_sim.generate import FAULTS, generate
-from acbb_sim.grid import grid_from_dict, load_grid
+from acbb_sim.cli.acbb import build_parser, generate_main, main
+from acbb_sim.dataset.generate import FAULTS, generate
+from acbb_sim.dataset.grid import grid_from_dict, load_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -127,7 +127,7 @@ def test_shard_metadata_describes_the_dataset_not_the_shard(small):
 
 
 def test_shipped_grid_by_name(tmp_path, capsys):
-    from acbb_sim.shipped import grid_names, resolve_grid
+    from acbb_sim.dataset.shipped import grid_names, resolve_grid
 
     assert {"quick", "cwru", "mfpt", "my_machine"} <= set(grid_names())
     assert resolve_grid("quick") == ROOT / "datasets" / "quick.yaml"
@@ -174,7 +174,8 @@ def test_wheel_ships_grids_manifests_and_training_config(tmp_path):
 
 
 def test_generation_imports_no_training_or_plotting_stack():
-    code = ("import sys; import acbb_sim.cli as c, acbb_sim.generate, acbb_sim.plotting; c.build_parser(); "
+    code = ("import sys; import acbb_sim.cli.acbb as c, acbb_sim.dataset.generate, acbb_sim.cli.plotting; "
+            "c.build_parser(); "
             "print([m for m in ('torch', 'matplotlib', 'dask', 'distributed', 'sklearn', 'pandas') "
             "if m in sys.modules])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
@@ -247,7 +248,7 @@ def test_version():
 
 
 def test_set_help_lists_every_config_key():
-    from training.cli import config_keys
+    from acbb_sim.cli.train import config_keys
 
     train = pytest.importorskip("training.train")
     names = [f.name for f in dataclasses.fields(train.TrainConfig)]
@@ -281,8 +282,8 @@ def test_acbb_plot_writes_a_png(small, tmp_path, capsys, monkeypatch):
 def test_healthy_spectrum_is_not_clipped_flat(monkeypatch, tmp_path, qin):
     from matplotlib.figure import Figure
 
-    from acbb_sim.plotting import plot_signal
-    from acbb_sim.simulate import SimulationConfig, simulate
+    from acbb_sim.cli.plotting import plot_signal
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
 
     # all balls loaded (axial preload): ~1e-11 m/s^2 of varying compliance (README, "Known limitations")
     row = simulate(SimulationConfig(bearing=qin, speed_rpm=10000, radial_load_n=500, axial_load_n=500,

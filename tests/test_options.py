@@ -1,14 +1,14 @@
-"""The table of per-sample options (acbb_sim.options.OPTIONS) and everything derived from it agree."""
+"""The table of per-sample options (acbb_sim.dataset.options.OPTIONS) and everything derived from it agree."""
 
 import dataclasses
 
 import pytest
 
-from acbb_sim import grid as grid_module
-from acbb_sim.grid import OPTION_SECTIONS, grid_from_dict
-from acbb_sim.options import OPTIONS, SECTIONS, column_options, section_options
-from acbb_sim.shards import COLUMN_DOCS, shard_schema
-from acbb_sim.simulate import ROW_COLUMNS, SimulationConfig
+from acbb_sim.dataset import grid as grid_module
+from acbb_sim.dataset.grid import OPTION_SECTIONS, grid_from_dict
+from acbb_sim.dataset.options import OPTIONS, SECTIONS, column_options, section_options
+from acbb_sim.dataset.shards import COLUMN_DOCS, shard_schema
+from acbb_sim.dataset.simulate import ROW_COLUMNS, SimulationConfig
 
 BASE = {
     "schema_version": 1, "dataset_id": "t", "seed": 1, "bearing": "skf6205", "model": "high_speed",
@@ -26,7 +26,7 @@ _SECTION_CLASSES = {"defect": grid_module.DefectOptions, "noise": grid_module.No
 def test_every_option_section_of_the_grid_is_the_table():
     assert SECTIONS == OPTION_SECTIONS == tuple(_SECTION_CLASSES)
     for section, cls in _SECTION_CLASSES.items():
-        assert cls.__module__ == "acbb_sim.grid" and cls.__dataclass_params__.frozen, section
+        assert cls.__module__ == "acbb_sim.dataset.grid" and cls.__dataclass_params__.frozen, section
         fields = {f.name: f.default for f in dataclasses.fields(cls)}
         assert list(fields) == [o.key for o in section_options(section)], section
         assert fields == {o.key: o.default for o in section_options(section)}, section
@@ -54,7 +54,7 @@ def test_records_made_from_the_table_pickle_and_stay_frozen():
     """The process pool pickles configs and grids; the table-made classes must round-trip and refuse assignment."""
     import pickle
 
-    from acbb_sim.bearing import load_bearing
+    from acbb_sim.physics.bearing import load_bearing
 
     cfg = SimulationConfig(load_bearing("skf6205"), 1797.0, 300.0, 0.0, "ball", 0.178, slip_std=0.02)
     again = pickle.loads(pickle.dumps(cfg))
@@ -85,7 +85,7 @@ def test_arrow_types_follow_the_column_kinds():
 
 
 def test_every_option_column_has_an_acbb_simulate_flag():
-    from acbb_sim.cli import _Parser, _register_simulate
+    from acbb_sim.cli.acbb import _Parser, _register_simulate
 
     parser = _Parser(prog="acbb")
     _register_simulate(parser.add_subparsers())
@@ -106,7 +106,7 @@ def test_every_option_column_has_an_acbb_simulate_flag():
     ("random_am_hz", 7000.0, r"random_am_hz: must be a bandwidth in \(0, fs_hz / 2\) \[Hz\]"),
 ])
 def test_a_simulation_config_is_checked_by_the_table(field, value, match):
-    from acbb_sim.bearing import load_bearing
+    from acbb_sim.physics.bearing import load_bearing
 
     kw = {"bearing": load_bearing("skf6205"), "speed_rpm": 1797, "radial_load_n": 300, "axial_load_n": 0,
           "fs_hz": 12000}
@@ -116,7 +116,7 @@ def test_a_simulation_config_is_checked_by_the_table(field, value, match):
 
 
 def test_grid_errors_keep_the_dotted_key_style():
-    from acbb_sim.validate import GridError
+    from acbb_sim.dataset.validate import GridError
 
     with pytest.raises(GridError, match=r"^variation\.slip_std\[1\]: must be < 0.5, got 0.6$"):
         grid_from_dict(BASE | {"variation": {"slip_std": [0, 0.6]}})
@@ -129,8 +129,8 @@ def test_grid_errors_keep_the_dotted_key_style():
 
 
 def _configs(d: dict) -> list:
-    from acbb_sim.plan import make_plan
-    from acbb_sim.sampling import sample_config
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import sample_config
 
     g = grid_from_dict(d)
     plan = make_plan(g)
@@ -166,8 +166,8 @@ def test_a_sensor_gain_error_scales_the_recorded_signal_and_is_drawn_per_sample(
     """noise.gain_error, added through the table alone: drawn per sample, in the row, exact for 0."""
     import numpy as np
 
-    from acbb_sim.bearing import load_bearing
-    from acbb_sim.simulate import config_from_row, simulate
+    from acbb_sim.dataset.simulate import config_from_row, simulate
+    from acbb_sim.physics.bearing import load_bearing
 
     cfgs = _configs(BASE | {"noise": {"gain_error": [-0.05, 0.05]}})
     assert all(-0.05 <= c.gain_error <= 0.05 for c in cfgs) and len({c.gain_error for c in cfgs}) == len(cfgs)

@@ -9,8 +9,8 @@ machine; here they are pinned to float32 / float64 rounding so that another FFT 
 import numpy as np
 import pytest
 
-from acbb_sim.bearing import load_bearing
-from acbb_sim.kinematics import kinematic_frequencies
+from acbb_sim.physics.bearing import load_bearing
+from acbb_sim.physics.kinematics import kinematic_frequencies
 from training.baseline import envelope_diagnosis
 from training.compare import compare_signals
 from training.features import represent

@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import optimize
 
-from acbb_sim.hertz import bearing_hertz_constants
-from acbb_sim.quasi_static import (
+from acbb_sim.physics.hertz import bearing_hertz_constants
+from acbb_sim.physics.quasi_static import (
     ball_equilibrium,
     ball_force_table,
     gyroscopic_torque_balance,
@@ -232,7 +232,7 @@ def test_bad_arguments(qin, kwargs, match):
 def test_result_carries_the_status_and_solve_raises_from_it(qin, skf):
     # Converged: the same solution as solve_quasi_static. An axial load far beyond the static rating (1e6 N on a
     # 6205) finds no ring equilibrium on the speed continuation: a status and a message, nothing raised.
-    from acbb_sim.quasi_static import QuasiStaticError, quasi_static_result
+    from acbb_sim.physics.quasi_static import QuasiStaticError, quasi_static_result
 
     ok = quasi_static_result(qin, 10000, 500.0, 500.0)
     assert ok.converged and ok.status == "converged" and ok.message == ""
@@ -248,7 +248,7 @@ def test_result_carries_the_status_and_solve_raises_from_it(qin, skf):
 
 
 def test_singular_jacobian_and_non_finite_residual_are_statuses(qin, monkeypatch):
-    from acbb_sim import quasi_static as qsm
+    from acbb_sim.physics import quasi_static as qsm
 
     A0 = qsm._groove_separation(qin, qsm._azimuths(qin, 0.0), np.array([17e-6, 2e-6, 0.0]))
     # The ring's position no longer moves the balls: a zero Jacobian with every ball in contact.
@@ -269,8 +269,8 @@ def test_singular_jacobian_and_non_finite_residual_are_statuses(qin, monkeypatch
 
 def test_simulate_turns_a_failed_status_into_the_error(skf):
     # What ``acbb simulate`` reports (cli.main: "the quasi-static solver found no equilibrium: ..."), as before.
-    from acbb_sim.quasi_static import QuasiStaticError
-    from acbb_sim.simulate import SimulationConfig, simulate
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
+    from acbb_sim.physics.quasi_static import QuasiStaticError
 
     cfg = SimulationConfig(bearing=skf, speed_rpm=30000, radial_load_n=0.0, axial_load_n=1e6, duration_s=0.001)
     with pytest.raises(QuasiStaticError, match="on the way to 30000 rpm"):

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from acbb_sim.cli import main
-from acbb_sim.grid import grid_from_dict, load_grid
-from acbb_sim.recordings import RealDataError, load_manifest, parse_real_spec, read_manifest
-from acbb_sim.validate import GridError
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset.grid import grid_from_dict, load_grid
+from acbb_sim.dataset.recordings import RealDataError, load_manifest, parse_real_spec, read_manifest
+from acbb_sim.dataset.validate import GridError
 
 REPO = Path(__file__).resolve().parents[1]
 HEADER = "path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm,start_s,end_s\n"
@@ -165,7 +165,7 @@ def _grid() -> dict:
 def shipped(tmp_path, monkeypatch):
     """A stand-in for the shipped datasets/ folder: the hybrid grid ``hy`` on a root-relative manifest naming a
     bearing YAML beside it, and ``hy_local`` on a manifest relative to itself; and a real-data root."""
-    import acbb_sim.shipped
+    import acbb_sim.dataset.shipped
 
     data = tmp_path / "shipped"
     (data / "real").mkdir(parents=True)
@@ -179,7 +179,7 @@ def shipped(tmp_path, monkeypatch):
     (data / "real" / "local.csv").write_text(HEADER + "local.npy,healthy,48000,1796,b.yaml,,,0,1.5\n")
     root = tmp_path / "data_root"
     _signal(root / "machine" / "bg.npy", seed=5)
-    monkeypatch.setattr(acbb_sim.shipped, "datasets_dir", lambda: data)
+    monkeypatch.setattr(acbb_sim.dataset.shipped, "datasets_dir", lambda: data)
     monkeypatch.delenv("ACBB_REAL_DATA", raising=False)
     return {"data": data, "root": root}
 
@@ -245,7 +245,7 @@ def test_benchmark_refuses_the_background_by_checksum_whatever_the_root(shipped,
 
 
 def test_simulate_from_row_of_a_hybrid_dataset_takes_real_dir(shipped, tmp_path, capsys):
-    from acbb_sim.generate import generate
+    from acbb_sim.dataset.generate import generate
 
     generate(load_grid(shipped["data"] / "hy.yaml", real_dir=shipped["root"]), tmp_path / "ds", n_jobs=1,
              progress=False)

@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 from conftest import REALDATA
 
-from acbb_sim.bearing import get_preset, load_bearing
-from acbb_sim.kinematics import kinematic_frequencies
-from acbb_sim.recordings import (
+from acbb_sim.dataset.recordings import (
     CWRU12K_LABEL_INCONSISTENT,
     CWRU48K_LABEL_INCONSISTENT,
     G,
@@ -18,6 +16,8 @@ from acbb_sim.recordings import (
     parse_real_spec,
     read_manifest,
 )
+from acbb_sim.physics.bearing import get_preset, load_bearing
+from acbb_sim.physics.kinematics import kinematic_frequencies
 from training.baseline import envelope_diagnosis
 from training.windows import cut_windows
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from conftest import REALDATA
 
-from acbb_sim.bearing import get_preset
-from acbb_sim.kinematics import kinematic_frequencies
+from acbb_sim.physics.bearing import get_preset
+from acbb_sim.physics.kinematics import kinematic_frequencies
 
 CWRU = REALDATA / "cwru"
 
@@ -64,7 +64,7 @@ def test_bad_arguments_are_one_usage_error(mod):
 @pytest.mark.skipif(not (CWRU / "12k_DE").is_dir(), reason=f"real CWRU data not found at {CWRU}")
 def test_cwru_b021_carries_an_inner_race_comb(mod):
     """The finding the sim-to-real note rests on: CWRU's 0.021-in ball-fault records show BPFI, not 2xBSF."""
-    from acbb_sim.recordings import _cwru_file
+    from acbb_sim.dataset.recordings import _cwru_file
 
     bearing = get_preset("skf6205")
     for path in sorted((CWRU / "12k_DE").glob("12k_Drive_End_B021_*.mat")):
@@ -76,7 +76,7 @@ def test_cwru_b021_carries_an_inner_race_comb(mod):
 def test_cwru_outer_race_lines_do_not_grow_with_defect_size(mod):
     """Why a size regressor that reads levels cannot carry to CWRU: its 0.007-in outer-race records show stronger
     BPFO lines and as much RMS as its 0.021-in ones (and the 0.014-in ones the least of all)."""
-    from acbb_sim.recordings import _cwru_file
+    from acbb_sim.dataset.recordings import _cwru_file
 
     bearing = get_preset("skf6205")
     rows = []

@@ -5,7 +5,7 @@ import pytest
 import scipy.signal
 from numpy.testing import assert_allclose
 
-from acbb_sim.sensor import Mode, add_noise, mode_sos, random_modes, resample, transfer_path
+from acbb_sim.physics.sensor import Mode, add_noise, mode_sos, random_modes, resample, transfer_path
 
 
 def _transmissibility(f, fn, zeta):
@@ -240,7 +240,7 @@ def test_resample_upsampling_length_equal_rates_and_bad_ratio():
 
 
 def test_noise_floor_level_and_reproducibility():
-    from acbb_sim.sensor import noise_floor
+    from acbb_sim.physics.sensor import noise_floor
 
     a = noise_floor(50000, 0.7, np.random.default_rng(3))
     assert np.sqrt(np.mean(a**2)) == pytest.approx(0.7, rel=1e-9)
@@ -254,7 +254,7 @@ def test_noise_floor_level_and_reproducibility():
 def test_structural_floor_rms_spectrum_follows_the_path_and_envelope_hump():
     """Share 1: the floor's power spectrum is the path's |H(f)|^2 (Welch vs the analytic section); its squared
     envelope has the low-frequency hump of narrow-band noise; share 0 is the flat sensor noise."""
-    from acbb_sim.sensor import structural_floor
+    from acbb_sim.physics.sensor import structural_floor
 
     fs, n = 12000.0, 240000
     mode = Mode(3000.0, 0.03)
@@ -299,7 +299,7 @@ def test_structural_floor_rms_spectrum_follows_the_path_and_envelope_hump():
 
 
 def test_structural_floor_leaves_out_modes_beyond_the_output_band():
-    from acbb_sim.sensor import structural_floor
+    from acbb_sim.physics.sensor import structural_floor
 
     fs = 12000.0
     a = structural_floor(50000, 1.0, 1.0, (Mode(3000.0, 0.03), Mode(9000.0, 0.03)), fs, np.random.default_rng(2))

@@ -2,7 +2,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from acbb_sim.cli import main
+from acbb_sim.cli.acbb import main
 
 
 def test_simulate_writes_row_and_plot(tmp_path, capsys):
@@ -67,7 +67,7 @@ def test_simulate_structural_floor_reaches_the_row(tmp_path):
 
 
 def test_the_envelope_plot_marks_the_rows_own_line_and_its_sidebands():
-    from acbb_sim.plotting import envelope_marks
+    from acbb_sim.cli.plotting import envelope_marks
 
     row = {"fault": "inner_race", "bpfo_hz": 107.0, "bpfi_hz": 162.0, "bsf_hz": 70.0, "ftf_hz": 12.0,
            "shaft_hz": 30.0}

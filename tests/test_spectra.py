@@ -5,7 +5,7 @@ import pytest
 import scipy.signal
 from numpy.testing import assert_allclose
 
-from acbb_sim.spectra import (
+from acbb_sim.physics.spectra import (
     amplitude_spectrum,
     comparison_metrics,
     crest_factor,
@@ -322,7 +322,7 @@ def test_kurtogram_band_invalid_arguments_raise(kwargs, match):
 def test_band_passed_ses_is_that_of_a_freshly_designed_filter():
     """The band-pass design is cached (``butter_bandpass``): the SES is bit for bit that of ``scipy.signal.butter``
     designed for the call, and a caller changing the sections it was given changes nothing later."""
-    from acbb_sim.spectra import butter_bandpass
+    from acbb_sim.physics.spectra import butter_bandpass
 
     rng = np.random.default_rng(4)
     x = rng.standard_normal((3, 4000))

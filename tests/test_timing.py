@@ -1,12 +1,12 @@
-"""``acbb_sim.timing``: the dry run's estimate from timed samples of the plan, its accounting checked against a
+"""``acbb_sim.dataset.timing``: the dry run's estimate from timed samples of the plan, its accounting checked against a
 simulator whose cost is known (a fake clock), and its figures on a real tiny plan."""
 
 import pytest
 
-from acbb_sim import timing as timing_module
-from acbb_sim.grid import load_grid
-from acbb_sim.plan import make_plan
-from acbb_sim.timing import timed_estimate
+from acbb_sim.dataset import timing as timing_module
+from acbb_sim.dataset.grid import load_grid
+from acbb_sim.dataset.plan import make_plan
+from acbb_sim.dataset.timing import timed_estimate
 
 GRID = ("schema_version: 1\ndataset_id: tiny-timing\nseed: 3\nbearing: skf6205\nmodel: original\n"
         "signal: {fs_hz: 12000, duration_s: 0.1}\n"
@@ -26,8 +26,8 @@ def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
     """A fake simulator that takes 0.1 s per healthy sample, 0.2 s per faulty one and 0.5 s more on the first sample
     of a (speed, loads): the estimate is the plan's samples at their class's time plus the one-off cost per
     distinct (speed, loads), divided by the workers' speed-up, plus the writing of every row."""
-    import acbb_sim.generate
-    import acbb_sim.simulate
+    import acbb_sim.dataset.generate
+    import acbb_sim.dataset.simulate
 
     now = [0.0]
     seen = set()
@@ -39,8 +39,8 @@ def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
             seen.add(op)
         return [{} for _ in configs]
 
-    monkeypatch.setattr(acbb_sim.simulate, "simulate_batch", fake)
-    monkeypatch.setattr(acbb_sim.generate, "_integrator_cached", lambda: True)
+    monkeypatch.setattr(acbb_sim.dataset.simulate, "simulate_batch", fake)
+    monkeypatch.setattr(acbb_sim.dataset.generate, "_integrator_cached", lambda: True)
     # the machine's speed-up of two workers and the Parquet writing per row, as if measured: 1.5x, 10 ms
     monkeypatch.setattr(timing_module, "_speedup_and_write", lambda grid, again, usable, clock: (1.5, 0.01))
     e = timed_estimate(plan, n_jobs=2, cores=2, clock=lambda: now[0])
@@ -52,7 +52,7 @@ def test_the_estimate_adds_up_what_the_probes_took(plan, monkeypatch):
     assert e["cpu_s"] == pytest.approx(cpu)
     assert e["wall_s"] == pytest.approx(cpu / 1.5 + 0.01 * plan.n_samples)
     seen.clear()  # more workers than cores add nothing; loky workers each build their own tables
-    from acbb_sim.generate import AUTO_THREADS_MAX
+    from acbb_sim.dataset.generate import AUTO_THREADS_MAX
 
     many = timed_estimate(plan, n_jobs=AUTO_THREADS_MAX + 1, cores=2, clock=lambda: now[0])
     assert many["cpu_s"] == pytest.approx(cpu + 0.5 / 4 * 2 * AUTO_THREADS_MAX)

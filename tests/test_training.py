@@ -39,7 +39,7 @@ TINY = {"window_length": 512, "train_hop": 256, "batch_size": 16, "epochs": 1, "
 
 
 def _write_dataset(out, rows_by_split, dataset_id="test-fixture", row_group_size=None):
-    from acbb_sim.shards import rows_to_table
+    from acbb_sim.dataset.shards import rows_to_table
 
     for split, rows in rows_by_split.items():
         if rows:
@@ -54,8 +54,8 @@ def _write_dataset(out, rows_by_split, dataset_id="test-fixture", row_group_size
 @pytest.fixture(scope="session")
 def fixture_dataset(tmp_path_factory):
     """40 real simulations (qin2020, 2 speeds x 4 classes x 5 seeds), split by seed: 24 / 8 / 8 rows."""
-    from acbb_sim.bearing import get_preset
-    from acbb_sim.simulate import SimulationConfig, simulate_batch
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate_batch
+    from acbb_sim.physics.bearing import get_preset
 
     bearing = get_preset("qin2020")
     cfgs, meta = [], []
@@ -476,7 +476,7 @@ def test_short_rows_and_missing_info(fixture_dataset, tmp_path):
 
 def test_a_dataset_of_a_newer_format_is_refused(fixture_dataset, tmp_path, capsys):
     from acbb_sim import DATA_FORMAT_VERSION
-    from acbb_sim.cli import main
+    from acbb_sim.cli.acbb import main
 
     d = _copy(fixture_dataset, tmp_path / "d")
     info = json.loads((d / "dataset_info.json").read_text())
@@ -493,7 +493,7 @@ def test_a_dataset_of_a_newer_format_is_refused(fixture_dataset, tmp_path, capsy
 
 
 def test_cli_train_evaluate_and_errors(fixture_dataset, tiny_run, tmp_path, capsys):
-    from acbb_sim.cli import main
+    from acbb_sim.cli.acbb import main
 
     run = tmp_path / "cli"
     argv = ["train", "--data", str(fixture_dataset), "--out", str(run), "--epochs", "1", "--seed", "0",
@@ -515,8 +515,8 @@ def test_cli_train_evaluate_and_errors(fixture_dataset, tiny_run, tmp_path, caps
 
 def test_reads_a_generated_dataset(tmp_path):
     """The trainer reads what `acbb generate` writes (the real producer, not a hand-made fixture)."""
-    from acbb_sim.generate import generate
-    from acbb_sim.grid import load_grid
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import load_grid
 
     grid = tmp_path / "g.yaml"
     grid.write_text(
@@ -636,7 +636,7 @@ def test_defaults_are_revolution_windows_of_the_log_envelope_and_follow_the_data
 def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path):
     """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5;
     one network on the plain and one on the whitened envelope spectrum (what acbb train does)."""
-    from training.workflow import train_run
+    from acbb_sim.cli.workflow import train_run
 
     run = train_run(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
                                        "batch_size": 8, "threads": 2}))
@@ -904,7 +904,7 @@ def test_train_splits_pool_train_and_validation_and_are_validated(fixture_datase
 def test_a_loss_that_turns_non_finite_stops_training_and_keeps_nothing(fixture_dataset, tmp_path, monkeypatch,
                                                                        capsys):
     import training.train as tr
-    from acbb_sim.cli import main
+    from acbb_sim.cli.acbb import main
 
     real_loss, calls = tr._loss, []
 

@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from acbb_sim.cli import main
+from acbb_sim.cli.acbb import main
 
 # 2 speeds x 4 classes x 2 samples of 0.1 s at 12 kHz (1200 samples): a couple of seconds to simulate.
 GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205\nmodel: original\n"
@@ -48,8 +48,8 @@ def _no_figures(monkeypatch):
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """The tiny grid file, its dataset, and a two-seed ensemble trained on it through ``acbb train --seeds 2``."""
-    from acbb_sim.generate import generate
-    from acbb_sim.grid import load_grid
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import load_grid
 
     d = tmp_path_factory.mktemp("workflow")
     (d / "g.yaml").write_text(GRID)
@@ -247,7 +247,7 @@ def test_sim2real_resumes_a_complete_dataset(tiny, tmp_path, capsys):
     shutil.copytree(tiny / "ds", out / "dataset")
     shutil.copytree(tiny / "ens", out / "run")  # a previous run with --seeds 2: its ensemble.json goes
     before = {p.name: p.stat().st_mtime_ns for p in (out / "dataset" / "data").iterdir()}
-    from training.workflow import sim2real
+    from acbb_sim.cli.workflow import sim2real
 
     s = sim2real(tiny / "g.yaml", [_manifest(tmp_path / "a")], out, overrides=TINY, n_jobs=1, progress=False)
     assert {p.name: p.stat().st_mtime_ns for p in (out / "dataset" / "data").iterdir()} == before
@@ -286,7 +286,7 @@ def test_sim2real_checks_its_input_before_the_long_stages(tiny, tmp_path, capsys
 
 def test_sim2real_follows_the_grids_recommended_training_keys(tmp_path):
     """A grid's `training:` section reaches dataset_info.json, and sim2real (like acbb train) trains with it."""
-    from training.workflow import sim2real
+    from acbb_sim.cli.workflow import sim2real
 
     (tmp_path / "g.yaml").write_text(GRID + "training: {n_orders: 256}\n")
     s = sim2real(tmp_path / "g.yaml", [_manifest(tmp_path / "a")], tmp_path / "s2r", overrides=TINY, n_jobs=1,
@@ -319,7 +319,7 @@ def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
 
 
 def test_summary_shows_the_subset_and_its_all_window_ceiling():
-    from training.workflow import _summary_md
+    from acbb_sim.cli.workflow import _summary_md
 
     row = {"name": "cwru", "report": "/x/report-1-cwru", "real": "cwru:x", "accuracy": 0.79, "macro_f1": 0.77,
            "baseline_envelope_accuracy": 0.6, "label_consistent_accuracy": 0.988, "all_windows_ceiling": 0.781,

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from acbb_sim.spectra import DEMODULATION_BAND, harmonic_energy, squared_envelope_spectrum
+from acbb_sim.physics.spectra import DEMODULATION_BAND, harmonic_energy, squared_envelope_spectrum
 
 __all__ = ["default_band", "envelope_diagnosis"]
 
 
 def default_band(fs_hz: float) -> tuple[float, float]:
-    """The demodulation band [Hz] at ``fs_hz`` [Hz]: ``acbb_sim.spectra.DEMODULATION_BAND`` (0.15 fs, 0.45 fs), above
-    the shaft harmonics, below the anti-alias roll-off. Fixed a priori (not tuned on any real recording)."""
+    """The demodulation band [Hz] at ``fs_hz`` [Hz]: ``acbb_sim.physics.spectra.DEMODULATION_BAND`` (0.15 fs, 0.45 fs),
+    above the shaft harmonics, below the anti-alias roll-off. Fixed a priori (not tuned on any real recording)."""
     lo, hi = DEMODULATION_BAND
     return lo * fs_hz, hi * fs_hz
 
@@ -35,7 +35,7 @@ def envelope_diagnosis(x, fs_hz: float, frequencies_hz: dict, n_harmonics: int =
 
     Returns
     -------
-    label : one of ``acbb_sim.recordings.LABELS``;  scores : dict fault -> ratio
+    label : one of ``acbb_sim.dataset.recordings.LABELS``;  scores : dict fault -> ratio
     """
     x = np.asarray(x, dtype=float)
     band = default_band(fs_hz) if band == "default" else band

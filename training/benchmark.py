@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, write_json
-from acbb_sim.recordings import LABELS, Recording, parse_real_spec
+from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, write_json
+from acbb_sim.dataset.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
 from .evaluate import (
@@ -110,7 +110,7 @@ def check_disjoint(recs: list[Recording], background: list[dict]) -> None:
     BackgroundOverlapError
         Naming the recording, its range, and the background range it overlaps.
     """
-    from acbb_sim.background import overlaps
+    from acbb_sim.dataset.background import overlaps
 
     for rec in recs:
         sha = rec.meta.get("sha256")
@@ -303,7 +303,7 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
     (``training.compare.simulated_counterpart``), both demodulated in the baseline's band."""
     from matplotlib.figure import Figure  # not pyplot: the caller's backend stays as it is
 
-    from acbb_sim.spectra import squared_envelope_spectrum
+    from acbb_sim.physics.spectra import squared_envelope_spectrum
 
     from .baseline import default_band
     from .compare import simulated_counterpart

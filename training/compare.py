@@ -11,8 +11,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from acbb_sim.sensor import resample
-from acbb_sim.spectra import comparison_metrics, crest_factor, kurtosis, rms, spectral_peak, squared_envelope_spectrum
+from acbb_sim.physics.sensor import resample
+from acbb_sim.physics.spectra import (
+    comparison_metrics,
+    crest_factor,
+    kurtosis,
+    rms,
+    spectral_peak,
+    squared_envelope_spectrum,
+)
 
 from .features import envelope_order
 
@@ -77,7 +84,7 @@ def simulated_counterpart(rec, *, radial_load_n: float = 300.0, axial_load_n: fl
 
     Parameters
     ----------
-    rec : acbb_sim.recordings.Recording
+    rec : acbb_sim.dataset.recordings.Recording
         The measured recording (its ``bearing``, ``speed_rpm`` [rev/min], ``fs_hz`` [Hz], ``label``,
         ``defect_size_mm`` [mm] or None, ``signal`` for the duration).
     radial_load_n, axial_load_n : float
@@ -99,7 +106,7 @@ def simulated_counterpart(rec, *, radial_load_n: float = 300.0, axial_load_n: fl
     ndarray, shape (n,)
         ``accel_y_m_s2`` [m/s^2] at ``rec.fs_hz``.
     """
-    from acbb_sim.simulate import SimulationConfig, simulate
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
 
     size = rec.defect_size_mm or defect_length_mm
     cfg = SimulationConfig(bearing=rec.bearing, speed_rpm=rec.speed_rpm, radial_load_n=radial_load_n,

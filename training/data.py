@@ -42,8 +42,8 @@ import torch
 from torch.utils.data import IterableDataset, get_worker_info
 
 from acbb_sim import DATA_FORMAT_VERSION
-from acbb_sim.checks import held_lock, reading, sha256_file
-from acbb_sim.simulate import FAULTS
+from acbb_sim.dataset.checks import held_lock, reading, sha256_file
+from acbb_sim.dataset.simulate import FAULTS
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
 from .windows import window_starts

@@ -18,7 +18,7 @@ from sklearn.ensemble import RandomForestClassifier, RandomForestRegressor
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_recall_fscore_support
 from torch.utils.data import DataLoader
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
+from acbb_sim.dataset.checks import open_run_folder, remove_new_folder, write_json
 
 from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split
 from .features import FEATURE_NAMES, classical_features

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from acbb_sim.spectra import crest_factor, harmonic_energy, kurtosis, prewhiten, rms, squared_envelope_spectrum
+from acbb_sim.physics.spectra import crest_factor, harmonic_energy, kurtosis, prewhiten, rms, squared_envelope_spectrum
 
 __all__ = ["REPRESENTATIONS", "WHITEN_MODES", "NORMALISATIONS", "zscore", "order_axis", "envelope_order", "represent",
            "FEATURE_NAMES", "classical_features"]
@@ -64,15 +64,16 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
         Extent and number of bins of the order axis. Orders above a window's Nyquist order read 0.
     band : (lo, hi) fractions of fs, "kurtogram", optional
         Band-pass before demodulation (the resonance band where impacts live, Randall & Antoni 2011); None: none;
-        ``"kurtogram"``: each window's own band of largest spectral kurtosis (``acbb_sim.spectra.kurtogram_band``,
+        ``"kurtogram"``: each window's own band of largest spectral kurtosis
+        (``acbb_sim.physics.spectra.kurtogram_band``,
         Antoni 2007; bands at least ``max_order / 2`` shaft orders wide and starting that high, so the shaft
         harmonics stay out and three BPFI harmonics fit), applied as an ideal FFT band-pass.
     log : bool
         Compress each spectrum to ``log1p(SES / median(SES))`` before the z-score: lines count by how far they
         stand above the window's own floor, not by their share of the window's power (scale-free either way).
     whiten : bool
-        Cepstrum pre-whitening (``acbb_sim.spectra.prewhiten``, Borghesani et al. 2013) of each window before the
-        band-pass: the envelope then sees impulse timing, not the transfer path's resonances or discrete lines.
+        Cepstrum pre-whitening (``acbb_sim.physics.spectra.prewhiten``, Borghesani et al. 2013) of each window before
+        the band-pass: the envelope then sees impulse timing, not the transfer path's resonances or discrete lines.
     orders : ndarray, shape (L,), optional
         The order axis [-]; None: ``order_axis(max_order, n_orders)`` (the model input's).
     normalise : {"zscore", "unit_sum"}
@@ -124,7 +125,7 @@ def _kurtogram_ses(x: np.ndarray, fs_hz: float, min_hz: float) -> tuple[np.ndarr
     still ``min_hz`` wide (``envelope_order`` passes half its order axis, 16 orders: 3 x BPFI of a 9-ball bearing).
     Then an ideal FFT band-pass to the analytic band signal ``c``, squared envelope ``|c|^2`` less its mean,
     ``|rfft| / n`` (the normalisation of ``squared_envelope_spectrum``)."""
-    from acbb_sim.spectra import kurtogram_band
+    from acbb_sim.physics.spectra import kurtogram_band
 
     n = x.shape[-1]
     max_level = int(np.clip(np.floor(np.log2(fs_hz / (2.0 * min_hz))), 1, 6))  # bands fs / 2^(k+1) >= min_hz

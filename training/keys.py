@@ -31,7 +31,7 @@ from typing import Any
 
 import yaml
 
-from acbb_sim.spectra import DEMODULATION_BAND
+from acbb_sim.physics.spectra import DEMODULATION_BAND
 
 from .features import REPRESENTATIONS, WHITEN_MODES
 

@@ -21,7 +21,7 @@ import yaml
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, warn, write_json
+from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, warn, write_json
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
 from .evaluate import (

@@ -1,9 +1,9 @@
-"""The setup of one ring-dynamics simulation (:func:`build_setup`), integrated by :mod:`acbb_sim.dynamics`.
+"""The setup of one ring-dynamics simulation (:func:`build_setup`), integrated by :mod:`acbb_sim.physics.dynamics`.
 
 The ball-force model at the running speed (the table over (A1, A2) and its polynomial fit, cached per bearing and
 operating point), the cage and defect kinematics (ball angles, defect windows, the ball-track gate), the grid of
 step boundaries (defect-aligned fine steps, the long steps between impacts from the ring's eigenvalues) and the
-ring's parameters, packed into a :class:`~acbb_sim.dynamics.SimulationSetup`.
+ring's parameters, packed into a :class:`~acbb_sim.physics.dynamics.SimulationSetup`.
 """
 
 from __future__ import annotations

@@ -2,15 +2,15 @@
 
 Each entry of :data:`OPTIONS` says where the option lives in a grid file (``section.key``), its unit, its default,
 its bounds (with the reason for them), how it is given and how it is drawn per sample, the key of its own random
-stream, the row column and :class:`~acbb_sim.simulate.SimulationConfig` field it gives, the ``acbb simulate`` flag
-of that column, and one line of docs. Everything else is derived from the table:
+stream, the row column and :class:`~acbb_sim.dataset.simulate.SimulationConfig` field it gives, the ``acbb simulate``
+flag of that column, and one line of docs. Everything else is derived from the table:
 
-- :mod:`acbb_sim.grid` parses and validates these keys with it (bounds, defaults, unknown keys) and writes them
+- :mod:`acbb_sim.dataset.grid` parses and validates these keys with it (bounds, defaults, unknown keys) and writes them
   back (``GridConfig.to_dict``);
-- :mod:`acbb_sim.simulate` validates a :class:`~acbb_sim.simulate.SimulationConfig` with
+- :mod:`acbb_sim.dataset.simulate` validates a :class:`~acbb_sim.dataset.simulate.SimulationConfig` with
   :func:`check_simulation` (once, at the boundary: a config built from flags or from a row), builds the row's option
   columns with :func:`row_values` and reads them back with :func:`config_values`; ``ROW_COLUMNS`` lists them;
-- :mod:`acbb_sim.generate` draws each option from its own stream (:func:`option_rng`), takes the Arrow type of a
+- :mod:`acbb_sim.dataset.generate` draws each option from its own stream (:func:`option_rng`), takes the Arrow type of a
   column from :func:`arrow_kind` and its docs from :func:`column_docs`;
 - :mod:`acbb_sim.cli` adds one ``acbb simulate`` flag per column (:func:`parse_flag`);
 - the grid-key table of docs/grid.md (``scripts/readme_tables.py``) lists the entries.
@@ -23,7 +23,7 @@ Several grid keys can feed one column: the floor's ``noise.rms_m_s2`` or ``noise
 ``interference.tone_*``, ``line_harmonic*`` and ``shaft_harmonic*``; the transfer path's ranges. The entry that owns
 the column (``column`` set) carries its row and flag attributes; the others name it in their docs. The rules that tie
 options together (the tone depth sum, the exclusive floors, Nyquist of a list of multiples) are the explicit
-functions at the end of this module and in :mod:`acbb_sim.grid`.
+functions at the end of this module and in :mod:`acbb_sim.dataset.grid`.
 """
 
 from __future__ import annotations
@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
-from .defects import CAP_MODES, EXCITATIONS
-from .dynamics import AUTO_STEPS_PER_TRANSIT, CAPPED_STEPS_PER_TRANSIT, DEFAULT_STEPS_PER_TRANSIT
-from .quasi_static import GYRO_SIGNS, RACE_CONTROLS
-from .sensor import NOISE_COLORS
+from acbb_sim.physics.defects import CAP_MODES, EXCITATIONS
+from acbb_sim.physics.dynamics import AUTO_STEPS_PER_TRANSIT, CAPPED_STEPS_PER_TRANSIT, DEFAULT_STEPS_PER_TRANSIT
+from acbb_sim.physics.quasi_static import GYRO_SIGNS, RACE_CONTROLS
+from acbb_sim.physics.sensor import NOISE_COLORS
 
 __all__ = ["Range", "Bounds", "Option", "OPTIONS", "SECTIONS", "option", "section_options", "column_options",
            "section_fields", "config_fields", "make_record", "option_rng", "check_simulation", "check_tones",
@@ -140,7 +140,7 @@ class Option:
     column : str or None
         The row column it gives (None: it feeds the column named in ``doc`` or none).
     field : str or None
-        The :class:`~acbb_sim.simulate.SimulationConfig` field of the column (None: the column's name).
+        The :class:`~acbb_sim.dataset.simulate.SimulationConfig` field of the column (None: the column's name).
     column_kind : str
         The column's type (``COLUMN_KINDS``).
     off : object
@@ -370,15 +370,15 @@ _CONFIG_TYPES = {"float": "float", "float_or_null": "float | None", "int": "int"
 
 
 def section_fields(section: str) -> list[tuple[str, str, dataclasses.Field]]:
-    """The fields of a grid section's dataclass (:mod:`acbb_sim.grid`), for ``dataclasses.make_dataclass``: one per
-    entry of the section, in table order, typed by how the grid gives it, defaulting to the entry's ``default``."""
+    """The fields of a grid section's dataclass (:mod:`acbb_sim.dataset.grid`), for ``dataclasses.make_dataclass``: one
+    per entry of the section, in table order, typed by how the grid gives it, defaulting to the entry's ``default``."""
     return [(o.key, _GRID_TYPES[o.given] + (" | None" if o.default is None else ""),
              dataclasses.field(default=o.default)) for o in section_options(section)]
 
 
 def config_fields() -> list[tuple[str, str, dataclasses.Field]]:
-    """The option fields of :class:`~acbb_sim.simulate.SimulationConfig`, for ``dataclasses.make_dataclass``: one
-    per column-owning entry, in column order, typed by its column kind, defaulting to its ``off`` value."""
+    """The option fields of :class:`~acbb_sim.dataset.simulate.SimulationConfig`, for ``dataclasses.make_dataclass``:
+    one per column-owning entry, in column order, typed by its column kind, defaulting to its ``off`` value."""
     return [(o.attr, _CONFIG_TYPES[o.column_kind], dataclasses.field(default=o.off)) for o in column_options()]
 
 
@@ -464,7 +464,7 @@ def check_tones(tones, fs_hz: float) -> tuple[tuple[float, float], ...]:
 
 
 def check_simulation(cfg) -> dict:
-    """Validate the option fields of a :class:`~acbb_sim.simulate.SimulationConfig` against the table.
+    """Validate the option fields of a :class:`~acbb_sim.dataset.simulate.SimulationConfig` against the table.
 
     Returns the fields to normalise (``tones`` as float pairs). Raises ``ValueError`` naming the field:
     ``shaft_am: must be a modulation depth in [0, 0.6] (the envelope stays >= 0), got 0.7``.
@@ -495,7 +495,7 @@ def _modes_label(modes) -> str:
 
 
 def _modes_from_label(text: str):
-    from .sensor import Mode
+    from acbb_sim.physics.sensor import Mode
 
     if text == "random":
         return None

@@ -2,7 +2,7 @@
 
 The sample's simulator seed comes from the root seed and the sample's id; each randomised option draws from its
 own stream (``SeedSequence(seed, spawn_key=(sample_id, 0, k))``, ``k`` the option's fixed key in
-:data:`acbb_sim.options.OPTIONS`). A hybrid grid's sample also draws its measured background here.
+:data:`acbb_sim.dataset.options.OPTIONS`). A hybrid grid's sample also draws its measured background here.
 """
 
 from __future__ import annotations
@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 
+from acbb_sim.physics.sensor import random_modes
+
 from .grid import GridConfig
 from .options import column_options, option, option_rng
 from .plan import Condition
-from .sensor import random_modes
 from .simulate import SimulationConfig
 
 __all__ = [
@@ -46,7 +47,8 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
     6205 grows 5.5x from 600 to 1797 rpm, at 12 kHz 2.2x (``scripts/realism_levels.py``), so a floor fixed in
     m/s^2 buries faults at one speed and not at another. Deterministic; cached per process.
     """
-    from .sensor import Mode
+    from acbb_sim.physics.sensor import Mode
+
     from .simulate import simulate
 
     key = (grid.fingerprint(), float(speed_rpm), float(radial_load_n), float(axial_load_n))
@@ -77,7 +79,7 @@ def fault_line_orders(bearing, speed_rpm: float, n_harmonics: int = FAULT_LINE_H
     """Orders of the fault lines of a bearing: 1..n_harmonics x BPFO, BPFI and 2xBSF over the shaft rate, shape
     (3 n_harmonics,) [-]. Textbook kinematics at the free contact angle (``kinematic_frequencies``; Harris & Kotzalas
     2007, Sec. 1.4): the lines the floor's interference keeps clear of (``interference.clear_orders``)."""
-    from .kinematics import kinematic_frequencies
+    from acbb_sim.physics.kinematics import kinematic_frequencies
 
     f = kinematic_frequencies(bearing, speed_rpm)
     base = np.array([f["bpfo"], f["bpfi"], f["two_bsf"]]) / f["shaft"]  # (3,)

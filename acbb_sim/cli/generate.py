@@ -24,7 +24,7 @@ def positive_int(name: str):
 
 
 def add_real_dir_argument(p: argparse.ArgumentParser, what: str = "the manifests") -> None:
-    """``--real-dir DIR``: the real-data root of the commands that read manifests (``acbb_sim.recordings``)."""
+    """``--real-dir DIR``: the real-data root of the commands that read manifests (``acbb_sim.dataset.recordings``)."""
     p.add_argument("--real-dir", metavar="DIR", default=None,
                    help=f"real-data root: the folder that the recordings of {what} marked '# root: data' (the "
                         f"shipped ones: cwru/..., mfpt/..., hitsm_mfs/...) are relative to (docs/real-data.md) "
@@ -71,15 +71,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_generate(args) -> int:
-    from .generate import dry_run, generate
-    from .grid import load_grid
-    from .shipped import resolve_grid
+    from acbb_sim.dataset.generate import dry_run, generate
+    from acbb_sim.dataset.grid import load_grid
+    from acbb_sim.dataset.shipped import resolve_grid
 
     grid = load_grid(resolve_grid(args.grid), real_dir=args.real_dir).with_shard_size(args.shard_size)
     if args.backend != "dask" and args.scheduler is not None:
         raise ValueError("--scheduler: only used with --backend dask")
     if args.dry_run:
-        from .timing import timed_estimate
+        from acbb_sim.dataset.timing import timed_estimate
 
         print(dry_run(grid, args.out, n_jobs=args.n_jobs, overwrite=args.overwrite, timer=timed_estimate))
         return 0

@@ -15,7 +15,8 @@ from string import Template
 
 import numpy as np
 
-from . import __version__
+from acbb_sim import __version__
+
 from .checks import sha256_file
 from .folder import FORMAT, FORMAT_VERSION
 from .grid import CHANNELS, GridConfig
@@ -31,11 +32,11 @@ __all__ = [
 ]
 
 EXTRA_COLUMNS = ("sample_id", "condition_id", "split", "nominal_speed_rpm")
-"""Columns the generator adds to the row schema of :mod:`acbb_sim.simulate`."""
+"""Columns the generator adds to the row schema of :mod:`acbb_sim.dataset.simulate`."""
 
 BACKGROUND_COLUMNS = ("background_recording", "background_start_s", "background_speed_ratio",
                       "background_floor_rel")
-"""Provenance columns of a grid with a measured ``background`` (hybrid dataset, :mod:`acbb_sim.background`)."""
+"""Provenance columns of a grid with a measured ``background`` (hybrid dataset, :mod:`acbb_sim.dataset.background`)."""
 
 COLUMN_DOCS = {
     "accel_y_m_s2": "ring acceleration along the radial load (y) [m/s^2], float32 list",
@@ -50,7 +51,7 @@ COLUMN_DOCS = {
     "bearing": "bearing name",
     "model": "dynamic model",
     "seed": "simulator seed: with the other columns, `acbb simulate --from-row DATASET:SAMPLE_ID` rebuilds the row",
-    **column_docs(),  # the per-sample options (acbb_sim.options.OPTIONS)
+    **column_docs(),  # the per-sample options (acbb_sim.dataset.options.OPTIONS)
     "bpfo_hz": "ball-pass frequency, outer race [Hz]",
     "bpfi_hz": "ball-pass frequency, inner race [Hz]",
     "bsf_hz": "ball spin frequency [Hz]",

@@ -2,14 +2,15 @@
 
 :func:`realism_sections` gives a profile's sections (noise, interference, transfer path, variation and the
 recommended training keys) for a sample rate, the grid's speeds and the mains frequency; the grid's own keys
-override them one by one (:mod:`acbb_sim.grid`).
+override them one by one (:mod:`acbb_sim.dataset.grid`).
 """
 
 from __future__ import annotations
 
 import itertools
 
-from .spectra import DEMODULATION_BAND
+from acbb_sim.physics.spectra import DEMODULATION_BAND
+
 from .validate import _describe, _fail, _list, _mapping, _real
 
 __all__ = [

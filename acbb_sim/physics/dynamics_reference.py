@@ -1,4 +1,4 @@
-"""Independent slow references for the compiled integrator of :mod:`acbb_sim.dynamics`, for the tests.
+"""Independent slow references for the compiled integrator of :mod:`acbb_sim.physics.dynamics`, for the tests.
 
 Runge-Kutta methods as data (:class:`ButcherTableau`, :data:`RK4`, :func:`explicit_rk_step`: the kernel unrolls
 RK4) and the same equations written with NumPy over balls (:class:`ReferenceRHS`, no shared code), integrated by

@@ -2,8 +2,8 @@
 
 Every user error (bad flag, bad file, impossible geometry) ends in one line on stderr and a non-zero
 exit status, never a traceback; so does an error a library (pyarrow, torch) raises about a file it reads or writes
-(a damaged shard or checkpoint): ``acbb: error: FILE: what`` (``acbb_sim.checks.library_error``). The simulator and
-the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module:
+(a damaged shard or checkpoint): ``acbb: error: FILE: what`` (``acbb_sim.dataset.checks.library_error``). The simulator
+and the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module:
 ``acbb --version`` answers at once.
 """
 
@@ -53,7 +53,7 @@ def _add_bearing_source(p: argparse.ArgumentParser, required: bool = True) -> No
 
 
 def _bearing_from_args(args):
-    from .bearing import load_bearing
+    from acbb_sim.physics.bearing import load_bearing
 
     return load_bearing(args.preset if args.preset is not None else args.bearing)
 
@@ -78,9 +78,9 @@ def bearing_report(bearing, speed_rpm: float, axial_load_n: float, radial_load_n
     """The JSON object of ``acbb bearing --json`` (units in the keys)."""
     import numpy as np
 
-    from .hertz import bearing_hertz_constants
-    from .kinematics import kinematic_frequencies
-    from .quasi_static import solve_quasi_static
+    from acbb_sim.physics.hertz import bearing_hertz_constants
+    from acbb_sim.physics.kinematics import kinematic_frequencies
+    from acbb_sim.physics.quasi_static import solve_quasi_static
 
     h = bearing_hertz_constants(bearing)
     s = solve_quasi_static(bearing, speed_rpm, axial_load_n, radial_load_n, race_control=race_control,
@@ -147,9 +147,9 @@ def _print_bearing_table(rep: dict) -> None:
 def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, speed_rpm: float | None = None,
                           fs_hz: float | None = None, fault: str | None = None,
                           defect_length_mm: float | None = None) -> None:
-    """Errors for impossible and warnings for doubtful input (``acbb_sim.checks``), before the work starts."""
-    from .checks import defect_size_error, defect_size_warning, load_warning, sample_rate_warning, warn
-    from .quasi_static import speed_limit_error
+    """Errors for impossible and warnings for doubtful input (``acbb_sim.dataset.checks``), before the work starts."""
+    from acbb_sim.dataset.checks import defect_size_error, defect_size_warning, load_warning, sample_rate_warning, warn
+    from acbb_sim.physics.quasi_static import speed_limit_error
 
     if speed_rpm is not None and speed_limit_error(bearing, speed_rpm):
         raise UserError(speed_limit_error(bearing, speed_rpm))
@@ -170,7 +170,7 @@ def _cmd_bearing(args) -> int:
     rep = bearing_report(bearing, args.speed_rpm, args.axial_load_n, args.radial_load_n,
                          args.race_control, args.gyro_sign)
     if args.json:
-        from .checks import json_text
+        from acbb_sim.dataset.checks import json_text
 
         print(json_text(rep))
     else:
@@ -179,7 +179,7 @@ def _cmd_bearing(args) -> int:
 
 
 def _version() -> str:
-    from . import __version__
+    from acbb_sim import __version__
 
     return f"acbb-sim {__version__}"
 
@@ -215,9 +215,10 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
 
 
 def _register_simulate(sub) -> None:
-    from .cli_generate import add_real_dir_argument
-    from .dynamics import MODELS
-    from .simulate import FAULTS
+    from acbb_sim.dataset.simulate import FAULTS
+    from acbb_sim.physics.dynamics import MODELS
+
+    from .generate import add_real_dir_argument
 
     p = sub.add_parser("simulate", help="simulate one vibration signal and write it as one Parquet row",
                        description="Simulate the ring acceleration of one bearing at one operating point, healthy "
@@ -255,9 +256,9 @@ def _register_simulate(sub) -> None:
 
 
 def _add_option_flags(p: argparse.ArgumentParser) -> None:
-    """One flag per option column of the row (``acbb_sim.options.OPTIONS``): its type, default and help from the
+    """One flag per option column of the row (``acbb_sim.dataset.options.OPTIONS``): its type, default and help from the
     table; the values are checked where every SimulationConfig is (``options.check_simulation``)."""
-    from .options import column_options, parse_flag
+    from acbb_sim.dataset.options import column_options, parse_flag
 
     for opt in column_options():
         unit = f" [{opt.unit}]" if opt.unit and opt.unit != "-" else " [-]" if opt.unit == "-" else ""
@@ -294,8 +295,8 @@ def _cmd_simulate(args) -> int:
 
     import numpy as np
 
-    from .checks import check_output_file
-    from .shards import write_rows
+    from acbb_sim.dataset.checks import check_output_file
+    from acbb_sim.dataset.shards import write_rows
 
     if args.from_row is not None:
         given = [flag for dest, (flag, default) in args.simulation_options.items() if getattr(args, dest) != default]
@@ -351,8 +352,8 @@ def _rebuild_from_row(spec: str, real_dir=None) -> tuple[dict, dict, str]:
     what to say about it; warns if the signal differs from the stored one."""
     import numpy as np
 
-    from .checks import warn
-    from .rebuild import rebuild_row
+    from acbb_sim.dataset.checks import warn
+    from acbb_sim.dataset.rebuild import rebuild_row
 
     dataset, sep, ident = spec.rpartition(":")
     try:
@@ -375,9 +376,9 @@ def _rebuild_from_row(spec: str, real_dir=None) -> tuple[dict, dict, str]:
 
 def _simulate_from_flags(args) -> dict:
     """The row of the configuration the flags describe."""
-    from .checks import check_memory, simulation_bytes
-    from .options import column_options
-    from .simulate import SimulationConfig, simulate
+    from acbb_sim.dataset.checks import check_memory, simulation_bytes
+    from acbb_sim.dataset.options import column_options
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
 
     if args.random_transfer_path and args.transfer_modes != ():
         raise UserError("--random-transfer-path: give it or --transfer-path, not both")
@@ -416,11 +417,10 @@ def _cmd_compare(args) -> int:
     import numpy as np
     import pyarrow.parquet as pq
 
+    from acbb_sim.dataset.recordings import _CWRU_NAME, _cwru_file, read_signal
+    from acbb_sim.physics.bearing import load_bearing
+    from acbb_sim.physics.kinematics import kinematic_frequencies
     from training.compare import compare_signals
-
-    from .bearing import load_bearing
-    from .kinematics import kinematic_frequencies
-    from .recordings import _CWRU_NAME, _cwru_file, read_signal
 
     real_path = Path(args.real)
     if not real_path.is_file():
@@ -451,7 +451,7 @@ def _cmd_compare(args) -> int:
     fault_hz = {"outer_race": kin["bpfo"], "inner_race": kin["bpfi"], "ball": kin["two_bsf"]}.get(row["fault"])
     res = compare_signals(x, fs, np.asarray(row["accel_y_m_s2"], float), row["fs_hz"], kin["shaft"], fault_hz)
     res.update({"real": str(real_path), "sim": str(args.sim), "sim_row": args.row, "sim_fault": row["fault"]})
-    from .checks import json_text
+    from acbb_sim.dataset.checks import json_text
 
     print(json_text(res))
     return 0
@@ -459,8 +459,8 @@ def _cmd_compare(args) -> int:
 
 def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
     """``acbb compare``: warn when the two signals are of different faults, bearings or speeds."""
-    from .checks import warn
-    from .recordings import _CWRU_FAULT, _CWRU_NAME
+    from acbb_sim.dataset.checks import warn
+    from acbb_sim.dataset.recordings import _CWRU_FAULT, _CWRU_NAME
 
     if row.get("bearing") is not None and row["bearing"] != bearing.name:
         warn(f"--sim row is of bearing {row['bearing']!r}, the real recording of {bearing.name!r}: the fault lines "
@@ -493,7 +493,7 @@ def _register_grids(sub) -> None:
 def _cmd_grids(args) -> int:
     import textwrap
 
-    from .shipped import copy_grid, datasets_dir, grid_names, grid_summary, training_config_path
+    from acbb_sim.dataset.shipped import copy_grid, datasets_dir, grid_names, grid_summary, training_config_path
 
     if args.copy:
         try:
@@ -531,7 +531,8 @@ def _cmd_plot(args) -> int:
 
     import pyarrow.parquet as pq
 
-    from .checks import check_output_file
+    from acbb_sim.dataset.checks import check_output_file
+
     from .plotting import plot_signal
 
     files = sorted((Path(args.data) / "data").glob("*.parquet"))
@@ -563,7 +564,7 @@ def _extra_commands() -> list:
     import importlib
 
     regs = [_register_simulate, _register_compare, _register_grids, _register_plot]
-    for name in ("acbb_sim.cli_generate", "training.cli"):
+    for name in ("acbb_sim.cli.generate", "acbb_sim.cli.train"):
         try:
             mod = importlib.import_module(name)
         except ModuleNotFoundError as exc:
@@ -635,17 +636,17 @@ def _run(argv, parser) -> int:
         msg = (f"this command needs {top}, which is not installed: it comes with the {extra!r} extra, "
                f"pip install 'acbb-sim[{extra}]'" + (" (or first pip install torch==2.13.0 for the CPU wheel)"
                                                     if top == "torch" else ""))
-    except (UserError, ValueError) as exc:  # acbb_sim.bearing.BearingError included
-        from .checks import library_error
+    except (UserError, ValueError) as exc:  # acbb_sim.physics.bearing.BearingError included
+        from acbb_sim.dataset.checks import library_error
 
         msg = library_error(exc) or str(exc)  # pyarrow's ArrowInvalid about a file: the file named
     except OSError as exc:  # unreadable or unwritable paths, a full disk
-        from .checks import library_error, os_error_message
+        from acbb_sim.dataset.checks import library_error, os_error_message
 
         msg = (library_error(exc) if exc.filename is None else None) or os_error_message(exc)
     except RuntimeError as exc:
-        from .checks import library_error
-        from .quasi_static import QuasiStaticError  # here, not above: it imports the solver
+        from acbb_sim.dataset.checks import library_error
+        from acbb_sim.physics.quasi_static import QuasiStaticError  # here, not above: it imports the solver
 
         if isinstance(exc, QuasiStaticError):
             msg = (f"the quasi-static solver found no equilibrium: {exc}; the loads or the speed are beyond what it "
@@ -663,7 +664,7 @@ def _run(argv, parser) -> int:
         print("acbb: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # other library errors about a file (an unpickler's, pyarrow's type errors): FILE: what
-        from .checks import library_error
+        from acbb_sim.dataset.checks import library_error
 
         msg = library_error(exc)
         if msg is None:
@@ -674,7 +675,7 @@ def _run(argv, parser) -> int:
 
 def generate_main(argv=None) -> int:
     """``generate-dataset``: ``acbb generate`` under its own name."""
-    from . import cli_generate
+    from . import generate as cli_generate
 
     p = _Parser(prog="generate-dataset", description=cli_generate.DESCRIPTION)
     cli_generate.add_arguments(p)
@@ -684,7 +685,7 @@ def generate_main(argv=None) -> int:
 def train_main(argv=None) -> int:
     """``train-diagnosis``: ``acbb train`` under its own name."""
     try:
-        from training import cli as training_cli
+        from . import train as training_cli
     except ModuleNotFoundError as exc:  # a wheel without the training package
         raise SystemExit(f"train-diagnosis: {exc}") from None
     p = _Parser(prog="train-diagnosis", description=training_cli.TRAIN_DESCRIPTION)

@@ -1,6 +1,7 @@
 """Measured healthy background for hybrid datasets: simulated faults laid on the user's own healthy recordings.
 
-A grid's ``background:`` section names a manifest of healthy recordings (:func:`acbb_sim.recordings.load_manifest`,
+A grid's ``background:`` section names a manifest of healthy recordings
+(:func:`acbb_sim.dataset.recordings.load_manifest`,
 optionally cropped in time by ``start_s`` / ``end_s``). Every sample of such a grid draws, from its own random
 stream (:func:`draw`), one recording whose speed is within ``speed_tolerance`` of the sample's, a segment start and
 a background level; the generator then adds the simulated bearing vibration (impacts through the
@@ -15,7 +16,7 @@ recorded and only recordings within the tolerance serve.
 
 Level: the background plays the noise floor, and its level follows the same law as ``noise.floor_rel``: the
 simulated signal is multiplied by ``gain = rms(segment) / (floor_rel * reference)``, where ``reference`` is the RMS
-of the grid's reference fault at the sample's condition (:func:`acbb_sim.sampling.reference_level_m_s2`) and
+of the grid's reference fault at the sample's condition (:func:`acbb_sim.dataset.sampling.reference_level_m_s2`) and
 ``floor_rel`` is drawn per sample (default 0.006-0.25, the standard profile's floor). The background then stands at
 ``floor_rel`` times the reference fault, and every other fault keeps its simulated level relative to it (larger
 defects, louder samples).
@@ -34,7 +35,7 @@ from fractions import Fraction
 import numpy as np
 import scipy.signal
 
-from .sensor import resample
+from acbb_sim.physics.sensor import resample
 
 __all__ = ["BackgroundRecording", "Draw", "MARGIN_SAMPLES", "WARP_MAX_DENOMINATOR", "draw", "segment", "mix",
            "overlaps"]

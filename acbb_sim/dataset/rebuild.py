@@ -10,7 +10,8 @@ import json
 import math
 from pathlib import Path
 
-from . import __version__
+from acbb_sim import __version__
+
 from .folder import DATA_DIR, FORMAT, FORMAT_VERSION, INFO_FILE, DatasetFolderError
 from .generate import _simulate_chunk
 from .grid import CHANNELS, GridConfig
@@ -111,9 +112,9 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
 def config_from_row(row: dict, grid: GridConfig) -> tuple[SimulationConfig, dict]:
     """The simulation of a stored row and the columns the generator adds, as :func:`sample_config` gave them.
 
-    The row's own columns give the :class:`~acbb_sim.simulate.SimulationConfig`
-    (:func:`acbb_sim.simulate.config_from_row`); the grid gives the bearing's definition and, for a hybrid grid, the
-    background recording named by ``background_recording`` and the reference level of the row's condition.
+    The row's own columns give the :class:`~acbb_sim.dataset.simulate.SimulationConfig`
+    (:func:`acbb_sim.dataset.simulate.config_from_row`); the grid gives the bearing's definition and, for a hybrid grid,
+    the background recording named by ``background_recording`` and the reference level of the row's condition.
 
     Parameters
     ----------
@@ -164,7 +165,7 @@ def rebuild_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
     Returns
     -------
     rebuilt : dict
-        The new row: the row schema of :mod:`acbb_sim.simulate` and the generator's columns; a signal column the
+        The new row: the row schema of :mod:`acbb_sim.dataset.simulate` and the generator's columns; a signal column the
         grid does not keep is None. Its signals equal the stored ones bit for bit.
     stored : dict
         The row as stored.

@@ -2,29 +2,29 @@
 
 One sample is followed from the grid to a row like this (each stage in its module):
 
-1. :func:`~acbb_sim.plan.make_plan` expands the grid (:class:`acbb_sim.grid.GridConfig`) into conditions — one per
-   point of the cartesian product, healthy not multiplied by the defect lengths — numbered in grid order
-   (``condition_id``), assigns every condition group to one split, and numbers the samples
+1. :func:`~acbb_sim.dataset.plan.make_plan` expands the grid (:class:`acbb_sim.dataset.grid.GridConfig`) into
+   conditions — one per point of the cartesian product, healthy not multiplied by the defect lengths — numbered in
+   grid order (``condition_id``), assigns every condition group to one split, and numbers the samples
    ``sample_id = condition_id * samples_per_condition + k``. Each split's samples, in id order, are cut into
    shards of balanced size. Nothing here depends on ``n_jobs`` or the backend.
-2. :func:`~acbb_sim.sampling.sample_config` turns one ``sample_id`` into its
-   :class:`~acbb_sim.simulate.SimulationConfig`. The sample's simulator seed is
+2. :func:`~acbb_sim.dataset.sampling.sample_config` turns one ``sample_id`` into its
+   :class:`~acbb_sim.dataset.simulate.SimulationConfig`. The sample's simulator seed is
    ``SeedSequence(seed, spawn_key=(sample_id,)).generate_state(1, uint64)[0] >> 1`` (63 bits, so it fits Parquet
    int64 and ``acbb simulate --seed``); each of its randomised options (speed jitter, defect angle, SNR, floor,
    modulation, tones, slip, transfer path, ...) draws from its own stream
    ``SeedSequence(seed, spawn_key=(sample_id, 0, k))``, ``k`` the option's fixed key in
-   :data:`acbb_sim.options.OPTIONS`, so adding an option never changes another's draws.
+   :data:`acbb_sim.dataset.options.OPTIONS`, so adding an option never changes another's draws.
 3. Workers (joblib: threads or loky processes locally, or a Dask cluster) simulate chunks of a shard, one thread each;
    the parent assembles each shard in sample order and writes it atomically (temporary name, fsync,
-   rename; :mod:`acbb_sim.shards`). A rerun skips the shards already on disk, so an interrupted run resumes to the
-   same bytes.
+   rename; :mod:`acbb_sim.dataset.shards`). A rerun skips the shards already on disk, so an interrupted run resumes to
+   the same bytes.
 4. ``OUT/dataset_info.json`` (resolved grid, version, schema, counts, completion state, failed samples, shard
-   checksums) and ``OUT/README.md`` (a Hugging Face dataset card) describe the folder (:mod:`acbb_sim.card`; its
-   layout and state on disk: :mod:`acbb_sim.folder`). The resolved grid is a grid file itself
+   checksums) and ``OUT/README.md`` (a Hugging Face dataset card) describe the folder (:mod:`acbb_sim.dataset.card`; its
+   layout and state on disk: :mod:`acbb_sim.dataset.folder`). The resolved grid is a grid file itself
    (``generate-dataset --grid OUT/dataset_info.json`` rebuilds the folder).
-5. A row holds every value of its simulation, so :func:`~acbb_sim.rebuild.rebuild_row` (``acbb simulate --from-row``)
-   simulates one stored row again from its columns (:func:`~acbb_sim.rebuild.config_from_row`) and the grid's
-   bearing (and background), bit for bit.
+5. A row holds every value of its simulation, so :func:`~acbb_sim.dataset.rebuild.rebuild_row`
+   (``acbb simulate --from-row``) simulates one stored row again from its columns
+   (:func:`~acbb_sim.dataset.rebuild.config_from_row`) and the grid's bearing (and background), bit for bit.
 
 Checksums: ``dataset_info.json`` lists every finished shard under ``shard_checksums`` (file name -> ``{"sha256",
 "bytes"}``: the SHA-256 of the file and its size, taken from the temporary file before it is renamed into place; the
@@ -206,7 +206,7 @@ def dry_run(grid: GridConfig, out: str | Path, n_jobs: int | None = None, overwr
             timer=None) -> str:
     """What :func:`generate` would do, as text; reads ``out`` but writes nothing. The same errors and warnings as
     a real run (``check_plan``) come first. ``timer``: a function ``(plan, n_jobs) -> dict`` that estimates the
-    time from a few of the plan's own samples simulated here (``acbb_sim.timing.timed_estimate``, which
+    time from a few of the plan's own samples simulated here (``acbb_sim.dataset.timing.timed_estimate``, which
     ``generate-dataset --dry-run`` passes: two per class, a few seconds); None: the rough formula of ``estimate``
     alone, nothing simulated."""
     plan = make_plan(grid)
@@ -382,6 +382,8 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
     """Before any simulation: errors for impossible conditions (a defect longer than its part, a speed beyond the
     solver), warnings for doubtful ones (loads beyond the static load rating, fs below ``FS_MARGIN`` x 3 x BPFI),
     and a memory estimate for ``n_jobs`` local workers (None: remote workers, not checked)."""
+    from acbb_sim.physics.quasi_static import speed_limit_error
+
     from .checks import (
         check_memory,
         defect_size_error,
@@ -391,7 +393,6 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
         simulation_bytes,
         warn,
     )
-    from .quasi_static import speed_limit_error
 
     grid = plan.grid
     bearing = grid.bearing
@@ -485,7 +486,7 @@ def _recorded_checksums(out: Path) -> dict:
 def _integrator_cached() -> bool:
     """Whether the compiled integrator is loaded in this process or in numba's on-disk cache (else the first
     simulation compiles it: 1-2 min on two cores)."""
-    from .dynamics import _integrate_serial
+    from acbb_sim.physics.dynamics import _integrate_serial
 
     if _integrate_serial.signatures:
         return True

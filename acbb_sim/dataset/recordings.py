@@ -1,9 +1,10 @@
 """Real measured recordings: CWRU ``.mat`` files and a generic CSV manifest, read into ``Recording`` objects.
 
 Pure recording I/O (file formats, manifest parsing, units), below both its users: the hybrid datasets' measured
-backgrounds (``acbb_sim.background``, ``acbb_sim.grid``) and the benchmark on real data (``training.benchmark``;
-its windowing and the envelope baseline are ``training.windows`` and ``training.baseline``). Real data scored by
-the benchmark is a *test set only*: nothing read here is used for training, model selection or early stopping.
+backgrounds (``acbb_sim.dataset.background``, ``acbb_sim.dataset.grid``) and the benchmark on real data
+(``training.benchmark``; its windowing and the envelope baseline are ``training.windows`` and
+``training.baseline``). Real data scored by the benchmark is a *test set only*: nothing read here is used for
+training, model selection or early stopping.
 
 CWRU Bearing Data Center files (Case Western Reserve University), renamed
 ``<fs>_Drive_End_<fault><size>[@pos]_<load hp>_<file number>.mat``; the drive-end signal is the variable
@@ -50,9 +51,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .bearing import Bearing, load_bearing
-from .kinematics import kinematic_frequencies
-from .sensor import resample
+from acbb_sim.physics.bearing import Bearing, load_bearing
+from acbb_sim.physics.kinematics import kinematic_frequencies
+from acbb_sim.physics.sensor import resample
+
 from .simulate import FAULTS
 
 __all__ = [
@@ -74,7 +76,7 @@ __all__ = [
 ]
 
 G = 9.80665  # standard gravity [m/s^2]; CWRU signals are in g
-LABELS = FAULTS  # the one label vocabulary (acbb_sim.simulate.FAULTS): healthy, outer_race, inner_race, ball
+LABELS = FAULTS  # the one label vocabulary (acbb_sim.dataset.simulate.FAULTS): healthy, outer_race, inner_race, ball
 _CWRU_FAULT = {"IR": "inner_race", "OR": "outer_race", "B": "ball"}
 _CWRU_NAME = re.compile(
     r"^(?P<fs>\d+)k_Drive_End_(?P<fault>IR|OR|B)(?P<size>\d{3})(@(?P<pos>\d+))?_(?P<hp>\d)_(?P<num>\d+)$")

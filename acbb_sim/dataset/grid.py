@@ -3,7 +3,7 @@
 A grid describes a whole dataset: the bearing and model, the signal, the cartesian product of operating
 conditions and defects, how many samples to draw per condition, what is randomised per sample, how the
 conditions are split and how the shards are sized. It is validated once, here; everything downstream
-(:mod:`acbb_sim.generate`) receives typed objects.
+(:mod:`acbb_sim.dataset.generate`) receives typed objects.
 
 Every error is a :class:`GridError` whose message starts with the dotted key, says what is allowed and what
 was given (``grid.speed_rpm[2]: must be > 0, got -100``). Unknown keys are errors.
@@ -32,19 +32,20 @@ Schema (``schema_version: 1``); defaults in brackets::
     realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,
                                       #   variation and a recommended training band) scaled to fs, the speeds and
                                       #   line_hz (realism_sections); keys given below override it one by one [none]
-    defect:                           # the defect's options (acbb_sim.options.OPTIONS)
-    noise:                            # the noise's options (acbb_sim.options.OPTIONS)
-    interference:                     # the interference's options (acbb_sim.options.OPTIONS)
-    transfer_path:                    # the transfer path's options (acbb_sim.options.OPTIONS)
-    variation:                        # the variation's options (acbb_sim.options.OPTIONS)
+    defect:                           # the defect's options (acbb_sim.dataset.options.OPTIONS)
+    noise:                            # the noise's options (acbb_sim.dataset.options.OPTIONS)
+    interference:                     # the interference's options (acbb_sim.dataset.options.OPTIONS)
+    transfer_path:                    # the transfer path's options (acbb_sim.dataset.options.OPTIONS)
+    variation:                        # the variation's options (acbb_sim.dataset.options.OPTIONS)
     splits:
       fractions: {train: 0.8, validation: 0.1, test: 0.1}   # > 0 each, sum 1
       group_by: [speed_rpm, radial_load_n, axial_load_n, fault, defect_length_mm]
     background:                       # measured healthy recordings every sample is laid on (a hybrid dataset,
-                                      #   acbb_sim.background; the profile then adds no noise floor, and
+                                      #   acbb_sim.dataset.background; the profile then adds no noise floor, and
                                       #   signal.channels must name one channel); null: synthetic only [null]
-      manifest: real/healthy.csv      #   required: a manifest CSV (acbb_sim.recordings), relative to the grid file;
-                                      #   every label healthy; start_s / end_s columns restrict a file in time
+      manifest: real/healthy.csv      #   required: a manifest CSV (acbb_sim.dataset.recordings), relative to the
+                                      #   grid file; every label healthy; start_s / end_s columns restrict a file
+                                      #   in time
       units: g                        #   unit the recordings are stored in: g | m/s2 [m/s2]
       floor_rel: [0.006, 0.25]        #   the segment's RMS as a share of the grid's reference fault's at the
                                       #   sample's condition, like noise.floor_rel (the standard profile's
@@ -58,11 +59,11 @@ Schema (``schema_version: 1``); defaults in brackets::
                                       #   and applied by `acbb train` under --config / --set, which checks them
                                       #   against its key table (docs/cli.md) [{}]
       envelope_band: [0.15, 0.45]     #   e.g. the demodulation band, in fractions of fs
-    solver:                           # the solver's options (acbb_sim.options.OPTIONS)
+    solver:                           # the solver's options (acbb_sim.dataset.options.OPTIONS)
 
 The keys of ``defect``, ``noise``, ``interference``, ``transfer_path``, ``variation`` and ``solver`` are the
-per-sample options, each declared once in :data:`acbb_sim.options.OPTIONS` with its unit, default, bounds, how it is
-drawn and the row column it gives (docs/grid.md's key table lists them). A range ``[low, high]`` is drawn per
+per-sample options, each declared once in :data:`acbb_sim.dataset.options.OPTIONS` with its unit, default, bounds, how
+it is drawn and the row column it gives (docs/grid.md's key table lists them). A range ``[low, high]`` is drawn per
 sample from the option's own stream; a single number is a fixed value. ``splits.group_by`` names the grid keys
 that define a group of conditions kept together in one split (default: all five, i.e. one grid point;
 ``[speed_rpm]`` keeps every speed in a single split).
@@ -78,9 +79,10 @@ from pathlib import Path
 
 import yaml
 
-from . import DATA_FORMAT_VERSION, __version__
-from .bearing import Bearing, BearingError, bearing_from_dict, load_bearing
-from .dynamics import MODELS
+from acbb_sim import DATA_FORMAT_VERSION, __version__
+from acbb_sim.physics.bearing import Bearing, BearingError, bearing_from_dict, load_bearing
+from acbb_sim.physics.dynamics import MODELS
+
 from .options import MAX_TONES_AM, Option, Range, make_record, option, section_fields, section_options
 from .realism import _expand_realism
 from .simulate import CHANNELS, FAULTS
@@ -128,9 +130,9 @@ except ImportError:  # pragma: no cover - older simulator: a fixed factor of 4
 
 SCHEMA_VERSION = 1
 DATASET_FORMAT = "acbb-sim dataset"
-"""The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.folder.FORMAT``): given as the grid
+"""The ``format`` of a dataset folder's ``dataset_info.json`` (``acbb_sim.dataset.folder.FORMAT``): given as the grid
 file, its ``grid`` is the grid."""
-# CHANNELS (acbb_sim.simulate): the signal columns a grid may keep and make (``signal.channels``).
+# CHANNELS (acbb_sim.dataset.simulate): the signal columns a grid may keep and make (``signal.channels``).
 GRID_AXES = ("speed_rpm", "radial_load_n", "axial_load_n", "fault", "defect_length_mm")
 """Keys of the ``grid`` section, in the order of the cartesian product (first = slowest)."""
 
@@ -174,13 +176,14 @@ class GridAxes:
     defect_length_mm: tuple[float, ...]
 
 
-# The sections of per-sample options are made from acbb_sim.options.OPTIONS: one field per entry of the section, in
-# table order, with its default (a new option is one table entry; tests/test_options.py checks the agreement).
+# The sections of per-sample options are made from acbb_sim.dataset.options.OPTIONS: one field per entry of the section,
+# in table order, with its default (a new option is one table entry; tests/test_options.py checks the agreement).
 
 
 def _section(name: str, section: str) -> type:
     return make_record(name, __name__, f"The grid's ``{section}:`` section: one field per ``{section}.*`` entry of "
-                       "``acbb_sim.options.OPTIONS`` (its default, bounds and docs there).", section_fields(section))
+                       "``acbb_sim.dataset.options.OPTIONS`` (its default, bounds and docs there).",
+                       section_fields(section))
 
 
 DefectOptions = _section("DefectOptions", "defect")
@@ -194,7 +197,7 @@ SolverOptions = _section("SolverOptions", "solver")
 @dataclass(frozen=True)
 class BackgroundOptions:
     manifest: str  # the absolute path of the manifest the grid named
-    recordings: tuple  # of acbb_sim.background.BackgroundRecording, resolved from the manifest
+    recordings: tuple  # of acbb_sim.dataset.background.BackgroundRecording, resolved from the manifest
     units: str = "m/s2"
     floor_rel: Range = Range(0.006, 0.25)  # background RMS / reference fault RMS, as noise.floor_rel
     speed_tolerance: float = 0.05
@@ -328,7 +331,7 @@ def _axes(d, key="grid") -> GridAxes:
 
 
 OPTION_SECTIONS = ("defect", "noise", "interference", "transfer_path", "variation", "solver")
-"""The sections whose keys are all per-sample options (``acbb_sim.options.OPTIONS``)."""
+"""The sections whose keys are all per-sample options (``acbb_sim.dataset.options.OPTIONS``)."""
 
 
 def _option_value(opt: Option, v, key: str, fs_hz: float, other_set):
@@ -610,7 +613,7 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None, real_dir: str | Pat
         Directory that a relative bearing path is resolved against (the grid file's folder).
     real_dir : str or Path, optional
         The real-data root (``--real-dir``) of a ``background`` manifest whose recordings are relative to it
-        (``# root: data``, :mod:`acbb_sim.recordings`); None: the environment variable ``ACBB_REAL_DATA``.
+        (``# root: data``, :mod:`acbb_sim.dataset.recordings`); None: the environment variable ``ACBB_REAL_DATA``.
 
     Returns
     -------

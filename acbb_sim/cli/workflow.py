@@ -1,7 +1,7 @@
 """Multi-step workflows over the trainer: seed ensembles (``acbb train --seeds N``) and the whole sim-to-real
 loop in one command (``acbb sim2real``): grid -> dataset -> trained model(s) -> one benchmark report per real set.
 
-Each step calls the stage's own Python API (``acbb_sim.generate.generate``, ``training.train.train``,
+Each step calls the stage's own Python API (``acbb_sim.dataset.generate.generate``, ``training.train.train``,
 ``training.benchmark.benchmark``), so a ``sim2real`` run is the same as the three commands run by hand:
 
     DIR/dataset/                 acbb generate --grid G --out DIR/dataset        (resumed if already there)
@@ -24,9 +24,8 @@ import sys
 import time
 from pathlib import Path
 
-from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, write_json
-
-from .evaluate import ENSEMBLE_FILE, HEALTHY_PRIOR, ensemble_checkpoints
+from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, write_json
+from training.evaluate import ENSEMBLE_FILE, HEALTHY_PRIOR, ensemble_checkpoints
 
 __all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "member_name", "real_set_name", "sim2real", "train_ensemble",
            "train_run"]
@@ -81,8 +80,8 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         (``model.pt``, ``metrics.json``, ``config.yaml``, ...); the ensemble folder has a ``metrics.json`` and a
         ``confusion_matrix.png`` of its own, the pooled model's on the synthetic test split.
     """
-    from .data import read_dataset_info
-    from .train import check_device
+    from training.data import read_dataset_info
+    from training.train import check_device
 
     if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
         raise ValueError(f"--seeds: must be an integer >= 1, got {n_seeds!r}")
@@ -97,9 +96,9 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
 
 
 def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
-    from .data import read_dataset_info
-    from .evaluate import ensemble_report, plot_confusion
-    from .train import train
+    from training.data import read_dataset_info
+    from training.evaluate import ensemble_report, plot_confusion
+    from training.train import train
 
     views = cfg.views
     n = n_seeds * len(views)
@@ -151,7 +150,7 @@ def train_run(cfg, n_seeds: int | None = None, *, overwrite: bool = False) -> di
     accuracy of the run as ``acbb benchmark`` uses it (the ensemble's pooled probabilities), and the ensemble
     info (None for one model).
     """
-    from .train import train
+    from training.train import train
 
     if n_seeds is None and len(cfg.views) == 1:
         m = train(cfg, overwrite=overwrite)
@@ -177,9 +176,8 @@ def _check_real_spec(spec: str, background: list[dict] = (), real_dir=None) -> N
     """Fail before the long stages run: the spec's form, that its folder / manifest exists, that every
     recording it names loads (a bad manifest row is reported now, not after generation and training), and that
     none overlaps the grid's measured ``background`` recordings (``benchmark.check_disjoint``)."""
-    from acbb_sim.recordings import parse_real_spec
-
-    from .benchmark import check_disjoint
+    from acbb_sim.dataset.recordings import parse_real_spec
+    from training.benchmark import check_disjoint
 
     kind, _, target = spec.partition(":")
     if kind not in ("cwru", "manifest") or not target:
@@ -276,7 +274,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
         The benchmarks' prior of a healthy bearing (``training.benchmark.benchmark``; None: the training prior).
     real_dir : str or Path, optional
         The real-data root (``--real-dir``) of the manifests relative to it, the grid's background manifest and the
-        ``--real`` ones (``acbb_sim.recordings``); None: the environment variable ``ACBB_REAL_DATA``.
+        ``--real`` ones (``acbb_sim.dataset.recordings``); None: the environment variable ``ACBB_REAL_DATA``.
 
     Returns
     -------
@@ -285,12 +283,11 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
         accuracy, label-consistent accuracy or None, windows, recordings, per-class recall, report folder) and
         ``seconds`` (generate, train, benchmark, total).
     """
-    from acbb_sim.generate import generate
-    from acbb_sim.grid import load_grid
-
-    from .benchmark import benchmark
-    from .keys import check_recommended
-    from .train import load_config
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import load_grid
+    from training.benchmark import benchmark
+    from training.keys import check_recommended
+    from training.train import load_config
 
     t_start = time.perf_counter()
     out = Path(out)

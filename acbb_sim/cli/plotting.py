@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .spectra import amplitude_spectrum, squared_envelope_spectrum
+from acbb_sim.physics.spectra import amplitude_spectrum, squared_envelope_spectrum
 
 __all__ = ["plot_signal", "envelope_marks", "SPECTRUM_RANGE"]
 

@@ -3,7 +3,7 @@
 The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths), the
 condition groups are allotted to splits (stratified by fault class, shuffled with the root seed), and each split's
 samples, in id order, are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
-(:mod:`acbb_sim.generate` runs the plan).
+(:mod:`acbb_sim.dataset.generate` runs the plan).
 """
 
 from __future__ import annotations

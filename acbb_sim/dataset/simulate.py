@@ -13,15 +13,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import __version__
-from .bearing import Bearing
-from .defects import DefectSpec
-from .dynamics import FORCE_TOLERANCE, MODELS, STATUS_NAMES, integrate_batch
-from .dynamics_setup import build_setup, key_lock
-from .kinematics import kinematic_frequencies
+from acbb_sim import __version__
+from acbb_sim.physics.bearing import Bearing
+from acbb_sim.physics.defects import DefectSpec
+from acbb_sim.physics.dynamics import FORCE_TOLERANCE, MODELS, STATUS_NAMES, integrate_batch
+from acbb_sim.physics.dynamics_setup import build_setup, key_lock
+from acbb_sim.physics.kinematics import kinematic_frequencies
+from acbb_sim.physics.quasi_static import quasi_static_result
+from acbb_sim.physics.sensor import add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
+
 from .options import check_simulation, column_options, config_fields, config_values, make_record, row_values
-from .quasi_static import quasi_static_result
-from .sensor import add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
 
 __all__ = ["FAULTS", "CHANNELS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
 
@@ -31,7 +32,7 @@ CHANNELS = ("accel_y_m_s2", "accel_x_m_s2")
 ROW_COLUMNS = (
     "accel_y_m_s2", "accel_x_m_s2", "fs_hz", "duration_s", "fault", "defect_length_mm", "speed_rpm", "radial_load_n",
     "axial_load_n", "bearing", "model", "seed",
-    *(o.column for o in column_options()),  # the per-sample options (acbb_sim.options.OPTIONS), in table order
+    *(o.column for o in column_options()),  # the per-sample options (acbb_sim.dataset.options.OPTIONS), in table order
     "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz", "status", "acbb_sim_version",
 )
 """The columns of a row, in order. With the bearing's definition they hold every field of the
@@ -114,8 +115,8 @@ SimulationConfig = make_record(
 
     Fields: those of the condition (``bearing``, ``speed_rpm``, ``radial_load_n``, ``axial_load_n``, ``fault``,
     ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``, ``channels``), then one per row column of
-    :data:`acbb_sim.options.OPTIONS` in column order (``defect_width_mm`` ... ``settle_s``; default, bounds and docs
-    there), then ``extra`` (labels carried into the row, not compared).""",
+    :data:`acbb_sim.dataset.options.OPTIONS` in column order (``defect_width_mm`` ... ``settle_s``; default, bounds and
+    docs there), then ``extra`` (labels carried into the row, not compared).""",
     [*config_fields(), ("extra", dict, field(default_factory=dict, compare=False))], bases=(_Condition,))
 
 

@@ -20,8 +20,8 @@ import yaml
 __all__ = ["datasets_dir", "grid_names", "grid_path", "resolve_grid", "grid_summary", "copy_grid",
            "training_config_path"]
 
-_SOURCE_DATASETS = Path(__file__).resolve().parents[1] / "datasets"
-_WHEEL_DATASETS = Path(__file__).resolve().parent / "_datasets"  # a namespace package: no __init__.py to import
+_SOURCE_DATASETS = Path(__file__).resolve().parents[2] / "datasets"
+_WHEEL_DATASETS = Path(__file__).resolve().parents[1] / "_datasets"  # a namespace package: no __init__.py to import
 
 
 def datasets_dir() -> Path:
@@ -75,7 +75,7 @@ def copy_grid(name: str, dest: str | Path) -> list[Path]:
     relative path (kept at the same place relative to the copy, so the copy's references point to the copies).
 
     ``dest`` is a file, or a folder when it exists as one or ends in a path separator (then created): the copy is
-    ``dest/NAME.yaml``. The manifest keeps its comments and its ``# root:`` rule (``acbb_sim.recordings``): rows
+    ``dest/NAME.yaml``. The manifest keeps its comments and its ``# root:`` rule (``acbb_sim.dataset.recordings``): rows
     relative to the real-data root stay so (the copy reads the recordings from ``--real-dir`` / ``ACBB_REAL_DATA``
     like the shipped one), rows relative to the manifest become absolute paths of the same files, and the bearing
     files it names by a relative path are copied beside it. Refuses to replace existing files or to create the

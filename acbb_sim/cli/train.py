@@ -10,9 +10,9 @@ from pathlib import Path
 
 import yaml
 
-from acbb_sim.cli_generate import add_real_dir_argument, positive_int
+from training.keys import TRAIN_KEYS, check_override, key_names, train_key
 
-from .keys import TRAIN_KEYS, check_override, key_names, train_key
+from .generate import add_real_dir_argument, positive_int
 
 __all__ = ["register", "add_train_arguments", "key_value", "config_keys"]
 
@@ -172,7 +172,7 @@ def _summary(m: dict) -> str:
 
 
 def _cmd_train(args) -> int:
-    from .train import load_config, train
+    from training.train import load_config, train
 
     overrides = dict(key_value(s) for s in args.set)
     for k in TRAIN_KEYS:  # the flags of the keys that have one (--data, --out, --input, --epochs, ...)
@@ -193,7 +193,7 @@ def _cmd_train(args) -> int:
 
 
 def _cmd_evaluate(args) -> int:
-    from .evaluate import evaluate_checkpoint
+    from training.evaluate import evaluate_checkpoint
 
     m = evaluate_checkpoint(args.model, args.data, args.out, args.split, with_baseline=not args.no_baseline,
                             overwrite=args.overwrite)
@@ -202,7 +202,7 @@ def _cmd_evaluate(args) -> int:
 
 
 def _cmd_benchmark(args) -> int:
-    from .benchmark import benchmark
+    from training.benchmark import benchmark
 
     model = args.model[0] if len(args.model) == 1 else args.model
     m = benchmark(model, args.real, args.out, adabn=args.adabn, overwrite=args.overwrite,
@@ -214,7 +214,7 @@ def _cmd_benchmark(args) -> int:
 
 
 def _cmd_sim2real(args) -> int:
-    from acbb_sim.shipped import resolve_grid
+    from acbb_sim.dataset.shipped import resolve_grid
 
     from .workflow import sim2real
 

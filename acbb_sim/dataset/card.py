@@ -11,7 +11,8 @@ from collections import Counter
 from pathlib import Path
 from string import Template
 
-from . import __version__
+from acbb_sim import __version__
+
 from .folder import CARD_FILE, DATA_DIR, FORMAT, FORMAT_VERSION, INFO_FILE
 from .grid import GridConfig
 from .plan import Plan
@@ -74,7 +75,7 @@ def _info(plan: Plan, summaries: dict[str, dict], state: str) -> dict:
                    for f in stored_schema(grid)],
         "seeding": "sample i: simulator seed = SeedSequence(seed, spawn_key=(i,)).generate_state(1, uint64)[0] >> 1; "
                    "each randomised option from SeedSequence(seed, spawn_key=(i, 0, k)), k its stream in "
-                   "acbb_sim.options.OPTIONS; a background segment "
+                   "acbb_sim.dataset.options.OPTIONS; a background segment "
                    "(hybrid grids) from SeedSequence(seed, spawn_key=(i, 1)); split shuffle from SeedSequence(seed)",
         "notes": list(plan.notes),
         "conditions": [c.as_dict() for c in plan.conditions],

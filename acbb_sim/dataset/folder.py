@@ -11,7 +11,8 @@ import json
 import re
 from pathlib import Path
 
-from . import DATA_FORMAT_VERSION, __version__
+from acbb_sim import DATA_FORMAT_VERSION, __version__
+
 from .grid import DATASET_FORMAT, GridConfig
 
 __all__ = [

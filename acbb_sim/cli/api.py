@@ -30,7 +30,7 @@ def simulate_signal(*, bearing="skf6205", speed_rpm: float = 1797.0, radial_load
 
     Parameters
     ----------
-    bearing : str or acbb_sim.bearing.Bearing
+    bearing : str or acbb_sim.physics.bearing.Bearing
         A preset name (``skf6205``, ``qin2020``, ...; ``acbb bearing --list``) or a ``Bearing``.
     speed_rpm, radial_load_n, axial_load_n : float
         Shaft speed [rev/min] and bearing loads [N].
@@ -44,7 +44,7 @@ def simulate_signal(*, bearing="skf6205", speed_rpm: float = 1797.0, radial_load
     seed : int
         The sample's seed (every random stream of the simulation derives from it).
     **options
-        Any per-sample option of :data:`acbb_sim.options.OPTIONS` by its ``SimulationConfig`` field name, e.g.
+        Any per-sample option of :data:`acbb_sim.dataset.options.OPTIONS` by its ``SimulationConfig`` field name, e.g.
         ``snr_db=10``, ``noise_rms_m_s2=1.0``, ``defect_width_mm=0.2``.
 
     Returns
@@ -52,10 +52,10 @@ def simulate_signal(*, bearing="skf6205", speed_rpm: float = 1797.0, radial_load
     dict
         The row: ``accel_y_m_s2`` / ``accel_x_m_s2`` (float32 arrays, shape (round(duration_s * fs_hz),) [m/s^2]),
         the labels, the option values, the characteristic frequencies ``bpfo_hz`` ... ``shaft_hz`` [Hz] and
-        ``status``, the columns of a dataset row (``acbb_sim.simulate.ROW_COLUMNS``).
+        ``status``, the columns of a dataset row (``acbb_sim.dataset.simulate.ROW_COLUMNS``).
     """
-    from .bearing import Bearing, get_preset
-    from .simulate import SimulationConfig, simulate
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
+    from acbb_sim.physics.bearing import Bearing, get_preset
 
     b = bearing if isinstance(bearing, Bearing) else get_preset(str(bearing))
     cfg = SimulationConfig(bearing=b, speed_rpm=speed_rpm, radial_load_n=radial_load_n, axial_load_n=axial_load_n,
@@ -70,7 +70,7 @@ def generate_dataset(grid, out, *, n_jobs: int | None = None, overwrite: bool = 
 
     Parameters
     ----------
-    grid : str, Path or acbb_sim.grid.GridConfig
+    grid : str, Path or acbb_sim.dataset.grid.GridConfig
         A grid YAML file, the name of a shipped grid (``acbb grids``: ``quick``, ``cwru``, ``my_machine`` ...), or
         a loaded grid.
     out : str or Path
@@ -90,9 +90,9 @@ def generate_dataset(grid, out, *, n_jobs: int | None = None, overwrite: bool = 
     dict
         The content of ``out/dataset_info.json``.
     """
-    from .generate import generate
-    from .grid import GridConfig, load_grid
-    from .shipped import resolve_grid
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import GridConfig, load_grid
+    from acbb_sim.dataset.shipped import resolve_grid
 
     g = grid if isinstance(grid, GridConfig) else load_grid(resolve_grid(str(grid)), real_dir=real_dir)
     return generate(g, out, n_jobs=n_jobs, overwrite=overwrite, progress=progress)
@@ -114,7 +114,7 @@ def load_dataset(folder, split: str | None = None, columns: list[str] | None = N
     -------
     pandas.DataFrame
         Signals as arrays of float32 [m/s^2] per cell; the labels ``fault`` and ``defect_length_mm`` [mm] and every
-        column of ``acbb_sim.simulate.ROW_COLUMNS``.
+        column of ``acbb_sim.dataset.simulate.ROW_COLUMNS``.
     """
     import json
 
@@ -165,7 +165,8 @@ def train_model(data, out, *, seeds: int | None = None, overwrite: bool = False,
         synthetic test split, ``members``, and the ensemble's ``ensemble.json`` content (None for one network).
     """
     from training.train import load_config
-    from training.workflow import train_run
+
+    from .workflow import train_run
 
     cfg = load_config(None, {**keys, "data": str(data), "out": str(out)})
     return train_run(cfg, seeds, overwrite=overwrite)

@@ -2,7 +2,7 @@
 
 Each helper takes the value and its dotted key and returns the typed value, or raises a :class:`GridError` whose
 message starts with the key and says what was allowed and what was given (``grid.speed_rpm[2]: must be > 0, got
--100``). :mod:`acbb_sim.grid` builds the grid's sections from them.
+-100``). :mod:`acbb_sim.dataset.grid` builds the grid's sections from them.
 """
 
 from __future__ import annotations

@@ -498,7 +498,7 @@ def static_load_rating_n(bearing) -> tuple[float, float]:
     """
     import math
 
-    from .hertz import bearing_hertz_constants, contact_ellipse
+    from acbb_sim.physics.hertz import bearing_hertz_constants, contact_ellipse
 
     h = bearing_hertz_constants(bearing)
     q_ref = 1000.0
@@ -536,7 +536,7 @@ def load_warning(bearing, radial_load_n: float, axial_load_n: float) -> str | No
 
 def sample_rate_warning(bearing, speed_rpm: float, fs_hz: float) -> str | None:
     """A warning when ``fs_hz`` is below ``FS_MARGIN`` x the highest fault line of interest (3 x BPFI)."""
-    from .kinematics import kinematic_frequencies
+    from acbb_sim.physics.kinematics import kinematic_frequencies
 
     top = N_HARMONICS_OF_INTEREST * kinematic_frequencies(bearing, speed_rpm)["bpfi"]
     if fs_hz < FS_MARGIN * top:
