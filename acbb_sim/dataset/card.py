@@ -75,7 +75,7 @@ def _info(plan: Plan, summaries: dict[str, dict], state: str) -> dict:
                    for f in stored_schema(grid)],
         "seeding": "sample i: simulator seed = SeedSequence(seed, spawn_key=(i,)).generate_state(1, uint64)[0] >> 1; "
                    "each randomised option from SeedSequence(seed, spawn_key=(i, 0, k)), k its stream in "
-                   "acbb_sim.dataset.options.OPTIONS; a background segment "
+                   "acbb_sim.options.OPTIONS; a background segment "  # its old path, kept: dataset_info.json unchanged
                    "(hybrid grids) from SeedSequence(seed, spawn_key=(i, 1)); split shuffle from SeedSequence(seed)",
         "notes": list(plan.notes),
         "conditions": [c.as_dict() for c in plan.conditions],
