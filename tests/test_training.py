@@ -416,6 +416,65 @@ def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_datas
         load_config(None, {"data": str(fixture_dataset), "out": "x", "speed_error": 0.5})
 
 
+def test_slow_modulation_is_slow_positive_and_bounded():
+    """``slow_modulation``: mean 1 in expectation, positive, its log band-limited to SLOW_AM_ORDERS shaft orders
+    with a std of s <= bound, s from U(0, bound) of the row's own stream (the same row, the same modulation)."""
+    from training.data import SLOW_AM_ORDERS, slow_modulation
+
+    fs, rpm, n = 12000.0, 1800.0, 24000
+    stds = []
+    for sid in range(40):
+        m = slow_modulation(n, fs, rpm, 0.2, 7, sid)
+        assert m.shape == (n,) and np.all(m > 0)
+        g = np.log(m)
+        spec = np.abs(np.fft.rfft(g - g.mean()))
+        f = np.fft.rfftfreq(n, 1 / fs)
+        assert spec[f > SLOW_AM_ORDERS * rpm / 60 + 1e-9].max() < 1e-9 * spec.max()
+        stds.append(g.std())
+        np.testing.assert_array_equal(m, slow_modulation(n, fs, rpm, 0.2, 7, sid))
+    assert max(stds) <= 0.2 + 1e-12 and min(stds) < 0.05 < 0.15 < max(stds)  # s spread over [0, bound]
+    big = [slow_modulation(n, fs, rpm, 0.2, 8, sid).mean() for sid in range(200)]
+    assert abs(np.mean(big) - 1.0) < 0.01
+
+
+def test_slow_am_modulates_each_row_once_in_every_class(fixture_dataset):
+    """With ``slow_am``, each row (healthy ones too) is multiplied by its own slow modulation before it is cut:
+    its inputs are the clean reader's on ``sig * slow_modulation(...)``, the same in every epoch (cached), and the
+    lowest orders of the envelope spectrum rise where the clean input is flat."""
+    from training.data import Augment, slow_modulation
+
+    files = split_files(fixture_dataset, "train")
+    spec = WindowSpec(representation="envelope_order", window_revolutions=2.0, envelope_log=True)
+
+    def inputs(augment, epoch=0):
+        ds = ShardWindows(files, spec, augment=augment, seed=3)
+        ds.set_epoch(epoch)
+        return [(int(item[3]), item[0].numpy()) for item in ds]
+
+    got = inputs(Augment(slow_am=0.3))
+    faults = set()
+    for f in files:
+        for rg in range(pq.ParquetFile(f).num_row_groups):
+            for sig, meta in iter_rows(f, rg, spec.channels):
+                sid = int(meta["sample_id"])
+                mod = slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.3, 3, sid)
+                w = spec.cut(sig * mod, meta["fs_hz"], meta["speed_rpm"])
+                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
+                mine = np.stack([x for i, x in got if i == sid])
+                np.testing.assert_allclose(mine, want, atol=1e-6)
+                faults.add(meta["fault"])
+    assert "healthy" in faults
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, inputs(Augment(slow_am=0.3), epoch=1),
+                                                              strict=True))
+    assert not Augment(slow_am=0.3).per_epoch and Augment(slow_am=0.3).enabled
+    clean = np.stack([x for _, x in inputs(None)])
+    mine = np.stack([x for _, x in got])
+    low = slice(1, 4)  # the bins below half an order (1/16 order each)
+    assert np.median(mine[:, 0, low].mean(-1) - clean[:, 0, low].mean(-1)) > 0.5
+    with pytest.raises(ValueError, match="slow_am"):
+        load_config(None, {"data": str(fixture_dataset), "out": "x", "slow_am": -0.1})
+
+
 def test_amplitude_input_run_and_checkpoint(fixture_dataset, tmp_path):
     from training.evaluate import window_spec
 

@@ -43,7 +43,7 @@ from torch.utils.data import IterableDataset, get_worker_info
 
 from acbb_sim import DATA_FORMAT_VERSION
 from acbb_sim.checks import held_lock, reading, sha256_file
-from acbb_sim.simulate import FAULTS
+from acbb_sim.simulate import FAULTS, _random_modulation
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
 from .windows import window_starts
@@ -178,6 +178,22 @@ class WindowSpec:
         return int(round(self.window_revolutions * self.samples_per_revolution))
 
 
+SLOW_AM_ORDERS = 0.5  # bandwidth of Augment.slow_am [shaft orders]: the envelope's lowest bins, below the cage line
+
+
+def slow_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: int, sample_id: int) -> np.ndarray:
+    """The slow random amplitude modulation of one training row (``Augment.slow_am``), shape (n,), mean 1.
+
+    ``exp(s g - s^2 / 2)``: ``s`` [-] drawn from U(0, ``bound``), ``g`` unit-variance Gaussian noise band-limited
+    to ``SLOW_AM_ORDERS`` times the shaft rate ``speed_rpm / 60`` [Hz] (``acbb_sim.simulate._random_modulation``,
+    log-normal so the level stays positive), both from the row's own stream ``SeedSequence(seed, spawn_key=
+    (sample_id, 1))``: the same row gets the same modulation in every epoch and run. ``fs_hz`` [Hz], ``n`` samples.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample_id, 1)))
+    s = bound * rng.random()
+    return _random_modulation(n, fs_hz, SLOW_AM_ORDERS * speed_rpm / 60.0, s, rng)
+
+
 @dataclass(frozen=True)
 class Augment:
     """Train-time augmentation of the un-normalised window (all off by default)."""
@@ -190,10 +206,16 @@ class Augment:
     # a real recording's fault lines sit off their kinematic orders by the tachometer's error and the bearing's
     # slip (1-2 %, Randall & Antoni 2011, MSSP 25, sec. 2.1), which the simulated rows' exact speed never shows
     speed_error: float = 0.0
+    # log-amplitude std bound of a slow random amplitude modulation of the whole row, exp(s g - s^2 / 2) with
+    # s ~ U(0, slow_am) and g unit Gaussian noise band-limited to SLOW_AM_ORDERS shaft orders, drawn once per row
+    # (its own stream; cached like speed_error): a measured machine's vibration level wanders from one revolution to
+    # the next with its load and speed, in every class, which puts energy at the lowest orders of a healthy
+    # machine's envelope; a simulated floor is stationary, and only a ball fault's on-and-off contacts show it
+    slow_am: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.per_epoch or self.speed_error > 0
+        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0
 
     @property
     def per_epoch(self) -> bool:
@@ -503,6 +525,9 @@ class ShardWindows(IterableDataset):
             if aug.speed_error:  # once per row: its own stream (a key of one entry, unlike the epochs' two)
                 row_rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(int(meta["sample_id"]),)))
                 rpm = rpm * (1.0 + aug.speed_error * (2.0 * row_rng.random() - 1.0))
+            if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
+                sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
+                                            self.seed, int(meta["sample_id"]))
             w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
                 w = spec.cut(sig, meta["fs_hz"], rpm)
