@@ -1,6 +1,7 @@
 """Soak test of interrupted dataset generation, run by hand: nothing lost, nothing silently wrong.
 
-    python scripts/soak.py [--runs 20] [--seed 0] [--samples-per-condition 2] [--n-jobs 2] [--out DIR] [--keep]
+    python scripts/soak.py [--runs 20] [--train-runs 6] [--seed 0] [--samples-per-condition 2] [--n-jobs 2]
+                           [--out DIR] [--keep]
 
 1. Generates a tiny grid (2 speeds x 4 classes of the CWRU bearing, 0.1 s at 12 kHz, one sample per shard) once
    without interruption, with ``generate-dataset`` in a subprocess: the reference.
@@ -12,7 +13,13 @@
    that the moments follow the run, whatever the machine's load). The signals and moments come from ``--seed``.
 3. One more run finishes the dataset. It must be byte-identical to the reference: every file, the shards, the
    ``dataset_info.json`` with its shard checksums and the ``README.md`` card.
-4. ``acbb train`` (one epoch, small windows, no baseline) must run on it.
+4. ``acbb train`` (one epoch, small windows, no baseline) must run on it: the reference run.
+5. ``--train-runs`` times, starts the same ``acbb train`` into a second run folder and stops it at a random moment of
+   the reference run's time with SIGINT (Ctrl-C), SIGTERM or SIGKILL, chosen at random. After SIGINT or SIGTERM the
+   run must exit 130 or 143 and leave no folder (it created it); after SIGKILL whatever is left must be either
+   nothing of the run's results or a complete ``model.pt`` (written by rename), never a truncated one. Then the
+   rerun a user would type (``--overwrite`` only where a SIGKILL left results) must give the reference run's
+   metrics, figure for figure.
 
 Prints each interruption (signal, seconds after the start, exit status, shards on disk, the folder's state) and the
 verdict; the exit status is 0 only if the dataset is identical and the training ran. A run that ended before its
@@ -58,6 +65,13 @@ TRAIN_SETS = {"representation": "envelope_order", "window_length": 512, "train_h
 """A small, fast training: 512-sample windows of the 1200-sample rows, one epoch, no classical baseline."""
 
 SIGNALS = (signal.SIGKILL, signal.SIGTERM)
+TRAIN_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
+EXIT_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL}
+"""What ``acbb`` exits with after each signal (128 + the signal; a SIGKILL is not handled: -9 from Popen)."""
+RESULTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png")
+"""A single run's results (``acbb_sim.checks.RUN_ARTEFACTS``)."""
+COMPARED = ("test_accuracy", "test_macro_f1", "confusion_matrix", "test_size_mae_mm", "best_epoch", "temperature")
+"""The metrics an interrupted-then-rerun training must reproduce exactly."""
 
 
 def _generate_cmd(grid: Path, out: Path, n_jobs: int) -> list[str]:
@@ -133,7 +147,8 @@ def interrupted_run(cmd: list[str], sig: signal.Signals, folder: Path, delay_s: 
     return proc.returncode, at
 
 
-def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_jobs: int = 2) -> bool:
+def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_jobs: int = 2,
+         train_runs: int = 6) -> bool:
     """The soak test in ``folder``; returns whether it passed (and prints as it goes)."""
     rng = random.Random(seed)
     grid = folder / "grid.yaml"
@@ -186,9 +201,9 @@ def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_j
         print(f"soak: FAILED: the resumed dataset differs from the uninterrupted one in {len(differ)} file(s): "
               f"{', '.join(differ[:8])}{', ...' if len(differ) > 8 else ''}", flush=True)
         return False
-    train = [sys.executable, "-m", "acbb_sim.cli", "train", "--data", str(part), "--out", str(folder / "run"),
-             *[f"--set={k}={v}" for k, v in TRAIN_SETS.items()]]
-    done = subprocess.run(train, cwd=ROOT, capture_output=True, text=True)
+    t_train = time.perf_counter()
+    done = subprocess.run(_train_cmd(part, folder / "run"), cwd=ROOT, capture_output=True, text=True)
+    train_s = time.perf_counter() - t_train
     if done.returncode != 0 or not (folder / "run" / "model.pt").is_file():
         print(f"soak: FAILED: acbb train on the resumed dataset exited {done.returncode}:\n{done.stderr[-2000:]}",
               flush=True)
@@ -196,7 +211,74 @@ def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_j
     first = runs - sum(counts.values())
     print(f"soak: identical: after {runs} runs ({counts['SIGKILL']} killed by SIGKILL, {counts['SIGTERM']} by "
           f"SIGTERM{f', {first} ended first' if first else ''}) the resumed dataset equals the uninterrupted one byte "
-          f"for byte ({len(got)} files); acbb train ran on it", flush=True)
+          f"for byte ({len(got)} files); acbb train ran on it ({train_s:.1f} s)", flush=True)
+    return soak_train(train_runs, rng, part, folder / "run", folder / "run-interrupted", train_s)
+
+
+def _train_cmd(data: Path, out: Path, overwrite: bool = False) -> list[str]:
+    return [sys.executable, "-m", "acbb_sim.cli", "train", "--data", str(data), "--out", str(out),
+            *[f"--set={k}={v}" for k, v in TRAIN_SETS.items()], *(["--overwrite"] if overwrite else [])]
+
+
+def _metrics(run: Path) -> dict:
+    m = json.loads((run / "metrics.json").read_text())
+    return {k: m.get(k) for k in COMPARED}
+
+
+def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folder: Path, train_s: float) -> bool:
+    """``runs`` interrupted ``acbb train`` runs into ``folder`` on the complete dataset ``data``, then the rerun;
+    its metrics must equal those of the uninterrupted run ``reference`` (``train_s`` seconds). Prints as it goes."""
+    want = _metrics(reference)
+    counts = {s.name: 0 for s in TRAIN_SIGNALS}
+    for i in range(1, runs + 1):
+        sig = rng.choice(TRAIN_SIGNALS)
+        delay = rng.uniform(0.0, train_s)
+        leftover = [n for n in RESULTS if (folder / n).exists()]
+        existed = folder.exists()
+        before = set(os.listdir(folder)) if existed else set()
+        rc, at = interrupted_run(_train_cmd(data, folder, overwrite=bool(leftover)), sig, folder, delay)
+        files = sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+        if at is None:  # it finished first: a complete run, which the next runs replace
+            print(f"train {i:3d}/{runs}: ended before the {sig.name}, exit {rc} ({len(files)} files)", flush=True)
+            if rc != 0 or _metrics(folder) != want:
+                print(f"soak: FAILED: train run {i} exited {rc} or its metrics differ from the reference's",
+                      flush=True)
+                return False
+            continue
+        counts[sig.name] += 1
+        print(f"train {i:3d}/{runs}: {sig.name} after {at:5.2f} s -> exit {rc} (left: {', '.join(files) or 'nothing'})",
+              flush=True)
+        if rc != EXIT_STATUS[sig]:
+            print(f"soak: FAILED: after {sig.name} acbb train exited {rc}, not {EXIT_STATUS[sig]}", flush=True)
+            return False
+        if sig != signal.SIGKILL and (folder.exists() if not existed else set(files) - before):
+            print(f"soak: FAILED: after {sig.name} the run left {', '.join(files) or folder}; a run that fails "
+                  f"removes what it wrote (and the folder, if it created it)", flush=True)
+            return False
+        if sig == signal.SIGKILL and (folder / "model.pt").exists():
+            import torch  # a complete checkpoint or none: it loads
+
+            try:
+                torch.load(folder / "model.pt", map_location="cpu", weights_only=True)
+            except Exception as exc:  # noqa: BLE001 - any failure to load is the finding
+                print(f"soak: FAILED: a SIGKILL left a model.pt that does not load: {exc}", flush=True)
+                return False
+    leftover = [n for n in RESULTS if (folder / n).exists()]
+    done = subprocess.run(_train_cmd(data, folder, overwrite=bool(leftover)), cwd=ROOT, capture_output=True,
+                          text=True)
+    if done.returncode != 0:
+        print(f"soak: FAILED: the rerun of acbb train exited {done.returncode}:\n{done.stderr[-2000:]}", flush=True)
+        return False
+    got = _metrics(folder)
+    if got != want:
+        differ = [k for k in COMPARED if got.get(k) != want.get(k)]
+        print(f"soak: FAILED: the rerun's metrics differ from the uninterrupted run's: {', '.join(differ)}",
+              flush=True)
+        return False
+    first = runs - sum(counts.values())
+    print(f"soak: train: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
+          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}) the rerun gives the "
+          f"uninterrupted run's metrics ({', '.join(COMPARED)})", flush=True)
     return True
 
 
@@ -204,6 +286,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=20, help="interrupted runs [default: 20]")
+    ap.add_argument("--train-runs", type=int, default=6,
+                    help="interrupted acbb train runs on the finished dataset [default: 6]")
     ap.add_argument("--seed", type=int, default=0, help="seed of the signals and moments [default: 0]")
     ap.add_argument("--samples-per-condition", type=int, default=2,
                     help="samples (and shards) per condition of the tiny grid [default: 2]")
@@ -211,8 +295,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="work folder (created; default: a temporary folder)")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
     args = ap.parse_args(argv)
-    if args.runs < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
-        ap.error("--runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
+    if args.runs < 0 or args.train_runs < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
+        ap.error("--runs and --train-runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
     if args.out:
         folder = Path(args.out)
         if folder.exists() and any(folder.iterdir()):
@@ -220,7 +304,7 @@ def main(argv=None) -> int:
         folder.mkdir(parents=True, exist_ok=True)
     else:
         folder = Path(tempfile.mkdtemp(prefix="acbb-soak-"))
-    ok = soak(args.runs, args.seed, folder, args.samples_per_condition, args.n_jobs)
+    ok = soak(args.runs, args.seed, folder, args.samples_per_condition, args.n_jobs, args.train_runs)
     if ok and not args.keep:
         shutil.rmtree(folder, ignore_errors=True)
     else:
