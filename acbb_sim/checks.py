@@ -201,15 +201,39 @@ def folder_lock(folder, flag: str = "--out", shared: bool = False):
     both going on and one silently replacing the other's files. The lock is ``flock(2)`` on a hidden file beside the
     folder (``.NAME.acbb-lock``), so it goes with its process, also when that is killed; the last holder removes the
     file. Where the file system has no locks (some network mounts) the body runs unlocked, with a warning. The body
-    gets a :class:`FolderLock` (``share``: from writing to reading without letting a writer in between).
+    gets a :class:`FolderLock` (``share``: from writing to reading without letting a writer in between). The folders
+    it makes for the lock file (the parents of a new ``--out``) are removed again on the way out where nothing is left
+    in them, so a run that fails, and removes its own folder, leaves no empty folders behind.
     """
-    import fcntl
-
     folder = Path(folder)
     lock = _lock_path(folder)
-    mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
+    made = _missing_parents(lock.parent)
     with contextlib.suppress(FileExistsError):
         lock.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with _locked(folder, lock, flag, shared) as handle:
+            yield handle
+    finally:  # the folders made for the lock, where the run left nothing in them (a failed run removed its own)
+        for d in made:
+            with contextlib.suppress(OSError):
+                d.rmdir()
+
+
+def _missing_parents(path: Path) -> list[Path]:
+    """``path`` and its ancestors that do not exist, deepest first."""
+    out = []
+    while not path.exists() and path.parent != path:
+        out.append(path)
+        path = path.parent
+    return out
+
+
+@contextlib.contextmanager
+def _locked(folder: Path, lock: Path, flag: str, shared: bool):
+    """``folder_lock``'s body once the lock file's folder exists."""
+    import fcntl
+
+    mode = fcntl.LOCK_SH if shared else fcntl.LOCK_EX
     while True:
         try:
             fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)

@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from acbb_sim import generate as gen
-from acbb_sim.checks import FolderBusyError, folder_lock, remove_new_folder
+from acbb_sim.checks import FolderBusyError, folder_lock, held_lock, remove_new_folder
 from acbb_sim.cli import main
 from acbb_sim.grid import grid_from_dict
 
@@ -266,6 +266,70 @@ def test_a_failed_run_removes_its_files_and_keeps_a_users(dataset, tmp_path, mon
     assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["mine.txt"]
 
 
+def test_a_failed_run_leaves_no_empty_folders_it_made(dataset, tmp_path, monkeypatch):
+    """The parents a run made for a new ``--out`` go with it when it fails; a folder it did not make stays, and a
+    run that succeeds keeps them all."""
+    import training.train
+
+    def fail(*args, **kw):
+        raise OSError(28, "No space left on device", str(tmp_path / "x.png"))
+
+    monkeypatch.setattr(training.train, "plot_confusion", fail)
+    with pytest.raises(OSError):
+        training.train.train(_train_cfg(dataset, tmp_path / "a" / "b" / "run"))
+    assert not (tmp_path / "a").exists()
+    (tmp_path / "keep").mkdir()
+    with pytest.raises(OSError):
+        training.train.train(_train_cfg(dataset, tmp_path / "keep" / "b" / "run"))
+    assert (tmp_path / "keep").is_dir() and not list((tmp_path / "keep").iterdir())
+    monkeypatch.undo()
+    training.train.train(_train_cfg(dataset, tmp_path / "c" / "d" / "run"))
+    assert (tmp_path / "c" / "d" / "run" / "model.pt").is_file()
+    assert not list(tmp_path.rglob("*acbb-lock"))
+
+
+def test_train_reads_the_dataset_description_under_the_dataset_lock(dataset, tmp_path, monkeypatch):
+    """The description the run uses is read while it holds the dataset's lock (a first read before it only names a
+    bad ``--data`` early): a generation between the two cannot slip in."""
+    import training.train
+
+    calls = []
+    real = training.train.read_dataset_info
+
+    def spy(data_dir):
+        calls.append(held_lock(data_dir) is not None)
+        return real(data_dir)
+
+    monkeypatch.setattr(training.train, "read_dataset_info", spy)
+    training.train.train(_train_cfg(dataset, tmp_path / "run"))
+    assert calls[0] is False and calls[-1] is True
+
+
+def test_evaluate_holds_the_dataset_and_report_locks(dataset, tmp_path, monkeypatch):
+    """``acbb evaluate`` reads the dataset under its shared lock and writes its report folder under an exclusive
+    one: a generation of the dataset, or a second evaluate into the same folder, is refused at once."""
+    import training.evaluate
+    import training.train
+
+    run = tmp_path / "run"
+    training.train.train(_train_cfg(dataset, run))
+    with folder_lock(dataset, "--out"), pytest.raises(FolderBusyError, match="--data: .* is being written"):
+        training.evaluate.evaluate_checkpoint(run, dataset, with_baseline=False)
+    with folder_lock(run / "evaluate", "--out"), pytest.raises(FolderBusyError, match="--out: .* is being used"):
+        training.evaluate.evaluate_checkpoint(run, dataset, with_baseline=False)
+    assert not (run / "evaluate").exists()
+    seen = []
+    real = training.evaluate._predict_members
+
+    def spy(paths, data_dir, *args, **kw):
+        seen.append(held_lock(data_dir) is not None and held_lock(run / "evaluate") is not None)
+        return real(paths, data_dir, *args, **kw)
+
+    monkeypatch.setattr(training.evaluate, "_predict_members", spy)
+    m = training.evaluate.evaluate_checkpoint(run, dataset, with_baseline=False)
+    assert seen == [True] and (run / "evaluate" / "metrics.json").is_file() and m["test_n_windows"] > 0
+
+
 def test_remove_new_folder_never_removes_what_it_did_not_write(tmp_path):
     run = tmp_path / "run"
     (run / "seed-0").mkdir(parents=True)
@@ -402,11 +466,13 @@ def test_sim2real_holds_the_dataset_lock_from_generation_to_the_end(dataset, tmp
 # --- 6. the soak test ---------------------------------------------------------------------------------------------
 
 def test_soak_script_smoke(tmp_path):
-    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "soak.py"), "--runs", "2", "--seed", "1",
-                           "--samples-per-condition", "1", "--out", str(tmp_path / "soak")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "soak.py"), "--runs", "2", "--train-runs", "2",
+                           "--seed", "1", "--samples-per-condition", "1", "--out", str(tmp_path / "soak")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.splitlines()
     assert len([ln for ln in lines if ln.startswith("run ")]) == 2
-    assert lines[-1].startswith("soak: identical: after 2 runs") and "acbb train ran on it" in lines[-1]
+    assert len([ln for ln in lines if ln.startswith("train ")]) == 2
+    assert any(ln.startswith("soak: identical: after 2 runs") and "acbb train ran on it" in ln for ln in lines)
+    assert lines[-1].startswith("soak: train: after 2 runs") and "the uninterrupted run's metrics" in lines[-1]
     assert not (tmp_path / "soak").exists()

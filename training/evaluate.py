@@ -18,7 +18,7 @@ from sklearn.ensemble import RandomForestClassifier, RandomForestRegressor
 from sklearn.metrics import accuracy_score, confusion_matrix, f1_score, precision_recall_fscore_support
 from torch.utils.data import DataLoader
 
-from acbb_sim.checks import open_run_folder, remove_new_folder, write_json
+from acbb_sim.checks import folder_lock, open_run_folder, remove_new_folder, write_json
 
 from .data import Augment, ShardWindows, WindowSpec, iter_rows, read_dataset_info, scan_split
 from .features import FEATURE_NAMES, classical_features
@@ -527,6 +527,13 @@ def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test",
     out_dir = Path(out_dir) if out_dir is not None else (Path(model_path) if folder else Path(model_path).parent) \
         / "evaluate"
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=[model_path])
+    read_dataset_info(data_dir)  # the input first: a bad --data is named before the locks are taken
+    # one writer per report folder, and the dataset not replaced while it is read (as acbb train)
+    with folder_lock(out_dir, "--out"), folder_lock(data_dir, "--data", shared=True):
+        return _evaluate(paths, model_path, data_dir, out_dir, split, with_baseline, batch_size, overwrite)
+
+
+def _evaluate(paths, model_path, data_dir, out_dir, split, with_baseline, batch_size, overwrite) -> dict:
     device = "cuda" if torch.cuda.is_available() else "cpu"
     _, ckpt = load_checkpoint(paths[0], device)
     info = read_dataset_info(data_dir)

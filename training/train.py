@@ -206,6 +206,7 @@ def train(cfg: TrainConfig, *, overwrite: bool = False, baseline_metrics: dict |
     out = Path(cfg.out)
     # one writer per run folder, and the dataset not replaced while it is read (folder_lock)
     with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
+        info = read_dataset_info(cfg.data)  # again, under the lock: the dataset as it stays while this run reads it
         created = open_run_folder(out, "--out", overwrite)
         try:
             return _train(cfg, info, out, baseline_metrics, predictions)
