@@ -1,7 +1,7 @@
 """Parquet shards -> fixed-length, normalised windows, streamed one row group at a time.
 
 A dataset folder ``DIR`` holds ``DIR/dataset_info.json`` and ``DIR/data/{split}-{index:05d}-of-{count:05d}.parquet``
-(split in train/validation/test), one simulated measurement per row (``acbb_sim.simulate.ROW_COLUMNS`` plus
+(split in train/validation/test), one simulated measurement per row (``acbb_sim.dataset.simulate.ROW_COLUMNS`` plus
 ``sample_id``, ``condition_id``, ``split``). Reading never holds more than one row group (plus a bounded shuffle
 buffer), so memory does not grow with the dataset.
 
@@ -15,15 +15,15 @@ Nothing is read that is not what was written, and nothing from two datasets at o
   file stays the same) and each shard's own grid fingerprint against the folder's, and names a damaged or foreign
   shard with what to do (rerun ``generate-dataset``, which regenerates it). A folder written before the checksums
   records none and is read as before.
-- Under the dataset's lock (``acbb_sim.checks.folder_lock``, which ``acbb train`` holds for the whole run) the first
-  scan remembers the dataset's identity (``dataset_id``, grid fingerprint, shard checksums) and every later scan of
-  the run (the other splits, the other members of an ensemble) must find the same, so a folder regenerated between
-  two scans is an error, not a model trained on one dataset and tested on another.
+- Under the dataset's lock (``acbb_sim.dataset.checks.folder_lock``, which ``acbb train`` holds for the whole run)
+  the first scan remembers the dataset's identity (``dataset_id``, grid fingerprint, shard checksums) and every later
+  scan of the run (the other splits, the other members of an ensemble) must find the same, so a folder regenerated
+  between two scans is an error, not a model trained on one dataset and tested on another.
 - ``ShardWindows`` checks, before and after every pass over its shards, that each file is the one it was given
   (device, inode, size, modification time), and under the dataset's lock that every shard the run's scans read, of
   every split, is still the one they read: a shard replaced or changed while training is an error at the end of the
   pass it happened in, at the latest at the validation pass the trainer makes just before it writes the model.
-- A file that pyarrow cannot read is one ``DatasetError``-like line naming it (``acbb_sim.checks.reading``).
+- A file that pyarrow cannot read is one ``DatasetError``-like line naming it (``acbb_sim.dataset.checks.reading``).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from torch.utils.data import IterableDataset, get_worker_info
 
 from acbb_sim import DATA_FORMAT_VERSION
 from acbb_sim.dataset.checks import held_lock, reading, sha256_file
-from acbb_sim.dataset.simulate import FAULTS
+from acbb_sim.dataset.simulate import FAULTS, _random_modulation
 
 from .features import REPRESENTATIONS, WHITEN_MODES, represent
 from .windows import window_starts
@@ -53,7 +53,7 @@ __all__ = ["LABELS", "SPLITS", "DatasetError", "WindowSpec", "Augment", "SplitSu
 
 LABELS = FAULTS  # label vocabulary, index = class id: healthy, outer_race, inner_race, ball
 SPLITS = ("train", "validation", "test")
-INFO_KEYS = ("dataset_id", "format_version", "splits")  # as written by acbb_sim.generate
+INFO_KEYS = ("dataset_id", "format_version", "splits")  # as written by acbb_sim.dataset.generate
 # Columns the trainer reads, with the Arrow type each must have (signals are list<float32>).
 SCALAR_COLUMNS = {
     "fs_hz": pa.types.is_floating, "duration_s": pa.types.is_floating, "speed_rpm": pa.types.is_floating,
@@ -178,6 +178,23 @@ class WindowSpec:
         return int(round(self.window_revolutions * self.samples_per_revolution))
 
 
+SLOW_AM_ORDERS = 0.5  # bandwidth of Augment.slow_am [shaft orders]: the envelope's lowest bins, below the cage line
+
+
+def slow_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: int, sample_id: int) -> np.ndarray:
+    """The slow random amplitude modulation of one training row (``Augment.slow_am``), shape (n,), mean 1.
+
+    ``exp(s g - s^2 / 2)``: ``s`` [-] drawn from U(0, ``bound``), ``g`` unit-variance Gaussian noise band-limited
+    to ``SLOW_AM_ORDERS`` times the shaft rate ``speed_rpm / 60`` [Hz]
+    (``acbb_sim.dataset.simulate._random_modulation``, log-normal so the level stays positive), both from the row's
+    own stream ``SeedSequence(seed, spawn_key=(sample_id, 1))``: the same row gets the same modulation in every
+    epoch and run. ``fs_hz`` [Hz], ``n`` samples.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample_id, 1)))
+    s = bound * rng.random()
+    return _random_modulation(n, fs_hz, SLOW_AM_ORDERS * speed_rpm / 60.0, s, rng)
+
+
 @dataclass(frozen=True)
 class Augment:
     """Train-time augmentation of the un-normalised window (all off by default)."""
@@ -190,10 +207,16 @@ class Augment:
     # a real recording's fault lines sit off their kinematic orders by the tachometer's error and the bearing's
     # slip (1-2 %, Randall & Antoni 2011, MSSP 25, sec. 2.1), which the simulated rows' exact speed never shows
     speed_error: float = 0.0
+    # log-amplitude std bound of a slow random amplitude modulation of the whole row, exp(s g - s^2 / 2) with
+    # s ~ U(0, slow_am) and g unit Gaussian noise band-limited to SLOW_AM_ORDERS shaft orders, drawn once per row
+    # (its own stream; cached like speed_error): a measured machine's vibration level wanders from one revolution to
+    # the next with its load and speed, in every class, which puts energy at the lowest orders of a healthy
+    # machine's envelope; a simulated floor is stationary, and only a ball fault's on-and-off contacts show it
+    slow_am: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.per_epoch or self.speed_error > 0
+        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0
 
     @property
     def per_epoch(self) -> bool:
@@ -467,7 +490,7 @@ class ShardWindows(IterableDataset):
 
     def _check_unchanged(self) -> None:
         """Every file is the one this dataset was given (``_file_identity``), and so is every shard the run's scans
-        read under the dataset's lock (``acbb_sim.checks.held_lock``), else ``DatasetError``."""
+        read under the dataset's lock (``acbb_sim.dataset.checks.held_lock``), else ``DatasetError``."""
         lock = held_lock(self._data_dir) if self._data_dir is not None else None
         files = {**self._identity, **(lock.memo.get("files", {}) if lock is not None else {})}  # the scans' first
         for f, was in files.items():
@@ -503,6 +526,9 @@ class ShardWindows(IterableDataset):
             if aug.speed_error:  # once per row: its own stream (a key of one entry, unlike the epochs' two)
                 row_rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(int(meta["sample_id"]),)))
                 rpm = rpm * (1.0 + aug.speed_error * (2.0 * row_rng.random() - 1.0))
+            if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
+                sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
+                                            self.seed, int(meta["sample_id"]))
             w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
                 w = spec.cut(sig, meta["fs_hz"], rpm)

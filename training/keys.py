@@ -9,8 +9,9 @@ and nothing else restates them. Everything else is derived from it:
 - :func:`resolve` validates a mapping of keys (types, bounds, choices, list -> tuple, the cross-key rules) into a
   frozen ``TrainConfig``; :func:`training.train.load_config` merges the sources and calls it;
 - :func:`check_recommended` checks the keys a dataset recommends (its grid's ``training:`` section, stored in
-  ``dataset_info.json``) where training reads them; :mod:`acbb_sim.grid` only checks that the section is a mapping;
-- :mod:`training.cli` checks ``--set KEY=VALUE`` with :func:`check_override`, lists the keys in its help and takes
+  ``dataset_info.json``) where training reads them; :mod:`acbb_sim.dataset.grid` only checks that the section is a
+  mapping;
+- :mod:`acbb_sim.cli.train` checks ``--set KEY=VALUE`` with :func:`check_override`, lists the keys in its help and takes
   the choices and defaults of the ``acbb train`` flags (``flag``) from the table;
 - :func:`default_yaml` writes ``training/configs/default.yaml`` and :func:`keys_table` the key table of
   docs/cli.md (both by ``scripts/readme_tables.py``; tests check that the shipped files are what the table gives).
@@ -167,7 +168,7 @@ class TrainConfig:
         help="envelope_order: the demodulation band as fractions of fs, above the shaft and mains lines and below the "
              "anti-alias roll-off (the realism profile's transfer-path modes sit in [0.125, 0.46] fs); null: the "
              "whole band; kurtogram: each window's own band of largest spectral kurtosis (Antoni's fast kurtogram, "
-             "acbb_sim.spectra.kurtogram_band)")
+             "acbb_sim.physics.spectra.kurtogram_band)")
     amplitude_input: bool = key(
         False, help="one more input channel per signal channel: log10 of the window's RMS, the absolute level. "
                     "Windows are z-scored one by one otherwise, so a real sensor's unknown gain never reaches the "
@@ -217,6 +218,11 @@ class TrainConfig:
         0.0, ge=0, lt=0.5,
         help="augmentation: relative error of the speed each training row is cut and order-tracked at, drawn from "
              "U(-e, e) (a tachometer error; measured and not kept)")
+    slow_am: float = key(
+        0.0, ge=0, le=1.5,
+        help="augmentation: bound of the log-amplitude std of a slow random amplitude modulation of each training "
+             "row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level "
+             "wandering with its load and speed, in every class)")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",

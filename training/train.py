@@ -201,11 +201,13 @@ def train(cfg: TrainConfig, *, overwrite: bool = False, baseline_metrics: dict |
     check_device(cfg)
     if len(cfg.views) > 1:
         raise ValueError(f"train: envelope_whiten lists {len(cfg.views)} views ({', '.join(cfg.views)}), one network "
-                         f"each: train them with training.workflow.train_ensemble (as acbb train does), or give one")
+                         f"each: train them with acbb_sim.cli.workflow.train_ensemble (as acbb train does), or give "
+                         f"one")
     info = read_dataset_info(cfg.data)  # the input first: a bad --data is named before a bad --out
     out = Path(cfg.out)
     # one writer per run folder, and the dataset not replaced while it is read (folder_lock)
     with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
+        info = read_dataset_info(cfg.data)  # again, under the lock: the dataset as it stays while this run reads it
         created = open_run_folder(out, "--out", overwrite)
         try:
             return _train(cfg, info, out, baseline_metrics, predictions)
@@ -237,7 +239,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
     size_mean, size_std = splits["train"].size_mean_mm, splits["train"].size_std_mm  # size-head standardisation
     counts = torch.tensor([splits["train"].class_counts[lab] for lab in LABELS], dtype=torch.float32)
     class_weight = (counts.sum() / (len(LABELS) * counts.clamp(min=1))).to(device) if cfg.balance_classes else None
-    augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift, cfg.speed_error)
+    augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift, cfg.speed_error, cfg.slow_am)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
                             augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20)
     batch_size = cfg.batch_size
@@ -359,7 +361,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
         # the rate the model was trained at: `acbb benchmark` resamples real recordings to it, because window length
         # (samples), the envelope band (fractions of fs) and the order resolution all depend on it
         "train_fs_hz": (info.get("grid") or {}).get("signal", {}).get("fs_hz"),
-        "schema_version": info["format_version"],  # dataset format version (acbb_sim.generate)
+        "schema_version": info["format_version"],  # dataset format version (acbb_sim.dataset.generate)
         # a hybrid dataset's measured background recordings (name, checksum, time range): `acbb benchmark` refuses
         # to score a recording range that overlaps one of them
         "background": [{k: r[k] for k in ("name", "path", "sha256", "start_s", "end_s")}

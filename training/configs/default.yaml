@@ -42,7 +42,7 @@ n_orders: 512
 #   or "kurtogram"): envelope_order: the demodulation band as fractions of fs, above the shaft and mains lines and
 #   below the anti-alias roll-off (the realism profile's transfer-path modes sit in [0.125, 0.46] fs); null: the whole
 #   band; kurtogram: each window's own band of largest spectral kurtosis (Antoni's fast kurtogram,
-#   acbb_sim.spectra.kurtogram_band)
+#   acbb_sim.physics.spectra.kurtogram_band)
 envelope_band: [0.15, 0.45]
 
 # amplitude_input (bool): one more input channel per signal channel: log10 of the window's RMS, the absolute level.
@@ -110,6 +110,11 @@ max_shift: 0
 # speed_error (float; in [0, 0.5)): augmentation: relative error of the speed each training row is cut and
 #   order-tracked at, drawn from U(-e, e) (a tachometer error; measured and not kept)
 speed_error: 0.0
+
+# slow_am (float; in [0, 1.5]): augmentation: bound of the log-amplitude std of a slow random amplitude modulation of
+#   each training row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level
+#   wandering with its load and speed, in every class)
+slow_am: 0.0
 
 # order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
 #   to the z-scored spectrum's mean (0), each up to order_mask_width shaft orders wide at a uniform position
