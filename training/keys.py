@@ -219,10 +219,11 @@ class TrainConfig:
         help="augmentation: relative error of the speed each training row is cut and order-tracked at, drawn from "
              "U(-e, e) (a tachometer error; measured and not kept)")
     slow_am: float = key(
-        0.0, ge=0, le=1.5,
+        0.1, ge=0, le=1.5,
         help="augmentation: bound of the log-amplitude std of a slow random amplitude modulation of each training "
              "row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level "
-             "wandering with its load and speed, in every class)")
+             "wandering with its load and speed, in every class; 0: none). 0.1 since 2026-12-24: fewer false alarms "
+             "(docs/experiments.md)")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",

@@ -113,8 +113,9 @@ speed_error: 0.0
 
 # slow_am (float; in [0, 1.5]): augmentation: bound of the log-amplitude std of a slow random amplitude modulation of
 #   each training row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level
-#   wandering with its load and speed, in every class)
-slow_am: 0.0
+#   wandering with its load and speed, in every class; 0: none). 0.1 since 2026-12-24: fewer false alarms
+#   (docs/experiments.md)
+slow_am: 0.1
 
 # order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
 #   to the z-scored spectrum's mean (0), each up to order_mask_width shaft orders wide at a uniform position
