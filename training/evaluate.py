@@ -527,16 +527,18 @@ def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test",
     out_dir = Path(out_dir) if out_dir is not None else (Path(model_path) if folder else Path(model_path).parent) \
         / "evaluate"
     open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=[model_path])
-    read_dataset_info(data_dir)  # the input first: a bad --data is named before the locks are taken
+    device = "cuda" if torch.cuda.is_available() else "cpu"
+    _, ckpt = load_checkpoint(paths[0], device)  # the inputs first, model then data: each named before the locks
+    read_dataset_info(data_dir)
     # one writer per report folder, and the dataset not replaced while it is read (as acbb train)
     with folder_lock(out_dir, "--out"), folder_lock(data_dir, "--data", shared=True):
-        return _evaluate(paths, model_path, data_dir, out_dir, split, with_baseline, batch_size, overwrite)
+        return _evaluate(paths, ckpt, device, model_path, data_dir, out_dir, split, with_baseline, batch_size,
+                         overwrite)
 
 
-def _evaluate(paths, model_path, data_dir, out_dir, split, with_baseline, batch_size, overwrite) -> dict:
-    device = "cuda" if torch.cuda.is_available() else "cpu"
-    _, ckpt = load_checkpoint(paths[0], device)
-    info = read_dataset_info(data_dir)
+def _evaluate(paths, ckpt, device, model_path, data_dir, out_dir, split, with_baseline, batch_size,
+              overwrite) -> dict:
+    info = read_dataset_info(data_dir)  # again, under the lock
     data_fs = (info.get("grid") or {}).get("signal", {}).get("fs_hz")
     train_fs = ckpt.get("train_fs_hz")
     if data_fs and train_fs and abs(float(data_fs) - float(train_fs)) > 1e-6 * float(train_fs):
