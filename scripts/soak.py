@@ -5,12 +5,13 @@
 
 1. Generates a tiny grid (2 speeds x 4 classes of the CWRU bearing, 0.1 s at 12 kHz, one sample per shard) once
    without interruption, with ``generate-dataset`` in a subprocess: the reference.
-2. ``--runs`` times, starts ``generate-dataset`` on a second folder and stops it at a random moment with SIGKILL or
-   SIGTERM, chosen at random; each run resumes what the one before left. A quarter of the moments fall in the start-up
-   (imports, lock, the check of the shards already there: uniform up to when the reference run wrote its first
-   shard); the others while shards are written: once the run has described the folder as running (its start-up
-   done) and written 0, 1 or 2 shards of its own, a random fraction of the reference's time per shard later (so
-   that the moments follow the run, whatever the machine's load). The signals and moments come from ``--seed``.
+2. ``--runs`` times, starts ``generate-dataset`` on a second folder and stops it at a random moment with SIGKILL,
+   SIGTERM or SIGINT (Ctrl-C), chosen at random; each run resumes what the one before left. A quarter of the moments
+   fall in the start-up (imports, lock, the check of the shards already there: uniform up to when the reference run
+   wrote its first shard); the others while shards are written: once the run has described the folder as running
+   (its start-up done) and written 0, 1 or 2 shards of its own, a random fraction of the reference's time per shard
+   later (so that the moments follow the run, whatever the machine's load).
+   The signals and moments come from ``--seed``.
 3. One more run finishes the dataset. It must be byte-identical to the reference: every file, the shards, the
    ``dataset_info.json`` with its shard checksums and the ``README.md`` card.
 4. ``acbb train`` (one epoch, small windows, no baseline) must run on it: the reference run.
@@ -19,7 +20,7 @@
    run must exit 130 or 143 and leave no folder (it created it); after SIGKILL whatever is left must be either
    nothing of the run's results or a complete ``model.pt`` (written by rename), never a truncated one. Then the
    rerun a user would type (``--overwrite`` only where a SIGKILL left results) must give the reference run's
-   metrics, figure for figure.
+   metrics, figure for figure, and its weights, bit for bit.
 
 Prints each interruption (signal, seconds after the start, exit status, shards on disk, the folder's state) and the
 verdict; the exit status is 0 only if the dataset is identical and the training ran. A run that ended before its
@@ -64,7 +65,7 @@ TRAIN_SETS = {"representation": "envelope_order", "window_length": 512, "train_h
               "envelope_whiten": "none"}
 """A small, fast training: 512-sample windows of the 1200-sample rows, one epoch, no classical baseline."""
 
-SIGNALS = (signal.SIGKILL, signal.SIGTERM)
+SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT)
 TRAIN_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
 EXIT_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGKILL: -signal.SIGKILL}
 """What ``acbb`` exits with after each signal (128 + the signal; a SIGKILL is not handled: -9 from Popen)."""
@@ -210,8 +211,9 @@ def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_j
         return False
     first = runs - sum(counts.values())
     print(f"soak: identical: after {runs} runs ({counts['SIGKILL']} killed by SIGKILL, {counts['SIGTERM']} by "
-          f"SIGTERM{f', {first} ended first' if first else ''}) the resumed dataset equals the uninterrupted one byte "
-          f"for byte ({len(got)} files); acbb train ran on it ({train_s:.1f} s)", flush=True)
+          f"SIGTERM, {counts['SIGINT']} by SIGINT{f', {first} ended first' if first else ''}) the resumed dataset "
+          f"equals the uninterrupted one byte for byte ({len(got)} files); acbb train ran on it ({train_s:.1f} s)",
+          flush=True)
     return soak_train(train_runs, rng, part, folder / "run", folder / "run-interrupted", train_s)
 
 
@@ -221,8 +223,12 @@ def _train_cmd(data: Path, out: Path, overwrite: bool = False) -> list[str]:
 
 
 def _metrics(run: Path) -> dict:
+    """The compared metrics of a run, and the SHA-256 of its weights as its checkpoint records them."""
+    import torch
+
     m = json.loads((run / "metrics.json").read_text())
-    return {k: m.get(k) for k in COMPARED}
+    ckpt = torch.load(run / "model.pt", map_location="cpu", weights_only=True)
+    return {k: m.get(k) for k in COMPARED} | {"weights_sha256": ckpt["weights_sha256"]}
 
 
 def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folder: Path, train_s: float) -> bool:
@@ -271,14 +277,14 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         return False
     got = _metrics(folder)
     if got != want:
-        differ = [k for k in COMPARED if got.get(k) != want.get(k)]
+        differ = [k for k in want if got.get(k) != want.get(k)]
         print(f"soak: FAILED: the rerun's metrics differ from the uninterrupted run's: {', '.join(differ)}",
               flush=True)
         return False
     first = runs - sum(counts.values())
     print(f"soak: train: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
           f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}) the rerun gives the "
-          f"uninterrupted run's metrics ({', '.join(COMPARED)})", flush=True)
+          f"uninterrupted run's metrics ({', '.join(COMPARED)}) and weights (SHA-256)", flush=True)
     return True
 
 
