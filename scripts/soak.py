@@ -257,8 +257,8 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         if rc == -signal.SIGINT and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
             # Ctrl-C after the command's work was done (at the interpreter's exit, outside acbb's handler): Python's
             # own exit by the signal, the results complete
-            print(f"train {i:3d}/{runs}: the SIGINT came after the run had written its results (exit by the "
-                  f"signal); they are complete and the reference's", flush=True)
+            print("           the SIGINT came after the run had written its results (exit by the signal); they "
+                  "are complete and the reference's", flush=True)
             continue
         if rc != EXIT_STATUS[sig]:
             print(f"soak: FAILED: after {sig.name} acbb train exited {rc}, not {EXIT_STATUS[sig]}", flush=True)
