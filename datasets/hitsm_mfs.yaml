@@ -1,4 +1,4 @@
-# The SpectraQuest Machinery Fault Simulator rig of the HIT-SM set (../shared/realdata/README.md, hitsm_mfs/): a
+# The SpectraQuest Machinery Fault Simulator rig of the HIT-SM set (datasets/real/README.md, docs/real-data.md): a
 # 6205 deep-groove bearing at the non-drive end of a shaft on two 6205s, 600-1200 rpm, one vertical accelerometer
 # on the housing, 51.2 kHz, 50 Hz mains. The my_machine template (datasets/my_machine.yaml) with the rig's defect
 # sizes and nothing else: the machine is stated, the signal chain is the `standard` realism profile.

@@ -19,8 +19,8 @@ is compared):
 ``original``
     our 3-DOF ring with the static series-Hertz law (no centrifugal/gyroscopic effect);
 ``high_speed``
-    our corrected default: 3-DOF ring driven by the quasi-static ball equilibrium (shared physics
-    reference §3.5).
+    our corrected default: 3-DOF ring driven by the quasi-static ball equilibrium (docs/physics.md,
+    "Dynamics").
 
 Caps. ``cap="none"`` is the paper (the 0.1 mm depth applied as a displacement); ``cap="rolling"`` is our
 rigid-ball geometric cap (at most 0.25 / 2.3 / 6.3 um for defects 1-3, reference §3.6).

@@ -65,3 +65,24 @@ def test_no_round_of_work_or_request_number_is_named():
             found.append(f"{where}:{line}: {match.group(0)!r}")
     assert not found, ("name the result by its date, data-format version or commit instead (the record belongs in "
                        "docs/experiments.md):\n" + "\n".join(found))
+
+
+# What a user of the package does not have: the development checkout's shared folder and its documents.
+OUTSIDE = re.compile(r"shared physics|physics reference|REFERENCE\.md|PERFORMANCE\.md|CONVENTIONS\.md|/work/|"
+                     r"shared/realdata|shared/paper", re.IGNORECASE)
+PACKAGE_DIRS = ("acbb_sim", "training")
+
+
+def test_the_package_and_its_grids_cite_nothing_outside_the_project():
+    """Docstrings and comments of the installed packages, and the shipped grids, cite the paper, textbooks or the
+    project's own docs (docs/physics.md), never a file of the development checkout's shared folder."""
+    paths = [p for d in PACKAGE_DIRS for p in sorted((ROOT / d).rglob("*.py"))]
+    paths += sorted((ROOT / "datasets").glob("*.yaml"))
+    found = []
+    for path in paths:
+        text = _read_text(path)
+        for match in OUTSIDE.finditer(text or ""):
+            line = text.count("\n", 0, match.start()) + 1
+            found.append(f"{path.relative_to(ROOT).as_posix()}:{line}: {match.group(0)!r}")
+    assert not found, "cite docs/physics.md, the paper or a textbook instead:\n" + "\n".join(found)
+    assert OUTSIDE.search("the shared physics reference §2") and OUTSIDE.search("../shared/realdata/cwru")

@@ -207,7 +207,7 @@ def _cwru_file(path: Path, bearing: Bearing) -> Recording:
 
 def load_cwru(folder, subsets=("12k_DE", "normal"), fs_hz: float | None = 12000.0,
               exclude_positions=("3", "12")) -> list[Recording]:
-    """Load CWRU drive-end recordings from ``folder`` (e.g. ``../shared/realdata/cwru``).
+    """Load CWRU drive-end recordings from ``folder`` (e.g. ``DATA/cwru``, docs/real-data.md).
 
     Parameters
     ----------

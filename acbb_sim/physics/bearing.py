@@ -70,7 +70,7 @@ class Material:
 
 
 # AISI 52100 bearing steel; Harris & Kotzalas (2007) Vol. 1, Table 5.x: E = 2.075e11 Pa, nu = 0.3,
-# rho = 7850 kg/m^3 (the same values as Harris' steel-only Hertz shortcut, shared physics reference §2.1).
+# rho = 7850 kg/m^3 (the same values as Harris' steel-only Hertz shortcut, Vol. 1, ch. 6).
 STEEL_52100 = Material(2.075e11, 0.3, 7850.0, "AISI 52100 steel")
 # Silicon nitride and the race steel exactly as printed in Qin et al. 2020, Table 1.
 SI3N4 = Material(3.1e11, 0.26, 3250.0, "Si3N4 (Qin 2020 Table 1)")
@@ -243,7 +243,7 @@ PRESETS: dict[str, Bearing] = {
         ),
     ),
     # CWRU drive-end bearing SKF 6205-2RS JEM: z, D, dm from the CWRU Bearing Data Center page
-    # (shared/realdata/README.md). Groove curvature ratios f_i = f_o = 0.52: the typical deep-groove
+    # (engineering.case.edu/bearingdatacenter). Groove curvature ratios f_i = f_o = 0.52: the typical deep-groove
     # value of Harris & Kotzalas (2007) Vol. 1, §2.x (f = 0.515-0.53); all-steel AISI 52100.
     # Zero clearance and the 0.1011 kg / 2495 N s/m ring parameters are modelling assumptions.
     "skf6205": Bearing(

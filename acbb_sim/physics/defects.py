@@ -4,7 +4,7 @@ A defect is a pit of length ``L`` (rolling direction), width ``B`` (across the g
 maximum depth ``H`` on the outer race, the inner race or a ball. While a ball rolls over it,
 the contact loses an approach ``h_eff(s)`` that depends on the arc position ``s`` in ``[0, L]``
 measured along the contact track from the defect entry point (``s = R_track (psi - phi_1)``,
-see the shared physics reference, Eq. (16)). The dynamic integrator does not call these
+see docs/physics.md, "Defects", and Eq. (16)). The dynamic integrator does not call these
 functions in its hot loop: it receives a table of ``h_eff`` sampled on ``linspace(0, L, n)``
 from :func:`excitation_table` and interpolates it linearly.
 
@@ -20,8 +20,8 @@ Paper model (Qin et al. 2020, Eqs. (15)-(16)) and where this module departs from
   than itself; it sags into the gap by at most ``min(s, L - s)^2 / (2 R_x)`` along the rolling
   direction and ``(B/2)^2 / (2 R_y)`` across the groove. For the Table 2 defects
   (L = 0.1-0.5 mm, B = H = 0.1 mm) this is 0.25-6.3 um (0.02 um across the groove), far below
-  the paper's H = 0.1 mm, which used as a displacement is unphysical (shared physics reference,
-  section 0 item 7 and section 3.6). ``cap="none"`` reproduces the paper.
+  the paper's H = 0.1 mm, which used as a displacement is unphysical (docs/physics.md,
+  "Defects: Eqs. (15)-(16)"). ``cap="none"`` reproduces the paper.
 - The paper's coupling term ``h_k = h_i cos(2 pi (i - k)/z)`` for the balls outside the defect
   counts the ring motion twice in a model that solves for the ring displacement; it is kept as
   the flag :attr:`DefectSpec.coupling`, off by default, for the integrator to honour.
@@ -114,7 +114,7 @@ def spline_knots(
     f : numpy.ndarray, shape (n_intervals + 1,)
         Knot heights ``f_j`` [m] measured up from the defect bottom. ``f_0 = f_n = H_max`` (edges
         flush with the raceway); interior ``f_j ~ N(H_max/2, (H_max/6)^2)`` truncated to
-        ``[0, H_max]``, i.e. at +-3 sigma (shared physics reference, (15)).
+        ``[0, H_max]``, i.e. at +-3 sigma (Eq. (15) of the paper).
 
     Notes
     -----
@@ -247,7 +247,7 @@ def geometric_cap(
     The cap is not in Qin et al. 2020. It is needed because the paper feeds the full pit depth
     (H = 0.1 mm) in as a displacement, while the ball of a Table 2 defect (L = 0.1-0.5 mm,
     B = 0.1 mm) can drop only 0.25-6.3 um along the rolling direction and about 0.02 um across
-    the groove (shared physics reference, section 0 item 7 and section 3.6).
+    the groove (docs/physics.md, "Defects: Eqs. (15)-(16)").
     """
     L = _check_nonnegative("defect_length", defect_length)
     Rx = _check_positive("rolling_radius", rolling_radius)
@@ -293,8 +293,8 @@ class DefectSpec:
         Number of spline intervals of Eq. (15) (>= 2).
     coupling : bool, default False
         Apply the paper's coupling ``h_k = h_i cos(2 pi (i - k)/z)`` to the balls outside the
-        defect (Eq. (16)). Off by default: it double-counts the ring motion (shared physics
-        reference, (16)). This module only carries the flag; the integrator applies it.
+        defect (Eq. (16)). Off by default: it double-counts the ring motion (docs/physics.md,
+        "Defects: Eqs. (15)-(16)"). This module only carries the flag; the integrator applies it.
     """
 
     location: str
@@ -373,8 +373,8 @@ def excitation_table(
     -------
     h_eff : numpy.ndarray, shape (n_points,), float64
         ``min(depth_profile(s), geometric_cap(s))`` [m] on ``s = linspace(0, spec.length, n_points)``
-        (Eqs. (15)-(16) in Qin et al. 2020 plus the cap of the shared physics reference, (16) and
-        section 3.6). Always >= 0. Zero at both ends for every excitation unless
+        (Eqs. (15)-(16) in Qin et al. 2020 plus the cap of docs/physics.md,
+        "Defects: Eqs. (15)-(16)"). Always >= 0. Zero at both ends for every excitation unless
         ``spec.cap == "none"`` and ``spec.excitation == "rectangular"`` (then ``H`` throughout, as
         in the paper). All zeros for a healthy spec, and for ``cap="full"`` with zero width.
 
@@ -469,8 +469,8 @@ def contact_radii(
 
     Notes
     -----
-    Hamrock & Dowson (1981); Harris & Kotzalas (2007), Vol. 1, ch. 6; shared physics reference,
-    section 2.1. For Table 1 of Qin et al. 2020 (D = 8.731 mm, dm = 60 mm, alpha = 15 deg):
+    Hamrock & Dowson (1981); Harris & Kotzalas (2007), Vol. 1, ch. 6; docs/physics.md,
+    "Hertz constants". For Table 1 of Qin et al. 2020 (D = 8.731 mm, dm = 60 mm, alpha = 15 deg):
     inner R_x = 3.7519 mm, R_y = 48.026 mm (r_i = 4.802 mm); outer R_x = 4.9791 mm,
     R_y = 66.747 mm (r_o = 4.671 mm).
     """

@@ -3,7 +3,7 @@
 Models (``MODELS``):
 
 ``high_speed`` (default)
-    The corrected model of the shared physics reference §3.5: inner ring with three translational DOF
+    The corrected model (docs/physics.md, "Dynamics"): inner ring with three translational DOF
     (x, y radial, z axial), outer ring fixed. Ball k, at cage-prescribed azimuth psi_k(t), sees the groove-
     centre separation A1k = BD sin(a0) + z, A2k = BD cos(a0) - c_r + x cos(psi_k) + y sin(psi_k) (Eq. (4)),
     reduced by the defect drop h_k along the line of centres. Its force on the ring is the *quasi-static
@@ -35,7 +35,7 @@ Integration: classical RK4 on a non-uniform grid of step boundaries. The coarse 
 internal rate ``fs_int`` (an integer multiple of the output rate, so output samples cost nothing); the
 analytically known defect entry/exit times of every ball are inserted as step boundaries and the windows
 are filled with fine steps (``dt_fine``). A uniform grid is the paper's fixed-step RK4. Ball angles are
-prescribed, so the windows are known before integrating (shared physics PERFORMANCE.md). With
+prescribed, so the windows are known before integrating (docs/physics.md, "How a signal is made"). With
 ``step_rule="long"`` (what the simulator uses) the steps between windows span several recording intervals once an
 impact's ringing has died away (``long_step_rule``), and the recorded states inside them come from the step's
 quintic Hermite interpolant; the error stays below 1e-3 of the signal against a fine-step reference

@@ -3,7 +3,7 @@
 Sources: Hamrock & Dowson, *Ball Bearing Lubrication* (1981); Brewe & Hamrock, J. Lubr. Technol. 99
 (1977) 485 (BH fits); Hamrock & Brewe, J. Lubr. Technol. 105 (1983) 171 (HB83 fits); Harris & Kotzalas,
 *Rolling Bearing Analysis* 5th ed. (2007), Vol. 1, ch. 6. Cleaned formulas and reference numbers in
-the shared physics reference §2.
+docs/physics.md, "Hertz constants".
 
 Conventions: a is the semi-axis across the groove (transverse), b along the rolling direction,
 kappa = a/b; Q = K delta^1.5 with delta the elastic approach.

@@ -3,7 +3,7 @@
 Each ball k sits between an inner groove curvature centre that has moved with the inner ring and a
 fixed outer groove curvature centre. Their separation (A1k axial, A2k radial), Eq. (4), fixes the
 ball's equilibrium (Eqs. (1)-(13)); the inner ring's equilibrium, Eq. (14), fixes the ring
-displacements. Corrections to the paper as printed (shared physics reference §0 and §1):
+displacements. Corrections to the paper as printed (docs/physics.md, "Quasi-static model"):
 
 * Eq. (2) uses f_i (not f_o) in the inner-contact lines;
 * Eq. (11) has cos(alpha_i - alpha_o) in the denominator; Eq. (13) gives tan(beta), not beta;

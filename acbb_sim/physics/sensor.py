@@ -12,8 +12,8 @@ References
    transmissibility).
 .. [3] A. V. Oppenheim, R. W. Schafer, "Discrete-Time Signal Processing", 3rd ed., Pearson, 2010
    (bilinear transformation with frequency prewarping).
-.. [4] Shared physics reference, /work/shared/physics/REFERENCE.md, Sec. 5 items 4 (transfer path) and
-   5 (noise).
+.. [4] docs/physics.md, "Beyond the paper: the sensor path" (transfer path and
+   noise).
 .. [5] P. P. Vaidyanathan, "Multirate Systems and Filter Banks", Prentice Hall, 1993 (rational sampling
    rate conversion); J. F. Kaiser, "Nonrecursive digital filter design using the I0-sinh window
    function", Proc. IEEE ISCAS 1974, 20-23 (Kaiser window design formulas).
