@@ -109,6 +109,27 @@ def test_card_features_declare_fault_a_class_label(small):
             assert r["fault"] == by_id[r["sample_id"]]
 
 
+def test_card_metadata_gives_the_split_sizes_datasets_measures(small, tmp_path):
+    """A complete dataset's card lists each split's rows and bytes (``dataset_info.splits``): the rows the shards
+    hold, and the bytes Hugging Face ``datasets`` records when it loads them (with its split checks on). A dataset
+    still being written gives no sizes."""
+    datasets = pytest.importorskip("datasets")
+    out, info = small
+    splits = _front_matter((out / "README.md").read_text())["dataset_info"]["splits"]
+    assert [s["name"] for s in splits] == list(info["splits"])
+    rows = {s: pq.read_table(sorted((out / "data").glob(f"{s}-*.parquet"))).num_rows for s in info["splits"]}
+    assert {s["name"]: s["num_examples"] for s in splits} == rows
+    ds = datasets.load_dataset(str(out), verification_mode="all_checks", cache_dir=str(tmp_path / "hf"))
+    for s in splits:  # the loaded info holds what datasets measured, whatever the card said
+        assert ds[s["name"]].info.splits[s["name"]].num_bytes == s["num_bytes"] > 0
+        assert ds[s["name"]].num_rows == s["num_examples"]
+    from acbb_sim.dataset.card import _card
+    from acbb_sim.dataset.plan import make_plan
+
+    running = _front_matter(_card(make_plan(grid_from_dict(SMALL)), dict(info, state="running")))
+    assert "splits" not in running["dataset_info"] and "features" in running["dataset_info"]
+
+
 def test_shard_metadata_describes_the_dataset_not_the_shard(small):
     out, info = small
     metas = [pq.read_schema(p).metadata for p in sorted((out / "data").glob("*.parquet"))]

@@ -184,7 +184,30 @@ grid SHA-256 `$grid_sha256`) with acbb-sim $version, whatever `--n-jobs` or back
 """)
 
 
-def _card(plan: Plan, info: dict) -> str:
+def _split_bytes(out: Path, info: dict) -> dict[str, int]:
+    """Per split, the bytes of its rows in memory as Hugging Face ``datasets`` loads them (the card's
+    ``dataset_info.splits[].num_bytes``): the Arrow size of each shard's table with ``fault`` as its int64 class id
+    (the card's ClassLabel), read one row group at a time."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    sizes = {}
+    for name, s in info["splits"].items():
+        total = 0
+        for shard in s["shards"]:
+            f = pq.ParquetFile(out / DATA_DIR / shard)
+            for rg in range(f.num_row_groups):
+                t = f.read_row_group(rg)
+                i = t.schema.get_field_index("fault")
+                ids = pa.array([FAULTS.index(v) for v in t.column(i).to_pylist()], pa.int64())
+                total += t.set_column(i, "fault", ids).nbytes
+        sizes[name] = total
+    return sizes
+
+
+def _card(plan: Plan, info: dict, split_bytes: dict[str, int] | None = None) -> str:
+    """The dataset card (README.md); ``split_bytes`` (:func:`_split_bytes`, a complete dataset's) adds the split
+    sizes to its metadata."""
     import yaml
 
     grid = plan.grid
@@ -195,7 +218,11 @@ def _card(plan: Plan, info: dict) -> str:
         "task_categories": list(TASK_CATEGORIES),
         "tags": ["synthetic", "vibration", "bearing", "fault-diagnosis", "time-series", "time-series-classification"],
         "size_categories": [_size_category(plan.n_samples)],
-        "dataset_info": {"features": _card_features(grid)},
+        # the split sizes only once every shard is written: `datasets` checks them against the rows it reads
+        "dataset_info": {"features": _card_features(grid),
+                         **({"splits": [{"name": name, "num_bytes": split_bytes[name],
+                                         "num_examples": splits[name]["samples_written"]} for name in splits]}
+                            if split_bytes is not None else {})},
         "configs": [{"config_name": "default",
                      "data_files": [{"split": name, "path": f"{DATA_DIR}/{name}-*"} for name in splits]}],
     }
@@ -272,5 +299,6 @@ not be scored on these time ranges of these files (`acbb benchmark` refuses):
 def _write_description(out: Path, plan: Plan, summaries: dict, state: str) -> dict:
     info = _info(plan, summaries, state)
     _atomic_write_text(out / INFO_FILE, json.dumps(info, indent=1) + "\n")
-    _atomic_write_text(out / CARD_FILE, _card(plan, info) + _background_card(plan.grid))
+    split_bytes = _split_bytes(out, info) if state == "complete" else None
+    _atomic_write_text(out / CARD_FILE, _card(plan, info, split_bytes) + _background_card(plan.grid))
     return info
