@@ -373,6 +373,16 @@ def test_augmentation_adds_the_stated_noise_delay_and_gain(fixture_dataset):
     assert len(set(delays)) > 3 and max(delays) <= 64
 
 
+AUGMENT_SPEC = WindowSpec(representation="envelope_order", window_revolutions=2.0, envelope_log=True)
+
+
+def augmented_inputs(files, augment, epoch=0, spec=AUGMENT_SPEC, seed=3):
+    """``(sample_id, input)`` of every training window of ``files`` under ``augment`` in ``epoch``."""
+    ds = ShardWindows(files, spec, augment=augment, seed=seed)
+    ds.set_epoch(epoch)
+    return [(int(item[3]), item[0].numpy()) for item in ds]
+
+
 def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_dataset):
     """With ``speed_error`` e, a row's windows are cut and order-tracked at its speed x (1 + eps), eps from
     U(-e, e) drawn once per row from (seed, sample_id): its inputs are those of the clean reader at that speed,
@@ -381,12 +391,10 @@ def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_datas
     from training.data import Augment
 
     files = split_files(fixture_dataset, "train")
-    spec = WindowSpec(representation="envelope_order", window_revolutions=2.0, envelope_log=True)
+    spec = AUGMENT_SPEC
 
     def inputs(augment, epoch=0):
-        ds = ShardWindows(files, spec, augment=augment, seed=3)
-        ds.set_epoch(epoch)
-        return [(int(item[3]), item[0].numpy()) for item in ds]
+        return augmented_inputs(files, augment, epoch)
 
     assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(inputs(None), inputs(Augment(speed_error=0.0)),
                                                               strict=True))
@@ -444,12 +452,10 @@ def test_slow_am_modulates_each_row_once_in_every_class(fixture_dataset):
     from training.data import Augment, slow_modulation
 
     files = split_files(fixture_dataset, "train")
-    spec = WindowSpec(representation="envelope_order", window_revolutions=2.0, envelope_log=True)
+    spec = AUGMENT_SPEC
 
     def inputs(augment, epoch=0):
-        ds = ShardWindows(files, spec, augment=augment, seed=3)
-        ds.set_epoch(epoch)
-        return [(int(item[3]), item[0].numpy()) for item in ds]
+        return augmented_inputs(files, augment, epoch)
 
     got = inputs(Augment(slow_am=0.3))
     faults = set()
@@ -473,6 +479,74 @@ def test_slow_am_modulates_each_row_once_in_every_class(fixture_dataset):
     assert np.median(mine[:, 0, low].mean(-1) - clean[:, 0, low].mean(-1)) > 0.5
     with pytest.raises(ValueError, match="slow_am"):
         load_config(None, {"data": str(fixture_dataset), "out": "x", "slow_am": -0.1})
+
+
+def test_shaft_modulation_puts_lines_at_whole_orders_clear_of_the_fault_lines():
+    """``shaft_modulation``: positive, its log periodic in the shaft rate (lines only at whole shaft orders 1..16),
+    no line within SHAFT_LINE_CLEAR orders of a given fault line, log std s <= bound with s spread over [0, bound],
+    the same for the same row, and no modulation at all with bound 0."""
+    from training.data import SHAFT_LINE_CLEAR, SHAFT_LINE_ORDERS, shaft_modulation
+
+    fs, rpm, n = 12000.0, 1800.0, 24000  # 30 Hz shaft, 2 s: every harmonic falls on an FFT bin
+    fault = np.array([3.1, 5.2, 9.9])  # [orders]: 3x, 5x and 10x must never be present
+    f = np.fft.rfftfreq(n, 1 / fs)
+    stds, present = [], set()
+    for sid in range(60):
+        m = shaft_modulation(n, fs, rpm, 0.4, 5, sid, fault)
+        assert m.shape == (n,) and np.all(m > 0)
+        np.testing.assert_array_equal(m, shaft_modulation(n, fs, rpm, 0.4, 5, sid, fault))
+        g = np.log(m)
+        stds.append(g.std())
+        spec = np.abs(np.fft.rfft(g - g.mean()))
+        if spec.max() == 0:
+            continue
+        lines = f[spec > 1e-6 * spec.max()] / (rpm / 60)  # [orders]
+        np.testing.assert_allclose(lines, np.round(lines), atol=1e-9)  # whole orders only
+        assert lines.max() <= SHAFT_LINE_ORDERS
+        assert np.min(np.abs(lines[:, None] - fault[None, :])) >= SHAFT_LINE_CLEAR
+        present |= set(np.round(lines).astype(int).tolist())
+    assert max(stds) <= 0.4 + 1e-9 and min(stds) < 0.1 < 0.3 < max(stds)
+    assert present == set(range(1, SHAFT_LINE_ORDERS + 1)) - {3, 5, 10}  # every other harmonic occurs
+    np.testing.assert_array_equal(shaft_modulation(n, fs, rpm, 0.0, 5, 1, fault), np.ones(n))
+
+
+def test_shaft_lines_modulate_each_row_once_and_raise_whole_orders(fixture_dataset):
+    """With ``shaft_lines``, each row (healthy ones too) is multiplied by its own shaft modulation (at its bearing's
+    fault lines, ``row_fault_orders``) before it is cut: its inputs are the clean reader's on ``sig *
+    shaft_modulation(...)``, the same in every epoch (cached), and the bins at whole orders rise against the clean
+    input's more than the bins half an order beside them (by 0.27 here; another modulation, slow_am, gives -0.10)."""
+    from training.data import Augment, row_fault_orders, shaft_modulation
+
+    files = split_files(fixture_dataset, "train")
+    spec = AUGMENT_SPEC
+    got = augmented_inputs(files, Augment(shaft_lines=0.5))
+    faults = set()
+    for f in files:
+        for rg in range(pq.ParquetFile(f).num_row_groups):
+            for sig, meta in iter_rows(f, rg, spec.channels):
+                sid = int(meta["sample_id"])
+                fr = meta["speed_rpm"] / 60
+                lines = np.array([meta["bpfo_hz"], meta["bpfi_hz"], 2 * meta["bsf_hz"]]) / fr
+                np.testing.assert_allclose(row_fault_orders(meta)[:3], lines)
+                mod = shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.5, 3, sid,
+                                       row_fault_orders(meta))
+                w = spec.cut(sig * mod, meta["fs_hz"], meta["speed_rpm"])
+                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
+                mine = np.stack([x for i, x in got if i == sid])
+                np.testing.assert_allclose(mine, want, atol=1e-6)
+                faults.add(meta["fault"])
+    assert "healthy" in faults
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, augmented_inputs(files, Augment(shaft_lines=0.5),
+                                                                                     epoch=1), strict=True))
+    assert not Augment(shaft_lines=0.5).per_epoch and Augment(shaft_lines=0.5).enabled
+    clean = np.stack([x for _, x in augmented_inputs(files, None)])
+    mine = np.stack([x for _, x in got])
+    per_order = round(spec.n_orders / spec.max_order)  # bins per shaft order
+    whole = per_order * np.arange(1, 17)  # the bins at 1x .. 16x
+    rise = (mine - clean)[:, 0].mean(axis=0)  # (L,)
+    assert rise[whole].mean() - rise[whole - per_order // 2].mean() > 0.15
+    with pytest.raises(ValueError, match="shaft_lines"):
+        load_config(None, {"data": str(fixture_dataset), "out": "x", "shaft_lines": -0.1})
 
 
 def test_amplitude_input_run_and_checkpoint(fixture_dataset, tmp_path):

@@ -195,6 +195,50 @@ def slow_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: 
     return _random_modulation(n, fs_hz, SLOW_AM_ORDERS * speed_rpm / 60.0, s, rng)
 
 
+SHAFT_LINE_ORDERS = 16  # Augment.shaft_lines: the shaft harmonics that may be present, 1x .. 16x
+SHAFT_LINE_CLEAR = 0.25  # [shaft orders]: a harmonic this close to a fault line is left out (realism.CLEAR_ORDERS)
+
+
+def shaft_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: int, sample_id: int,
+                     fault_orders: np.ndarray) -> np.ndarray:
+    """The shaft-synchronous random amplitude modulation of one training row (``Augment.shaft_lines``), shape (n,).
+
+    ``exp(s g - s^2 / 2)`` with ``g(t) = sum_k w_k cos(2 pi k f_r t + phi_k)`` scaled to unit variance: ``f_r =
+    speed_rpm / 60`` [Hz] the shaft rate, each harmonic ``k = 1 .. SHAFT_LINE_ORDERS`` present with probability
+    1/2, ``w_k`` ~ U(0, 1), ``phi_k`` ~ U(0, 2 pi), ``s`` [-] ~ U(0, ``bound``). A harmonic within
+    ``SHAFT_LINE_CLEAR`` orders of ``fault_orders`` (the row's fault lines, shape (m,), [shaft orders]) is left out,
+    as the generator's floor lines are (``interference.clear_orders``). In the squared-envelope spectrum this puts
+    lines at whole shaft orders into every class, as a real machine's unbalance, misalignment, looseness and
+    coupling put them into a healthy one's (Randall, "Vibration-based Condition Monitoring", Wiley 2011, sec. 2.2.1
+    and 5.5: shaft harmonics and their modulation of the broadband floor), and shaft sidebands beside a fault's
+    lines. From the row's own stream ``SeedSequence(seed, spawn_key=(sample_id, 2))``: the same in every epoch.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample_id, 2)))
+    s = bound * rng.random()
+    k = np.arange(1, SHAFT_LINE_ORDERS + 1, dtype=np.float64)
+    present = rng.random(k.size) < 0.5
+    w = rng.random(k.size)
+    phi = 2.0 * np.pi * rng.random(k.size)
+    fault_orders = np.asarray(fault_orders, dtype=np.float64).ravel()
+    if fault_orders.size:
+        present &= np.min(np.abs(k[:, None] - fault_orders[None, :]), axis=1) >= SHAFT_LINE_CLEAR
+    if not present.any() or s == 0.0:
+        return np.ones(n)
+    t = np.arange(n) / fs_hz
+    g = np.cos(2.0 * np.pi * speed_rpm / 60.0 * k[present, None] * t[None, :] + phi[present, None])
+    g = (w[present, None] * g).sum(axis=0)
+    g /= g.std()
+    return np.exp(s * g - 0.5 * s**2)
+
+
+def row_fault_orders(meta: dict, n_harmonics: int = 3) -> np.ndarray:
+    """The fault lines of a row's bearing at its speed: 1..n_harmonics x BPFO, BPFI and 2 x BSF over the shaft rate
+    (the row's ``bpfo_hz``, ``bpfi_hz``, ``bsf_hz`` and ``speed_rpm``), shape (3 n_harmonics,) [shaft orders]."""
+    fr = meta["speed_rpm"] / 60.0
+    base = np.array([meta["bpfo_hz"], meta["bpfi_hz"], 2.0 * meta["bsf_hz"]]) / fr
+    return (np.arange(1, n_harmonics + 1)[:, None] * base[None, :]).ravel()
+
+
 @dataclass(frozen=True)
 class Augment:
     """Train-time augmentation of the un-normalised window (all off by default)."""
@@ -213,10 +257,14 @@ class Augment:
     # the next with its load and speed, in every class, which puts energy at the lowest orders of a healthy
     # machine's envelope; a simulated floor is stationary, and only a ball fault's on-and-off contacts show it
     slow_am: float = 0.0
+    # log-amplitude std bound of a shaft-synchronous modulation of the whole row (shaft_modulation), drawn once per
+    # row: a measured healthy machine's envelope holds lines at whole shaft orders (unbalance, misalignment,
+    # looseness); a simulated healthy floor holds none, so lines at shaft orders had become evidence of a fault
+    shaft_lines: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0
+        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0 or self.shaft_lines > 0
 
     @property
     def per_epoch(self) -> bool:
@@ -529,6 +577,9 @@ class ShardWindows(IterableDataset):
             if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
                 sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
                                             self.seed, int(meta["sample_id"]))
+            if aug.shaft_lines:  # once per row, at the machine's own speed
+                sig = sig * shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.shaft_lines,
+                                             self.seed, int(meta["sample_id"]), row_fault_orders(meta))
             w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
                 w = spec.cut(sig, meta["fs_hz"], rpm)

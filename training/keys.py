@@ -224,6 +224,13 @@ class TrainConfig:
              "row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level "
              "wandering with its load and speed, in every class; 0: none). 0.1 since 2026-12-24: fewer false alarms "
              "(docs/experiments.md)")
+    shaft_lines: float = key(
+        0.0, ge=0, le=2.0,
+        help="augmentation: bound of the log-amplitude std of a shaft-synchronous random amplitude modulation of each "
+             "training row, drawn from U(0, bound) once per row: each shaft harmonic 1x..16x present with "
+             "probability 1/2 at a random weight and phase, those within 0.25 orders of a fault line left out "
+             "(training.data.shaft_modulation). Lines at whole shaft orders in every class, as a real machine's "
+             "unbalance, misalignment and looseness put into a healthy one's envelope; 0: none")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",

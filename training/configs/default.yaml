@@ -117,6 +117,13 @@ speed_error: 0.0
 #   (docs/experiments.md)
 slow_am: 0.1
 
+# shaft_lines (float; in [0, 2]): augmentation: bound of the log-amplitude std of a shaft-synchronous random amplitude
+#   modulation of each training row, drawn from U(0, bound) once per row: each shaft harmonic 1x..16x present with
+#   probability 1/2 at a random weight and phase, those within 0.25 orders of a fault line left out
+#   (training.data.shaft_modulation). Lines at whole shaft orders in every class, as a real machine's unbalance,
+#   misalignment and looseness put into a healthy one's envelope; 0: none
+shaft_lines: 0.0
+
 # order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
 #   to the z-scored spectrum's mean (0), each up to order_mask_width shaft orders wide at a uniform position
 #   (frequency masking, SpecAugment, Park et al. 2019): no single line may carry the decision
