@@ -2,7 +2,7 @@
 # Sim-to-real on CWRU in one command: generate datasets/cwru.yaml, train with the trainer's defaults on the
 # synthetic data only, and benchmark on the CWRU 12 kHz drive-end set (all windows and the label-consistent
 # subset), the CWRU 48 kHz drive-end set and the 12 kHz fan-end channel. A thin call of `acbb sim2real`; for every
-# development set (MFPT too) and the mean a choice is judged by, run `python scripts/dev_sets.py`.
+# development set (MFPT too) and the mean a choice is judged by, run `python scripts/experiments/dev_sets.py`.
 #
 #   [SEEDS=1] bash scripts/sim_to_real_cwru.sh [REAL_DIR=../shared/realdata] [OUT=out/sim_to_real_cwru]
 #

@@ -25,12 +25,14 @@ def real_data_root():
 
 @pytest.fixture(scope="session")
 def load_script():
-    """``load_script(name)`` -> the module ``scripts/<name>.py`` (scripts are not a package)."""
+    """``load_script(name)`` -> the module ``scripts/<name>.py`` (scripts are not a package); ``name`` may name a
+    subfolder, as in ``load_script("experiments/dev_sets")``."""
 
     def load(name: str):
-        spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+        stem = Path(name).name
+        spec = importlib.util.spec_from_file_location(stem, SCRIPTS / f"{name}.py")
         mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod  # dataclasses resolve annotations through sys.modules
+        sys.modules[stem] = mod  # dataclasses resolve annotations through sys.modules
         spec.loader.exec_module(mod)
         return mod
 

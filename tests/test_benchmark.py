@@ -577,7 +577,7 @@ def test_training_stores_a_temperature_and_benchmark_divides_by_it(tiny_model, t
 def test_calibrate_runs_writes_what_training_writes(tiny_model, tmp_path, load_script, capsys):
     import torch
 
-    cal = load_script("calibrate_runs")
+    cal = load_script("experiments/calibrate_runs")
     ckpt = torch.load(tiny_model, weights_only=True)
     old = tmp_path / "old" / "model.pt"
     old.parent.mkdir()
@@ -621,9 +621,10 @@ def test_a_damaged_checkpoint_is_named_never_scored(tiny_model, tmp_path, capsys
 
 
 def test_occlusion_script_names_the_spans_a_call_rests_on(tiny_model, tmp_path, capsys, load_script):
-    """``scripts/occlusion.py``: per recording of the label, the windows called the class, the low-order level, the
-    spans whose occlusion lowers the class's probability most (largest first); per synthetic class its level."""
-    occ = load_script("occlusion")
+    """``scripts/experiments/occlusion.py``: per recording of the label, the windows called the class, the low-order
+    level, the spans whose occlusion lowers the class's probability most (largest first); per synthetic class its
+    level."""
+    occ = load_script("experiments/occlusion")
     orders = np.arange(512) / 16.0
     x = np.ones((2, 1, 512))
     x[:, 0, orders < occ.LOW_ORDERS] = 3.0  # the low band 2 over a flat floor (bin 0 left out)

@@ -1,4 +1,5 @@
-"""scripts/fault_line_visibility.py: a window shows its label when its fault line clears the noise threshold."""
+"""scripts/experiments/fault_line_visibility.py: a window shows its label when its fault line clears the noise
+threshold."""
 
 import numpy as np
 import pytest
@@ -6,7 +7,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def mod(load_script):
-    return load_script("fault_line_visibility")
+    return load_script("experiments/fault_line_visibility")
 
 
 def test_pulsed_noise_at_bpfo_shows_outer_race_and_white_noise_shows_nothing(mod):

@@ -1,4 +1,5 @@
-"""scripts/healthy_gap.py: the envelope-order statistics of healthy windows, on signals whose lines are known."""
+"""scripts/experiments/healthy_gap.py: the envelope-order statistics of healthy windows, on signals whose lines are
+known."""
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ def _am_noise(fs, speed_rpm, orders_depths, n_turns=20, seed=0):
 
 
 def test_window_stats_find_shaft_lines_and_fault_lines(load_script):
-    gap = load_script("healthy_gap")
+    gap = load_script("experiments/healthy_gap")
     fs, rpm = 12000.0, 1800.0
     plain = gap.window_stats(gap._cut(_am_noise(fs, rpm, []), fs, rpm), fs, rpm, np.array([3.58, 5.42]))
     shaft = gap.window_stats(gap._cut(_am_noise(fs, rpm, [(1, 0.5), (2, 0.5), (3, 0.5)]), fs, rpm), fs, rpm,
@@ -32,7 +33,7 @@ def test_window_stats_find_shaft_lines_and_fault_lines(load_script):
 
 
 def test_summary_line_gives_the_percentiles(load_script):
-    gap = load_script("healthy_gap")
+    gap = load_script("experiments/healthy_gap")
     stats = np.tile(np.arange(1.0, 11.0)[:, None], (1, len(gap.STAT_NAMES)))  # 1..10 in every column
     line = gap.summary_line("x", stats)
     assert line.split()[1] == "10" and "  1.90   5.50   9.10" in line

@@ -1,4 +1,4 @@
-"""scripts/record_fault_lines.py: which fault family a whole recording shows, against its own null."""
+"""scripts/experiments/record_fault_lines.py: which fault family a whole recording shows, against its own null."""
 
 import numpy as np
 import pytest
@@ -12,7 +12,7 @@ CWRU = REALDATA / "cwru"
 
 @pytest.fixture(scope="module")
 def mod(load_script):
-    return load_script("record_fault_lines")
+    return load_script("experiments/record_fault_lines")
 
 
 def _shows(mod, x, fs, rpm, freqs):

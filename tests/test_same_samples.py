@@ -1,4 +1,4 @@
-"""scripts/same_samples.py: two grids that simulate the same samples, and two that do not."""
+"""scripts/experiments/same_samples.py: two grids that simulate the same samples, and two that do not."""
 
 GRID = ("schema_version: 1\ndataset_id: same\nseed: 3\nbearing: skf6205\nmodel: original\n"
         "description: {desc}\nsignal: {{fs_hz: 12000, duration_s: 0.1}}\n"
@@ -9,7 +9,7 @@ GRID = ("schema_version: 1\ndataset_id: same\nseed: 3\nbearing: skf6205\nmodel: 
 
 
 def test_same_samples_tells_a_description_from_a_physics_change(load_script, tmp_path, capsys):
-    same = load_script("same_samples")
+    same = load_script("experiments/same_samples")
     for name, desc, snr in (("a", "one", 10), ("b", "another text", 10), ("c", "one", "[5, 15]")):
         (tmp_path / f"{name}.yaml").write_text(GRID.format(desc=desc, snr=snr))
     n, differ, _ = same.compare(tmp_path / "a.yaml", tmp_path / "b.yaml")

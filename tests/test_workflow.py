@@ -299,9 +299,9 @@ def test_sim2real_follows_the_grids_recommended_training_keys(tmp_path):
 
 
 def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
-    """scripts/dev_sets.py --only mfpt, then --only cwru with the same tag: one summary of all four sets; a
+    """scripts/experiments/dev_sets.py --only mfpt, then --only cwru with the same tag: one summary of all four sets; a
     summary of another recipe is replaced, with a note."""
-    merge = load_script("dev_sets").merge_record
+    merge = load_script("experiments/dev_sets").merge_record
 
     def run(name, sets, recipe=("seed=0",), seeds=1):
         return {"set": list(recipe), "seeds": seeds, "seconds": {name: {"total": 1.0}},
@@ -340,7 +340,7 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
 def test_dev_sets_means_over_the_five_sets(load_script):
     """The figures a choice is judged by: mean accuracy and mean recall per class over the five development
     sets, on all windows and with the label-consistent subsets in place, and the worst set's false alarms."""
-    dev = load_script("dev_sets")
+    dev = load_script("experiments/dev_sets")
     assert len(dev.DEV_SETS) == 5 and "HIT-SM MFS" in dev.DEV_SETS
 
     def row(name, acc, rec, fa):

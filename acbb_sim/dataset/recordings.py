@@ -87,7 +87,7 @@ _CWRU_RPM_BY_HP = {0: 1797.0, 1: 1772.0, 2: 1750.0, 3: 1730.0}  # realdata/READM
 CWRU12K_LABEL_INCONSISTENT = frozenset((197, 198, 199, 200, 222, 223, 224, 225))
 # The same for the 48 kHz drive-end files: B021 (226) and OR014@6 (201), the same bearings as the 12 kHz
 # exclusions, and IR014 (174), whose envelope shows no inner-race line but 2 x BSF 14.2 dB over the floor
-# (``scripts/record_fault_lines.py manifest:datasets/real/cwru48k_manifest.csv``). The other 11 recordings.
+# (``scripts/experiments/record_fault_lines.py manifest:datasets/real/cwru48k_manifest.csv``). The other 11 recordings.
 CWRU48K_LABEL_INCONSISTENT = frozenset((174, 201, 226))
 
 

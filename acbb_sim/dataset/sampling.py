@@ -44,8 +44,8 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
     grid's width, depth, excitation, cap and angle), 8 shaft revolutions (at least 0.05 s) at the grid's ``fs_hz``,
     seen through one mode at the geometric centre of the transfer-path frequency range (damping at its middle;
     no path when the grid has none), seed 0. It follows the machine: at 51.2 kHz the simulated OR level of a
-    6205 grows 5.5x from 600 to 1797 rpm, at 12 kHz 2.2x (``scripts/realism_levels.py``), so a floor fixed in
-    m/s^2 buries faults at one speed and not at another. Deterministic; cached per process.
+    6205 grows 5.5x from 600 to 1797 rpm, at 12 kHz 2.2x (``scripts/experiments/realism_levels.py``), so a floor fixed
+    in m/s^2 buries faults at one speed and not at another. Deterministic; cached per process.
     """
     from acbb_sim.physics.sensor import Mode
 

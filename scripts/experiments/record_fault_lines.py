@@ -1,8 +1,8 @@
 """Which fault's lines does each whole real recording carry? A training-free, high-resolution check of labels.
 
-``scripts/fault_line_visibility.py`` asks the question of every 2048-sample window, at 5.9 Hz resolution (0.2 shaft
-orders at 1797 rpm): too coarse to tell BPFI (5.42 orders) from a 1x sideband of 2xBSF (4.71 + 1) or BPFO from
-its neighbours. Here each recording is averaged whole: the squared envelope spectrum (Randall & Antoni, MSSP 25
+``scripts/experiments/fault_line_visibility.py`` asks the question of every 2048-sample window, at 5.9 Hz resolution
+(0.2 shaft orders at 1797 rpm): too coarse to tell BPFI (5.42 orders) from a 1x sideband of 2xBSF (4.71 + 1) or BPFO
+from its neighbours. Here each recording is averaged whole: the squared envelope spectrum (Randall & Antoni, MSSP 25
 (2011) 485) of ``--segment``-sample segments (default 16384: 0.73 Hz, 0.024 orders at 12 kHz and 1797 rpm),
 50 % overlap, band-passed to 0.15-0.45 fs (``training.baseline.default_band``), mean over segments.
 
@@ -26,7 +26,7 @@ Where sizes are known, a last table asks whether a recording's level follows its
 fault label and size, the mean RMS, kurtosis and own-family score of the recordings, and Kendall's tau of each
 against the size. A size regressor that reads levels can carry to a set only where they rise with size.
 
-    python scripts/record_fault_lines.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
+    python scripts/experiments/record_fault_lines.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
         [--real-dir ../shared/realdata]
 
 A manifest's recordings relative to the real-data root (the shipped ones, ``docs/real-data.md``) are read under
@@ -51,7 +51,7 @@ FAMILIES = ("outer_race", "inner_race", "ball")
 SLIP = 0.01  # relative tolerance of a kinematic line (ball-bearing slip, Randall & Antoni 2011: 1-2 %)
 
 # the development checkout's real-data root, beside the repository (a development script: not shipped)
-REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 
 
 def family_orders(freqs_hz: dict) -> dict:

@@ -1,6 +1,6 @@
 """Do two grids simulate the same samples? Compares what every sample of two grids would be simulated from.
 
-    python scripts/same_samples.py GRID_A GRID_B
+    python scripts/experiments/same_samples.py GRID_A GRID_B
 
 For each sample id of the plans (``acbb_sim.dataset.plan.make_plan``, which must have the same conditions), the
 ``SimulationConfig`` and label columns ``acbb_sim.dataset.sampling.sample_config`` builds: the simulator is

@@ -1,6 +1,6 @@
 """Give checkpoints trained before calibration their temperature: what ``acbb train`` now stores.
 
-    python scripts/calibrate_runs.py RUN [RUN ...] [--data DIR] [--refit]
+    python scripts/experiments/calibrate_runs.py RUN [RUN ...] [--data DIR] [--refit]
 
 For every member of each run folder (a ``model.pt``, or the members of an ensemble folder) without a
 ``temperature``, the temperature is fitted on the validation split of the dataset the member was trained on
@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def calibrate_checkpoint(path: Path, data_dir=None, refit: bool = False, batch_size: int = 256) -> dict | None:

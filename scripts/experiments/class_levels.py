@@ -1,6 +1,6 @@
 """Per-class RMS levels of a generated dataset: can a single RMS threshold tell a class from the rest?
 
-    python scripts/class_levels.py out/quick [--markdown]
+    python scripts/experiments/class_levels.py out/quick [--markdown]
 
 Prints, for the first signal column, the RMS quantiles [m/s^2] of every class (all rows, then per nominal speed)
 and, per class, the best balanced accuracy of one RMS threshold against all other rows (0.5: chance; 1: the class

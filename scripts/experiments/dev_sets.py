@@ -1,6 +1,7 @@
 """Sim-to-real on every development set, with one recipe: the trainer's defaults on grids that state the machine.
 
-    python scripts/dev_sets.py [--real-dir ../shared/realdata] [--out out/dev_sets] [--seeds 1] [--set KEY=VALUE]
+    python scripts/experiments/dev_sets.py [--real-dir ../shared/realdata] [--out out/dev_sets] [--seeds 1]
+        [--set KEY=VALUE]
 
 Three workflows (``acbb sim2real``), each generate -> train -> benchmark, synthetic data only:
 
@@ -33,7 +34,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 MANIFESTS = ROOT / "datasets" / "real"  # their paths are relative to the real-data root (--real-dir, passed on)
 REAL_DIR = ROOT.parent / "shared" / "realdata"  # the development checkout's real-data root, beside the repository

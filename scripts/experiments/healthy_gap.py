@@ -16,7 +16,8 @@ It prints the 10th / 50th / 90th percentiles of each, for the healthy rows of a 
 healthy recordings of one or more real sets. Labels are used only to pick the healthy windows; nothing is fitted
 (the real data stays a test set).
 
-    python scripts/healthy_gap.py --data out/dev/hitsm/dataset --real manifest:datasets/real/hitsm_mfs_manifest.csv
+    python scripts/experiments/healthy_gap.py --data out/dev/hitsm/dataset
+        --real manifest:datasets/real/hitsm_mfs_manifest.csv
 
 The recordings of a manifest relative to the real-data root (the shipped ones, and a hybrid dataset's background
 manifest) are read under ``--real-dir``: by default the repository's ``../shared/realdata`` where it exists, else
@@ -36,7 +37,7 @@ BAND = (0.15, 0.45)  # the trainer's default demodulation band [x fs]
 MAX_ORDER, N_ORDERS = 32.0, 512
 STAT_NAMES = ("top_db", "n_lines", "shaft", "fault", "kurtosis")
 # the development checkout's real-data root, beside the repository (a development script: not shipped)
-REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 
 
 def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders: np.ndarray) -> np.ndarray:

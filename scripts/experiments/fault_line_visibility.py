@@ -15,8 +15,8 @@ trained model may still use other cues, such as sidebands or the shape of the lo
 
 Labels are used only to report; nothing is fitted or chosen here (the real data stays a test set).
 
-    python scripts/fault_line_visibility.py [cwru:../shared/realdata/cwru | manifest:FILE.csv] [--fs-hz 12000]
-        [--real-dir ../shared/realdata]
+    python scripts/experiments/fault_line_visibility.py [cwru:../shared/realdata/cwru | manifest:FILE.csv]
+        [--fs-hz 12000] [--real-dir ../shared/realdata]
 
 A manifest's recordings relative to the real-data root (the shipped ones, ``docs/real-data.md``) are read under
 ``--real-dir``: by default the repository's ``../shared/realdata`` where it exists, else ``ACBB_REAL_DATA``.
@@ -39,7 +39,7 @@ BANDS = ((0.01, 0.10), (0.10, 0.20), (0.20, 0.30), (0.30, 0.40), (0.40, 0.49), (
 VARIANTS = tuple((lo, hi, white) for white in (False, True) for lo, hi in BANDS)
 
 # the development checkout's real-data root, beside the repository (a development script: not shipped)
-REAL_DIR = Path(__file__).resolve().parents[2] / "shared" / "realdata"
+REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 
 
 def _scores(windows: np.ndarray, fs_hz: float, freqs: dict) -> dict:

@@ -1,6 +1,6 @@
 """How the simulated fault level follows the machine: why the realism profile's floor is relative, not in m/s^2.
 
-    python scripts/realism_levels.py        # about 10 s
+    python scripts/experiments/realism_levels.py        # about 10 s
 
 Prints the RMS [m/s^2] of noiseless outer-race, inner-race and ball faults (0.356 mm, rectangular, SKF 6205,
 400 N radial) at 600, 1200 and 1797 rpm, at 12 kHz and at 51.2 kHz, each through three random transfer paths of

@@ -1,6 +1,6 @@
 """Hybrid against synthetic-only on CWRU: the same recipe and seed, with and without measured healthy background.
 
-    python scripts/hybrid_sets.py [--real-dir ../shared/realdata] [--out out/hybrid_sets] [--seeds 1]
+    python scripts/experiments/hybrid_sets.py [--real-dir ../shared/realdata] [--out out/hybrid_sets] [--seeds 1]
         [--set KEY=VALUE] [--tag T] [--only synthetic|hybrid_de|hybrid_fe]
 
 Three workflows (``acbb sim2real``), each generate -> train (the trainer's defaults) -> benchmark:
@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MANIFESTS = ROOT / "datasets" / "real"  # their paths are relative to the real-data root (--real-dir, passed on)
 REAL_DIR = ROOT.parent / "shared" / "realdata"  # the development checkout's real-data root, beside the repository
 DE = ("CWRU 12k DE held-out", f"manifest:{MANIFESTS / 'cwru12k_de_heldout_manifest.csv'}")

@@ -1,7 +1,8 @@
 """Which shaft orders make a trained model call a real recording's windows what it calls them: occlusion of the
 order axis, and the level of the lowest orders beside the synthetic classes'.
 
-    python scripts/occlusion.py --model RUN --real SPEC [--label healthy] [--cls ball] [--data DATASET] [--real-dir DIR]
+    python scripts/experiments/occlusion.py --model RUN --real SPEC [--label healthy] [--cls ball] [--data DATASET]
+        [--real-dir DIR]
 
 For every recording of ``--real`` with label ``--label`` (default healthy), the windows are scored as ``acbb
 benchmark`` scores them (each member's calibrated logits, pooled, under the benchmark's healthy prior), and then
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WIDTH_ORDERS = 0.5  # width of an occluded span [shaft orders]
 LOW_ORDERS = 0.5  # the low-order band [shaft orders]
 FLOOR_FROM_ORDERS = 1.0  # the floor is the median above this [shaft orders]
