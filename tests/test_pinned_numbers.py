@@ -1,9 +1,11 @@
 """Numbers that the layer refactor (one envelope-order spectrum, 2026-12-17) must not change, computed by the code
-before it (main at fd94123: ``acbb_sim.realdata.envelope_diagnosis``, ``training.features.represent``,
-``acbb_sim.compare``).
+before it (main at fd94123) of what are now ``training.baseline.envelope_diagnosis``, ``training.features.represent``
+and ``training.compare.compare_signals``.
 
 The trainer's model input and the envelope baseline's scores were compared bit for bit before and after on one
-machine; here they are pinned to float32 / float64 rounding so that another FFT build still passes.
+machine; here they are pinned to float32 / float64 rounding so that another FFT build still passes. The inputs are
+synthetic (``_signal``), so each pin is a regression of the arithmetic on a fixed input; each test's docstring says
+what the pinned values are and which physical fact, if any, they show.
 """
 
 import numpy as np
@@ -24,6 +26,18 @@ def _signal(n, fs_hz, f0_hz, seed, amp=4.0):
 
 
 def test_envelope_baseline_scores_are_unchanged():
+    """The envelope baseline's score of each fault family (its harmonic energy at 1-3 x BPFO, BPFI and 2 x BSF, 2 bins
+    tolerance, over a flat floor at the median squared-envelope level) for four 2048-sample windows at 12 kHz of the
+    SKF 6205 at 1797 rpm (BPFO 107.4, BPFI 162.2, 2 x BSF 141.2 Hz): unit white noise plus a ring of amplitude 4
+    struck at BPFO, at BPFI, at 2 x BSF, and once (1 Hz: a single strike in the 0.17 s window).
+
+    The physics the values show: in each of the first three windows the struck family scores highest (outer race
+    7.05, inner race 6.56, ball 5.51), yet every score stays below the threshold of 15 (twice the 99.9th percentile
+    of white noise's, 7.4), so all four windows are called healthy: a weak line is not a fault to the baseline. The
+    single strike lifts the outer- and inner-race scores (9.3, 9.7) without any line. The 17-digit values are those
+    the code at fd94123 computed (``rel=1e-9``): a change to the band, the floor, the harmonics or the tolerance of
+    the score moves them.
+    """
     fr = kinematic_frequencies(load_bearing("skf6205"), 1797.0)
     calls = [envelope_diagnosis(_signal(2048, 12000.0, f0, 0), 12000.0, fr)
              for f0 in (fr["bpfo"], fr["bpfi"], 2 * fr["bsf"], 1.0)]
@@ -43,6 +57,19 @@ def test_envelope_baseline_scores_are_unchanged():
     ({"envelope_band": "kurtogram", "envelope_log": True}, [0.5497022271156311, 1.1991842985153198]),
 ])
 def test_model_input_is_unchanged(options, before):
+    """The trainer's model input (``represent(..., "envelope_order")``: the window's squared-envelope spectrum on 512
+    bins of 1/16 shaft order up to 32 orders, z-scored per channel) at two bins, for four input recipes: the default
+    band with log compression, no band and no log, the plain and cepstrum-whitened pair (its last channel, the
+    whitened one, is pinned), and the kurtogram band with log compression.
+
+    The windows are unit white noise plus a ring of amplitude 1, which a 2048-sample window does not lift out of the
+    floor, and the bins are off the ring's lines: row 0 (12 kHz, 1797 rpm, struck at 107.4 Hz = BPFO = 3.59 orders)
+    at bin 5 (0.375 orders) and row 3 (25.6 kHz, 3000 rpm, struck at 170 Hz = 3.4 orders) at bin 200 (12.56 orders).
+    So the values (in standard deviations of the channel) pin no physical line: they pin the arithmetic of the model
+    input, band-pass, demodulation, order resampling, log, whitening and z-scoring, as fd94123 computed it
+    (``rtol=1e-6``, float32). A checkpoint stores its recipe, not its inputs, so a change here changes what every
+    trained model reads.
+    """
     w = np.stack([_signal(2048, 12000.0, 107.4, s, 1.0) for s in range(3)]
                  + [_signal(2048, 25600.0, 170.0, 9, 1.0)])[:, None, :]  # (4, 1, 2048), two sample rates
     x = represent(w, "envelope_order", np.array([12000.0] * 3 + [25600.0]), np.array([1797.0, 1750.0, 1730.0, 3000.0]),
@@ -52,6 +79,16 @@ def test_model_input_is_unchanged(options, before):
 
 
 def test_envelope_distance_is_unchanged():
+    """``compare_signals``'s ``envelope_distance`` (the total-variation distance between the unit-sum envelope-order
+    spectra of two signals, 0 equal .. 1 disjoint) between 1 s at 12 kHz and 1 s at 24 kHz (resampled to 12 kHz) of
+    unit white noise plus a ring of amplitude 4 struck at 107.4 Hz, the BPFO of the SKF 6205 at 1797 rpm (shaft
+    29.95 Hz: 3.59 orders), different noise draws.
+
+    0.2377 is mostly the two noise floors, not the line: the same line with another noise draw at the same rate is
+    0.228 away, noise alone 0.254. So the value pins the arithmetic, the resampling from 24 kHz, the order axis
+    ``ENVELOPE_ORDERS`` and the unit-sum normalisation, as fd94123 computed it (``rel=1e-9``);
+    ``tests/test_compare.py`` holds the physics (identical signals at 0, other fault lines farther than the same one).
+    """
     r = compare_signals(_signal(12000, 12000.0, 107.4, 1), 12000.0, _signal(24000, 24000.0, 107.4, 2), 24000.0,
                         29.95, 107.4)
     assert r["envelope_distance"] == pytest.approx(0.23771120065037107, rel=1e-9)
