@@ -20,9 +20,9 @@ Three marked blocks, each in the page that documents it (``DOCS``):
 And one whole file (``FILES``): ``training/configs/default.yaml``, every ``acbb train`` key with its default
 (``training.keys.default_yaml``).
 
-``tests/test_newcomer.py`` fails when a block differs from what this script writes, ``tests/test_training.py`` when
-default.yaml does. (The tables were in the README until the README became a user document; the script keeps its
-name.)
+``tests/test_readme_tables.py`` fails when a block or default.yaml differs from what this script writes,
+``tests/test_keys.py`` when default.yaml differs from the key table's defaults. (The tables were in the README until
+the README became a user document; the script keeps its name.)
 """
 
 from __future__ import annotations

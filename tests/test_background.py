@@ -1,7 +1,9 @@
-"""Hybrid datasets (``background:``): simulated faults laid on measured healthy recordings; time-range manifests;
-the benchmark's refusal to score what a model was trained on."""
+"""``acbb_sim.dataset.background``: hybrid datasets (``background:``), simulated faults laid on measured healthy
+recordings; time-range manifests; a background manifest read under the real-data root; the benchmark's refusal to
+score what a model was trained on."""
 
 import json
+import shutil
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -280,3 +282,20 @@ def test_the_latest_start_a_draw_can_give_still_yields_a_whole_segment(folder, r
     n = int(round(0.2 * fs))
     start = rec.end_s - span_s(0.2, fs, ratio)  # draw's latest start (room * 1)
     assert len(segment(rec, Draw(0, start, ratio, 0.0), n, fs)) == n
+
+
+def test_generate_reads_a_background_manifest_under_real_dir(shipped, tmp_path, capsys, monkeypatch):
+    grid = shipped["data"] / "hy.yaml"
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "background.manifest:" in err and "--real-dir DIR or set ACBB_REAL_DATA" in err
+    assert "the first file it needs is machine/bg.npy" in err
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run",
+                 "--real-dir", str(shipped["root"])]) == 0
+    monkeypatch.setenv("ACBB_REAL_DATA", str(shipped["root"]))
+    g = load_grid(grid)
+    assert g.background.recordings[0].path == str((shipped["root"] / "machine" / "bg.npy").resolve())
+    # the fingerprint does not depend on where the recordings lie
+    other = tmp_path / "elsewhere"
+    shutil.copytree(shipped["root"], other)
+    assert load_grid(grid, real_dir=other).fingerprint() == g.fingerprint()

@@ -1,9 +1,11 @@
 import math
+from pathlib import Path
 
 import pytest
 import yaml
 
 from acbb_sim.physics.bearing import PRESETS, BearingError, bearing_from_dict, get_preset, load_bearing
+from acbb_sim.physics.kinematics import kinematic_frequencies
 
 
 def test_qin2020_table1_as_printed(qin):
@@ -97,3 +99,36 @@ def test_presets_are_valid_and_frozen():
     for b in PRESETS.values():
         with pytest.raises(AttributeError):
             b.n_balls = 3  # frozen dataclass
+
+
+# The bearing files of the committed real-data sets (datasets/real/)
+REPO = Path(__file__).resolve().parents[1]
+REAL_SETS = REPO / "datasets" / "real"
+CWRU48_BEARING = REAL_SETS / "skf6205_cwru.yaml"
+MFPT_BEARING = REAL_SETS / "mfpt_nice.yaml"
+
+
+def test_cwru_bearing_yaml_kinematic_ratios():
+    # CWRU bearing page, quoted in shared/realdata/README.md: multiples of shaft speed for the SKF 6205-2RS JEM.
+    b = load_bearing(CWRU48_BEARING)
+    f = {k: v / 30.0 for k, v in kinematic_frequencies(b, 1800.0).items()}  # 1800 rpm = 30 Hz shaft
+    assert f["bpfo"] == pytest.approx(3.5848, rel=1e-4)
+    assert f["bpfi"] == pytest.approx(5.4152, rel=1e-4)
+    assert f["ftf"] == pytest.approx(0.39828, rel=2e-4)  # 0.39831 from z, D, dm as printed
+    assert f["two_bsf"] == pytest.approx(4.7135, rel=1e-4)  # the page's "BSF" is 2 x BSF
+    # The fields CWRU does not publish come from the skf6205 preset.
+    p = get_preset("skf6205")
+    assert b.name == "skf6205_cwru" and (b.n_balls, b.contact_angle) == (p.n_balls, p.contact_angle)
+    for key in ("ball_diameter", "pitch_diameter", "inner_groove_radius", "outer_groove_radius", "radial_clearance",
+                "ring_mass", "damping"):
+        assert getattr(b, key) == pytest.approx(getattr(p, key), rel=1e-12), key
+    assert (b.ball_material, b.race_material) == (p.ball_material, p.race_material)
+
+
+def test_mfpt_bearing_yaml_defect_frequencies():
+    # shared/realdata/README.md: the NICE bearing at 25 Hz shaft rate: BPFO 81.1, BPFI 118.9, BSF 63.9, FTF 10.1 Hz.
+    f = kinematic_frequencies(load_bearing(MFPT_BEARING), 1500.0)
+    assert (f["bpfo"], f["bpfi"], f["bsf"], f["ftf"]) == pytest.approx((81.1, 118.9, 63.9, 10.1), abs=0.05)
+    b = load_bearing(MFPT_BEARING)
+    assert (b.name, b.n_balls, b.contact_angle) == ("mfpt_nice", 8, 0.0)
+    assert (b.f_i, b.f_o) == pytest.approx((0.52, 0.52))

@@ -4,13 +4,16 @@
 import csv
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REALDATA
+from conftest import HEADER, REALDATA, ROOT_LINE
 
 from acbb_sim.cli.acbb import main
+from acbb_sim.dataset.grid import load_grid
+from acbb_sim.dataset.recordings import parse_real_spec
 
 CWRU = REALDATA / "cwru"
 # The committed manifest's paths are relative to the real-data root (`# root: data`): the conftest's REALDATA, set
@@ -19,30 +22,6 @@ REPO = Path(__file__).resolve().parents[1]
 MANIFEST48 = REPO / "datasets" / "real" / "cwru48k_manifest.csv"
 CWRU48 = REALDATA / "cwru" / "48k_DE"
 REQUIRED_KEYS = ("accuracy", "macro_f1", "per_class_recall", "confusion_matrix", "labels", "baseline_envelope_accuracy")
-
-
-@pytest.fixture(scope="module")
-def tiny_model(tmp_path_factory):
-    from acbb_sim.dataset.generate import generate
-    from acbb_sim.dataset.grid import load_grid
-    from training.train import load_config, train
-
-    d = tmp_path_factory.mktemp("bench")
-    grid = d / "g.yaml"
-    grid.write_text(
-        "schema_version: 1\ndataset_id: tiny-cwru\nseed: 3\nbearing: skf6205\nmodel: original\n"
-        "signal: {fs_hz: 12000, duration_s: 0.1}\n"
-        "grid: {speed_rpm: [1730, 1760, 1797], radial_load_n: [300], axial_load_n: [0],"
-        " fault: [healthy, outer_race, inner_race, ball], defect_length_mm: [0.356]}\n"
-        "samples_per_condition: 2\nnoise: {snr_db: 10, rms_m_s2: 1.0}\n"
-        "splits: {fractions: {train: 0.34, validation: 0.33, test: 0.33}}\n")
-    generate(load_grid(grid), d / "ds", n_jobs=1)
-    # windows of 512 samples (not shaft revolutions: 5 turns would not fit in these 0.1 s rows), which the tests count
-    train(load_config(None, {"data": str(d / "ds"), "out": str(d / "run"), "representation": "envelope_order",
-                             "envelope_whiten": "none", "window_revolutions": None, "window_length": 512,
-                             "train_hop": 256, "epochs": 1,
-                             "batch_size": 16, "threads": 1}))
-    return d / "run" / "model.pt"
 
 
 def test_benchmark_on_a_manifest(tiny_model, tmp_path, capsys):
@@ -207,17 +186,6 @@ def _manifest(tmp_path, n=6000):
     return f"manifest:{tmp_path / 'm.csv'}"
 
 
-def test_pool_members_is_the_normalised_geometric_mean():
-    from training.evaluate import pool_members
-
-    a, b = np.array([0.9, 0.1, 1e-6]), np.array([0.02, 0.49, 0.49])
-    pooled = pool_members(np.log([[a], [b]]) + np.array([[[3.0]], [[-7.0]]]))  # logits: log p + any constant
-    want = np.sqrt(a * b) / np.sqrt(a * b).sum()
-    np.testing.assert_allclose(pooled, [want], rtol=1e-12)
-    assert pooled.argmax() == 1 and ((a + b) / 2).argmax() == 0  # class 0, ruled out by b, does not win
-    np.testing.assert_allclose(pool_members(np.log([[a]])), [a / a.sum()], rtol=1e-12)  # one member: itself
-
-
 def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
     import torch
 
@@ -374,42 +342,6 @@ def test_benchmark_warns_about_a_recording_shorter_than_a_window(tiny_model, tmp
     assert err.count("acbb: warning:") == 2 and "no recording is long enough for one window" in err
 
 
-def test_alarm_scores_against_a_hand_counted_confusion_matrix():
-    from training.evaluate import alarm_scores
-
-    labels = ["healthy", "outer_race", "inner_race", "ball"]
-    # rows true, columns predicted:   healthy  OR  IR  ball
-    #   healthy (5)                      2      1   0    2     -> 3 false alarms of 5
-    #   outer_race (3)                   1      2   0    0     -> 1 missed fault
-    #   inner_race (2)                   0      0   2    0
-    #   ball (2)                         1      0   0    1     -> 1 missed fault
-    y_true = [0, 0, 0, 0, 0, 1, 1, 1, 2, 2, 3, 3]
-    y_pred = [0, 1, 3, 0, 3, 1, 0, 1, 2, 2, 3, 0]
-    a = alarm_scores(y_true, y_pred, labels)
-    assert (a["n_healthy_windows"], a["n_false_alarms"]) == (5, 3)
-    assert a["false_alarm_rate"] == pytest.approx(3 / 5) and a["healthy_recall"] == pytest.approx(2 / 5)
-    assert a["missed_fault_rate"] == pytest.approx(2 / 7)
-    # no healthy window: no rate (None), not a rate of 0; no faulty window likewise
-    none = alarm_scores([1, 2], [0, 2], labels)
-    assert none["false_alarm_rate"] is None and none["healthy_recall"] is None and none["n_false_alarms"] == 0
-    assert none["missed_fault_rate"] == pytest.approx(0.5)
-    assert alarm_scores([0, 0], [0, 3], labels)["missed_fault_rate"] is None
-
-
-def test_size_rank_scores_per_class():
-    from training.evaluate import size_rank_scores
-
-    labels = ["healthy", "outer_race", "inner_race", "ball"]
-    nan = float("nan")
-    y = [0, 1, 1, 1, 2, 2, 2, 3]
-    s_true = [nan, 0.5, 1.5, 3.3, 0.5, 1.5, 3.3, 0.5]
-    s_pred = [0.2, 0.6, 1.0, 2.9, 0.4, 2.0, 1.0, 0.7]
-    tau = size_rank_scores(y, s_true, s_pred, labels)
-    assert tau["outer_race"] == pytest.approx(1.0)  # the predicted order follows the true one
-    assert tau["inner_race"] == pytest.approx(1 / 3)  # pairs: (0.5,1.5) +, (0.5,3.3) +, (1.5,3.3) -: (2 - 1) / 3
-    assert tau["ball"] is None and "healthy" not in tau  # one size only: no rank
-
-
 def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
     from training.benchmark import UNSURE_BELOW, benchmark
 
@@ -453,27 +385,6 @@ def test_benchmark_without_healthy_windows_has_no_false_alarm_rate(tiny_model, t
                   tmp_path / "r")
     assert m["false_alarm_rate"] is None and m["n_healthy_windows"] == 0
     assert "not measured on this set" in (tmp_path / "r" / "summary.md").read_text()
-
-
-def test_shift_prior_by_hand():
-    from training.evaluate import shift_prior
-
-    labels = ["healthy", "outer_race", "inner_race", "ball"]
-    uniform = np.full(4, 0.25)
-    p = np.array([[0.3, 0.1, 0.1, 0.5]])
-    # prior 0.5 for healthy, 1/6 for each fault: likelihood ratios x2 and x2/3, then normalised (sum 16/15)
-    np.testing.assert_allclose(shift_prior(p, labels, 0.5, uniform), [[0.5625, 0.0625, 0.0625, 0.3125]], rtol=1e-12)
-    np.testing.assert_allclose(shift_prior(p, labels, 0.25, uniform), p, rtol=1e-12)  # the training prior: itself
-    np.testing.assert_allclose(shift_prior(p, labels, None, uniform), p)
-    # a training prior of its own: healthy 0.1, faults 0.3 each -> 0.5 and 1/6 each: ratios 5 and 5/9
-    got = shift_prior(p, labels, 0.5, [0.1, 0.3, 0.3, 0.3])
-    want = p * [5.0, 5 / 9, 5 / 9, 5 / 9]
-    np.testing.assert_allclose(got, want / want.sum(), rtol=1e-12)
-    # the faults keep their relative odds whatever the prior
-    assert got[0, 3] / got[0, 1] == pytest.approx(5.0)
-    for bad in (0.0, 1.0, -0.2, 1.5):
-        with pytest.raises(ValueError, match="strictly between 0 and 1"):
-            shift_prior(p, labels, bad, uniform)
 
 
 def test_benchmark_calls_windows_under_the_healthy_prior(tiny_model, tmp_path):
@@ -523,30 +434,6 @@ def test_healthy_prior_flag(tiny_model, tmp_path, capsys):
     assert json.loads((tmp_path / "r" / "metrics.json").read_text())["healthy_prior"] is None
 
 
-def test_fit_temperature_recovers_an_overconfident_scale():
-    from training.evaluate import calibrated_nll, fit_temperature
-
-    rng = np.random.default_rng(0)
-    z = rng.normal(scale=2.0, size=(20000, 4))  # the true log-odds
-    p = np.exp(z) / np.exp(z).sum(1, keepdims=True)
-    y = (rng.random((len(z), 1)) > np.cumsum(p, 1)).sum(1)  # y ~ softmax(z)
-    t = fit_temperature(3.0 * z, y, 4)  # a network three times too sure
-    assert t == pytest.approx(3.0, rel=0.05)
-    assert calibrated_nll(3.0 * z, y, t, 4) < calibrated_nll(3.0 * z, y, 1.0, 4)
-    assert fit_temperature(z, y, 4) == pytest.approx(1.0, rel=0.05)
-    assert fit_temperature(z, np.zeros(len(z), int), 4) == 1.0  # one class: nothing to calibrate on
-
-
-def test_calibrated_nll_weighs_every_class_alike():
-    from training.evaluate import calibrated_nll
-
-    logits = np.log([[0.5, 0.5], [0.5, 0.5], [0.9, 0.1], [0.2, 0.8]])
-    y = np.array([0, 0, 0, 1])
-    # class 0: mean of -log 0.5, -log 0.5, -log 0.9; class 1: -log 0.8; then the mean of the two classes
-    want = 0.5 * (np.mean(-np.log([0.5, 0.5, 0.9])) - np.log(0.8))
-    assert calibrated_nll(logits, y, 1.0, 2) == pytest.approx(want, rel=1e-12)
-
-
 def test_training_stores_a_temperature_and_benchmark_divides_by_it(tiny_model, tmp_path):
     import torch
 
@@ -572,23 +459,6 @@ def test_training_stores_a_temperature_and_benchmark_divides_by_it(tiny_model, t
     pa = probs(tmp_path / "a")
     want = np.sqrt(pa) / np.sqrt(pa).sum(1, keepdims=True)  # twice the temperature: the square root, renormalised
     np.testing.assert_allclose(probs(tmp_path / "b"), want, atol=3e-6)
-
-
-def test_calibrate_runs_writes_what_training_writes(tiny_model, tmp_path, load_script, capsys):
-    import torch
-
-    cal = load_script("experiments/calibrate_runs")
-    ckpt = torch.load(tiny_model, weights_only=True)
-    old = tmp_path / "old" / "model.pt"
-    old.parent.mkdir()
-    torch.save({k: v for k, v in ckpt.items() if k != "temperature"}, old)  # as written before calibration
-    assert cal.main([str(old.parent)]) == 0
-    assert torch.load(old, weights_only=True)["temperature"] == pytest.approx(ckpt["temperature"], rel=1e-6)
-    assert "temperature" in capsys.readouterr().out
-    assert cal.main([str(old.parent)]) == 0  # stored already: left alone
-    assert "left as it is" in capsys.readouterr().out
-    assert not list(old.parent.glob("*.tmp"))
-    assert cal.main([str(tmp_path / "nowhere")]) == 2
 
 
 def test_a_damaged_checkpoint_is_named_never_scored(tiny_model, tmp_path, capsys):
@@ -620,22 +490,17 @@ def test_a_damaged_checkpoint_is_named_never_scored(tiny_model, tmp_path, capsys
     load_checkpoint(tmp_path / "old.pt")
 
 
-def test_occlusion_script_names_the_spans_a_call_rests_on(tiny_model, tmp_path, capsys, load_script):
-    """``scripts/experiments/occlusion.py``: per recording of the label, the windows called the class, the low-order
-    level, the spans whose occlusion lowers the class's probability most (largest first); per synthetic class its
-    level."""
-    occ = load_script("experiments/occlusion")
-    orders = np.arange(512) / 16.0
-    x = np.ones((2, 1, 512))
-    x[:, 0, orders < occ.LOW_ORDERS] = 3.0  # the low band 2 over a flat floor (bin 0 left out)
-    np.testing.assert_allclose(occ.low_order_level(x, orders), [2.0, 2.0])
-    spec = _manifest(tmp_path)
-    assert occ.main(["--model", str(tiny_model), "--real", spec, "--cls", "ball",
-                     "--data", str(tiny_model.parent.parent / "ds")]) == 0
-    out = capsys.readouterr().out.splitlines()
-    assert out[0].startswith("r0: ") and "called ball, median p(ball) " in out[0] and "low-order level" in out[0]
-    assert out[1].startswith("  spans whose occlusion lowers it most: ") and out[1].count(" orders ") == occ.TOP
-    drops = [float(part.split(" orders ")[1]) for part in out[1].split(": ", 1)[1].split(", ")]
-    assert drops == sorted(drops, reverse=True)
-    assert [ln.split(":")[0] for ln in out[2:]] == [f"synthetic {c}" for c in
-                                                     ("healthy", "outer_race", "inner_race", "ball")]
+def test_benchmark_refuses_the_background_by_checksum_whatever_the_root(shipped, tmp_path):
+    # the background read under one root, the scored manifest under another copy of the same file: one recording
+    from training.benchmark import BackgroundOverlapError, check_disjoint
+
+    g = load_grid(shipped["data"] / "hy.yaml", real_dir=shipped["root"])
+    background = [r.to_dict() for r in g.background.recordings]
+    other = tmp_path / "copy_of_root"
+    shutil.copytree(shipped["root"], other)
+    held = tmp_path / "held.csv"
+    held.write_text(ROOT_LINE + HEADER + "machine/bg.npy,healthy,48000,1796,skf6205,,,1.0,\n")
+    with pytest.raises(BackgroundOverlapError, match=r"overlaps the measured background bg \(0-1.5 s\)"):
+        check_disjoint(parse_real_spec(f"manifest:{held}", fs_hz=None, real_dir=other), background)
+    held.write_text(ROOT_LINE + HEADER + "machine/bg.npy,healthy,48000,1796,skf6205,,,1.5,\n")
+    check_disjoint(parse_real_spec(f"manifest:{held}", fs_hz=None, real_dir=other), background)  # the rest: fine

@@ -1,14 +1,26 @@
+"""``acbb_sim.cli.acbb``: the ``acbb`` command line. ``acbb bearing``, the help texts and what they promise, the
+version and the imports of the command line, ``acbb grids``, ``acbb simulate``, and the errors: one line ``acbb:
+error: ...`` (exit 2) whatever the input, a library's error on a damaged file naming the file."""
+
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 import pytest
 import yaml
+from conftest import one_error_line
 
-from acbb_sim.cli.acbb import main
+from acbb_sim import __version__
+from acbb_sim.cli.acbb import build_parser, generate_main, main
+from acbb_sim.dataset.grid import load_grid
+from acbb_sim.dataset.recordings import read_manifest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -118,8 +130,47 @@ def test_help_shows_no_untypable_default_and_each_default_once():
     assert "[default: none]" in _option_help(simulate, "--noise-rms")
 
 
+UNITS = {"_rpm": "[rpm]", "_hz": "[Hz]", "_s": "[s]", "_mm": "[mm]", "_n": "[N]", "_deg": "[deg]", "_db": "[dB]"}
+
+
+def _subparsers(parser):
+    import argparse
+
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_every_command_has_a_description_and_units_in_its_help(capsys):
+    parsers = dict(_subparsers(build_parser()))
+    assert {"generate", "simulate", "bearing", "compare", "train", "evaluate", "benchmark", "sim2real", "grids",
+            "plot"} <= set(parsers)
+    checked = 0
+    for name, p in parsers.items():
+        assert p.description, name
+        text = p.format_help()
+        for a in p._actions:
+            for suffix, unit in UNITS.items():
+                if a.dest.endswith(suffix):
+                    assert unit in (a.help or ""), f"acbb {name} {a.option_strings}: no {unit}"
+                    checked += 1
+            if a.option_strings and a.default not in (None, False, [], "==SUPPRESS==") and not a.required:
+                assert "[default:" in p._get_formatter()._format_action(a), f"acbb {name} {a.option_strings}"
+        assert "[rpm]" in text or name not in ("simulate", "bearing")
+    assert checked >= 10
+    assert "[Hz]" in parsers["simulate"].format_help() and "[s]" in parsers["simulate"].format_help()
+    assert "[default: 500.0]" in parsers["bearing"].format_help()
+
+
+def test_generate_dataset_help_names_itself(capsys):
+    with pytest.raises(SystemExit) as exc:
+        generate_main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: generate-dataset") and "acbb generate" not in out and "[default: auto]" in out
+
+
 # ----------------------------------------------------------------------------------------------
-# acbb --version without the simulator
+# acbb --version without the simulator, and the imports of the command line
 
 
 def test_cli_module_imports_neither_torch_nor_numba():
@@ -141,6 +192,21 @@ def test_version_imports_no_simulator():
     cmd = [str(script)] if script.is_file() else [sys.executable, "-m", "acbb_sim.cli"]
     r = subprocess.run([*cmd, "--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.strip() == f"acbb-sim {__version__}"
+
+
+def test_version():
+    r = subprocess.run([sys.executable, "-m", "acbb_sim.cli", "--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == f"acbb-sim {__version__}"
+
+
+def test_generation_imports_no_training_or_plotting_stack():
+    code = ("import sys; import acbb_sim.cli.acbb as c, acbb_sim.dataset.generate, acbb_sim.cli.plotting; "
+            "c.build_parser(); "
+            "print([m for m in ('torch', 'matplotlib', 'dask', 'distributed', 'sklearn', 'pandas') "
+            "if m in sys.modules])")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -172,6 +238,17 @@ def test_grids_lists_each_grid_by_its_own_line(capsys):
         description = " ".join(str(yaml.safe_load(grid_path(name).read_text()).get("description") or "").split())
         assert text.endswith((".", ":")), name  # a whole sentence, not cut short
         assert description.startswith(text) if description else text != "(no description)", name
+
+
+def test_grids_lists_and_copies(tmp_path, capsys):
+    assert main(["grids"]) == 0
+    text = capsys.readouterr().out
+    assert "quick" in text and "mfpt_manifest.csv" in text and "default.yaml" in text
+    assert main(["grids", "--copy", "mfpt", str(tmp_path)]) == 0  # with the bearing file it names
+    assert (tmp_path / "real" / "mfpt_nice.yaml").is_file()
+    assert load_grid(tmp_path / "mfpt.yaml").dataset_id == load_grid(ROOT / "datasets" / "mfpt.yaml").dataset_id
+    assert main(["grids", "--copy", "mfpt", str(tmp_path)]) == 2  # never replaces a file
+    assert "exists" in capsys.readouterr().err
 
 
 def test_grids_copy_into_a_new_folder(tmp_path, capsys):
@@ -228,3 +305,228 @@ def test_grids_copy_carries_the_background_manifest(tmp_path, capsys, monkeypatc
     assert "--real-dir" in capsys.readouterr().err
     assert main(["generate", "--grid", str(copy), "--out", str(tmp_path / "ds"), "--dry-run", "--real-dir",
                  root]) == 0
+
+
+def test_grids_copy_of_a_hybrid_grid_copies_its_manifest_and_the_copy_loads(shipped, tmp_path, capsys):
+    dest = tmp_path / "mine"
+    assert main(["grids", "--copy", "hy", f"{dest}/"]) == 0
+    out = capsys.readouterr().out
+    for f in ("hy.yaml", "real/bg.csv", "real/b.yaml"):
+        assert (dest / f).is_file() and str(dest / f) in out, f
+    assert (dest / "hy.yaml").read_text() == (shipped["data"] / "hy.yaml").read_text()
+    copied = read_manifest(dest / "real" / "bg.csv")
+    assert copied.root == "data" and copied.rows[0]["path"] == "machine/bg.npy"  # still under the root
+    assert copied.comments == ["# shipped background", "# root: data"]
+    g = load_grid(dest / "hy.yaml", real_dir=shipped["root"])
+    assert g.background.manifest == str((dest / "real" / "bg.csv").resolve())
+    assert g.fingerprint() == load_grid(shipped["data"] / "hy.yaml", real_dir=shipped["root"]).fingerprint()
+    assert main(["generate", "--grid", str(dest / "hy.yaml"), "--out", str(tmp_path / "ds"), "--dry-run",
+                 "--real-dir", str(shipped["root"])]) == 0
+    # a manifest relative to itself: its rows become absolute paths of the same files, its bearing file is copied
+    mine = tmp_path / "other"
+    assert main(["grids", "--copy", "hy_local", f"{mine}/"]) == 0
+    local = read_manifest(mine / "real" / "local.csv")
+    assert local.rows[0]["path"] == str((shipped["data"] / "real" / "local.npy").resolve())
+    assert local.rows[0]["bearing"] == "b.yaml" and (mine / "real" / "b.yaml").is_file()
+    assert load_grid(mine / "hy_local.yaml").background.recordings[0].sha256 == \
+        load_grid(shipped["data"] / "hy_local.yaml").background.recordings[0].sha256
+    assert main(["grids", "--copy", "hy", str(dest)]) == 2  # never replaces a file
+    assert "exists" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------------------------
+# acbb simulate
+
+
+def test_simulate_writes_row_and_plot(tmp_path, capsys):
+    out = tmp_path / "s.parquet"
+    png = tmp_path / "s.png"
+    rc = main(["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500",
+               "--axial-load-n", "500", "--fault", "outer_race", "--defect-length-mm", "0.3", "--duration-s", "0.02",
+               "--fs-hz", "51200", "--snr-db", "20", "--seed", "4", "--out", str(out), "--plot", str(png)])
+    assert rc == 0
+    t = pq.read_table(out)
+    assert t.num_rows == 1
+    row = t.to_pylist()[0]
+    for col in ("accel_y_m_s2", "accel_x_m_s2", "fs_hz", "fault", "defect_length_mm", "speed_rpm", "radial_load_n",
+                "axial_load_n", "bearing", "seed", "bpfo_hz", "bpfi_hz", "bsf_hz", "ftf_hz", "shaft_hz"):
+        assert col in row
+    assert str(t.schema.field("accel_y_m_s2").type) == "list<element: float>"
+    assert len(row["accel_y_m_s2"]) == 1024
+    # Jones-Harris quasi-static cage speed, Table 1 at 10 000 rpm (independent solve)
+    assert row["bpfo_hz"] == pytest.approx(1363.5, abs=0.5)
+    assert png.stat().st_size > 10_000
+    assert not list(tmp_path.glob(".*tmp*"))  # atomic write leaves no temporary file
+    assert np.isfinite(row["accel_y_m_s2"]).all()
+
+
+@pytest.mark.parametrize(("extra", "match"), [
+    (["--fault", "cage"], "fault"),
+    (["--fault", "outer_race"], "defect_length_mm"),
+    (["--fault", "healthy", "--out", "x.csv"], "parquet"),
+    (["--fault", "healthy", "--fs-hz", "-5"], "fs-hz"),
+    (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-fraction", "0"], "ball_track_fraction"),
+    (["--fault", "ball", "--defect-length-mm", "0.3", "--ball-track-memory", "-1"], "ball_track_memory"),
+    (["--fault", "healthy", "--noise-rms", "1", "--noise-structural", "2"], "noise_structural"),
+])
+def test_simulate_bad_input(tmp_path, capsys, extra, match):
+    argv = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n",
+            "500", "--duration-s", "0.01", "--fs-hz", "51200", "--out", str(tmp_path / "a.parquet")]
+    # later flags override earlier ones in argparse
+    assert main(argv + extra) != 0
+    err = capsys.readouterr().err
+    assert match in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "a.parquet").exists()
+
+
+def test_simulate_ball_track_fraction_reaches_the_row(tmp_path):
+    out = tmp_path / "b.parquet"
+    rc = main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300", "--axial-load-n",
+               "0", "--fault", "ball", "--defect-length-mm", "0.356", "--duration-s", "0.05", "--fs-hz", "12000",
+               "--ball-track-fraction", "0.4", "--ball-track-memory", "3", "--out", str(out)])
+    assert rc == 0
+    assert pq.read_table(out).to_pylist()[0]["ball_track_fraction"] == pytest.approx(0.4)
+
+
+def test_simulate_structural_floor_reaches_the_row(tmp_path):
+    out = tmp_path / "s.parquet"
+    rc = main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300", "--axial-load-n",
+               "0", "--fault", "healthy", "--duration-s", "0.05", "--fs-hz", "12000", "--random-transfer-path",
+               "--noise-rms", "2", "--noise-structural", "0.6", "--out", str(out)])
+    assert rc == 0
+    row = pq.read_table(out).to_pylist()[0]
+    assert row["noise_structural"] == pytest.approx(0.6) and row["noise_rms_m_s2"] == pytest.approx(2.0)
+    assert np.std(row["accel_y_m_s2"]) == pytest.approx(2.0, rel=0.05)
+
+
+def test_simulate_from_row_of_a_hybrid_dataset_takes_real_dir(shipped, tmp_path, capsys):
+    from acbb_sim.dataset.generate import generate
+
+    generate(load_grid(shipped["data"] / "hy.yaml", real_dir=shipped["root"]), tmp_path / "ds", n_jobs=1,
+             progress=False)
+    sample = json.loads((tmp_path / "ds" / "dataset_info.json").read_text())["progress"]["samples_written"] - 1
+    spec = f"{tmp_path / 'ds'}:{sample}"
+    assert main(["simulate", "--from-row", spec, "--out", str(tmp_path / "one.parquet")]) == 2
+    assert "--real-dir" in capsys.readouterr().err
+    assert main(["simulate", "--from-row", spec, "--out", str(tmp_path / "one.parquet"),
+                 "--real-dir", str(shipped["root"])]) == 0
+    assert "identical to the stored row" in capsys.readouterr().out
+
+
+# ----------------------------------------------------------------------------------------------
+# Errors: one line naming the file (a library's error on a damaged file too), never a traceback
+
+
+TRAIN = {"representation": "raw", "window_length": 256, "train_hop": 128, "epochs": 1, "batch_size": 8,
+         "threads": 1, "baseline": False, "window_revolutions": None, "envelope_log": False, "envelope_band": None}
+SETS = [f"--set={k}={'null' if v is None else str(v).lower() if isinstance(v, bool) else v}" for k, v in TRAIN.items()]
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _train_shard(folder: Path) -> Path:
+    return sorted((folder / "data").glob("train-*.parquet"))[0]
+
+
+def test_library_errors_name_the_file(tmp_path, capsys):
+    import argparse
+
+    import torch
+
+    pq.write_table(pa.table({"x": np.arange(1000.0)}), tmp_path / "t.parquet")
+    data = (tmp_path / "t.parquet").read_bytes()
+    (tmp_path / "bad.parquet").write_bytes(data[: len(data) // 2])
+    torch.save({"w": torch.zeros(1000)}, tmp_path / "m.pt")
+    data = (tmp_path / "m.pt").read_bytes()
+    (tmp_path / "bad.pt").write_bytes(data[: len(data) // 2])
+
+    def parser(func):
+        p = argparse.ArgumentParser(prog="acbb")
+        p.set_defaults(func=func)
+        return p
+
+    # raised by the libraries themselves, no wrapper on the way: the CLI's own error path names the file
+    assert main([], parser=parser(lambda a: pq.read_table(str(tmp_path / "bad.parquet")))) == 2  # ArrowInvalid
+    one_error_line(capsys, f"acbb: error: {tmp_path / 'bad.parquet'}: ", "Parquet magic bytes not found")
+    assert main([], parser=parser(lambda a: torch.load(tmp_path / "bad.pt", weights_only=True))) == 2  # RuntimeError
+    one_error_line(capsys, f"acbb: error: {tmp_path / 'bad.pt'}: ", "PytorchStreamReader failed")
+    with pytest.raises(ZeroDivisionError):  # an error that is no library's about a file: a bug, not hidden
+        main([], parser=parser(lambda a: 1 / 0))
+
+    # the commands: a damaged checkpoint, a damaged shard of a dataset without checksums (train, plot)
+    assert main(["evaluate", "--model", str(tmp_path / "bad.pt"), "--data", str(tmp_path),
+                 "--out", str(tmp_path / "ev")]) == 2
+    one_error_line(capsys, str(tmp_path / "bad.pt"), "PytorchStreamReader failed")
+
+
+def test_a_damaged_shard_of_an_old_dataset_is_one_line_naming_it(dataset, tmp_path, capsys):
+    d = _copy(dataset, tmp_path / "ds")
+    info = json.loads((d / "dataset_info.json").read_text())
+    del info["shard_checksums"]
+    (d / "dataset_info.json").write_text(json.dumps(info))
+    shard = _train_shard(d)
+    data = shard.read_bytes()
+    shard.write_bytes(data[: len(data) // 2])
+    assert main(["train", "--data", str(d), "--out", str(tmp_path / "run"), *SETS]) == 2
+    one_error_line(capsys, f"acbb: error: {shard}: ", "rerun generate-dataset")
+    assert not (tmp_path / "run").exists()
+    pytest.importorskip("matplotlib")
+    assert main(["plot", "--data", str(d), "--sample-id", "99", "--out", str(tmp_path / "p.png")]) == 2
+    one_error_line(capsys, f"acbb: error: {d / 'data'}/", "Parquet")
+
+
+SIM = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n", "500",
+       "--fault", "healthy", "--duration-s", "0.005", "--fs-hz", "51200"]
+
+
+def test_compare_on_a_parquet_file_that_is_not_a_simulation(tmp_path, capsys):
+    np.save(tmp_path / "real.npy", np.random.default_rng(0).standard_normal(4096))
+    pq.write_table(pa.table({"x": [1.0, 2.0]}), tmp_path / "other.parquet")
+    assert main(["compare", "--real", str(tmp_path / "real.npy"), "--fs-hz", "12000", "--speed-rpm", "1797",
+                 "--sim", str(tmp_path / "other.parquet")]) == 2
+    one_error_line(capsys, "not a simulation")
+
+
+def test_compare_warns_on_another_bearing_and_speed(tmp_path, capsys):
+    np.save(tmp_path / "real.npy", np.random.default_rng(0).standard_normal(4096))
+    assert main(SIM + ["--out", str(tmp_path / "s.parquet")]) == 0
+    capsys.readouterr()
+    assert main(["compare", "--real", str(tmp_path / "real.npy"), "--fs-hz", "12000", "--speed-rpm", "1797",
+                 "--sim", str(tmp_path / "s.parquet")]) == 0
+    err = capsys.readouterr().err
+    assert "acbb: warning: --sim row is of bearing 'qin2020'" in err and "10000 rpm" in err
+
+
+BAD = [
+    ["simulate", "--preset", "qin2020"],
+    SIM + ["--out", "{tmp}"],
+    SIM + ["--out", "{tmp}/afile/x.parquet"],
+    SIM + ["--out", "{tmp}/x.parquet", "--speed-rpm", "0"],
+    SIM + ["--out", "{tmp}/x.parquet", "--radial-load-n", "0", "--axial-load-n", "0"],
+    SIM + ["--out", "{tmp}/x.parquet", "--fault", "inner_race", "--defect-length-mm", "500"],
+    ["bearing", "--preset", "skf6205", "--speed-rpm", "1e12"],
+    ["bearing", "--preset", "skf6205", "--axial-load-n", "1e7", "--radial-load-n", "0"],
+    ["compare", "--real", "{tmp}/nope.mat", "--sim", "{tmp}/nope.parquet"],
+    ["compare", "--real", "{tmp}/afile", "--fs-hz", "1000", "--speed-rpm", "100", "--sim", "{tmp}/afile"],
+    ["evaluate", "--model", "{tmp}/afile", "--data", "{tmp}"],
+    ["evaluate", "--model", "{tmp}/nope.pt", "--data", "{tmp}"],
+    ["benchmark", "--model", "{tmp}/afile", "--real", "cwru:{tmp}", "--out", "{tmp}/r"],
+    ["benchmark", "--model", "{tmp}", "--real", "cwru:{tmp}", "--out", "{tmp}/r"],
+    ["train", "--data", "{tmp}", "--out", "{tmp}/afile/run"],
+    ["train", "--data", "{tmp}", "--out", "{tmp}/run", "--set", "model=: :"],
+    ["train", "--data", "{tmp}", "--out", "{tmp}/run", "--set", "nokey"],
+    ["generate", "--grid", "{tmp}/afile", "--out", "{tmp}/ds"],
+    ["generate", "--grid", "{tmp}/nope.yaml", "--out", "{tmp}/ds"],
+    ["sim2real", "--grid", "{tmp}/nope.yaml", "--real", "cwru:{tmp}", "--out", "{tmp}/w"],
+]
+
+
+@pytest.mark.parametrize("argv", BAD, ids=[" ".join(a[:1] + a[-2:]) for a in BAD])
+def test_no_traceback_for_bad_input(tmp_path, capsys, argv):
+    (tmp_path / "afile").write_text("x: [")
+    assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
+    one_error_line(capsys)
+    assert not list(tmp_path.glob("**/.*tmp*"))

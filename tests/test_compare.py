@@ -66,3 +66,28 @@ def test_compare_cli_errors(tmp_path, capsys):
     np.save(tmp_path / "a.npy", np.zeros(100))
     assert main(["compare", "--real", str(tmp_path / "a.npy"), "--sim", "x.parquet"]) != 0
     assert "--fs-hz" in capsys.readouterr().err
+
+
+# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed ------------------------------
+
+def _signal(n, fs_hz, f0_hz, seed, amp=4.0):
+    """White noise plus a 3 kHz ring struck at ``f0_hz`` [Hz], decaying over a period."""
+    t = np.arange(n) / fs_hz
+    ring = np.exp(-((t * f0_hz) % 1.0) * 40.0) * np.sin(2 * np.pi * 3000.0 * t)
+    return np.random.default_rng(seed).normal(size=n) + amp * ring
+
+
+def test_envelope_distance_is_unchanged():
+    """``compare_signals``'s ``envelope_distance`` (the total-variation distance between the unit-sum envelope-order
+    spectra of two signals, 0 equal .. 1 disjoint) between 1 s at 12 kHz and 1 s at 24 kHz (resampled to 12 kHz) of
+    unit white noise plus a ring of amplitude 4 struck at 107.4 Hz, the BPFO of the SKF 6205 at 1797 rpm (shaft
+    29.95 Hz: 3.59 orders), different noise draws.
+
+    0.2377 is mostly the two noise floors, not the line: the same line with another noise draw at the same rate is
+    0.228 away, noise alone 0.254. So the value pins the arithmetic, the resampling from 24 kHz, the order axis
+    ``ENVELOPE_ORDERS`` and the unit-sum normalisation, as fd94123 computed it (``rel=1e-9``); the tests above hold
+    the physics (identical signals at 0, other fault lines farther than the same one).
+    """
+    r = compare_signals(_signal(12000, 12000.0, 107.4, 1), 12000.0, _signal(24000, 24000.0, 107.4, 2), 24000.0,
+                        29.95, 107.4)
+    assert r["envelope_distance"] == pytest.approx(0.23771120065037107, rel=1e-9)

@@ -158,3 +158,10 @@ def test_figures_made_from_data_name_the_data_they_were_made_from():
             assert f["train"] == train_defaults_stamp(), (
                 f"{where}: made with other training defaults (stamp {f['train']}, now {train_defaults_stamp()}): "
                 f"measure it again with today's defaults and update its stamp")
+
+
+def test_readme_keeps_the_ci_test_command():
+    first = (ROOT / "README.md").read_text().split("---")[0]
+    assert 'pip install torch==2.13.0 && pip install -e ".[dev]" && python -m pytest -q' in first
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert 'pip install torch==2.13.0 && pip install -e ".[dev]" && python -m pytest -q' in ci

@@ -8,7 +8,7 @@ from numpy.testing import assert_allclose
 
 from acbb_sim.dataset.simulate import SimulationConfig, simulate
 from acbb_sim.physics.defects import DefectSpec
-from acbb_sim.physics.dynamics import integrate, integrate_batch
+from acbb_sim.physics.dynamics import _hermite_state, integrate, integrate_batch
 from acbb_sim.physics.dynamics_reference import solve_ivp_reference
 from acbb_sim.physics.dynamics_setup import build_setup
 from acbb_sim.physics.quasi_static import solve_quasi_static
@@ -654,3 +654,25 @@ def test_kernel_observed_order_is_the_declared_order(qin, qs10, model):
     sol = {m: run(m) for m in (1, 2, 4, 64)}
     err = np.array([np.max(np.abs(sol[m] - sol[64])) for m in (1, 2, 4)])
     assert_allclose(np.log2(err[:-1] / err[1:]), RK4.order, atol=0.15)
+
+
+# --- the long steps' interpolant ---------------------------------------------------------------------------
+
+def test_hermite_interpolant_is_exact_for_a_quintic():
+    # Quintic Hermite through x, v, a at both ends reproduces any polynomial of degree <= 5 and its derivative.
+    c = np.array([[0.3, -1.0, 2.0, 0.5, -0.7, 1.1], [1.0, 0.2, -0.4, 0.9, 0.0, -2.0], [-0.5, 0.0, 0.0, 1.0, 3.0, 0.4]])
+
+    def state(t):  # (x, y, z, vx, vy, vz) and the right-hand side (v, a) of x(t) = sum c_k t^k
+        k = np.arange(6)
+        x = c @ t ** k
+        v = c[:, 1:] @ (k[1:] * t ** (k[1:] - 1))
+        a = c[:, 2:] @ (k[2:] * (k[2:] - 1) * t ** (k[2:] - 2))
+        return np.concatenate([x, v]), np.concatenate([v, a])
+
+    t0, h = 0.2, 0.7
+    s0, a0 = state(t0)
+    s1, a1 = state(t0 + h)
+    out = np.empty(6)
+    for th in (0.1, 0.37, 0.5, 0.93):
+        _hermite_state(s0, a0, s1, a1, h, th, out)
+        np.testing.assert_allclose(out, state(t0 + th * h)[0], rtol=1e-12, atol=1e-12)

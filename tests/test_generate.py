@@ -1,9 +1,12 @@
-"""Dataset generator: plan, determinism across n_jobs and backends, resume after interruption, folder safety,
-shards readable by pyarrow and pandas, dataset card and info."""
+"""``acbb_sim.dataset.generate``: the plan, determinism across n_jobs and backends, resume after interruption, folder
+safety, shards readable by pyarrow and pandas, dataset card and info, shard checksums, and what is refused before
+any work (impossible conditions, resources, another writer) or fails in it."""
 
 import copy
+import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -15,11 +18,13 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from conftest import grid, one_error_line
 
 from acbb_sim import __version__
 from acbb_sim.cli.acbb import main
 from acbb_sim.dataset import generate as gen
 from acbb_sim.dataset import rebuild, shards
+from acbb_sim.dataset.checks import static_load_rating_n
 from acbb_sim.dataset.folder import DatasetFolderError
 from acbb_sim.dataset.generate import generate
 from acbb_sim.dataset.grid import grid_from_dict, load_grid
@@ -617,3 +622,154 @@ def test_a_channel_left_out_is_not_simulated_and_the_kept_one_is_unchanged():
     g = tiny(signal={"fs_hz": 12000, "duration_s": 0.02, "channels": ["accel_y_m_s2"]})
     cfg, _ = sample_config(g, make_plan(g).conditions, 0)
     assert cfg.channels == ("accel_y_m_s2",)
+
+
+# ----------------------------------------------------------------------------------------------
+# Shard checksums; overwrite and resume keep a user's files
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_every_finished_shard_has_its_sha256_and_size_in_dataset_info(dataset):
+    info = json.loads((dataset / "dataset_info.json").read_text())
+    files = sorted((dataset / "data").glob("*.parquet"))
+    assert sorted(info["shard_checksums"]) == [f.name for f in files] and len(files) == 8
+    for f in files:
+        assert info["shard_checksums"][f.name] == {"sha256": hashlib.sha256(f.read_bytes()).hexdigest(),
+                                                   "bytes": f.stat().st_size}
+    # the shard holds no checksum of its own: its metadata is what it was
+    meta = pq.read_schema(files[0]).metadata
+    assert set(meta) == {b"acbb_dataset", b"acbb_shard", b"acbb_grid", b"acbb_sim_version"}
+    assert "checksum" not in json.loads(meta[b"acbb_shard"])
+
+
+def test_generate_overwrite_and_resume_keep_a_users_files(dataset, tmp_path, capsys):
+    d = _copy(dataset, tmp_path / "ds")
+    (d / "notes.txt").write_text("mine")
+    (d / "data" / "mine.parquet").write_bytes(b"mine")
+    (d / "data" / "mine").mkdir()
+    gen.generate(grid(), d, n_jobs=1, progress=False)  # a resume: a stray shard of another layout would go
+    assert f"{d / 'data' / 'mine.parquet'} is not a shard of this dataset; left in place" in capsys.readouterr().err
+    gen.generate(grid(seed=6), d, n_jobs=1, progress=False, overwrite=True)
+    assert (d / "notes.txt").read_text() == "mine" and (d / "data" / "mine.parquet").read_bytes() == b"mine"
+    assert (d / "data" / "mine").is_dir()
+    assert json.loads((d / "dataset_info.json").read_text())["grid"]["seed"] == 6
+
+
+# ----------------------------------------------------------------------------------------------
+# Refused before any work, or failed: a scheduler without workers, every sample failed, impossible physics,
+# another writer, resources
+
+
+SIM = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n", "500",
+       "--fault", "healthy", "--duration-s", "0.005", "--fs-hz", "51200"]
+
+GRID = {  # 4 conditions x 1 sample of 0.01 s of the CWRU bearing: cheap
+    "schema_version": 1, "dataset_id": "err", "seed": 1, "bearing": "skf6205", "model": "high_speed",
+    "signal": {"fs_hz": 12000, "duration_s": 0.01},
+    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0],
+             "fault": ["healthy", "outer_race", "inner_race", "ball"], "defect_length_mm": [0.178]},
+    "samples_per_condition": 1, "splits": {"fractions": {"train": 0.5, "validation": 0.25, "test": 0.25}},
+}
+
+
+def test_dask_scheduler_without_workers(tmp_path, capsys, monkeypatch):
+    distributed = pytest.importorskip("distributed")
+    monkeypatch.setattr(gen, "DASK_WORKER_WAIT_S", 0.5)
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(GRID))
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as cluster:
+        assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--backend", "dask",
+                     "--scheduler", cluster.scheduler_address, "--no-progress"]) == 2
+    one_error_line(capsys, "has no workers")
+    assert not (tmp_path / "ds").exists()  # not left in state "running"
+
+
+def test_a_run_in_which_every_sample_failed_exits_non_zero(tmp_path, capsys, monkeypatch):
+    def fail_all(configs, parallel=True):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(gen, "simulate_batch", fail_all)
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(GRID))
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
+    one_error_line(capsys, "4 of 4 samples failed")
+    assert json.loads((tmp_path / "ds" / "dataset_info.json").read_text())["state"] == "failed"
+
+
+def test_impossible_and_doubtful_physics(tmp_path, capsys, skf):
+    out = str(tmp_path / "s.parquet")
+    assert main(SIM + ["--fault", "ball", "--defect-length-mm", "40", "--out", out]) == 2
+    one_error_line(capsys, "ball's circumference")
+    assert main(SIM + ["--fs-hz", "4000", "--out", out]) == 0
+    assert "acbb: warning: fs_hz = 4000 Hz is below 2.5 x 3 x BPFI" in capsys.readouterr().err
+    assert main(SIM + ["--radial-load-n", "20000", "--out", out]) == 0
+    assert "exceed the static load rating of qin2020" in capsys.readouterr().err
+    # ISO 76 estimate from the geometry against the SKF catalogue's C0 = 7.8 kN for a 6205
+    assert static_load_rating_n(skf)[0] == pytest.approx(7800, rel=0.03)
+    with pytest.raises(ValueError, match="defect_length_mm"):
+        gen.generate(grid_from_dict(GRID | {"grid": GRID["grid"] | {"defect_length_mm": [200.0]}}), tmp_path / "ds",
+                     n_jobs=1, progress=False)
+    assert not (tmp_path / "ds").exists()
+    # a dry run says the same before anything is simulated
+    low_fs = grid_from_dict(GRID | {"signal": {"fs_hz": 1000, "duration_s": 0.05},
+                                    "transfer_path": {"frequency_hz": [100, 400]}})
+    gen.dry_run(low_fs, tmp_path / "ds")
+    assert "acbb: warning: signal.fs_hz = 1000 Hz is below 2.5 x 3 x BPFI" in capsys.readouterr().err
+    assert not (tmp_path / "ds").exists()
+
+
+def test_two_writers_of_one_dataset_or_run(tmp_path, capsys):
+    from acbb_sim.dataset.checks import folder_lock
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(GRID))
+    out = tmp_path / "ds"
+    with folder_lock(out):  # as another `acbb generate` would hold it
+        assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "is being used by another acbb process" in err and not out.exists()
+    assert not list(tmp_path.glob(".*acbb-lock"))
+    assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1"]) == 0
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with folder_lock(out, "--data", shared=True):  # a training reading the dataset: no --overwrite under it
+        grid.write_text(json.dumps(dict(GRID, seed=GRID["seed"] + 1)))
+        assert main(["generate", "--grid", str(grid), "--out", str(out), "--no-progress", "--n-jobs", "1",
+                     "--overwrite"]) == 2
+    assert "is being used by another acbb process" in capsys.readouterr().err
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before  # nothing lost
+    run = tmp_path / "run"
+    with folder_lock(run):  # a second `acbb train` into one --out
+        assert main(["train", "--data", str(out), "--out", str(run), "--epochs", "1"]) == 2
+    assert "--out: " in capsys.readouterr().err and not run.exists()
+
+
+def test_resources_are_checked_before_any_work(tmp_path, capsys, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(dict(GRID, samples_per_condition=10**9)))  # 4e9 samples: the plan alone is ~800 GB
+    for extra in (["--dry-run"], []):
+        assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress", *extra]) == 2
+        one_error_line(capsys, "the plan of 4,000,000,000 samples")
+    assert not (tmp_path / "ds").exists()
+    # a floor relative to the reference fault at 0.5 rpm: 8 revolutions are 960 s of signal at 51.2 kHz, simulated
+    slow = dict(GRID, signal={"fs_hz": 51200, "duration_s": 0.01},
+                grid=dict(GRID["grid"], speed_rpm=[0.5]), noise={"floor_rel": [0.01, 0.1]})
+    grid.write_text(json.dumps(slow))
+    monkeypatch.setattr("acbb_sim.dataset.checks.available_memory_bytes", lambda: 2e9)
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
+    one_error_line(capsys, "the reference-level simulation of the floor (960 s: 8 revolutions at 0.5 rpm")
+    # a disk with less free space than the dataset needs: refused before the folder is made, --dry-run says so
+    grid.write_text(json.dumps(dict(GRID, samples_per_condition=50)))
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 1000, 1000))
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--no-progress"]) == 2
+    one_error_line(capsys, "more, 1.0 kB are free on the disk of")
+    assert not (tmp_path / "ds").exists()
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 0
+    assert "would refuse: the dataset needs about" in capsys.readouterr().out

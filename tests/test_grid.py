@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import one_error_line
 
 from acbb_sim.cli.acbb import main
 from acbb_sim.dataset.grid import Range, grid_from_dict, load_grid
@@ -514,3 +515,31 @@ def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path):
     with pytest.raises(GridError) as e:
         load_grid(few)
     assert "aliases" not in str(e.value)
+
+
+# --- implausible noise and defect sizes: refused or warned before anything is simulated -----------------------------
+
+GRID = {  # 4 conditions x 1 sample of 0.01 s of the CWRU bearing: cheap
+    "schema_version": 1, "dataset_id": "err", "seed": 1, "bearing": "skf6205", "model": "high_speed",
+    "signal": {"fs_hz": 12000, "duration_s": 0.01},
+    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0],
+             "fault": ["healthy", "outer_race", "inner_race", "ball"], "defect_length_mm": [0.178]},
+    "samples_per_condition": 1, "splits": {"fractions": {"train": 0.5, "validation": 0.25, "test": 0.25}},
+}
+
+
+def test_implausible_noise_and_defects(tmp_path, capsys):
+    grid = tmp_path / "g.yaml"
+    grid.write_text(json.dumps(dict(GRID, noise={"snr_db": -200})))
+    assert main(["generate", "--grid", str(grid), "--out", str(tmp_path / "ds"), "--dry-run"]) == 2
+    one_error_line(capsys, "noise.snr_db: must be >= -40, got -200")
+    small = tmp_path / "g.json"
+    small.write_text(json.dumps(dict(GRID, grid=dict(GRID["grid"], defect_length_mm=[1e-9]))))
+    assert main(["generate", "--grid", str(small), "--out", str(tmp_path / "ds"), "--dry-run"]) == 0
+    warnings = [ln for ln in capsys.readouterr().err.splitlines() if "defect_length_mm" in ln]
+    assert warnings == ["acbb: warning: grid.defect_length_mm: 1e-09 mm (a fault) is below 1 um: the signal is the "
+                        "healthy bearing's, and its rows carry a fault label on a healthy signal"]
+    assert main(["simulate", "--preset", "skf6205", "--speed-rpm", "1797", "--radial-load-n", "300",
+                 "--axial-load-n", "0", "--fault", "outer_race", "--defect-length-mm", "0.0005", "--duration-s", "0.01",
+                 "--fs-hz", "12000", "--out", str(tmp_path / "one.parquet")]) == 0
+    assert "0.0005 mm (outer race) is below 1 um" in capsys.readouterr().err

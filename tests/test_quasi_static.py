@@ -1,10 +1,13 @@
+import json
 import math
 
 import numpy as np
 import pytest
+from conftest import one_error_line
 from numpy.testing import assert_allclose
 from scipy import optimize
 
+from acbb_sim.cli.acbb import main
 from acbb_sim.physics.hertz import bearing_hertz_constants
 from acbb_sim.physics.quasi_static import (
     ball_equilibrium,
@@ -275,3 +278,18 @@ def test_simulate_turns_a_failed_status_into_the_error(skf):
     cfg = SimulationConfig(bearing=skf, speed_rpm=30000, radial_load_n=0.0, axial_load_n=1e6, duration_s=0.001)
     with pytest.raises(QuasiStaticError, match="on the way to 30000 rpm"):
         simulate(cfg)
+
+
+# --- a failed solve on the command line: one line naming the speed -------------------------------------------
+
+def test_quasi_static_failure_names_the_requested_speed_and_small_loads_solve(capsys):
+    assert main(["bearing", "--preset", "skf6205", "--speed-rpm", "30000", "--axial-load-n", "1e6",
+                 "--radial-load-n", "0"]) == 2
+    line = one_error_line(capsys, "on the way to 30000 rpm")
+    assert "Fa = 1e+06 N" in line
+    # a small axial load alone, lifted off by F_c at speed, used to end in a singular Jacobian
+    assert main(["bearing", "--preset", "skf6205", "--speed-rpm", "30000", "--axial-load-n", "1",
+                 "--radial-load-n", "0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["frequencies_hz"]["bpfo"] > 0
+    assert main(["bearing", "--preset", "qin2020", "--speed-rpm", "1e9"]) == 2  # used to never return
+    one_error_line(capsys, "beyond the 1e+07")

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from acbb_sim.cli.acbb import main
+from training.evaluate import load_checkpoint
+from training.train import load_config
 
 # 2 speeds x 4 classes x 2 samples of 0.1 s at 12 kHz (1200 samples): a couple of seconds to simulate.
 GRID = ("schema_version: 1\ndataset_id: tiny-workflow\nseed: 3\nbearing: skf6205\nmodel: original\n"
@@ -298,26 +300,6 @@ def test_sim2real_follows_the_grids_recommended_training_keys(tmp_path):
     assert (tmp_path / "s2r" / "report-1-tiny_manifest-small" / "metrics.json").is_file()
 
 
-def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
-    """scripts/experiments/dev_sets.py --only mfpt, then --only cwru with the same tag: one summary of all four sets; a
-    summary of another recipe is replaced, with a note."""
-    merge = load_script("experiments/dev_sets").merge_record
-
-    def run(name, sets, recipe=("seed=0",), seeds=1):
-        return {"set": list(recipe), "seeds": seeds, "seconds": {name: {"total": 1.0}},
-                "rows": [{"set": s, "workflow": name, "accuracy": 0.5} for s in sets]}
-
-    mfpt = run("mfpt", ["MFPT"])
-    cwru = run("cwru", ["CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE"])
-    both = merge(mfpt, cwru)
-    assert [r["set"] for r in both["rows"]] == ["MFPT", "CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE"]
-    assert set(both["seconds"]) == {"mfpt", "cwru"}
-    again = merge(both, run("cwru", ["CWRU 12k DE"]))  # a rerun of one workflow replaces its own rows only
-    assert [r["set"] for r in again["rows"]] == ["MFPT", "CWRU 12k DE"]
-    other = run("cwru", ["CWRU 12k DE"], recipe=("seed=1",))
-    assert merge(mfpt, other) == other and "another recipe" in capsys.readouterr().err
-
-
 def test_summary_shows_the_subset_and_its_all_window_ceiling():
     from acbb_sim.cli.workflow import _summary_md
 
@@ -337,22 +319,17 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
     assert "called by the network's own (training) prior" in md  # a summary without the key: no prior stated
 
 
-def test_dev_sets_means_over_the_five_sets(load_script):
-    """The figures a choice is judged by: mean accuracy and mean recall per class over the five development
-    sets, on all windows and with the label-consistent subsets in place, and the worst set's false alarms."""
-    dev = load_script("experiments/dev_sets")
-    assert len(dev.DEV_SETS) == 5 and "HIT-SM MFS" in dev.DEV_SETS
+def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path):
+    """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5;
+    one network on the plain and one on the whitened envelope spectrum (what acbb train does)."""
+    from acbb_sim.cli.workflow import train_run
 
-    def row(name, acc, rec, fa):
-        return {"set": name, "accuracy": acc, "balanced_accuracy": rec, "false_alarm_rate": fa}
-
-    rows = [row("CWRU 12k DE", 0.8, 0.7, 0.1), row("CWRU 12k DE label-consistent", 1.0, 0.9, 0.1),
-            row("CWRU 48k DE", 0.6, 0.5, 0.2), row("CWRU 48k DE label-consistent", 0.9, 0.8, 0.2),
-            row("CWRU 12k FE", 0.7, 0.6, 0.4), row("MFPT", 0.9, 0.9, None), row("HIT-SM MFS", 0.5, 0.5, 0.3)]
-    lines = dev.development_means(rows)
-    assert len(lines) == 2
-    all_w, lc = lines
-    assert f"{(0.8 + 0.6 + 0.7 + 0.9 + 0.5) / 5:9.3f} {'':9s} {(0.7 + 0.5 + 0.6 + 0.9 + 0.5) / 5:9.3f}" in all_w
-    assert f"{(1.0 + 0.9 + 0.7 + 0.9 + 0.5) / 5:9.3f} {'':9s} {(0.9 + 0.8 + 0.6 + 0.9 + 0.5) / 5:9.3f}" in lc
-    assert "   0.400 (the false-alarm figure: the worst set's)" in all_w
-    assert dev.development_means(rows[:-1]) == []  # a set missing: no mean
+    run = train_run(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
+                                       "batch_size": 8, "threads": 2}))
+    assert run["n_members"] == 2 and [m["view"] for m in run["members"]] == ["none", "whitened"]
+    for member in run["members"]:
+        m = json.loads((tmp_path / "run" / member["path"]).with_name("metrics.json").read_text())
+        assert m["n_validation_windows"] == 4 * 1 + 4 * 3
+        _, ckpt = load_checkpoint(tmp_path / "run" / member["path"])
+        assert ckpt["window"]["window_revolutions"] == 5.0 and ckpt["window"]["envelope_log"]
+        assert ckpt["window"]["envelope_whiten"] == member["view"]

@@ -2,7 +2,7 @@
 #
 # Geometry as quoted in shared/realdata/README.md: 8 rolling elements, element diameter 0.235 in (5.969 mm),
 # pitch diameter 1.245 in (31.623 mm), contact angle 0 deg. At 25 Hz shaft rate this gives BPFO 81.1 Hz,
-# BPFI 118.9 Hz, BSF 63.9 Hz, FTF 10.1 Hz (tests/test_realdata.py checks them against acbb_sim.physics.kinematics; the
+# BPFI 118.9 Hz, BSF 63.9 Hz, FTF 10.1 Hz (tests/test_bearing.py checks them against acbb_sim.physics.kinematics; the
 # files' own FTF variable, 14.84 Hz, is wrong).
 #
 # MFPT does not publish the rest; these are assumptions, as in skf6205_cwru.yaml: groove curvature ratios

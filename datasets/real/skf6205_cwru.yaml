@@ -3,7 +3,7 @@
 # Geometry from the CWRU bearing page, as quoted in shared/realdata/README.md: 9 balls, ball diameter
 # 0.3126 in (7.940 mm), pitch diameter 1.537 in (39.04 mm), contact angle 0 deg. The page lists the defect
 # frequencies as multiples of shaft speed: BPFI 5.4152, BPFO 3.5848, FTF 0.39828, 2 x BSF 4.7135
-# (tests/test_realdata.py checks these ratios against acbb_sim.physics.kinematics).
+# (tests/test_bearing.py checks these ratios against acbb_sim.physics.kinematics).
 #
 # CWRU does not publish the rest; these fields are the acbb_sim `skf6205` preset's (acbb_sim/physics/bearing.py):
 # groove curvature ratios f_i = f_o = 0.52 (typical deep-groove value, Harris & Kotzalas 2007 Vol. 1 ch. 2),

@@ -1,6 +1,6 @@
 # The `acbb train` keys with their defaults, the recipe measured best across the development sets (README,
 # "Results"). Generated from the key table (training/keys.py) by `python scripts/readme_tables.py`; do not edit
-# (tests/test_training.py checks that it is what the table gives). Use it as `acbb train --config FILE`; any key may
+# (tests/test_keys.py checks that it is what the table gives). Use it as `acbb train --config FILE`; any key may
 # be overridden with `--set KEY=VALUE`. A key given here wins over the one a dataset recommends; `data` and `out`
 # are set by --data and --out.
 

@@ -1,11 +1,18 @@
+"""``acbb_sim.dataset.recordings``: the real-data loaders and manifests (the shipped manifests against the
+recordings, the manifest format's errors), and where a manifest's recordings are: the real-data root
+(``--real-dir`` / ``ACBB_REAL_DATA``, ``# root: data``) or the manifest's own folder, with errors naming what is
+missing (docs/real-data.md)."""
+
 import csv
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REALDATA
+from conftest import HEADER, REALDATA, ROOT_LINE, _grid, _signal
 
+from acbb_sim.cli.acbb import main
+from acbb_sim.dataset.grid import grid_from_dict
 from acbb_sim.dataset.recordings import (
     CWRU12K_LABEL_INCONSISTENT,
     CWRU48K_LABEL_INCONSISTENT,
@@ -16,10 +23,8 @@ from acbb_sim.dataset.recordings import (
     parse_real_spec,
     read_manifest,
 )
-from acbb_sim.physics.bearing import get_preset, load_bearing
-from acbb_sim.physics.kinematics import kinematic_frequencies
-from training.baseline import envelope_diagnosis
-from training.windows import cut_windows
+from acbb_sim.dataset.validate import GridError
+from acbb_sim.physics.bearing import load_bearing
 
 CWRU = REALDATA / "cwru"
 needs_cwru = pytest.mark.skipif(not CWRU.is_dir(), reason=f"real CWRU data not found at {CWRU}")
@@ -39,7 +44,6 @@ CWRU12 = REALDATA / "cwru" / "12k_DE"
 needs_cwru12 = pytest.mark.skipif(
     not CWRU12.is_dir(), reason=f"real CWRU 12 kHz data not found at {CWRU12} (used by {CWRU12_DE_MANIFEST.name})")
 MFPT_MANIFEST = REAL_SETS / "mfpt_manifest.csv"
-MFPT_BEARING = REAL_SETS / "mfpt_nice.yaml"
 MFPT = REALDATA / "mfpt"
 needs_mfpt = pytest.mark.skipif(
     not MFPT.is_dir(), reason=f"real MFPT data not found at {MFPT} (used by {MFPT_MANIFEST.name})")
@@ -87,33 +91,6 @@ def test_cwru_loader_flags_the_label_inconsistent_files():
     recs48 = load_cwru(CWRU, subsets=("48k_DE",), fs_hz=None, exclude_positions=())
     assert {r.name for r in recs48 if not r.meta["label_consistent"]} == CWRU48_INCONSISTENT
     assert CWRU48K_LABEL_INCONSISTENT == {174, 201, 226} and sum(r.meta["label_consistent"] for r in recs48) == 10
-
-
-@needs_cwru
-def test_envelope_baseline_finds_clear_faults():
-    # Smith & Randall (MSSP 2015): inner-race and most outer-race files show their fault line clearly.
-    recs = {r.name: r for r in load_cwru(CWRU)}
-    for name, label in (("12k_Drive_End_IR007_0_105", "inner_race"), ("12k_Drive_End_OR021@6_1_235", "outer_race")):
-        r = recs[name]
-        calls = [envelope_diagnosis(w, r.fs_hz, r.frequencies_hz)[0] for w in cut_windows(r.signal, 2048)]
-        assert np.mean([c == label for c in calls]) > 0.9
-
-
-def test_cwru_bearing_yaml_kinematic_ratios():
-    # CWRU bearing page, quoted in shared/realdata/README.md: multiples of shaft speed for the SKF 6205-2RS JEM.
-    b = load_bearing(CWRU48_BEARING)
-    f = {k: v / 30.0 for k, v in kinematic_frequencies(b, 1800.0).items()}  # 1800 rpm = 30 Hz shaft
-    assert f["bpfo"] == pytest.approx(3.5848, rel=1e-4)
-    assert f["bpfi"] == pytest.approx(5.4152, rel=1e-4)
-    assert f["ftf"] == pytest.approx(0.39828, rel=2e-4)  # 0.39831 from z, D, dm as printed
-    assert f["two_bsf"] == pytest.approx(4.7135, rel=1e-4)  # the page's "BSF" is 2 x BSF
-    # The fields CWRU does not publish come from the skf6205 preset.
-    p = get_preset("skf6205")
-    assert b.name == "skf6205_cwru" and (b.n_balls, b.contact_angle) == (p.n_balls, p.contact_angle)
-    for key in ("ball_diameter", "pitch_diameter", "inner_groove_radius", "outer_groove_radius", "radial_clearance",
-                "ring_mass", "damping"):
-        assert getattr(b, key) == pytest.approx(getattr(p, key), rel=1e-12), key
-    assert (b.ball_material, b.race_material) == (p.ball_material, p.race_material)
 
 
 @needs_cwru48
@@ -187,15 +164,6 @@ def test_cwru12k_fe_manifest_is_the_de_manifest_on_the_fan_end_channel():
     assert not np.allclose(m["X105_FE_time"], m["X105_DE_time"])
 
 
-def test_mfpt_bearing_yaml_defect_frequencies():
-    # shared/realdata/README.md: the NICE bearing at 25 Hz shaft rate: BPFO 81.1, BPFI 118.9, BSF 63.9, FTF 10.1 Hz.
-    f = kinematic_frequencies(load_bearing(MFPT_BEARING), 1500.0)
-    assert (f["bpfo"], f["bpfi"], f["bsf"], f["ftf"]) == pytest.approx((81.1, 118.9, 63.9, 10.1), abs=0.05)
-    b = load_bearing(MFPT_BEARING)
-    assert (b.name, b.n_balls, b.contact_angle) == ("mfpt_nice", 8, 0.0)
-    assert (b.f_i, b.f_o) == pytest.approx((0.52, 0.52))
-
-
 @needs_mfpt
 def test_mfpt_manifest_loads_every_recording():
     import scipy.io
@@ -239,33 +207,8 @@ def test_hitsm_manifest_matches_the_shared_one():
             assert r.defect_size_mm == pytest.approx(arc_mm[r.label] * arc, abs=5e-4), r.name
 
 
-@needs_cwru48
-def test_envelope_baseline_inner_race_48k():
-    # Smith & Randall (MSSP 2015): IR007 shows its BPFI line clearly. 8192 samples at 48 kHz = 170 ms, the same
-    # duration as the 2048-sample windows of the 12 kHz test above.
-    r = next(r for r in load_manifest(CWRU48_MANIFEST) if r.name == "48k_Drive_End_IR007_0_109")
-    calls = [envelope_diagnosis(w, r.fs_hz, r.frequencies_hz)[0] for w in cut_windows(r.signal, 8192)]
-    assert len(calls) == 29
-    assert np.mean([c == "inner_race" for c in calls]) > 0.9
-
-
-def test_envelope_baseline_synthetic():
-    fs, f0 = 12000.0, 107.0
-    t = np.arange(8192) / fs
-    rng = np.random.default_rng(0)
-    x = rng.normal(size=t.size)
-    for t0 in np.arange(0, t[-1], 1 / f0):
-        m = t >= t0
-        x[m] += 8 * np.exp(-(t[m] - t0) * 800) * np.sin(2 * np.pi * 3000 * (t[m] - t0))
-    freqs = {"shaft": 30.0, "bpfo": f0, "bpfi": 162.0, "bsf": 70.7}
-    assert envelope_diagnosis(x, fs, freqs)[0] == "outer_race"
-    assert envelope_diagnosis(rng.normal(size=t.size), fs, freqs)[0] == "healthy"
-
-
-def test_cut_windows():
-    w = cut_windows(np.arange(10.0), 4)
-    assert w.shape == (2, 4) and w[1, 0] == 4
-    assert cut_windows(np.arange(3.0), 4).shape == (0, 4)
+# ------------------------------------------------------------------------------------------------------------
+# The manifest format and its errors
 
 
 def _write_manifest(tmp_path, rows, header="path,label,fs_hz,speed_rpm,bearing"):
@@ -425,3 +368,109 @@ def test_a_signal_file_that_is_not_one_is_named_not_quoted(tmp_path, name, match
     with pytest.raises(RealDataError, match=match) as e:
         load_manifest(m)
     assert "secret" not in str(e.value)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# The real-data root: where a manifest's recordings are (the root, or the manifest's own folder)
+
+
+@pytest.fixture()
+def roots(tmp_path):
+    """Two real-data roots holding ``machine/bg.npy`` (different signals), and a root-relative manifest in
+    ``sets/`` that lists it."""
+    a = _signal(tmp_path / "root_a" / "machine" / "bg.npy", seed=1)
+    b = _signal(tmp_path / "root_b" / "machine" / "bg.npy", seed=2)
+    (tmp_path / "sets").mkdir()
+    m = tmp_path / "sets" / "m.csv"
+    m.write_text("# my recordings, kept wherever the machine's data lives\n" + ROOT_LINE + HEADER
+                 + "machine/bg.npy,healthy,48000,1796,skf6205,,,0,1.5\n")
+    return {"a": (tmp_path / "root_a", a), "b": (tmp_path / "root_b", b), "manifest": m, "tmp": tmp_path}
+
+
+def test_a_root_manifest_reads_under_the_env_root_and_the_flag_wins(roots, monkeypatch):
+    (root_a, a), (root_b, b) = roots["a"], roots["b"]
+    monkeypatch.setenv("ACBB_REAL_DATA", str(root_a))
+    (rec,) = load_manifest(roots["manifest"])
+    np.testing.assert_array_equal(rec.signal, a[:72000])
+    assert Path(rec.meta["path"]) == root_a / "machine" / "bg.npy"
+    (rec,) = load_manifest(roots["manifest"], real_dir=root_b)  # --real-dir over ACBB_REAL_DATA
+    np.testing.assert_array_equal(rec.signal, b[:72000])
+    (rec,) = parse_real_spec(f"manifest:{roots['manifest']}", fs_hz=None, real_dir=root_b)
+    assert Path(rec.meta["path"]) == root_b / "machine" / "bg.npy"
+    monkeypatch.delenv("ACBB_REAL_DATA")
+    (rec,) = load_manifest(roots["manifest"], real_dir=str(root_a))  # the flag alone
+    np.testing.assert_array_equal(rec.signal, a[:72000])
+
+
+def test_line_numbers_count_the_comment_lines(roots, monkeypatch):
+    monkeypatch.setenv("ACBB_REAL_DATA", str(roots["a"][0]))
+    (rec,) = load_manifest(roots["manifest"])
+    assert rec.meta["line"] == 4  # two comment lines, the header, the row
+    m = roots["manifest"]
+    m.write_text(m.read_text() + "machine/bg.npy,faulty,48000,1796,skf6205,,,1.5,\n")
+    with pytest.raises(RealDataError, match=r"m.csv line 5: label must be one of"):
+        load_manifest(m)
+
+
+def test_no_root_is_one_clear_error_naming_the_manifest_the_root_and_the_first_file(roots, monkeypatch, capsys):
+    monkeypatch.delenv("ACBB_REAL_DATA", raising=False)
+    with pytest.raises(RealDataError) as e:
+        load_manifest(roots["manifest"])
+    msg = str(e.value)
+    assert str(roots["manifest"]) in msg and "--real-dir" in msg and "ACBB_REAL_DATA" in msg
+    assert "the first file it needs is machine/bg.npy" in msg
+    # the same through the command line, before anything is generated: one line, exit status 2
+    out = roots["tmp"] / "s2r"
+    assert main(["sim2real", "--grid", "quick", "--real", f"manifest:{roots['manifest']}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acbb: error: ") and err.count("\n") == 1 and msg in err and not out.exists()
+    # a grid's background manifest: the same message under its key
+    grid = _grid() | {"background": {"manifest": "m.csv"}}
+    with pytest.raises(GridError, match=r"background.manifest: .*m.csv: its recordings are relative to the "
+                                        r"real-data root .* --real-dir DIR or set ACBB_REAL_DATA"):
+        grid_from_dict(grid, base_dir=roots["manifest"].parent)
+
+
+def test_a_missing_file_under_the_root_names_the_root_and_the_file(roots, monkeypatch):
+    root_a = roots["a"][0]
+    (root_a / "machine" / "bg.npy").unlink()
+    monkeypatch.setenv("ACBB_REAL_DATA", str(root_a))
+    with pytest.raises(RealDataError) as e:
+        load_manifest(roots["manifest"])
+    msg = str(e.value)
+    assert msg.startswith("m.csv line 4: signal file not found: ") and str(root_a / "machine" / "bg.npy") in msg
+    assert f"under the real-data root {root_a}, from ACBB_REAL_DATA" in msg
+    with pytest.raises(RealDataError, match=r"real-data root .*nowhere \(from --real-dir\) is not a folder; the "
+                                            r"manifest reads machine/bg.npy under it"):
+        load_manifest(roots["manifest"], real_dir=roots["tmp"] / "nowhere")
+
+
+def test_a_root_one_level_too_deep_is_named(roots):
+    (roots["tmp"] / "root_a" / "other").mkdir()
+    with pytest.raises(RealDataError, match=r"it is under .*root_a: give that folder as the root"):
+        load_manifest(roots["manifest"], real_dir=roots["tmp"] / "root_a" / "other")
+
+
+def test_a_root_value_other_than_data_or_manifest_is_refused(tmp_path):
+    (tmp_path / "m.csv").write_text("# root: somewhere\n" + HEADER)
+    with pytest.raises(RealDataError, match=r"m.csv line 1: root must be data .* or manifest"):
+        load_manifest(tmp_path / "m.csv")
+
+
+def test_user_manifests_relative_to_their_own_file_still_work(roots, monkeypatch):
+    # no directive (today's manifests, the my_machine template's), or `# root: manifest`: relative to the CSV,
+    # whatever ACBB_REAL_DATA or --real-dir say; an absolute path needs no root under either rule
+    tmp = roots["tmp"]
+    x = _signal(tmp / "mine" / "recordings" / "run.npy", seed=3)
+    monkeypatch.setenv("ACBB_REAL_DATA", str(roots["a"][0]))
+    for head in ("", "# root: manifest\n", "# a comment, no directive\n"):
+        (tmp / "mine" / "m.csv").write_text(head + HEADER + "recordings/run.npy,healthy,48000,1796,skf6205,,,,\n")
+        monkeypatch.chdir(roots["a"][0])  # the working directory plays no part either
+        for real_dir in (None, roots["b"][0]):
+            (rec,) = load_manifest(tmp / "mine" / "m.csv", real_dir=real_dir)
+            np.testing.assert_array_equal(rec.signal, x)
+    monkeypatch.delenv("ACBB_REAL_DATA")
+    (tmp / "abs.csv").write_text(ROOT_LINE + HEADER + f"{tmp / 'mine' / 'recordings' / 'run.npy'},healthy,48000,1796,"
+                                 f"skf6205,,,,\n")
+    (rec,) = load_manifest(tmp / "abs.csv")  # `# root: data`, yet nothing relative: no root needed
+    np.testing.assert_array_equal(rec.signal, x)

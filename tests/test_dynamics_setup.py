@@ -1,6 +1,7 @@
-"""The long-step rule of the integrator (``build_setup(step_rule="long")``, what ``simulate`` uses) and the speed
-lattice of the ball-force tables: the error bound against a fine-step reference, the interpolant, the grid rule,
-bit-identity where nothing is long, and that the lattice keeps the forces within its tolerance."""
+"""``acbb_sim.physics.dynamics_setup``: the long-step rule of the integrator (``build_setup(step_rule="long")``,
+what ``simulate`` uses) and the speed lattice of the ball-force tables: the error bound against a fine-step
+reference, the grid rule, bit-identity where nothing is long, and that the lattice keeps the forces within its
+tolerance (the long steps' interpolant is the kernel's: tests/test_dynamics.py)."""
 
 import math
 
@@ -9,7 +10,7 @@ import pytest
 
 from acbb_sim.dataset.simulate import oversample_factor
 from acbb_sim.physics.defects import DefectSpec
-from acbb_sim.physics.dynamics import FORCE_TOLERANCE, _hermite_state, integrate, integrate_batch
+from acbb_sim.physics.dynamics import FORCE_TOLERANCE, integrate, integrate_batch
 from acbb_sim.physics.dynamics_reference import solve_ivp_reference
 from acbb_sim.physics.dynamics_setup import (
     _force_table,
@@ -69,26 +70,6 @@ def test_long_steps_agree_with_solve_ivp(skf):
     assert s.n_rk_steps < 0.3 * s.n_steps
     ref = _y(solve_ivp_reference(s, rtol=1e-8, max_step=2e-6), CWRU_FS)
     assert _rel_rms(_y(integrate(s), CWRU_FS), ref, skip=10) < 2e-3
-
-
-def test_hermite_interpolant_is_exact_for_a_quintic():
-    # Quintic Hermite through x, v, a at both ends reproduces any polynomial of degree <= 5 and its derivative.
-    c = np.array([[0.3, -1.0, 2.0, 0.5, -0.7, 1.1], [1.0, 0.2, -0.4, 0.9, 0.0, -2.0], [-0.5, 0.0, 0.0, 1.0, 3.0, 0.4]])
-
-    def state(t):  # (x, y, z, vx, vy, vz) and the right-hand side (v, a) of x(t) = sum c_k t^k
-        k = np.arange(6)
-        x = c @ t ** k
-        v = c[:, 1:] @ (k[1:] * t ** (k[1:] - 1))
-        a = c[:, 2:] @ (k[2:] * (k[2:] - 1) * t ** (k[2:] - 2))
-        return np.concatenate([x, v]), np.concatenate([v, a])
-
-    t0, h = 0.2, 0.7
-    s0, a0 = state(t0)
-    s1, a1 = state(t0 + h)
-    out = np.empty(6)
-    for th in (0.1, 0.37, 0.5, 0.93):
-        _hermite_state(s0, a0, s1, a1, h, th, out)
-        np.testing.assert_allclose(out, state(t0 + th * h)[0], rtol=1e-12, atol=1e-12)
 
 
 def test_one_interval_long_steps_are_the_fixed_rule_bit_for_bit(skf):

@@ -1,5 +1,5 @@
-"""Shaft-rate and mains amplitude modulation (Randall & Antoni, MSSP 25 (2011) 485): the lines they put into the
-envelope spectrum."""
+"""``acbb_sim.dataset.simulate``: the shaft-rate and mains amplitude modulation (Randall & Antoni, MSSP 25 (2011)
+485), the structural floor and the tones of one sample: the lines they put into the envelope spectrum."""
 
 import numpy as np
 import pytest

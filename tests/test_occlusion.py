@@ -1,0 +1,35 @@
+"""``scripts/experiments/occlusion.py``: the spans of the order axis a model's call rests on."""
+
+import numpy as np
+
+
+def _manifest(tmp_path, n=6000):
+    rng = np.random.default_rng(0)
+    rows = []
+    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
+        np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
+    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
+                                    + "\n".join(rows) + "\n")
+    return f"manifest:{tmp_path / 'm.csv'}"
+
+
+def test_occlusion_script_names_the_spans_a_call_rests_on(tiny_model, tmp_path, capsys, load_script):
+    """``scripts/experiments/occlusion.py``: per recording of the label, the windows called the class, the low-order
+    level, the spans whose occlusion lowers the class's probability most (largest first); per synthetic class its
+    level."""
+    occ = load_script("experiments/occlusion")
+    orders = np.arange(512) / 16.0
+    x = np.ones((2, 1, 512))
+    x[:, 0, orders < occ.LOW_ORDERS] = 3.0  # the low band 2 over a flat floor (bin 0 left out)
+    np.testing.assert_allclose(occ.low_order_level(x, orders), [2.0, 2.0])
+    spec = _manifest(tmp_path)
+    assert occ.main(["--model", str(tiny_model), "--real", spec, "--cls", "ball",
+                     "--data", str(tiny_model.parent.parent / "ds")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("r0: ") and "called ball, median p(ball) " in out[0] and "low-order level" in out[0]
+    assert out[1].startswith("  spans whose occlusion lowers it most: ") and out[1].count(" orders ") == occ.TOP
+    drops = [float(part.split(" orders ")[1]) for part in out[1].split(": ", 1)[1].split(", ")]
+    assert drops == sorted(drops, reverse=True)
+    assert [ln.split(":")[0] for ln in out[2:]] == [f"synthetic {c}" for c in
+                                                     ("healthy", "outer_race", "inner_race", "ball")]
