@@ -58,7 +58,8 @@ def test_envelope_baseline_synthetic():
     assert envelope_diagnosis(rng.normal(size=t.size), fs, freqs)[0] == "healthy"
 
 
-# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed ------------------------------
+# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed, to float rounding so that
+# another FFT build still passes --------------------------------------------------------------------------------
 
 def _signal(n, fs_hz, f0_hz, seed, amp=4.0):
     """White noise plus a 3 kHz ring struck at ``f0_hz`` [Hz], decaying over a period."""

@@ -68,7 +68,8 @@ def test_compare_cli_errors(tmp_path, capsys):
     assert "--fs-hz" in capsys.readouterr().err
 
 
-# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed ------------------------------
+# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed, to float rounding so that
+# another FFT build still passes --------------------------------------------------------------------------------
 
 def _signal(n, fs_hz, f0_hz, seed, amp=4.0):
     """White noise plus a 3 kHz ring struck at ``f0_hz`` [Hz], decaying over a period."""

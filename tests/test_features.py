@@ -134,7 +134,8 @@ def test_classical_features_of_a_batch_are_those_of_each_window():
     assert one[:, 3].min() > one[:, 4].max()  # the BPFO band holds more of the SES than the BPFI band
 
 
-# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed ------------------------------
+# --- pinned numbers: what the code before the one-spectrum refactor (fd94123) computed, to float rounding so that
+# another FFT build still passes --------------------------------------------------------------------------------
 
 def _signal(n, fs_hz, f0_hz, seed, amp=4.0):
     """White noise plus a 3 kHz ring struck at ``f0_hz`` [Hz], decaying over a period."""
