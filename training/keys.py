@@ -230,7 +230,8 @@ class TrainConfig:
              "training row, drawn from U(0, bound) once per row: each shaft harmonic 1x..16x present with "
              "probability 1/2 at a random weight and phase, those within 0.25 orders of a fault line left out "
              "(training.data.shaft_modulation). Lines at whole shaft orders in every class, as a real machine's "
-             "unbalance, misalignment and looseness put into a healthy one's envelope; 0: none")
+             "unbalance, misalignment and looseness put into a healthy one's envelope; 0: none (measured and not kept, "
+             "docs/experiments.md)")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",

@@ -121,7 +121,7 @@ slow_am: 0.1
 #   modulation of each training row, drawn from U(0, bound) once per row: each shaft harmonic 1x..16x present with
 #   probability 1/2 at a random weight and phase, those within 0.25 orders of a fault line left out
 #   (training.data.shaft_modulation). Lines at whole shaft orders in every class, as a real machine's unbalance,
-#   misalignment and looseness put into a healthy one's envelope; 0: none
+#   misalignment and looseness put into a healthy one's envelope; 0: none (measured and not kept, docs/experiments.md)
 shaft_lines: 0.0
 
 # order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
