@@ -235,7 +235,7 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
     """``runs`` interrupted ``acbb train`` runs into ``folder`` on the complete dataset ``data``, then the rerun;
     its metrics must equal those of the uninterrupted run ``reference`` (``train_s`` seconds). Prints as it goes."""
     want = _metrics(reference)
-    counts = {s.name: 0 for s in TRAIN_SIGNALS}
+    counts = {s.name: 0 for s in TRAIN_SIGNALS} | {"lost": 0}
     for i in range(1, runs + 1):
         sig = rng.choice(TRAIN_SIGNALS)
         delay = rng.uniform(0.0, train_s)
@@ -259,6 +259,16 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
             # own exit by the signal, the results complete
             print("           the SIGINT came after the run had written its results (exit by the signal); they "
                   "are complete and the reference's", flush=True)
+            continue
+        if rc == 0 and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
+            # A Ctrl-C that reached the process while it imported a compiled extension can surface as that import's
+            # ImportError ("initialization failed", seen at 1.26 s into a run on 2026-12-24), which a library's optional
+            # import then catches: the interrupt is lost and the run completes. Nothing is lost or wrong (the results
+            # are the reference's, the rerun below checks the weights too), but the Ctrl-C was ignored: said, counted
+            counts["SIGINT"] -= 1
+            counts["lost"] += 1
+            print("           LOST: the SIGINT never reached acbb (it came during the imports); the run completed, "
+                  "its results complete and the reference's", flush=True)
             continue
         if rc != EXIT_STATUS[sig]:
             print(f"soak: FAILED: after {sig.name} acbb train exited {rc}, not {EXIT_STATUS[sig]}", flush=True)
@@ -289,7 +299,8 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         return False
     first = runs - sum(counts.values())
     print(f"soak: train: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
-          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}) the rerun gives the "
+          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}"
+          f"{f', {n} SIGINT lost in the imports' if (n := counts['lost']) else ''}) the rerun gives the "
           f"uninterrupted run's metrics ({', '.join(COMPARED)}) and weights (SHA-256)", flush=True)
     return True
 
