@@ -258,3 +258,37 @@ def tiny_model(tmp_path_factory):
                              "train_hop": 256, "epochs": 1,
                              "batch_size": 16, "threads": 1}))
     return d / "run" / "model.pt"
+
+
+def synthetic_rows(n_rows, n_samples, start_id=0, seed=0):
+    """Schema-complete rows with random signals (no physics): for memory and error tests."""
+    import numpy as np
+
+    from training.data import LABELS
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n_rows):
+        fault = LABELS[i % 4]
+        rows.append({
+            "accel_y_m_s2": rng.standard_normal(n_samples).astype(np.float32), "accel_x_m_s2": np.zeros(1, np.float32),
+            "fs_hz": 51200.0, "duration_s": n_samples / 51200.0, "fault": fault,
+            "defect_length_mm": 0.0 if fault == "healthy" else 0.3, "speed_rpm": 10000.0, "radial_load_n": 500.0,
+            "axial_load_n": 500.0, "bearing": "qin2020", "model": "high_speed", "seed": start_id + i,
+            "bpfo_hz": 1363.5, "bpfi_hz": 1803.0, "bsf_hz": 560.0, "ftf_hz": 71.8, "shaft_hz": 166.7,
+            "status": "ok", "sample_id": start_id + i, "condition_id": i % 4, "split": "train"})
+    return rows
+
+
+def noise_manifest(tmp_path, n=6000):
+    """A manifest of four 0.5 s noise recordings at 12 kHz / 1797 rpm, one per class (SKF 6205): ``manifest:PATH``."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
+        np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
+    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
+                                    + "\n".join(rows) + "\n")
+    return f"manifest:{tmp_path / 'm.csv'}"

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HEADER, REALDATA, ROOT_LINE
+from conftest import HEADER, REALDATA, ROOT_LINE, noise_manifest
 
 from acbb_sim.cli.acbb import main
 from acbb_sim.dataset.grid import load_grid
@@ -175,15 +175,6 @@ def test_checkpoint_records_the_training_rate(tiny_model):
     assert torch.load(tiny_model, weights_only=True)["train_fs_hz"] == 12000.0
 
 
-def _manifest(tmp_path, n=6000):
-    rng = np.random.default_rng(0)
-    rows = []
-    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
-        np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
-        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
-    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
-                                    + "\n".join(rows) + "\n")
-    return f"manifest:{tmp_path / 'm.csv'}"
 
 
 def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
@@ -193,7 +184,7 @@ def test_ensemble_pools_member_probabilities(tiny_model, tmp_path):
     from training.benchmark import _inputs, benchmark
     from training.evaluate import load_checkpoint, weights_sha256
 
-    real = _manifest(tmp_path)
+    real = noise_manifest(tmp_path)
     ckpt = torch.load(tiny_model, weights_only=True)
     gen = torch.Generator().manual_seed(1)
     ckpt["model_state"] = {k: v + 0.5 * torch.randn(v.shape, generator=gen) if v.is_floating_point() else v
@@ -229,7 +220,7 @@ def test_ensemble_members_must_match(tiny_model, tmp_path, capsys):
     ckpt["window"] = dict(ckpt["window"], window_length=1024)
     odd = tmp_path / "odd.pt"
     torch.save(ckpt, odd)
-    assert main(["benchmark", "--model", str(tiny_model), str(odd), "--real", _manifest(tmp_path),
+    assert main(["benchmark", "--model", str(tiny_model), str(odd), "--real", noise_manifest(tmp_path),
                  "--out", str(tmp_path / "r")]) != 0
     err = capsys.readouterr().err
     assert "differs from" in err and "'window'" in err and not (tmp_path / "r").exists()
@@ -245,7 +236,7 @@ def test_ensemble_accepts_a_checkpoint_from_before_a_window_field(tiny_model, tm
     ckpt["window"] = {k: v for k, v in ckpt["window"].items() if k != "envelope_whiten"}
     old = tmp_path / "old.pt"
     torch.save(ckpt, old)
-    real = _manifest(tmp_path)
+    real = noise_manifest(tmp_path)
     assert benchmark([tiny_model, old], real, tmp_path / "r")["n_members"] == 2
     # members may read other views of the same windows (one network per envelope_whiten mode) ...
     ckpt["window"]["envelope_whiten"] = "whitened"
@@ -316,7 +307,7 @@ def test_benchmark_scores_the_label_consistent_subset(tiny_model, tmp_path):
 def test_benchmark_without_flags_has_no_subset_block(tiny_model, tmp_path):
     from training.benchmark import benchmark
 
-    m = benchmark(tiny_model, _manifest(tmp_path), tmp_path / "r")
+    m = benchmark(tiny_model, noise_manifest(tmp_path), tmp_path / "r")
     assert "label_consistent" not in m and m["dropped_recordings"] == []
     assert all(r["label_consistent"] for r in m["per_recording"])
     assert "label-consistent" not in (tmp_path / "r" / "summary.md").read_text()
@@ -395,7 +386,7 @@ def test_benchmark_calls_windows_under_the_healthy_prior(tiny_model, tmp_path):
 
     ckpt = torch.load(tiny_model, weights_only=True)
     assert ckpt["class_prior"] == [0.25] * 4  # balanced classes: the network's probabilities are under a uniform prior
-    real = _manifest(tmp_path)
+    real = noise_manifest(tmp_path)
     own = benchmark(tiny_model, real, tmp_path / "own", healthy_prior=None)
     default = benchmark(tiny_model, real, tmp_path / "default")
     assert own["healthy_prior"] is None and default["healthy_prior"] == HEALTHY_PRIOR == 0.5
@@ -423,7 +414,7 @@ def test_healthy_prior_flag(tiny_model, tmp_path, capsys):
 
     assert HEALTHY_PRIOR_DEFAULT == HEALTHY_PRIOR  # the CLI's copy, kept free of the torch import
     assert healthy_prior("none") is None and healthy_prior("0.9") == 0.9
-    real = _manifest(tmp_path)
+    real = noise_manifest(tmp_path)
     for bad in ("1", "0", "-0.1", "half"):
         assert main(["benchmark", "--model", str(tiny_model), "--real", real, "--out", str(tmp_path / "r"),
                      "--healthy-prior", bad]) == 2
@@ -443,7 +434,7 @@ def test_training_stores_a_temperature_and_benchmark_divides_by_it(tiny_model, t
     metrics = json.loads((tiny_model.parent / "metrics.json").read_text())
     assert 0.05 <= ckpt["temperature"] <= 20.0 and metrics["temperature"] == ckpt["temperature"]
     assert metrics["val_nll_calibrated"] <= metrics["val_nll_uncalibrated"] + 1e-9
-    real = _manifest(tmp_path)
+    real = noise_manifest(tmp_path)
     a = benchmark(tiny_model, real, tmp_path / "a", healthy_prior=None)
     ckpt["temperature"] = 2.0 * ckpt["temperature"]
     hotter = tmp_path / "hotter.pt"
@@ -482,7 +473,7 @@ def test_a_damaged_checkpoint_is_named_never_scored(tiny_model, tmp_path, capsys
     torch.save(nan, tmp_path / "nan.pt")
     with pytest.raises(ValueError, match=f"non-finite weights in {key}"):
         load_checkpoint(tmp_path / "nan.pt")
-    assert main(["benchmark", "--model", str(tmp_path / "nan.pt"), "--real", _manifest(tmp_path), "--out",
+    assert main(["benchmark", "--model", str(tmp_path / "nan.pt"), "--real", noise_manifest(tmp_path), "--out",
                  str(tmp_path / "r")]) == 2
     assert "non-finite weights" in capsys.readouterr().err and not (tmp_path / "r").exists()
     old = {k: v for k, v in ckpt.items() if k != "weights_sha256"}  # an intact checkpoint without the key loads

@@ -10,7 +10,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 import torch
-from conftest import TINY, _write_dataset, grid, one_error_line
+from conftest import TINY, _write_dataset, grid, one_error_line, synthetic_rows
 
 from acbb_sim.cli.acbb import main
 from acbb_sim.dataset import generate as gen
@@ -42,20 +42,6 @@ def _copy(src: Path, dst: Path) -> Path:
     return dst
 
 
-def _synthetic_rows(n_rows, n_samples, start_id=0, seed=0):
-    """Schema-complete rows with random signals (no physics): for memory and error tests."""
-    rng = np.random.default_rng(seed)
-    rows = []
-    for i in range(n_rows):
-        fault = LABELS[i % 4]
-        rows.append({
-            "accel_y_m_s2": rng.standard_normal(n_samples).astype(np.float32), "accel_x_m_s2": np.zeros(1, np.float32),
-            "fs_hz": 51200.0, "duration_s": n_samples / 51200.0, "fault": fault,
-            "defect_length_mm": 0.0 if fault == "healthy" else 0.3, "speed_rpm": 10000.0, "radial_load_n": 500.0,
-            "axial_load_n": 500.0, "bearing": "qin2020", "model": "high_speed", "seed": start_id + i,
-            "bpfo_hz": 1363.5, "bpfi_hz": 1803.0, "bsf_hz": 560.0, "ftf_hz": 71.8, "shaft_hz": 166.7,
-            "status": "ok", "sample_id": start_id + i, "condition_id": i % 4, "split": "train"})
-    return rows
 
 
 # --- scanning and streaming -----------------------------------------------------------------------------------------
@@ -99,7 +85,7 @@ def test_streaming_memory_is_flat(tmp_path):
     def build(name, n_row_groups):
         out = tmp_path / name
         (out / "data").mkdir(parents=True)
-        rows = _synthetic_rows(32 * n_row_groups, 16384)
+        rows = synthetic_rows(32 * n_row_groups, 16384)
         return _write_dataset(out, {"train": rows}, row_group_size=32), 32 * n_row_groups * 16384 * 4
 
     def peak_growth(folder):
@@ -210,6 +196,21 @@ def augmented_inputs(files, augment, epoch=0, spec=AUGMENT_SPEC, seed=3):
     return [(int(item[3]), item[0].numpy()) for item in ds]
 
 
+def modulated_row_faults(files, got, modulation, spec=AUGMENT_SPEC) -> set:
+    """Asserts that each row's inputs in ``got`` (``augmented_inputs``) are the clean reader's on ``sig *
+    modulation(sig, meta)``; returns the rows' classes."""
+    faults = set()
+    for f in files:
+        for rg in range(pq.ParquetFile(f).num_row_groups):
+            for sig, meta in iter_rows(f, rg, spec.channels):
+                w = spec.cut(sig * modulation(sig, meta), meta["fs_hz"], meta["speed_rpm"])
+                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
+                mine = np.stack([x for i, x in got if i == int(meta["sample_id"])])
+                np.testing.assert_allclose(mine, want, atol=1e-6)
+                faults.add(meta["fault"])
+    return faults
+
+
 def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_dataset):
     """With ``speed_error`` e, a row's windows are cut and order-tracked at its speed x (1 + eps), eps from
     U(-e, e) drawn once per row from (seed, sample_id): its inputs are those of the clean reader at that speed,
@@ -279,23 +280,13 @@ def test_slow_am_modulates_each_row_once_in_every_class(fixture_dataset):
     from training.data import Augment, slow_modulation
 
     files = split_files(fixture_dataset, "train")
-    spec = AUGMENT_SPEC
 
     def inputs(augment, epoch=0):
         return augmented_inputs(files, augment, epoch)
 
     got = inputs(Augment(slow_am=0.3))
-    faults = set()
-    for f in files:
-        for rg in range(pq.ParquetFile(f).num_row_groups):
-            for sig, meta in iter_rows(f, rg, spec.channels):
-                sid = int(meta["sample_id"])
-                mod = slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.3, 3, sid)
-                w = spec.cut(sig * mod, meta["fs_hz"], meta["speed_rpm"])
-                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
-                mine = np.stack([x for i, x in got if i == sid])
-                np.testing.assert_allclose(mine, want, atol=1e-6)
-                faults.add(meta["fault"])
+    faults = modulated_row_faults(files, got, lambda sig, meta: slow_modulation(
+        sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.3, 3, int(meta["sample_id"])))
     assert "healthy" in faults
     assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, inputs(Augment(slow_am=0.3), epoch=1),
                                                               strict=True))
@@ -347,22 +338,14 @@ def test_shaft_lines_modulate_each_row_once_and_raise_whole_orders(fixture_datas
     files = split_files(fixture_dataset, "train")
     spec = AUGMENT_SPEC
     got = augmented_inputs(files, Augment(shaft_lines=0.5))
-    faults = set()
-    for f in files:
-        for rg in range(pq.ParquetFile(f).num_row_groups):
-            for sig, meta in iter_rows(f, rg, spec.channels):
-                sid = int(meta["sample_id"])
-                fr = meta["speed_rpm"] / 60
-                lines = np.array([meta["bpfo_hz"], meta["bpfi_hz"], 2 * meta["bsf_hz"]]) / fr
-                np.testing.assert_allclose(row_fault_orders(meta)[:3], lines)
-                mod = shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.5, 3, sid,
-                                       row_fault_orders(meta))
-                w = spec.cut(sig * mod, meta["fs_hz"], meta["speed_rpm"])
-                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
-                mine = np.stack([x for i, x in got if i == sid])
-                np.testing.assert_allclose(mine, want, atol=1e-6)
-                faults.add(meta["fault"])
-    assert "healthy" in faults
+
+    def modulation(sig, meta):
+        lines = np.array([meta["bpfo_hz"], meta["bpfi_hz"], 2 * meta["bsf_hz"]]) / (meta["speed_rpm"] / 60)
+        np.testing.assert_allclose(row_fault_orders(meta)[:3], lines)
+        return shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.5, 3, int(meta["sample_id"]),
+                                row_fault_orders(meta))
+
+    assert "healthy" in modulated_row_faults(files, got, modulation)
     assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, augmented_inputs(files, Augment(shaft_lines=0.5),
                                                                                      epoch=1), strict=True))
     assert not Augment(shaft_lines=0.5).per_epoch and Augment(shaft_lines=0.5).enabled

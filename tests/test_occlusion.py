@@ -1,17 +1,7 @@
 """``scripts/experiments/occlusion.py``: the spans of the order axis a model's call rests on."""
 
 import numpy as np
-
-
-def _manifest(tmp_path, n=6000):
-    rng = np.random.default_rng(0)
-    rows = []
-    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
-        np.save(tmp_path / f"r{i}.npy", rng.normal(size=n))
-        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
-    (tmp_path / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
-                                    + "\n".join(rows) + "\n")
-    return f"manifest:{tmp_path / 'm.csv'}"
+from conftest import noise_manifest
 
 
 def test_occlusion_script_names_the_spans_a_call_rests_on(tiny_model, tmp_path, capsys, load_script):
@@ -23,7 +13,7 @@ def test_occlusion_script_names_the_spans_a_call_rests_on(tiny_model, tmp_path, 
     x = np.ones((2, 1, 512))
     x[:, 0, orders < occ.LOW_ORDERS] = 3.0  # the low band 2 over a flat floor (bin 0 left out)
     np.testing.assert_allclose(occ.low_order_level(x, orders), [2.0, 2.0])
-    spec = _manifest(tmp_path)
+    spec = noise_manifest(tmp_path)
     assert occ.main(["--model", str(tiny_model), "--real", spec, "--cls", "ball",
                      "--data", str(tiny_model.parent.parent / "ds")]) == 0
     out = capsys.readouterr().out.splitlines()

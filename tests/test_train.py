@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-from conftest import TINY, _write_dataset, grid
+from conftest import TINY, _write_dataset, grid, synthetic_rows
 
 from acbb_sim.dataset import generate as gen
 from acbb_sim.dataset.checks import folder_lock, held_lock
@@ -47,20 +47,6 @@ def _train_cfg(data: Path, out: Path, **changes):
     return load_config(None, {**TRAIN, "data": str(data), "out": str(out), **changes})
 
 
-def _synthetic_rows(n_rows, n_samples, start_id=0, seed=0):
-    """Schema-complete rows with random signals (no physics): for memory and error tests."""
-    rng = np.random.default_rng(seed)
-    rows = []
-    for i in range(n_rows):
-        fault = LABELS[i % 4]
-        rows.append({
-            "accel_y_m_s2": rng.standard_normal(n_samples).astype(np.float32), "accel_x_m_s2": np.zeros(1, np.float32),
-            "fs_hz": 51200.0, "duration_s": n_samples / 51200.0, "fault": fault,
-            "defect_length_mm": 0.0 if fault == "healthy" else 0.3, "speed_rpm": 10000.0, "radial_load_n": 500.0,
-            "axial_load_n": 500.0, "bearing": "qin2020", "model": "high_speed", "seed": start_id + i,
-            "bpfo_hz": 1363.5, "bpfi_hz": 1803.0, "bsf_hz": 560.0, "ftf_hz": 71.8, "shaft_hz": 166.7,
-            "status": "ok", "sample_id": start_id + i, "condition_id": i % 4, "split": "train"})
-    return rows
 
 
 # --- config ---------------------------------------------------------------------------------------------------------
@@ -178,7 +164,7 @@ def _impulse_rows(n_per_class, split, seed):
     fs, n = 51200.0, 8192
     t = np.arange(n) / fs
     rate = {"healthy": None, "outer_race": 1363.5, "inner_race": 1803.0, "ball": 1120.0}
-    rows = _synthetic_rows(4 * n_per_class, n, start_id=seed * 1000, seed=seed)
+    rows = synthetic_rows(4 * n_per_class, n, start_id=seed * 1000, seed=seed)
     for i, row in enumerate(rows):
         f0 = rate[row["fault"]]
         x = rng.standard_normal(n)
