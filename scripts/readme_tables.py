@@ -79,25 +79,38 @@ def grid_keys() -> list[tuple[str, str, str]]:
         stack.append((indent, m["key"]))
         rows.append([key, (m["comment"] or "").strip(), m["value"].strip()])
     from acbb_sim.dataset.grid import OPTION_SECTIONS
-    from acbb_sim.dataset.options import keys_table
+    from acbb_sim.dataset.options import SECTIONS, keys_table
 
     out = []
     options = keys_table()
+    mixed = set(SECTIONS) - set(OPTION_SECTIONS)  # sections with keys of their own too (background: its manifest)
     for key, comment, example in rows:
         if key in OPTION_SECTIONS:  # its keys: the table's
             out.append((key, "", "", comment))
             out.extend((name, draw, default, what) for name, default, draw, what in options
                        if name.startswith(f"{key}."))
             continue
-        default = "required" if comment.startswith("required") else ""
-        # the default: the last "[...]" that ends the comment or a clause of it ("... [0]; with ...")
-        for m in reversed(list(re.finditer(r"\[([^\[\]]*)\]", comment))):
-            rest = comment[m.end():].strip()
-            if not rest or rest.startswith(";"):
-                default, comment = m.group(1), comment[: m.start()].rstrip() + rest
-                break
-        out.append((key, example, default, comment.rstrip(" ;,")))
+        section = key.split(".")[0]
+        if section in mixed and "." in key:  # the table's keys of the section follow its first own key
+            mixed.discard(section)
+            out.append(_row(key, comment, example))
+            out.extend((name, draw, default, what) for name, default, draw, what in options
+                       if name.startswith(f"{section}."))
+            continue
+        out.append(_row(key, comment, example))
     return out
+
+
+def _row(key: str, comment: str, example: str) -> tuple[str, str, str, str]:
+    """A docstring row of the grid schema: the default is the bracketed clause that ends its comment."""
+    default = "required" if comment.startswith("required") else ""
+    # the default: the last "[...]" that ends the comment or a clause of it ("... [0]; with ...")
+    for m in reversed(list(re.finditer(r"\[([^\[\]]*)\]", comment))):
+        rest = comment[m.end():].strip()
+        if not rest or rest.startswith(";"):
+            default, comment = m.group(1), comment[: m.start()].rstrip() + rest
+            break
+    return key, example, default, comment.rstrip(" ;,")
 
 
 def grid_keys_table() -> str:

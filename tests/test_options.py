@@ -6,7 +6,7 @@ import pytest
 
 from acbb_sim.dataset import grid as grid_module
 from acbb_sim.dataset.grid import OPTION_SECTIONS, grid_from_dict
-from acbb_sim.dataset.options import OPTIONS, SECTIONS, column_options, section_options
+from acbb_sim.dataset.options import OPTIONS, SECTIONS, column_options, option, section_options
 from acbb_sim.dataset.shards import COLUMN_DOCS, shard_schema
 from acbb_sim.dataset.simulate import ROW_COLUMNS, SimulationConfig
 
@@ -24,9 +24,9 @@ _SECTION_CLASSES = {"defect": grid_module.DefectOptions, "noise": grid_module.No
 
 
 def test_every_option_section_of_the_grid_is_the_table():
-    assert SECTIONS == OPTION_SECTIONS == tuple(_SECTION_CLASSES)
+    assert OPTION_SECTIONS == tuple(_SECTION_CLASSES) and SECTIONS == (*OPTION_SECTIONS, "background")
     for section, cls in _SECTION_CLASSES.items():
-        assert cls.__module__ == "acbb_sim.dataset.grid" and cls.__dataclass_params__.frozen, section
+        assert cls.__module__ == "acbb_sim.dataset.sections" and cls.__dataclass_params__.frozen, section
         fields = {f.name: f.default for f in dataclasses.fields(cls)}
         assert list(fields) == [o.key for o in section_options(section)], section
         assert fields == {o.key: o.default for o in section_options(section)}, section
@@ -69,8 +69,9 @@ def test_stream_keys_are_unique_and_every_drawn_option_has_one():
     keys = [o.stream for o in OPTIONS if o.stream is not None]
     assert len(keys) == len(set(keys))
     for o in OPTIONS:
-        # the transfer path's ranges share the stream of transfer_path.enabled (one draw of sensor.random_modes)
-        if o.draw not in ("fixed", "list") and o.section != "transfer_path":
+        # the transfer path's ranges share the stream of transfer_path.enabled (one draw of sensor.random_modes); a
+        # background's level is drawn with its recording and segment, from the sample's background stream
+        if o.draw not in ("fixed", "list") and o.section not in ("transfer_path", "background"):
             assert o.stream is not None, o.name
         if o.draw == "fixed" and o.stream is not None:
             assert o.name == "transfer_path.enabled"
@@ -180,3 +181,49 @@ def test_a_sensor_gain_error_scales_the_recorded_signal_and_is_drawn_per_sample(
     assert scaled["gain_error"] == 0.1 and config_from_row(scaled, kw["bearing"]).gain_error == 0.1
     with pytest.raises(ValueError, match=r"gain_error: must be a relative gain error in \(-0.5, 0.5\)"):
         SimulationConfig(**kw, gain_error=0.5)
+
+
+def test_the_background_section_is_the_table_but_its_manifest_and_recordings():
+    from acbb_sim.dataset.options import FLOOR_REL
+
+    fields = [f.name for f in dataclasses.fields(grid_module.BackgroundOptions)]
+    assert fields == ["manifest", "recordings", *(o.key for o in section_options("background"))]
+    defaults = {f.name: f.default for f in dataclasses.fields(grid_module.BackgroundOptions)}
+    assert defaults["floor_rel"] is FLOOR_REL  # one value: the standard profile's floor, declared once
+    assert option("noise.floor_rel").standard is FLOOR_REL
+
+
+def test_the_static_declarations_of_the_table_made_records_are_fresh():
+    """sections.py and simulate.py declare the records the table makes under TYPE_CHECKING, for editors and type
+    checkers: the declarations must be what the table gives now (paste ``record_stubs()`` there when this fails)."""
+    from pathlib import Path
+
+    from acbb_sim.dataset import sections, simulate
+
+    for module in (sections, simulate):
+        text = Path(module.__file__).read_text()
+        block = text.split("if TYPE_CHECKING:", 1)[1].split("\nelse:\n", 1)[0].split("\n", 1)[1].rstrip("\n")
+        assert block == module.record_stubs(), f"{module.__name__}: the TYPE_CHECKING block is stale:\n" \
+                                               f"{module.record_stubs()}"
+
+
+def test_the_realism_profile_is_the_table_s_standard_values():
+    """``realism: standard`` sets exactly the entries with a ``standard`` value, scaled rules evaluated."""
+    from acbb_sim.dataset.options import Scaled, option, profile_values
+    from acbb_sim.dataset.realism import realism_sections
+
+    given = {o.name for o in OPTIONS if o.standard is not None}
+    for fs, speeds in ((12000.0, [1797.0, 1772.0]), (51200.0, [600.0, 700.0])):
+        sections = realism_sections("standard", fs, speeds)
+        assert {f"{s}.{k}" for s, keys in sections.items() if s != "training" for k in keys} == given
+        assert sections["transfer_path"]["frequency_hz"] == [0.125 * fs, 0.458 * fs]
+        assert isinstance(option("transfer_path.frequency_hz").standard, Scaled)
+        g = grid_from_dict(BASE | {"signal": {"fs_hz": fs, "duration_s": 0.02}, "realism": "standard",
+                                   "grid": BASE["grid"] | {"speed_rpm": speeds}})
+        for name in given:  # what the grid resolves is the profile's value, through the table's parser
+            section, key = name.split(".")
+            v = getattr(getattr(g, section), key)
+            want = sections[section][key]
+            got = [v.low, v.high] if hasattr(v, "low") else list(v) if isinstance(v, tuple) else v
+            assert got == (want if isinstance(want, list) or not hasattr(v, "low") else [want, want]), name
+    assert profile_values("none", 12000.0, [1797.0]) == {}

@@ -30,8 +30,9 @@ Schema (``schema_version: 1``); defaults in brackets::
     samples_per_condition: 8          # required, integer >= 1
     shard_size: 256                   # samples per Parquet shard at most [256]
     realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,
-                                      #   variation and a recommended training band) scaled to fs, the speeds and
-                                      #   line_hz (realism_sections); keys given below override it one by one [none]
+                                      #   variation and a recommended training band) scaled to fs and the speeds:
+                                      #   each option's "standard profile" value (realism_sections); keys given
+                                      #   below override it one by one [none]
     defect:                           # the defect's options (acbb_sim.dataset.options.OPTIONS)
     noise:                            # the noise's options (acbb_sim.dataset.options.OPTIONS)
     interference:                     # the interference's options (acbb_sim.dataset.options.OPTIONS)
@@ -45,14 +46,7 @@ Schema (``schema_version: 1``); defaults in brackets::
                                       #   signal.channels must name one channel); null: synthetic only [null]
       manifest: real/healthy.csv      #   required: a manifest CSV (acbb_sim.dataset.recordings), relative to the
                                       #   grid file; every label healthy; start_s / end_s columns restrict a file
-                                      #   in time
-      units: g                        #   unit the recordings are stored in: g | m/s2 [m/s2]
-      floor_rel: [0.006, 0.25]        #   the segment's RMS as a share of the grid's reference fault's at the
-                                      #   sample's condition, like noise.floor_rel (the standard profile's
-                                      #   floor): fixed or [low, high], > 0 [0.006, 0.25]
-      speed_tolerance: 0.05           #   a sample uses recordings within this relative speed difference [0.05]
-      order_resample: true            #   warp each segment to the sample's speed (computed order tracking) [true]
-      healthy_bearing: false          #   healthy samples: background plus the simulated healthy bearing [false]
+                                      #   in time; the other keys but recordings: the option table's
       recordings: null                #   written in the resolved grid of dataset_info.json: the recordings the
                                       #   data was made from; the manifest must list exactly these (by checksum) [null]
     training:                         # recommended `acbb train` keys (TrainConfig's), written to dataset_info.json
@@ -61,11 +55,12 @@ Schema (``schema_version: 1``); defaults in brackets::
       envelope_band: [0.15, 0.45]     #   e.g. the demodulation band, in fractions of fs
     solver:                           # the solver's options (acbb_sim.dataset.options.OPTIONS)
 
-The keys of ``defect``, ``noise``, ``interference``, ``transfer_path``, ``variation`` and ``solver`` are the
-per-sample options, each declared once in :data:`acbb_sim.dataset.options.OPTIONS` with its unit, default, bounds, how
-it is drawn and the row column it gives (docs/grid.md's key table lists them). A range ``[low, high]`` is drawn per
-sample from the option's own stream; a single number is a fixed value. ``splits.group_by`` names the grid keys
-that define a group of conditions kept together in one split (default: all five, i.e. one grid point;
+The keys of ``defect``, ``noise``, ``interference``, ``transfer_path``, ``variation`` and ``solver``, and those
+of ``background`` but its manifest and recordings, are the per-sample options, each declared once in
+:data:`acbb_sim.dataset.options.OPTIONS` with its unit, default, bounds, how it is drawn, the row column it gives
+and its value in the ``standard`` realism profile (docs/grid.md's key table lists them). A range ``[low, high]``
+is drawn per sample from the option's own stream; a single number is a fixed value. ``splits.group_by`` names the
+grid keys that define a group of conditions kept together in one split (default: all five, i.e. one grid point;
 ``[speed_rpm]`` keeps every speed in a single split).
 """
 
@@ -83,8 +78,18 @@ from acbb_sim import DATA_FORMAT_VERSION, __version__
 from acbb_sim.physics.bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from acbb_sim.physics.dynamics import MODELS
 
-from .options import MAX_TONES_AM, Option, Range, make_record, option, section_fields, section_options
+from .options import MAX_TONES_AM, Option, Range, section_options
 from .realism import _expand_realism
+from .sections import (
+    BackgroundOptions,
+    DefectOptions,
+    InterferenceOptions,
+    NoiseOptions,
+    SolverOptions,
+    TransferPathOptions,
+    VariationOptions,
+    _section_dict,
+)
 from .simulate import CHANNELS, FAULTS
 from .validate import (
     GridError,
@@ -174,47 +179,6 @@ class GridAxes:
     axial_load_n: tuple[float, ...]
     fault: tuple[str, ...]
     defect_length_mm: tuple[float, ...]
-
-
-# The sections of per-sample options are made from acbb_sim.dataset.options.OPTIONS: one field per entry of the section,
-# in table order, with its default (a new option is one table entry; tests/test_options.py checks the agreement).
-
-
-def _section(name: str, section: str) -> type:
-    return make_record(name, __name__, f"The grid's ``{section}:`` section: one field per ``{section}.*`` entry of "
-                       "``acbb_sim.dataset.options.OPTIONS`` (its default, bounds and docs there).",
-                       section_fields(section))
-
-
-DefectOptions = _section("DefectOptions", "defect")
-NoiseOptions = _section("NoiseOptions", "noise")
-InterferenceOptions = _section("InterferenceOptions", "interference")
-TransferPathOptions = _section("TransferPathOptions", "transfer_path")
-VariationOptions = _section("VariationOptions", "variation")
-SolverOptions = _section("SolverOptions", "solver")
-
-
-@dataclass(frozen=True)
-class BackgroundOptions:
-    manifest: str  # the absolute path of the manifest the grid named
-    recordings: tuple  # of acbb_sim.dataset.background.BackgroundRecording, resolved from the manifest
-    units: str = "m/s2"
-    floor_rel: Range = Range(0.006, 0.25)  # background RMS / reference fault RMS, as noise.floor_rel
-    speed_tolerance: float = 0.05
-    order_resample: bool = True
-    healthy_bearing: bool = False
-
-    @property
-    def units_scale(self) -> float:
-        """Factor from the recordings' unit to m/s^2."""
-        from .recordings import G
-
-        return G if self.units == "g" else 1.0
-
-    def to_dict(self) -> dict:
-        return {"manifest": self.manifest, "units": self.units, "floor_rel": self.floor_rel.to_plain(),
-                "speed_tolerance": self.speed_tolerance, "order_resample": self.order_resample,
-                "healthy_bearing": self.healthy_bearing, "recordings": [r.to_dict() for r in self.recordings]}
 
 
 @dataclass(frozen=True)
@@ -363,8 +327,13 @@ def _option_value(opt: Option, v, key: str, fs_hz: float, other_set):
 def _options(d, section: str, signal: SignalSpec) -> dict:
     """The keys of an option section, validated by their table entries (absent or null: the entry's default)."""
     d = _mapping(d, section)
+    _check_keys(d, section, (), tuple(o.key for o in section_options(section)))
+    return _option_values(d, section, signal)
+
+
+def _option_values(d: dict, section: str, signal: SignalSpec) -> dict:
+    """The values of a section's table entries in the mapping ``d`` (its keys checked by the caller)."""
     entries = section_options(section)
-    _check_keys(d, section, (), tuple(o.key for o in entries))
     for o in entries:  # a key that qualifies another (tone_am: tone_count) needs it
         if o.qualifies is not None and o.key in d and d.get(o.qualifies) is None:
             given = [q.key for q in entries if q.qualifies == o.qualifies and q.key in d]
@@ -377,24 +346,6 @@ def _options(d, section: str, signal: SignalSpec) -> dict:
             out[o.key] = o.default
         else:
             out[o.key] = _option_value(o, v, f"{section}.{o.key}", signal.fs_hz, lambda k: d.get(k) is not None)
-    return out
-
-
-def _section_dict(obj, section: str) -> dict:
-    """An option section in the grid file's form: every key, except those the table writes only when set (so that
-    a grid without them keeps its fingerprint)."""
-    out = {}
-    for o in section_options(section):
-        v = getattr(obj, o.key)
-        if o.write == "if_set" and v == o.default:
-            continue
-        if o.qualifies is not None and getattr(obj, o.qualifies) == option(f"{section}.{o.qualifies}").default:
-            continue
-        if isinstance(v, Range):
-            v = [v.low, v.high] if o.given == "pair" else v.to_plain()
-        elif isinstance(v, tuple):
-            v = list(v)
-        out[o.key] = v
     return out
 
 
@@ -508,8 +459,6 @@ _TOP_OPTIONAL = ("description", "shard_size", "realism", "defect", "noise", "int
                  "variation", "splits", "solver", "training", "background")
 
 
-BACKGROUND_UNITS = ("m/s2", "g")
-
 
 def _background(d, base_dir: Path | None, cfg: GridConfig, key="background", real_dir=None) -> BackgroundOptions:
     """The ``background`` section: its manifest read (``real_dir``: the real-data root of a ``# root: data``
@@ -518,17 +467,13 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background", rea
     from .recordings import RealDataError, load_manifest
 
     d = _mapping(d, key)
-    _check_keys(d, key, ("manifest",), ("units", "floor_rel", "speed_tolerance", "order_resample",
-                                        "healthy_bearing", "recordings"))
+    _check_keys(d, key, ("manifest",), (*(o.key for o in section_options(key)), "recordings"))
     manifest = d["manifest"]
     if not isinstance(manifest, str) or not manifest:
         _fail(f"{key}.manifest", f"must be the path of a manifest CSV, got {_describe(manifest)}")
     path = Path(manifest) if base_dir is None or Path(manifest).is_absolute() else Path(base_dir) / manifest
-    units = _choice(d.get("units", "m/s2"), f"{key}.units", BACKGROUND_UNITS)
-    floor_rel = _range(d.get("floor_rel", [0.006, 0.25]), f"{key}.floor_rel", gt=0.0, le=1000.0)
-    tol = _real(d.get("speed_tolerance", 0.05), f"{key}.speed_tolerance", ge=0.0, lt=0.5)
-    order = _bool(d.get("order_resample", True), f"{key}.order_resample")
-    healthy_bearing = _bool(d.get("healthy_bearing", False), f"{key}.healthy_bearing")
+    opts = _option_values({k: v for k, v in d.items() if k not in ("manifest", "recordings")}, key, cfg.signal)
+    tol, order = opts["speed_tolerance"], opts["order_resample"]
     if len(cfg.signal.channels) != 1:
         _fail("signal.channels", f"a background is one measured sensor: name one channel (e.g. [accel_y_m_s2]), "
                                  f"got {list(cfg.signal.channels)}")
@@ -567,8 +512,7 @@ def _background(d, base_dir: Path | None, cfg: GridConfig, key="background", rea
                 if r.end_s - r.start_s < need:
                     _fail(f"{key}.manifest", f"{r.name}: {r.end_s - r.start_s:.4g} s in its time range, a "
                                              f"{cfg.signal.duration_s:g} s sample at {s:.5g} rpm needs {need:.4g} s")
-    return BackgroundOptions(manifest=str(path.resolve()), recordings=tuple(out), units=units, floor_rel=floor_rel,
-                             speed_tolerance=tol, order_resample=order, healthy_bearing=healthy_bearing)
+    return BackgroundOptions(manifest=str(path.resolve()), recordings=tuple(out), **opts)
 
 
 def _check_recordings(given, found: list, manifest: Path, key: str) -> None:

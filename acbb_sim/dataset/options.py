@@ -29,8 +29,10 @@ functions at the end of this module and in :mod:`acbb_sim.dataset.grid`.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,17 +43,20 @@ from acbb_sim.physics.dynamics import AUTO_STEPS_PER_TRANSIT, CAPPED_STEPS_PER_T
 from acbb_sim.physics.quasi_static import GYRO_SIGNS, RACE_CONTROLS
 from acbb_sim.physics.sensor import NOISE_COLORS
 
-__all__ = ["Range", "Bounds", "Option", "OPTIONS", "SECTIONS", "option", "section_options", "column_options",
+__all__ = ["Range", "Bounds", "Scaled", "Option", "OPTIONS", "SECTIONS", "REALISM_PROFILES", "option",
+           "section_options", "column_options", "profile_values", "record_stub",
            "section_fields", "config_fields", "make_record", "option_rng", "check_simulation", "check_tones",
            "row_values", "config_values", "column_docs",
            "arrow_kind", "parse_flag", "keys_table", "MAX_AM_DEPTH", "MAX_RANDOM_AM", "MAX_SHAFT_POWER",
-           "MAX_TRACK_MEMORY", "MAX_TONES_AM"]
+           "MAX_TRACK_MEMORY", "MAX_TONES_AM", "BACKGROUND_UNITS", "CLEAR_ORDERS", "FLOOR_REL",
+           "profile_speed_jitter_rpm"]
 
 MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
 MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_TRACK_MEMORY = 1000.0  # largest ball_track_memory [contacts]
 MAX_TONES_AM = 0.9  # largest sum of the tone depths: 1 - sum > 0
+BACKGROUND_UNITS = ("m/s2", "g")  # the units a background's recordings may be stored in
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,51 @@ class Bounds:
         if self.below_nyquist and fs_hz is not None:
             lt = fs_hz / 2 if lt is None else min(lt, fs_hz / 2)
         return {"gt": self.gt, "ge": self.ge, "lt": lt, "le": le}
+
+
+REALISM_PROFILES = ("none", "standard")
+"""Names accepted by the grid key ``realism``: ``none`` adds nothing; ``standard`` gives every option its entry's
+``standard`` value (:func:`profile_values`, :mod:`acbb_sim.dataset.realism`)."""
+
+CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
+FLOOR_REL = Range(0.006, 0.25)  # the standard profile's floor, and a background's level: a share of the reference fault
+
+
+@dataclass(frozen=True)
+class Scaled:
+    """A realism-profile value that depends on the machine: ``rule(fs_hz, speeds_rpm)`` gives it in the grid file's
+    form, for the output rate [Hz] and the grid's speeds [rpm]; ``doc`` says it in the key table."""
+
+    doc: str
+    rule: Callable[[float, tuple[float, ...]], Any]
+
+
+def profile_speed_jitter_rpm(speeds_rpm) -> float:
+    """The ``standard`` profile's ``variation.speed_jitter_rpm`` [rpm] for a grid's speeds [rpm].
+
+    Half the widest gap between neighbouring speeds, so that the samples of all conditions together cover the
+    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or speeds closer than
+    that) and at most 10 % of it (a sparse grid keeps its holes). The CWRU speeds, 16-17 rpm apart, give 8.5 rpm;
+    the template's 600-1200 rpm in steps of 100, 50 rpm.
+    Why: a line of fixed frequency (the mains modulation at 2 x and 4 x ``line_hz``) sits at the order
+    ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
+    few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test
+    condition at 700 rpm, whose 100 Hz line sits at 8.57 orders, seen at no training speed, was right in 8 of its
+    90 windows, 74 called ball (docs/experiments.md, "Speed jitter that fills the gaps between grid speeds",
+    2026-12-22).
+    """
+    s = sorted({float(v) for v in speeds_rpm})
+    gap = max((b - a for a, b in itertools.pairwise(s)), default=0.0)
+    return max(0.0045 * s[0], min(0.5 * gap, 0.1 * s[0]))
+
+
+def _housing_modes_hz(fs_hz: float, speeds_rpm) -> list[float]:
+    """The standard profile's band of structural modes [Hz]: the CWRU housing modes, 1.5-5.5 kHz at 12 kHz."""
+    return [0.125 * fs_hz, 0.458 * fs_hz]
+
+
+def _speed_jitter(fs_hz: float, speeds_rpm) -> float:
+    return profile_speed_jitter_rpm(speeds_rpm)
 
 
 GIVEN = ("number", "integer", "bool", "choice", "range", "pair", "int_range", "multiples")
@@ -157,6 +207,10 @@ class Option:
     qualifies : str or None
         The key of the same section this one qualifies (``tone_am``: ``tone_count``): the grid needs that key with
         it, and writes this one only where that one is set.
+    standard : object
+        What the ``standard`` realism profile sets it to (a :class:`Range`, a tuple, a plain value, or a
+        :class:`Scaled` rule of the machine); None: the profile leaves it at its default. A grid's own key overrides
+        it.
     """
 
     section: str
@@ -178,6 +232,7 @@ class Option:
     column_doc: str = ""
     write: str = "always"
     qualifies: str | None = None
+    standard: Any = None
 
     @property
     def name(self) -> str:
@@ -221,17 +276,18 @@ OPTIONS: tuple[Option, ...] = (
            Bounds(ge=-40.0, le=140.0, reason="below -40 dB the signal is 1 % of the noise's amplitude, above 140 dB "
                   "float32 rounding is the noise"), stream=2, column="snr_db", column_kind="float_or_null",
            quantity="a finite ratio", flag="--snr-db",
-           column_doc="realised signal-to-noise ratio [dB] (null: no noise)"),
+           column_doc="realised signal-to-noise ratio [dB] (null: no noise)", standard=Range(0.0, 20.0)),
     Option("noise", "rms_m_s2", "m/s^2", None, "range", "uniform", "absolute noise floor added after the SNR noise, "
            "fixed or [low, high]; null: none", Bounds(ge=0.0), stream=3, column="noise_rms_m_s2",
            column_kind="float_or_null", quantity="a level", flag="--noise-rms",
            column_doc="absolute noise floor added after the SNR noise [m/s^2] (null: none)"),
     Option("noise", "color", "", "white", "choice", "fixed", "spectrum of the SNR noise and of the floor",
            choices=NOISE_COLORS, column="noise_color", column_kind="str", off="white", flag="--noise-color",
-           column_doc="spectrum of the SNR noise and of the floor: white | pink"),
+           column_doc="spectrum of the SNR noise and of the floor: white | pink", standard="white"),
     Option("noise", "floor_rel", "-", None, "range", "uniform", "the floor (noise_rms_m_s2) instead as a share of the "
            "RMS of a reference fault of the grid at the sample's condition (generate.reference_level_m_s2), fixed or "
-           "[low, high]; exclusive with rms_m_s2; null: none", Bounds(ge=0.0), stream=4, write="if_set"),
+           "[low, high]; exclusive with rms_m_s2; null: none", Bounds(ge=0.0), stream=4, write="if_set",
+           standard=FLOOR_REL),
     Option("noise", "structural", "-", None, "range", "uniform", "share of the floor's power that is machine "
            "background reaching the sensor through the transfer path, fixed or [low, high]; needs a floor; null: "
            "none", Bounds(ge=0.0, le=1.0), stream=5,
@@ -250,12 +306,13 @@ OPTIONS: tuple[Option, ...] = (
            "depth of the bearing signal, fixed or [low, high]; up to 1 with shaft_power",
            Bounds(ge=0.0, le=MAX_AM_DEPTH, le_unless=("shaft_power", 1.0), reason="the envelope stays >= 0"),
            stream=6, column="shaft_am", off=0.0, quantity="a modulation depth", flag="--shaft-am",
-           column_doc="depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)"),
+           column_doc="depth of the 1x shaft-rate amplitude modulation of the bearing signal [-] (0: none)",
+           standard=Range(0.0, 1.0)),
     Option("interference", "shaft_power", "-", None, "range", "uniform", "null: that cosine law; fixed or [low, "
            "high]: a once-per-revolution raised-cosine pulse of that power",
            Bounds(gt=0.0, le=MAX_SHAFT_POWER, reason="0: the cosine law"), stream=7, column="shaft_power", off=0.0,
            flag="--shaft-power", column_doc="power of the raised-cosine once-per-revolution pulse of the shaft AM "
-                                            "[-] (0: the cosine law)"),
+                                            "[-] (0: the cosine law)", standard=Range(0.5, 8.0)),
     Option("interference", "random_am", "-", None, "range", "uniform", "log-amplitude std of a slow random AM of the "
            "bearing signal, fixed or [low, high]; null: none", Bounds(ge=0.0, le=MAX_RANDOM_AM), stream=8,
            column="random_am", off=0.0, quantity="a log-amplitude std", flag="--random-am",
@@ -269,7 +326,7 @@ OPTIONS: tuple[Option, ...] = (
     Option("interference", "line_am", "-", _R0, "range", "uniform", "2x (and 4x) mains AM depth of the noise floor, "
            "fixed or [low, high]", _DEPTH, stream=9, column="line_am", off=0.0, quantity="a modulation depth",
            flag="--line-am", column_doc="depth of the 2x mains amplitude modulation of the noise floor [-] (0: none, "
-                                        "or left out by interference.clear_orders)"),
+                                        "or left out by interference.clear_orders)", standard=Range(0.0, 0.6)),
     Option("interference", "tone_count", "", None, "int_range", "integers", "[low, high] AM tones of the floor "
            "(the tones column) per sample (other machinery: lines that belong to no fault); null: none",
            Bounds(ge=0), stream=10, column="tones", column_kind="tones", off=(), flag="--tones",
@@ -291,35 +348,37 @@ OPTIONS: tuple[Option, ...] = (
            "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=14, qualifies="shaft_harmonics"),
     Option("interference", "clear_orders", "shaft orders", 0.0, "number", "fixed", "floor lines (mains AM, tones) "
            "within this many shaft orders of a fault line (1-3 x BPFO, BPFI, 2xBSF at the sample's speed) are left "
-           "out of that sample; 0: none are", Bounds(ge=0.0, lt=1.0), write="if_set"),
+           "out of that sample; 0: none are", Bounds(ge=0.0, lt=1.0), write="if_set", standard=CLEAR_ORDERS),
     # --- transfer path ------------------------------------------------------------------------------------------
     Option("transfer_path", "enabled", "", False, "bool", "fixed", "random structural modes per sample (the "
            "transfer_path column), drawn by sensor.random_modes from the ranges below, all from this option's "
            "stream", stream=15, column="transfer_path", field="transfer_modes", column_kind="modes", off=(),
            flag="--transfer-path", column_doc="none | random (sensor.random_modes defaults, drawn from the seed) | "
-                                              "JSON [[frequency_hz, damping_ratio, weight], ...]"),
+                                              "JSON [[frequency_hz, damping_ratio, weight], ...]", standard=True),
     Option("transfer_path", "n_modes", "", (1, 3), "int_range", "integers", "inclusive integer range of the mode "
-           "count", Bounds(ge=0)),
+           "count", Bounds(ge=0), standard=(1, 3)),
     Option("transfer_path", "frequency_hz", "Hz", Range(2e3, 15e3), "pair", "log_uniform", "range of the modes' "
-           "frequencies; high < the Nyquist rate of the simulator's internal rate", Bounds(gt=0.0)),
+           "frequencies; high < the Nyquist rate of the simulator's internal rate", Bounds(gt=0.0),
+           standard=Scaled("[0.125, 0.458] x fs_hz", _housing_modes_hz)),
     Option("transfer_path", "damping_ratio", "-", Range(0.02, 0.08), "pair", "uniform", "range of their damping "
            "ratios", Bounds(gt=0.0, lt=1.0)),
     # --- variation ----------------------------------------------------------------------------------------------
     Option("variation", "slip_std", "-", _R0, "range", "uniform", "relative ball-pass period jitter, fixed or [low, "
            "high]", Bounds(ge=0.0, lt=0.5), stream=18, column="slip_std", off=0.0, quantity="a relative std",
-           flag="--slip-std", column_doc="relative std of the ball-pass period [-]"),
+           flag="--slip-std", column_doc="relative std of the ball-pass period [-]", standard=Range(0.0, 0.02)),
     Option("variation", "speed_jitter_rpm", "rpm", 0.0, "number", "uniform", "half-width of a uniform offset of the "
-           "speed_rpm column per sample, < the slowest grid speed", Bounds(ge=0.0), stream=19),
+           "speed_rpm column per sample, < the slowest grid speed", Bounds(ge=0.0), stream=19,
+           standard=Scaled("half the widest gap between grid speeds (profile_speed_jitter_rpm)", _speed_jitter)),
     Option("variation", "ball_track_fraction", "-", None, "range", "uniform", "ball faults: share of race contacts "
            "that meet the defect as the spin axis wanders, fixed or [low, high]; null: every contact",
            Bounds(gt=0.0, le=1.0), stream=20, column="ball_track_fraction", off=1.0, quantity="a share of contacts",
            flag="--ball-track-fraction", column_doc="ball fault: share of race contacts that meet the defect "
                                                     "(spin-axis wander) [-] (1: all; drawn for every sample, used by "
-                                                    "ball faults only)"),
+                                                    "ball faults only)", standard=Range(0.2, 1.0)),
     Option("variation", "ball_track_memory", "contacts", Range(2.0, 2.0), "range", "uniform", "correlation of that "
            "wander, fixed or [low, high]", Bounds(gt=0.0, le=MAX_TRACK_MEMORY), stream=21,
            column="ball_track_memory", off=2.0, quantity="a number of contacts", flag="--ball-track-memory",
-           column_doc="correlation length of that wander [contacts]"),
+           column_doc="correlation length of that wander [contacts]", standard=Range(0.5, 4.0)),
     # --- solver -------------------------------------------------------------------------------------------------
     Option("solver", "race_control", "", "outer", "choice", "fixed", "quasi-static solver: raceway that controls the "
            "ball spin (outer: Jones-Harris, or an equal share)", choices=RACE_CONTROLS, column="race_control",
@@ -339,11 +398,25 @@ OPTIONS: tuple[Option, ...] = (
     Option("solver", "settle_s", "s", 0.002, "number", "fixed", "simulated time discarded before the recording "
            "starts", Bounds(ge=0.0), column="settle_s", off=0.002, quantity="a duration",
            flag="--settle-s", column_doc="simulated time discarded before the recording starts [s]"),
+    # --- background (a hybrid dataset, acbb_sim.dataset.background; its manifest and recordings: the grid's) ------
+    Option("background", "units", "", "m/s2", "choice", "fixed", "unit the recordings are stored in",
+           choices=BACKGROUND_UNITS),
+    Option("background", "floor_rel", "-", FLOOR_REL, "range", "uniform", "the segment's RMS as a share of the grid's "
+           "reference fault's at the sample's condition, like noise.floor_rel (the standard profile's floor), fixed "
+           "or [low, high]; drawn from the sample's background stream (background.draw)",
+           Bounds(gt=0.0, le=1000.0)),
+    Option("background", "speed_tolerance", "-", 0.05, "number", "fixed", "a sample uses recordings within this "
+           "relative speed difference", Bounds(ge=0.0, lt=0.5)),
+    Option("background", "order_resample", "", True, "bool", "fixed", "warp each segment to the sample's speed "
+           "(computed order tracking)"),
+    Option("background", "healthy_bearing", "", False, "bool", "fixed", "healthy samples: background plus the "
+           "simulated healthy bearing"),
 )
 """Every per-sample option, grouped by grid section in the order of the grid file and of the row's columns."""
 
 SECTIONS = tuple(dict.fromkeys(o.section for o in OPTIONS))
-"""The grid sections the table covers: their keys are exactly the table's."""
+"""The grid sections the table covers. Their keys are exactly the table's, but for ``background``'s ``manifest`` and
+``recordings`` (what it is laid from, not how a sample is drawn: :mod:`acbb_sim.dataset.grid`)."""
 
 _BY_NAME = {o.name: o for o in OPTIONS}
 
@@ -380,6 +453,33 @@ def config_fields() -> list[tuple[str, str, dataclasses.Field]]:
     """The option fields of :class:`~acbb_sim.dataset.simulate.SimulationConfig`, for ``dataclasses.make_dataclass``:
     one per column-owning entry, in column order, typed by its column kind, defaulting to its ``off`` value."""
     return [(o.attr, _CONFIG_TYPES[o.column_kind], dataclasses.field(default=o.off)) for o in column_options()]
+
+
+def profile_values(name: str, fs_hz: float, speeds_rpm) -> dict:
+    """The grid sections a realism profile sets: section -> {key: value in the grid file's form}, every entry with a
+    ``standard`` value, in table order, its :class:`Scaled` rules evaluated for the output rate [Hz] and the grid's
+    speeds [rpm]. ``none``: nothing."""
+    if name not in REALISM_PROFILES:
+        raise ValueError(f"must be one of {', '.join(REALISM_PROFILES)}, got {name!r}")
+    out: dict[str, dict] = {}
+    if name == "none":
+        return out
+    for o in OPTIONS:
+        if o.standard is not None:
+            v = o.standard.rule(fs_hz, speeds_rpm) if isinstance(o.standard, Scaled) else _plain(o.standard)
+            out.setdefault(o.section, {})[o.key] = v
+    return out
+
+
+def record_stub(name: str, fields: list, base: str | None = None, extra: tuple[str, ...] = ()) -> str:
+    """The static declaration of a table-made record, for editors and type checkers: the class statement of
+    ``name`` with one annotated line per field (``fields`` in ``make_dataclass`` form; ``extra``: lines of
+    fields written by hand, after them), as the ``if TYPE_CHECKING:`` blocks of :mod:`acbb_sim.dataset.grid` and
+    :mod:`acbb_sim.dataset.simulate` hold it (``tests/test_options.py`` keeps them fresh)."""
+    lines = ["    @dataclass(frozen=True)", f"    class {name}{f'({base})' if base else ''}:"]
+    lines += [f"        {f}: {t} = ..." if len(rest) else f"        {f}: {t}" for f, t, *rest in fields]
+    lines += [f"        {line}" for line in extra]
+    return "\n".join(lines)
 
 
 def make_record(name: str, module: str, doc: str, fields: list, bases: tuple = ()) -> type:
@@ -605,6 +705,9 @@ def keys_table() -> list[tuple[str, str, str, str]]:
             parts.append(bounds + (f" ({b.reason})" if b.reason else ""))
         if o.column:
             parts.append(f"column `{o.column}`" + (f", `acbb simulate {o.flag}`" if o.flag else ""))
+        if o.standard is not None:
+            v = o.standard.doc if isinstance(o.standard, Scaled) else json.dumps(_plain(o.standard))
+            parts.append(f"standard profile: {v}")
         stream = f", stream {o.stream}" if o.stream is not None else ""
         out.append((o.name, default, f"{o.draw}{stream}", "; ".join(parts)))
     return out

@@ -1,55 +1,37 @@
 """The named realism profiles of a grid (the grid key ``realism``): a signal chain scaled to the grid.
 
 :func:`realism_sections` gives a profile's sections (noise, interference, transfer path, variation and the
-recommended training keys) for a sample rate, the grid's speeds and the mains frequency; the grid's own keys
-override them one by one (:mod:`acbb_sim.dataset.grid`).
+recommended training keys) for a sample rate and the grid's speeds, from the ``standard`` values of the option
+table (:data:`acbb_sim.dataset.options.OPTIONS`); the grid's own keys override them one by one
+(:mod:`acbb_sim.dataset.grid`).
 """
 
 from __future__ import annotations
 
-import itertools
-
 from acbb_sim.physics.spectra import DEMODULATION_BAND
 
+from .options import CLEAR_ORDERS, REALISM_PROFILES, profile_speed_jitter_rpm, profile_values
 from .validate import _describe, _fail, _list, _mapping, _real
 
 __all__ = [
     "REALISM_PROFILES",
     "realism_sections",
+    "CLEAR_ORDERS",  # the profile's rules, declared with the option table
+    "profile_speed_jitter_rpm",
 ]
 
-REALISM_PROFILES = ("none", "standard")
-"""Names accepted by the grid key ``realism`` (:func:`realism_sections`)."""
 REALISM_SECTIONS = ("noise", "interference", "transfer_path", "variation", "training")
+PROFILE_TRAINING = {"standard": {"envelope_band": list(DEMODULATION_BAND)}}
+"""The ``acbb train`` keys a profile recommends (checked against the key table where training reads them)."""
 
 
-CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
-
-
-def profile_speed_jitter_rpm(speeds_rpm) -> float:
-    """The ``standard`` profile's ``variation.speed_jitter_rpm`` [rpm] for a grid's speeds [rpm].
-
-    Half the widest gap between neighbouring speeds, so that the samples of all conditions together cover the
-    grid's speed range without holes; at least 0.45 % of the slowest speed (a lone speed, or speeds closer than
-    that) and at most 10 % of it (a sparse grid keeps its holes). The CWRU speeds, 16-17 rpm apart, give 8.5 rpm;
-    the template's 600-1200 rpm in steps of 100, 50 rpm.
-    Why: a line of fixed frequency (the mains modulation at 2 x and 4 x ``line_hz``) sits at the order
-    ``k line_hz / shaft rate``, so a grid of a few exact speeds shows a model a healthy machine's mains lines at a
-    few orders only. On the 51.2 kHz template (600-1200 rpm in steps of 100) with +-2.7 rpm, the healthy test
-    condition at 700 rpm, whose 100 Hz line sits at 8.57 orders, seen at no training speed, was right in 8 of its
-    90 windows, 74 called ball (docs/experiments.md, "Speed jitter that fills the gaps between grid speeds",
-    2026-12-22).
-    """
-    s = sorted({float(v) for v in speeds_rpm})
-    gap = max((b - a for a, b in itertools.pairwise(s)), default=0.0)
-    return max(0.0045 * s[0], min(0.5 * gap, 0.1 * s[0]))
-
-
-def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0) -> dict:
+def realism_sections(name: str, fs_hz: float, speeds_rpm) -> dict:
     """The grid sections a realism profile stands for, scaled to the machine.
 
-    ``standard`` is the signal chain measured on the CWRU rig (docs/experiments.md), written relative to the
-    machine so that one profile is right at 600 rpm / 51.2 kHz and at 1797 rpm / 12 kHz:
+    The profile's values are data: each option's ``standard`` entry in
+    :data:`acbb_sim.dataset.options.OPTIONS` (:func:`acbb_sim.dataset.options.profile_values`), plus the training
+    keys of ``PROFILE_TRAINING``. ``standard`` is the signal chain measured on the CWRU rig (docs/experiments.md),
+    written relative to the machine so that one profile is right at 600 rpm / 51.2 kHz and at 1797 rpm / 12 kHz:
 
     - noise: 0-20 dB SNR and a white floor of 0.006-0.25 times the RMS of the grid's reference fault at each
       condition (``noise.floor_rel``; the CWRU grid's 0.5-20 m/s^2 against its 75-88 m/s^2 reference), so the
@@ -74,8 +56,6 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
         Output sample rate [Hz].
     speeds_rpm : sequence of float
         The grid's speeds [rev/min].
-    line_hz : float
-        Mains frequency [Hz].
 
     Returns
     -------
@@ -84,17 +64,10 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm, line_hz: float = 60.0)
     """
     if name not in REALISM_PROFILES:
         _fail("realism", f"must be one of {', '.join(REALISM_PROFILES)}, got {_describe(name)}")
-    if name == "none":
-        return {}
-    return {
-        "noise": {"snr_db": [0.0, 20.0], "floor_rel": [0.006, 0.25], "color": "white"},
-        "interference": {"shaft_am": [0.0, 1.0], "shaft_power": [0.5, 8.0], "line_hz": line_hz,
-                         "line_am": [0.0, 0.6], "clear_orders": CLEAR_ORDERS},
-        "transfer_path": {"enabled": True, "n_modes": [1, 3], "frequency_hz": [0.125 * fs_hz, 0.458 * fs_hz]},
-        "variation": {"slip_std": [0.0, 0.02], "speed_jitter_rpm": profile_speed_jitter_rpm(speeds_rpm),
-                      "ball_track_fraction": [0.2, 1.0], "ball_track_memory": [0.5, 4.0]},
-        "training": {"envelope_band": list(DEMODULATION_BAND)},
-    }
+    out = profile_values(name, fs_hz, speeds_rpm)
+    if name in PROFILE_TRAINING:
+        out["training"] = {k: list(v) if isinstance(v, list) else v for k, v in PROFILE_TRAINING[name].items()}
+    return out
 
 
 def _expand_realism(d: dict) -> dict:
@@ -105,8 +78,7 @@ def _expand_realism(d: dict) -> dict:
     signal, axes = _mapping(d.get("signal"), "signal"), _mapping(d.get("grid"), "grid")
     fs = _real(signal.get("fs_hz"), "signal.fs_hz", gt=0)
     speeds = _list(axes.get("speed_rpm"), "grid.speed_rpm", lambda x, k: _real(x, k, gt=0))
-    line_hz = (d.get("interference") or {}).get("line_hz", 60.0)
-    profile = realism_sections(name, fs, speeds, _real(line_hz, "interference.line_hz", gt=0))
+    profile = realism_sections(name, fs, speeds)
     own_noise = _mapping(d.get("noise") or {}, "noise")
     if "noise" in profile and "rms_m_s2" in own_noise:  # an absolute floor of the grid's own replaces the relative
         profile["noise"].pop("floor_rel")

@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,9 +21,25 @@ from acbb_sim.physics.dynamics import FORCE_TOLERANCE, MODELS, STATUS_NAMES, int
 from acbb_sim.physics.dynamics_setup import build_setup, key_lock
 from acbb_sim.physics.kinematics import kinematic_frequencies
 from acbb_sim.physics.quasi_static import quasi_static_result
-from acbb_sim.physics.sensor import add_noise, noise_floor, random_modes, resample, structural_floor, transfer_path
+from acbb_sim.physics.sensor import (
+    Mode,
+    add_noise,
+    noise_floor,
+    random_modes,
+    resample,
+    structural_floor,
+    transfer_path,
+)
 
-from .options import check_simulation, column_options, config_fields, config_values, make_record, row_values
+from .options import (
+    check_simulation,
+    column_options,
+    config_fields,
+    config_values,
+    make_record,
+    record_stub,
+    row_values,
+)
 
 __all__ = ["FAULTS", "CHANNELS", "SimulationConfig", "simulate", "simulate_batch", "ROW_COLUMNS", "config_from_row"]
 
@@ -109,15 +126,52 @@ class _Condition:
                           coupling=self.coupling)
 
 
-SimulationConfig = make_record(
-    "SimulationConfig", __name__,
-    """A single simulation, validated. Units are in the names; see ``acbb simulate --help``.
+def record_stubs() -> str:
+    """The static declaration of :class:`SimulationConfig`, as the ``TYPE_CHECKING`` block below holds it
+    (``tests/test_options.py`` fails when it differs from the table)."""
+    return record_stub("SimulationConfig", config_fields(), base="_Condition", extra=("extra: dict = ...",))
 
-    Fields: those of the condition (``bearing``, ``speed_rpm``, ``radial_load_n``, ``axial_load_n``, ``fault``,
-    ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``, ``channels``), then one per row column of
-    :data:`acbb_sim.dataset.options.OPTIONS` in column order (``defect_width_mm`` ... ``settle_s``; default, bounds and
-    docs there), then ``extra`` (labels carried into the row, not compared).""",
-    [*config_fields(), ("extra", dict, field(default_factory=dict, compare=False))], bases=(_Condition,))
+
+if TYPE_CHECKING:  # for editors and type checkers: record_stubs(), kept fresh by a test
+    @dataclass(frozen=True)
+    class SimulationConfig(_Condition):
+        defect_width_mm: float = ...
+        defect_depth_mm: float = ...
+        excitation: str = ...
+        cap: str = ...
+        coupling: bool = ...
+        defect_angle_deg: float = ...
+        snr_db: float | None = ...
+        noise_rms_m_s2: float | None = ...
+        noise_color: str = ...
+        noise_structural: float = ...
+        gain_error: float = ...
+        shaft_am: float = ...
+        shaft_power: float = ...
+        random_am: float = ...
+        random_am_hz: float = ...
+        line_hz: float = ...
+        line_am: float = ...
+        tones: tuple[tuple[float, float], ...] = ...
+        transfer_modes: tuple[Mode, ...] | None = ...
+        slip_std: float = ...
+        ball_track_fraction: float = ...
+        ball_track_memory: float = ...
+        race_control: str = ...
+        gyro_sign: str = ...
+        steps_per_transit: int = ...
+        settle_s: float = ...
+        extra: dict = ...
+else:
+    SimulationConfig = make_record(
+        "SimulationConfig", __name__,
+        """A single simulation, validated. Units are in the names; see ``acbb simulate --help``.
+
+        Fields: those of the condition (``bearing``, ``speed_rpm``, ``radial_load_n``, ``axial_load_n``,
+        ``fault``, ``defect_length_mm``, ``model``, ``duration_s``, ``fs_hz``, ``seed``, ``channels``), then one per
+        row column of :data:`acbb_sim.dataset.options.OPTIONS` in column order (``defect_width_mm`` ...
+        ``settle_s``; default, bounds and docs there), then ``extra`` (labels carried into the row, not compared).""",
+        [*config_fields(), ("extra", dict, field(default_factory=dict, compare=False))], bases=(_Condition,))
 
 
 @functools.lru_cache(maxsize=256)
