@@ -115,6 +115,16 @@ def _info_identity(folder: Path) -> tuple | None:
     return st.st_ino, st.st_mtime_ns
 
 
+def _stderr_path(folder: Path) -> Path:
+    return folder.parent / f"{folder.name}.stderr.txt"
+
+
+def _stderr(folder: Path) -> str:
+    """What the last interrupted run into ``folder`` wrote on stderr."""
+    p = _stderr_path(folder)
+    return p.read_text(errors="replace") if p.is_file() else ""
+
+
 def interrupted_run(cmd: list[str], sig: signal.Signals, folder: Path, delay_s: float,
                     after_shards: int | None = None) -> tuple[int | None, float | None]:
     """Start ``cmd`` (a run into ``folder``) and send it ``sig`` ``delay_s`` seconds after it starts, or, with
@@ -123,8 +133,8 @@ def interrupted_run(cmd: list[str], sig: signal.Signals, folder: Path, delay_s: 
     from the start to the signal; None: the run ended before it)."""
     before, info = _shard_files(folder), _info_identity(folder)
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    with open(_stderr_path(folder), "w") as err:  # for what ended the run (read by _stderr)
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
     if after_shards is not None:
         while _info_identity(folder) in (None, info) or len(_shard_files(folder) - before) < after_shards:
             if proc.poll() is not None:
@@ -235,7 +245,7 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
     """``runs`` interrupted ``acbb train`` runs into ``folder`` on the complete dataset ``data``, then the rerun;
     its metrics must equal those of the uninterrupted run ``reference`` (``train_s`` seconds). Prints as it goes."""
     want = _metrics(reference)
-    counts = {s.name: 0 for s in TRAIN_SIGNALS} | {"lost": 0}
+    counts = {s.name: 0 for s in TRAIN_SIGNALS} | {"start-up": 0}
     for i in range(1, runs + 1):
         sig = rng.choice(TRAIN_SIGNALS)
         delay = rng.uniform(0.0, train_s)
@@ -260,15 +270,20 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
             print("           the SIGINT came after the run had written its results (exit by the signal); they "
                   "are complete and the reference's", flush=True)
             continue
-        if rc == 0 and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
-            # A Ctrl-C that reached the process while it imported a compiled extension can surface as that import's
-            # ImportError ("initialization failed", seen at 1.26 s into a run on 2026-12-24), which a library's optional
-            # import then catches: the interrupt is lost and the run completes. Nothing is lost or wrong (the results
-            # are the reference's, the rerun below checks the weights too), but the Ctrl-C was ignored: said, counted
+        if rc == 0 and sig == signal.SIGINT:
+            # A Ctrl-C inside the import of a compiled extension became that import's ImportError, which a library's
+            # optional import caught, and the run went on (seen at 1.23 s into a run on 2026-12-24); acbb now holds
+            # a signal back until the import is done (acbb_sim.cli.acbb._Deferred): a lost one is a failure
+            print("soak: FAILED: the SIGINT never reached acbb train: the run completed (exit 0)", flush=True)
+            return False
+        if rc in (1, -signal.SIGINT) and sig == signal.SIGINT and not (set(files) - before) \
+                and "KeyboardInterrupt" in _stderr(folder):
+            # before acbb's entry point ran (the interpreter's start-up, importing the command line itself): Python's
+            # own KeyboardInterrupt, before anything was written
             counts["SIGINT"] -= 1
-            counts["lost"] += 1
-            print("           LOST: the SIGINT never reached acbb (it came during the imports); the run completed, "
-                  "its results complete and the reference's", flush=True)
+            counts["start-up"] += 1
+            print("           the SIGINT came in the interpreter's start-up, before acbb ran: Python's own exit, "
+                  "nothing written", flush=True)
             continue
         if rc != EXIT_STATUS[sig]:
             print(f"soak: FAILED: after {sig.name} acbb train exited {rc}, not {EXIT_STATUS[sig]}", flush=True)
@@ -300,7 +315,7 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
     first = runs - sum(counts.values())
     print(f"soak: train: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
           f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}"
-          f"{f', {n} SIGINT lost in the imports' if (n := counts['lost']) else ''}) the rerun gives the "
+          f"{f', {n} SIGINT in the start-up' if (n := counts['start-up']) else ''}) the rerun gives the "
           f"uninterrupted run's metrics ({', '.join(COMPARED)}) and weights (SHA-256)", flush=True)
     return True
 

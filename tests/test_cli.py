@@ -530,3 +530,49 @@ def test_no_traceback_for_bad_input(tmp_path, capsys, argv):
     assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
     one_error_line(capsys)
     assert not list(tmp_path.glob("**/.*tmp*"))
+
+
+def _import_interrupted(tmp_path, monkeypatch, name: str) -> tuple[bool, str]:
+    """Import a module that gets a Ctrl-C halfway through its own import, then wait up to 5 s: (whether the import
+    finished, what ended the wait)."""
+    import time
+
+    (tmp_path / f"{name}.py").write_text("import signal, time\nsignal.raise_signal(signal.SIGINT)\n"
+                                         "t = time.monotonic()\nwhile time.monotonic() - t < 0.2:\n    pass\n"
+                                         "DONE = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    ended = "nothing"
+    try:
+        __import__(name)
+        t = time.monotonic()
+        while time.monotonic() - t < 5:
+            time.sleep(0.01)
+    except KeyboardInterrupt:
+        ended = "KeyboardInterrupt"
+    done = getattr(sys.modules.get(name), "DONE", False)
+    sys.modules.pop(name, None)
+    return done, ended
+
+
+def test_a_ctrl_c_during_an_import_waits_for_the_import_then_interrupts(tmp_path, monkeypatch):
+    """Python's own handler raises KeyboardInterrupt inside the import (a compiled extension's init turns it into an
+    ImportError, which libraries probing optional modules catch: the Ctrl-C was lost); acbb's holds it until the
+    import is done, then interrupts."""
+    import signal
+
+    from acbb_sim.cli import acbb
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert _import_interrupted(tmp_path, monkeypatch, "probe_plain") == (False, "KeyboardInterrupt")
+        restore = acbb._handle_termination()
+        try:
+            assert signal.getsignal(signal.SIGINT) is acbb._interrupt
+            assert _import_interrupted(tmp_path, monkeypatch, "probe_held") == (True, "KeyboardInterrupt")
+        finally:
+            for sig, handler in restore.items():
+                signal.signal(sig, handler)
+            acbb._DEFERRED.cancel()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)

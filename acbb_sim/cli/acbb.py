@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import signal
 import sys
@@ -592,7 +593,65 @@ class Terminated(KeyboardInterrupt):
         self.signum = signum
 
 
+_IMPORT_FRAMES = ("<frozen importlib._bootstrap>", "<frozen importlib._bootstrap_external>")
+
+
+def _in_import(frame) -> bool:
+    """Whether the main thread's ``frame`` is inside an import (the import machinery is on its stack)."""
+    while frame is not None:
+        if frame.f_code.co_filename in _IMPORT_FRAMES:
+            return True
+        frame = frame.f_back
+    return False
+
+
+class _Deferred:
+    """A signal that arrived inside an import, sent again every ``RETRY_S`` until it lands outside one.
+
+    Why: an exception raised while a compiled extension initialises becomes that import's ``ImportError``
+    (``initialization failed``), which libraries probing an optional module catch: a Ctrl-C in a command's first
+    second was lost (the run went on to the end) or ended in an ImportError traceback (``scripts/soak.py`` found
+    both)."""
+
+    RETRY_S = 0.05
+
+    def __init__(self):
+        self.timer: threading.Timer | None = None
+
+    def again(self, signum: int) -> None:
+        if self.timer is None:  # one pending at a time; the timer clears itself before it sends
+            self.timer = threading.Timer(self.RETRY_S, self._send, (signum,))
+            self.timer.daemon = True
+            self.timer.start()
+
+    def _send(self, signum: int) -> None:
+        self.timer = None
+        os.kill(os.getpid(), signum)
+
+    def cancel(self) -> int | None:
+        """Stop the retries; returns the signal still held back, if one is."""
+        timer, self.timer = self.timer, None
+        if timer is None:
+            return None
+        timer.cancel()
+        return timer.args[0]
+
+
+_DEFERRED = _Deferred()
+
+
+def _interrupt(signum, frame):
+    """Ctrl-C: ``KeyboardInterrupt``, as Python's own handler, but never inside an import (:class:`_Deferred`)."""
+    if _in_import(frame):
+        _DEFERRED.again(signum)
+        return
+    raise KeyboardInterrupt
+
+
 def _terminate(signum, frame):
+    if _in_import(frame):
+        _DEFERRED.again(signum)
+        return
     for sig in TERMINATING:  # one clean-up: a second signal while it runs is ignored (SIGKILL still ends it)
         signal.signal(sig, signal.SIG_IGN)
     raise Terminated(signum)
@@ -602,10 +661,14 @@ TERMINATING = (signal.SIGTERM, signal.SIGHUP)
 
 
 def _handle_termination() -> dict:
-    """Route SIGTERM and SIGHUP to ``Terminated`` (main thread only); returns the handlers to restore."""
+    """Route SIGTERM and SIGHUP to ``Terminated`` and SIGINT to ``KeyboardInterrupt``, each held back while an import
+    runs (main thread only); returns the handlers to restore."""
     if threading.current_thread() is not threading.main_thread():
         return {}
-    return {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
+    previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where the caller set its own
+        previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
+    return previous
 
 
 def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
@@ -620,8 +683,11 @@ def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
     try:
         return _run(argv, parser)
     finally:
+        pending = _DEFERRED.cancel()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        if pending is not None:  # it came in an import at the very end: delivered now, to the restored handler
+            signal.raise_signal(pending)
 
 
 def _run(argv, parser) -> int:
