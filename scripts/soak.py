@@ -1,7 +1,7 @@
 """Soak test of interrupted dataset generation, run by hand: nothing lost, nothing silently wrong.
 
-    python scripts/soak.py [--runs 20] [--train-runs 6] [--seed 0] [--samples-per-condition 2] [--n-jobs 2]
-                           [--out DIR] [--keep]
+    python scripts/soak.py [--runs 20] [--train-runs 6] [--sim2real-runs 4] [--seed 0]
+                           [--samples-per-condition 2] [--n-jobs 2] [--out DIR] [--keep]
 
 1. Generates a tiny grid (2 speeds x 4 classes of the CWRU bearing, 0.1 s at 12 kHz, one sample per shard) once
    without interruption, with ``generate-dataset`` in a subprocess: the reference.
@@ -21,6 +21,10 @@
    nothing of the run's results or a complete ``model.pt`` (written by rename), never a truncated one. Then the
    rerun a user would type (``--overwrite`` only where a SIGKILL left results) must give the reference run's
    metrics, figure for figure, and its weights, bit for bit.
+6. ``--sim2real-runs`` times, starts ``acbb sim2real`` (the tiny grid, that training, benchmarked on a manifest of
+   four noise recordings) into one folder and stops it at a random moment of an uninterrupted run's time with
+   SIGINT, SIGTERM or SIGKILL (exit 130 / 143 after the first two). The plain rerun must then give the uninterrupted
+   run's dataset byte for byte, its run's metrics and weights, and its report's figures.
 
 Prints each interruption (signal, seconds after the start, exit status, shards on disk, the folder's state) and the
 verdict; the exit status is 0 only if the dataset is identical and the training ran. A run that ended before its
@@ -159,7 +163,7 @@ def interrupted_run(cmd: list[str], sig: signal.Signals, folder: Path, delay_s: 
 
 
 def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_jobs: int = 2,
-         train_runs: int = 6) -> bool:
+         train_runs: int = 6, sim2real_runs: int = 4) -> bool:
     """The soak test in ``folder``; returns whether it passed (and prints as it goes)."""
     rng = random.Random(seed)
     grid = folder / "grid.yaml"
@@ -224,7 +228,9 @@ def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_j
           f"SIGTERM, {counts['SIGINT']} by SIGINT{f', {first} ended first' if first else ''}) the resumed dataset "
           f"equals the uninterrupted one byte for byte ({len(got)} files); acbb train ran on it ({train_s:.1f} s)",
           flush=True)
-    return soak_train(train_runs, rng, part, folder / "run", folder / "run-interrupted", train_s)
+    if not soak_train(train_runs, rng, part, folder / "run", folder / "run-interrupted", train_s):
+        return False
+    return soak_sim2real(sim2real_runs, rng, grid, folder, n_jobs)
 
 
 def _train_cmd(data: Path, out: Path, overwrite: bool = False) -> list[str]:
@@ -320,12 +326,107 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
     return True
 
 
+REPORT_COMPARED = ("accuracy", "balanced_accuracy", "confusion_matrix", "false_alarm_rate", "size_mae_mm",
+                   "per_recording")
+"""What an interrupted-then-rerun ``acbb sim2real`` must reproduce in its benchmark report's metrics.json."""
+
+
+def _noise_manifest(folder: Path) -> Path:
+    """Four 0.5 s noise recordings at 12 kHz / 1797 rpm, one per class (the "real" set of the sim2real soak)."""
+    import numpy as np
+
+    folder.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(0)
+    rows = []
+    for i, label in enumerate(["healthy", "outer_race", "inner_race", "ball"]):
+        np.save(folder / f"r{i}.npy", rng.normal(size=6000))
+        rows.append(f"r{i}.npy,{label},12000,1797,skf6205,,{['', 0.178, 0.356, 0.533][i]}")
+    (folder / "m.csv").write_text("path,label,fs_hz,speed_rpm,bearing,signal_key,defect_size_mm\n"
+                                  + "\n".join(rows) + "\n")
+    return folder / "m.csv"
+
+
+def _sim2real_cmd(grid: Path, manifest: Path, out: Path, n_jobs: int) -> list[str]:
+    return [sys.executable, "-m", "acbb_sim.cli", "sim2real", "--grid", str(grid), "--real", f"manifest:{manifest}",
+            "--out", str(out), "--n-jobs", str(n_jobs), *[f"--set={k}={v}" for k, v in TRAIN_SETS.items()]]
+
+
+def _sim2real_results(out: Path) -> dict:
+    """What must not depend on interruptions: the dataset's files, the run's metrics and weights, the report's."""
+    reports = sorted(p for p in out.glob("report-*") if p.is_dir())
+    got = {"dataset": snapshot(out / "dataset") if (out / "dataset").is_dir() else None,
+           "run": _metrics(out / "run") if (out / "run" / "metrics.json").is_file() else None}
+    for r in reports:
+        m = json.loads((r / "metrics.json").read_text()) if (r / "metrics.json").is_file() else {}
+        got[r.name] = {k: m.get(k) for k in REPORT_COMPARED}
+    return got
+
+
+def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_jobs: int) -> bool:
+    """``runs`` interrupted ``acbb sim2real`` runs (generate, train and benchmark the tiny grid on a noise manifest)
+    into one folder, at random moments of an uninterrupted run's time with SIGINT, SIGTERM or SIGKILL, then the
+    plain rerun: its dataset, run and report must equal the uninterrupted run's (bytes, metrics, weights)."""
+    if runs == 0:
+        return True
+    manifest = _noise_manifest(folder / "real")
+    reference, part = folder / "sim2real", folder / "sim2real-interrupted"
+    t0 = time.perf_counter()
+    done = subprocess.run(_sim2real_cmd(grid, manifest, reference, n_jobs), cwd=ROOT, capture_output=True, text=True)
+    ref_s = time.perf_counter() - t0
+    if done.returncode != 0:
+        print(f"soak: FAILED: the reference acbb sim2real exited {done.returncode}:\n{done.stderr[-2000:]}",
+              flush=True)
+        return False
+    want = _sim2real_results(reference)
+    counts = {s.name: 0 for s in TRAIN_SIGNALS} | {"start-up": 0}
+    for i in range(1, runs + 1):
+        sig = rng.choice(TRAIN_SIGNALS)
+        rc, at = interrupted_run(_sim2real_cmd(grid, manifest, part, n_jobs), sig, part, rng.uniform(0.0, ref_s))
+        state = ", ".join(sorted(p.name for p in part.iterdir())) if part.is_dir() else "nothing"
+        if at is None:
+            print(f"sim2real {i:3d}/{runs}: ended before the {sig.name}, exit {rc} (left: {state})", flush=True)
+            if rc != 0:
+                print(f"soak: FAILED: sim2real run {i} exited {rc} without a signal", flush=True)
+                return False
+            continue
+        print(f"sim2real {i:3d}/{runs}: {sig.name} after {at:5.2f} s -> exit {rc} (left: {state})", flush=True)
+        if rc in (1, -signal.SIGINT) and sig == signal.SIGINT and "KeyboardInterrupt" in _stderr(part):
+            # Python's own KeyboardInterrupt, outside acbb's handler: in the interpreter's start-up, or after the
+            # work was done (see soak_train); the rerun below checks that nothing was lost or left wrong
+            counts["start-up"] += 1
+            continue
+        if rc != EXIT_STATUS[sig]:
+            print(f"soak: FAILED: after {sig.name} acbb sim2real exited {rc}, not {EXIT_STATUS[sig]}", flush=True)
+            return False
+        counts[sig.name] += 1
+    done = subprocess.run(_sim2real_cmd(grid, manifest, part, n_jobs), cwd=ROOT, capture_output=True, text=True)
+    if done.returncode != 0:
+        print(f"soak: FAILED: the rerun of acbb sim2real exited {done.returncode}:\n{done.stderr[-2000:]}",
+              flush=True)
+        return False
+    got = _sim2real_results(part)
+    if got != want:
+        differ = [k for k in want.keys() | got.keys() if want.get(k) != got.get(k)]
+        print(f"soak: FAILED: the rerun of acbb sim2real differs from the uninterrupted one in: {', '.join(differ)}",
+              flush=True)
+        return False
+    first = runs - sum(counts.values())
+    print(f"soak: sim2real: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
+          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}"
+          f"{f', {n} outside acbb (start-up or exit)' if (n := counts['start-up']) else ''}) the rerun gives the "
+          f"uninterrupted "
+          f"run's dataset (byte for byte), run (metrics and weights) and report ({ref_s:.1f} s each)", flush=True)
+    return True
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=20, help="interrupted runs [default: 20]")
     ap.add_argument("--train-runs", type=int, default=6,
                     help="interrupted acbb train runs on the finished dataset [default: 6]")
+    ap.add_argument("--sim2real-runs", type=int, default=4,
+                    help="interrupted acbb sim2real runs of the tiny grid on a noise manifest [default: 4]")
     ap.add_argument("--seed", type=int, default=0, help="seed of the signals and moments [default: 0]")
     ap.add_argument("--samples-per-condition", type=int, default=2,
                     help="samples (and shards) per condition of the tiny grid [default: 2]")
@@ -333,8 +434,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="work folder (created; default: a temporary folder)")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
     args = ap.parse_args(argv)
-    if args.runs < 0 or args.train_runs < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
-        ap.error("--runs and --train-runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
+    if min(args.runs, args.train_runs, args.sim2real_runs) < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
+        ap.error("--runs, --train-runs and --sim2real-runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
     if args.out:
         folder = Path(args.out)
         if folder.exists() and any(folder.iterdir()):
@@ -342,7 +443,8 @@ def main(argv=None) -> int:
         folder.mkdir(parents=True, exist_ok=True)
     else:
         folder = Path(tempfile.mkdtemp(prefix="acbb-soak-"))
-    ok = soak(args.runs, args.seed, folder, args.samples_per_condition, args.n_jobs, args.train_runs)
+    ok = soak(args.runs, args.seed, folder, args.samples_per_condition, args.n_jobs, args.train_runs,
+              args.sim2real_runs)
     if ok and not args.keep:
         shutil.rmtree(folder, ignore_errors=True)
     else:
