@@ -1,6 +1,6 @@
 __version__ = "0.1.0"
 
-DATA_FORMAT_VERSION = 7
+DATA_FORMAT_VERSION = 8
 """Version of what the generator writes: bumped whenever the rows of a given grid and seed change (the simulator's
 output, a column, the random streams). It is part of every grid fingerprint, so a dataset folder made by another
 format version is never resumed, and ``tests/test_format_version.py`` fails when a fixed seed's output changes while

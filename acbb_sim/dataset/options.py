@@ -112,6 +112,12 @@ REALISM_PROFILES = ("none", "standard")
 ``standard`` value (:func:`profile_values`, :mod:`acbb_sim.dataset.realism`)."""
 
 CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
+SHAFT_COMB = tuple(range(1, 17))
+"""The standard profile's floor lines at whole shaft orders, 1x-16x (depth 0-0.05 each: the 16 stay under the tones'
+bound, ``MAX_TONES_AM``): a measured healthy machine's envelope is a comb at whole shaft orders to 15x-16x
+(unbalance, misalignment, looseness and the coupling modulate its broadband vibration: Randall, "Vibration-based
+Condition Monitoring", 2011, sec. 2.2.1 and 5.5; the HIT-SM MFS healthy records, docs/experiments.md, "The floor's
+shaft-order comb in every class"), in every class, since a fault sits on top of a healthy machine."""
 FLOOR_REL = Range(0.006, 0.25)  # the standard profile's floor, and a background's level: a share of the reference fault
 
 
@@ -343,9 +349,10 @@ OPTIONS: tuple[Option, ...] = (
            "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=13, qualifies="line_harmonics"),
     Option("interference", "shaft_harmonics", "", (), "multiples", "list", "multiples of the sample's shaft rate that "
            "modulate the floor as tones (a healthy machine's runout / unbalance lines in every class), e.g. [1, 2, 3, "
-           "4]; null: none", write="if_set"),
+           "4]; null: none", write="if_set", standard=SHAFT_COMB),
     Option("interference", "shaft_harmonic_am", "-", Range(0.0, 0.2), "range", "uniform", "depth of each, drawn "
-           "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=14, qualifies="shaft_harmonics"),
+           "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=14, qualifies="shaft_harmonics",
+           standard=Range(0.0, 0.05)),
     Option("interference", "clear_orders", "shaft orders", 0.0, "number", "fixed", "floor lines (mains AM, tones) "
            "within this many shaft orders of a fault line (1-3 x BPFO, BPFI, 2xBSF at the sample's speed) are left "
            "out of that sample; 0: none are", Bounds(ge=0.0, lt=1.0), write="if_set", standard=CLEAR_ORDERS),

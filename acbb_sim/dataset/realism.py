@@ -40,7 +40,9 @@ def realism_sections(name: str, fs_hz: float, speeds_rpm) -> dict:
       signal and a 2x / 4x ``line_hz`` modulation (depth 0-0.6) of the floor, left out of a sample where either
       line falls within ``CLEAR_ORDERS`` shaft orders of a fault line (``interference.clear_orders``: a healthy
       floor with a line at BPFI is an inner-race record to any envelope reading, so it would teach a model to
-      call inner-race faults healthy; the MFPT rig's BPFI, 4.76 orders of 25 Hz, is 119 Hz);
+      call inner-race faults healthy; the MFPT rig's BPFI, 4.76 orders of 25 Hz, is 119 Hz); and a comb of floor
+      lines at the whole shaft orders 1x-16x (``interference.shaft_harmonics``, depth 0-0.05 each, left out where
+      they fall on a fault line likewise): the lines a measured healthy machine's envelope carries, in every class;
     - transfer path: 1-3 damped modes at 0.125-0.458 fs (the CWRU housing modes, 1.5-5.5 kHz at 12 kHz);
     - variation: ball-pass jitter 0-2 %, a speed offset of half the widest gap between neighbouring grid speeds
       (``profile_speed_jitter_rpm``), ball faults that strike at 20-100 % of their contacts in runs of 0.5-4
