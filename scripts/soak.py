@@ -323,13 +323,18 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         print(f"soak: FAILED: the rerun's metrics differ from the uninterrupted run's: {', '.join(differ)}",
               flush=True)
         return False
-    first = runs - sum(counts.values())
-    print(f"soak: train: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
-          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}"
-          f"{f', {n} SIGINT in the start-up' if (n := counts['start-up']) else ''}"
-          f"{f', {n} SIGINT lost' if (n := counts['lost']) else ''}) the rerun gives the "
+    print(f"soak: train: after {runs} runs ({_tally(runs, counts, 'SIGINT in the start-up')}) the rerun gives the "
           f"uninterrupted run's metrics ({', '.join(COMPARED)}) and weights (SHA-256)", flush=True)
     return True
+
+
+def _tally(runs: int, counts: dict, start_up: str) -> str:
+    """How the interrupted runs ended, for the verdict line: by signal, ended first, ``start_up``, lost."""
+    first = runs - sum(counts.values())
+    return (f"{counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, {counts['SIGKILL']} killed by "
+            f"SIGKILL{f', {first} ended first' if first else ''}"
+            f"{f', {n} {start_up}' if (n := counts['start-up']) else ''}"
+            f"{f', {n} SIGINT lost' if (n := counts['lost']) else ''}")
 
 
 REPORT_COMPARED = ("accuracy", "balanced_accuracy", "confusion_matrix", "false_alarm_rate", "size_mae_mm",
@@ -420,13 +425,9 @@ def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_job
         print(f"soak: FAILED: the rerun of acbb sim2real differs from the uninterrupted one in: {', '.join(differ)}",
               flush=True)
         return False
-    first = runs - sum(counts.values())
-    print(f"soak: sim2real: after {runs} runs ({counts['SIGINT']} stopped by SIGINT, {counts['SIGTERM']} by SIGTERM, "
-          f"{counts['SIGKILL']} killed by SIGKILL{f', {first} ended first' if first else ''}"
-          f"{f', {n} outside acbb (start-up or exit)' if (n := counts['start-up']) else ''}"
-          f"{f', {n} lost' if (n := counts['lost']) else ''}) the rerun gives the "
-          f"uninterrupted "
-          f"run's dataset (byte for byte), run (metrics and weights) and report ({ref_s:.1f} s each)", flush=True)
+    print(f"soak: sim2real: after {runs} runs ({_tally(runs, counts, 'SIGINT outside acbb (start-up or exit)')}) "
+          f"the rerun gives the uninterrupted run's dataset (byte for byte), run (metrics and weights) and report "
+          f"({ref_s:.1f} s each)", flush=True)
     return True
 
 
