@@ -1,5 +1,9 @@
 """``scripts/experiments/dev_sets.py``: the summary over the development sets and its means."""
 
+import json
+
+import pytest
+
 
 def test_dev_sets_summary_keeps_the_other_workflows_rows(load_script, capsys):
     """scripts/experiments/dev_sets.py --only mfpt, then --only cwru with the same tag: one summary of all four sets; a
@@ -40,3 +44,36 @@ def test_dev_sets_means_over_the_five_sets(load_script):
     assert f"{(1.0 + 0.9 + 0.7 + 0.9 + 0.5) / 5:9.3f} {'':9s} {(0.9 + 0.8 + 0.6 + 0.9 + 0.5) / 5:9.3f}" in lc
     assert "   0.400 (the false-alarm figure: the worst set's)" in all_w
     assert dev.development_means(rows[:-1]) == []  # a set missing: no mean
+
+
+def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_path, capsys):
+    """--targets: every target of TARGETS against each summary given, at-least and at-most bounds both ways, the
+    five-set mean, the size tau of one class, a set absent ('-'), and the count of targets met per column."""
+    dev = load_script("experiments/dev_sets")
+
+    def row(name, **kw):
+        return {"set": name, "accuracy": 0.5, "balanced_accuracy": 0.5, **kw}
+
+    rows = [row("CWRU 12k DE", false_alarm_rate=0.0, healthy_recall=1.0, balanced_accuracy=0.9),
+            row("CWRU 12k DE label-consistent", accuracy=0.995), row("CWRU 48k DE", false_alarm_rate=0.06),
+            row("CWRU 12k FE"), row("MFPT", accuracy=0.97, balanced_accuracy=1.0),
+            row("HIT-SM MFS", accuracy=0.98, size_mae_mm=0.31, size_kendall_tau={"outer_race": 0.8, "inner_race": 0.1})]
+    first, second = tmp_path / "dev_sets-a.json", tmp_path / "dev_sets-b.json"
+    first.write_text(json.dumps({"rows": rows}))
+    second.write_text(json.dumps({"rows": rows[:1]}))
+    assert dev.main(["--targets", str(first), str(second)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    lines = {line.split(" | ")[0].removeprefix("| "): line.split(" | ")[1:] for line in out}
+    assert lines["CWRU 12k DE: false alarms <= 0.05"] == ["0.000 met", "0.000 met |"]
+    assert lines["CWRU 48k DE: false alarms <= 0.05"] == ["0.060 short", "- |"]
+    assert lines["CWRU 12k DE label-consistent: accuracy >= 0.99"] == ["0.995 met", "- |"]
+    assert lines["MFPT: accuracy >= 0.97"][0] == "0.970 met"  # the bound itself is met
+    assert lines["HIT-SM MFS: size tau, outer race >= 0.8"][0] == "0.800 met"
+    assert lines["HIT-SM MFS: size tau, inner race >= 0.8"][0] == "0.100 short"
+    assert lines["HIT-SM MFS: size MAE [mm] <= 0.3"][0] == "0.310 short"
+    assert lines["the five sets: mean balanced accuracy >= 0.95"] == [f"{(0.9 + 0.5 + 0.5 + 1.0 + 0.5) / 5:.3f} short",
+                                                                     "- |"]
+    # met in the first column: DE false alarms and healthy recall, DE label-consistent, MFPT, HIT accuracy, tau OR
+    assert lines[f"targets met (of {len(dev.TARGETS)})"] == ["6", "2 |"]
+    with pytest.raises(SystemExit):
+        dev.main(["--targets", str(tmp_path / "missing.json")])

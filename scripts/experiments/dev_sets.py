@@ -21,6 +21,8 @@ the worst set's false-alarm rate: a realism or training choice is kept only if i
 any set's false alarms. A dataset already generated in ``OUT`` is reused (the generator resumes), so a second run
 with other ``--set`` keys only retrains: ``--tag`` names the run folders so several recipes sit side by side;
 ``--rescore`` only benchmarks the runs already there. Sets whose recordings are absent are left out with a note.
+``--targets SUMMARY.json ...`` trains nothing: it prints the false-alarm issue's targets (``TARGETS``) against
+the summaries given (one column each, e.g. one per training seed), each figure marked met or short.
 The summary ``OUT/dev_sets[-TAG].json`` keeps the rows of the other workflows from an earlier ``--only`` run of
 the same tag and recipe, so ``--only mfpt``, ``--only hitsm`` then ``--only cwru`` print (and store) all five
 sets and their means.
@@ -110,6 +112,62 @@ def development_means(rows: list[dict]) -> list[str]:
     return lines
 
 
+# The targets a default model is held to (the false-alarm issue, restated 2026-12-23): (what, set, figure, at
+# least (True) or at most (False), bound). A figure is a row key, "tau OR" / "tau IR" (size Kendall tau of a fault
+# class) or "mean balanced" (the five sets' mean balanced accuracy, on all windows).
+HEALTHY_SETS = ("CWRU 12k DE", "CWRU 48k DE", "CWRU 12k FE", "HIT-SM MFS")
+TARGETS = (
+    *[("false alarms", name, "false_alarm_rate", False, 0.05) for name in HEALTHY_SETS],
+    *[("healthy recall", name, "healthy_recall", True, 0.95) for name in HEALTHY_SETS],
+    ("accuracy", "HIT-SM MFS", "accuracy", True, 0.97),
+    ("balanced accuracy", "HIT-SM MFS", "balanced_accuracy", True, 0.97),
+    ("size tau, outer race", "HIT-SM MFS", "tau OR", True, 0.8),
+    ("size tau, inner race", "HIT-SM MFS", "tau IR", True, 0.8),
+    ("size MAE [mm]", "HIT-SM MFS", "size_mae_mm", False, 0.3),
+    ("accuracy", "CWRU 12k DE label-consistent", "accuracy", True, 0.99),
+    ("accuracy", "CWRU 48k DE label-consistent", "accuracy", True, 0.97),
+    ("accuracy", "CWRU 12k FE label-consistent", "accuracy", True, 0.95),
+    ("accuracy", "MFPT", "accuracy", True, 0.97),
+    ("mean balanced accuracy", "the five sets", "mean balanced", True, 0.95),
+)
+TAU_CLASS = {"tau OR": "outer_race", "tau IR": "inner_race"}
+
+
+def target_figure(rows: list[dict], name: str, figure: str) -> float | None:
+    """One figure of a summary's rows for ``TARGETS``: None where the set or the figure is absent."""
+    by_set = {r["set"]: r for r in rows}
+    if figure == "mean balanced":
+        values = [by_set[k].get("balanced_accuracy") if k in by_set else None for k in DEV_SETS]
+        return None if any(v is None for v in values) else sum(values) / len(values)
+    row = by_set.get(name)
+    if row is None:
+        return None
+    if figure in TAU_CLASS:
+        return (row.get("size_kendall_tau") or {}).get(TAU_CLASS[figure])
+    return row.get(figure)
+
+
+def target_table(records: dict[str, dict]) -> list[str]:
+    """Markdown lines: one row per target, one column per summary (``{column title: dev_sets summary}``), each
+    figure with "met" or "short"; the last row counts the targets met per column."""
+    titles = list(records)
+    lines = [f"| target | {' | '.join(titles)} |", "|---|" + "---|" * len(titles)]
+    met = dict.fromkeys(titles, 0)
+    for what, name, figure, at_least, bound in TARGETS:
+        cells = []
+        for title in titles:
+            v = target_figure(records[title]["rows"], name, figure)
+            if v is None:
+                cells.append("-")
+                continue
+            ok = v >= bound if at_least else v <= bound
+            met[title] += ok
+            cells.append(f"{v:.3f} {'met' if ok else 'short'}")
+        lines.append(f"| {name}: {what} {'>=' if at_least else '<='} {bound:g} | {' | '.join(cells)} |")
+    lines.append(f"| targets met (of {len(TARGETS)}) | {' | '.join(str(met[t]) for t in titles)} |")
+    return lines
+
+
 def main(argv=None) -> int:
     from acbb_sim.cli.train import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
 
@@ -133,7 +191,19 @@ def main(argv=None) -> int:
                         "acbb benchmark]; another than the default is part of the recipe's name")
     p.add_argument("--uncalibrated", action="store_true",
                    help="with --rescore: score without the members' calibration temperatures")
+    p.add_argument("--targets", nargs="+", metavar="SUMMARY", default=None,
+                   help="train nothing: print the targets (TARGETS) against these summaries (OUT/dev_sets-TAG.json "
+                        "files, one column each)")
     args = p.parse_args(argv)
+    if args.targets:
+        records = {}
+        for path in args.targets:
+            try:
+                records[Path(path).stem.removeprefix("dev_sets-")] = json.loads(Path(path).read_text())
+            except (OSError, ValueError) as e:
+                p.error(f"--targets: {path}: not a dev_sets summary ({type(e).__name__})")
+        print("\n".join(target_table(records)))
+        return 0
     if args.uncalibrated and not args.rescore:
         p.error("--uncalibrated: only with --rescore (training always calibrates)")
 
