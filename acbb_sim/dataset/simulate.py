@@ -389,5 +389,8 @@ def simulate_batch(configs: list[SimulationConfig], parallel: bool = True) -> li
 
 
 def simulate(config: SimulationConfig) -> dict:
-    """Simulate one configuration and return its row (see ``ROW_COLUMNS``)."""
-    return simulate_batch([config])[0]
+    """Simulate one configuration and return its row (see ``ROW_COLUMNS``), in the calling thread: numba's parallel
+    kernel has nothing to share out over one simulation, and the same compiled ``_integrate_one`` gives the same
+    bits either way. So generation (whose reference levels come through here) and ``acbb simulate`` never compile
+    or load the parallel kernel (about 10 s less of a first run's compile, 2026-12-24)."""
+    return simulate_batch([config], parallel=False)[0]

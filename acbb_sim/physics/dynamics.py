@@ -783,5 +783,6 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
 
 
 def integrate(setup: SimulationSetup) -> Trajectory:
-    """Integrate one simulation (a batch of one)."""
-    return integrate_batch([setup])[0]
+    """Integrate one simulation (a batch of one, in the calling thread: the parallel kernel has nothing to share out
+    over one member, and a process that only ever integrates one at a time never compiles or loads it)."""
+    return integrate_batch([setup], parallel=False)[0]
