@@ -279,9 +279,11 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         if rc == 0 and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
             # A Ctrl-C inside the import of a compiled extension became that import's ImportError, which a library's
             # optional import caught, and the run went on (seen at 1.23 s into a run on 2026-12-24). acbb now holds a
-            # signal back until the import is done (acbb_sim.cli.acbb._Deferred), yet one was lost again at 1.02 s
-            # into a run on a loaded machine the same day, cause not found. Nothing is lost or wrong (the results
-            # are the reference's, the rerun below checks the weights too), but the Ctrl-C was ignored: said, counted
+            # signal back until the import is done (acbb_sim.cli.acbb._Deferred). One was lost again at 1.02 s the
+            # same day: a KeyboardInterrupt raised while a finaliser runs is printed and dropped by Python, so acbb's
+            # unraisable hook sends it again (acbb_sim.cli.acbb._swallowed). Should one be lost still, nothing is lost
+            # or wrong (the results are the reference's, the rerun below checks the weights too), but the Ctrl-C was
+            # ignored: said and counted
             counts["SIGINT"] -= 1
             counts["lost"] += 1
             print("           LOST: the SIGINT never reached acbb; the run completed, its results complete and the "

@@ -570,9 +570,69 @@ def test_a_ctrl_c_during_an_import_waits_for_the_import_then_interrupts(tmp_path
             assert signal.getsignal(signal.SIGINT) is acbb._interrupt
             assert _import_interrupted(tmp_path, monkeypatch, "probe_held") == (True, "KeyboardInterrupt")
         finally:
-            for sig, handler in restore.items():
-                signal.signal(sig, handler)
+            acbb._restore_handlers(restore)
             acbb._DEFERRED.cancel()
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _finaliser_interrupted(signum: int) -> str:
+    """Send ``signum`` to this process while a ``__del__`` runs (0.2 s of busy work), then wait up to 5 s: what ended
+    the wait ("nothing" where the finaliser swallowed the interrupt, as Python does: "Exception ignored in ...")."""
+    import os
+    import threading
+    import time
+
+    class Slow:
+        def __del__(self):
+            t = time.monotonic()
+            while time.monotonic() - t < 0.2:
+                pass
+
+    threading.Timer(0.05, os.kill, (os.getpid(), signum)).start()
+    try:
+        obj = Slow()
+        del obj  # the finaliser runs here, and the signal's handler inside it
+        t = time.monotonic()
+        while time.monotonic() - t < 5:
+            time.sleep(0.01)
+    except KeyboardInterrupt as exc:
+        return type(exc).__name__
+    return "nothing"
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # Python's own, dropped: the case
+def test_an_interrupt_a_finaliser_swallowed_is_sent_again():
+    """A Ctrl-C or SIGTERM that lands while a finaliser runs: Python prints "Exception ignored" and drops it (the run
+    went on to its end); under acbb's handlers the unraisable hook sends it again, and it interrupts after the
+    finaliser, SIGTERM as Terminated (through its handler again). Other unraisable errors still reach the hook
+    that was there before."""
+    import signal
+
+    from acbb_sim.cli import acbb
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        assert _finaliser_interrupted(signal.SIGINT) == "nothing"  # Python's own: lost (pytest's hook saw it)
+        restore = acbb._handle_termination()
+        try:
+            assert sys.unraisablehook is acbb._swallowed
+            assert _finaliser_interrupted(signal.SIGINT) == "KeyboardInterrupt"
+            assert _finaliser_interrupted(signal.SIGTERM) == "Terminated"
+            # the hook put _terminate back, so the retry raised through it: it set the clean-up's "ignore" again
+            assert signal.getsignal(signal.SIGTERM) is signal.SIG_IGN
+            seen, hook = [], acbb._PREVIOUS_UNRAISABLEHOOK
+            acbb._PREVIOUS_UNRAISABLEHOOK = seen.append
+            try:
+                acbb._swallowed(type("U", (), {"exc_value": ValueError("in a finaliser")})())
+            finally:
+                acbb._PREVIOUS_UNRAISABLEHOOK = hook
+            assert len(seen) == 1 and acbb._DEFERRED.timer is None  # passed on, nothing sent
+        finally:
+            acbb._restore_handlers(restore)
+            acbb._DEFERRED.cancel()
+        assert sys.unraisablehook is not acbb._swallowed
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         signal.signal(signal.SIGINT, previous)

@@ -402,7 +402,8 @@ def _summary(m: dict) -> str:
                   f"them and on none of the other {lc['n_windows_outside']}, whose recordings' spectra contradict "
                   f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows. This one calls "
                   f"{lc['n_right_outside']} of those {lc['n_windows_outside']} by their label."]
-    lines += ["", "False alarms: the share of healthy windows called faulty (n/a: the set holds no healthy window)."]
+    lines += ["", "False alarms: the share of healthy windows called faulty (n/a where a set holds no healthy window; "
+                  "missed faults: the share of faulty windows called healthy)."]
     lines += ["", f"Mean recall over the classes present (balanced accuracy, which the class mix does not move): "
                   f"{m['balanced_accuracy']:.3f}."] if m.get("balanced_accuracy") is not None else []
     if m.get("n_healthy_windows"):

@@ -660,15 +660,49 @@ def _terminate(signum, frame):
 TERMINATING = (signal.SIGTERM, signal.SIGHUP)
 
 
+def _swallowed(unraisable) -> None:
+    """``sys.unraisablehook`` while acbb's handlers are in place: an interrupt raised while a finaliser ran (a
+    ``__del__`` or a weakref callback, which the garbage collector calls anywhere) is one that Python only prints
+    ("Exception ignored in ...") and drops, so the run went on to its end (``scripts/soak.py`` lost a Ctrl-C so at
+    1.02 s into ``acbb train``). It is sent again (:class:`_Deferred`) to land outside the finaliser; anything else
+    goes to the hook that was there before."""
+    exc = unraisable.exc_value
+    if not isinstance(exc, KeyboardInterrupt):
+        _PREVIOUS_UNRAISABLEHOOK(unraisable)
+        return
+    signum = exc.signum if isinstance(exc, Terminated) else signal.SIGINT
+    if isinstance(exc, Terminated) and threading.current_thread() is threading.main_thread():
+        for sig in TERMINATING:  # _terminate ignored further ones for its clean-up, which never ran
+            signal.signal(sig, _terminate)
+    _DEFERRED.again(signum)
+
+
+_PREVIOUS_UNRAISABLEHOOK = sys.unraisablehook
+
+
 def _handle_termination() -> dict:
     """Route SIGTERM and SIGHUP to ``Terminated`` and SIGINT to ``KeyboardInterrupt``, each held back while an import
-    runs (main thread only); returns the handlers to restore."""
+    runs and sent again when a finaliser swallowed it (main thread only); returns the handlers to restore (the
+    unraisable hook under the key ``"unraisablehook"``)."""
+    global _PREVIOUS_UNRAISABLEHOOK
     if threading.current_thread() is not threading.main_thread():
         return {}
     previous = {sig: signal.signal(sig, _terminate) for sig in TERMINATING}
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where the caller set its own
         previous[signal.SIGINT] = signal.signal(signal.SIGINT, _interrupt)
+    if sys.unraisablehook is not _swallowed:
+        previous["unraisablehook"], _PREVIOUS_UNRAISABLEHOOK = sys.unraisablehook, sys.unraisablehook
+        sys.unraisablehook = _swallowed
     return previous
+
+
+def _restore_handlers(previous: dict) -> None:
+    """Put back what ``_handle_termination`` replaced."""
+    for sig, handler in previous.items():
+        if sig == "unraisablehook":
+            sys.unraisablehook = handler
+        else:
+            signal.signal(sig, handler)
 
 
 def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
@@ -684,8 +718,7 @@ def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
         return _run(argv, parser)
     finally:
         pending = _DEFERRED.cancel()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        _restore_handlers(previous)
         if pending is not None:  # it came in an import at the very end: delivered now, to the restored handler
             signal.raise_signal(pending)
 
