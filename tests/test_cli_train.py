@@ -75,3 +75,21 @@ def test_set_help_lists_every_config_key():
     assert config_keys() == names
     help_text = " ".join(_subparsers(build_parser())["train"].format_help().split())
     assert ", ".join(names) in help_text.replace("- ", "-")
+
+
+def test_set_wins_over_a_flag_of_the_same_key(tmp_path, monkeypatch):
+    """The help's order (defaults <- dataset <- --config <- the flags <- --set): `--epochs 3 --set epochs=5` trains 5
+    epochs; a flag alone still counts."""
+    import training.train
+
+    seen = []
+
+    def capture(path=None, overrides=None):
+        seen.append(dict(overrides))
+        raise ValueError("captured")
+
+    monkeypatch.setattr(training.train, "load_config", capture)
+    base = ["train", "--data", str(tmp_path), "--out", str(tmp_path / "run")]
+    assert main([*base, "--epochs", "3", "--set", "epochs=5"]) == 2
+    assert main([*base, "--epochs", "3", "--set", "lr=0.01"]) == 2
+    assert seen[0]["epochs"] == 5 and (seen[1]["epochs"], seen[1]["lr"]) == (3, 0.01)

@@ -174,10 +174,11 @@ def _summary(m: dict) -> str:
 def _cmd_train(args) -> int:
     from training.train import load_config, train
 
-    overrides = dict(key_value(s) for s in args.set)
+    overrides = {}
     for k in TRAIN_KEYS:  # the flags of the keys that have one (--data, --out, --input, --epochs, ...)
         if k.flag is not None and getattr(args, k.flag.removeprefix("--")) is not None:
             overrides[k.name] = getattr(args, k.flag.removeprefix("--"))
+    overrides |= dict(key_value(s) for s in args.set)  # --set last: it wins over a flag of the same key (the help)
     cfg = load_config(args.config, overrides)
     if args.seeds is not None or len(cfg.views) > 1:
         from .workflow import train_ensemble
