@@ -23,8 +23,9 @@
    metrics, figure for figure, and its weights, bit for bit.
 6. ``--sim2real-runs`` times, starts ``acbb sim2real`` (the tiny grid, that training, benchmarked on a manifest of
    four noise recordings) into one folder and stops it at a random moment of an uninterrupted run's time with
-   SIGINT, SIGTERM or SIGKILL (exit 130 / 143 after the first two). The plain rerun must then give the uninterrupted
-   run's dataset byte for byte, its run's metrics and weights, and its report's figures.
+   SIGINT, SIGTERM or SIGKILL (exit 130 / 143 after the first two); a run that ends before its signal must hold the
+   uninterrupted run's results, and is removed so that the next run starts afresh. The plain rerun must then give
+   the uninterrupted run's dataset byte for byte, its run's metrics and weights, and its report's figures.
 
 Prints each interruption (signal, seconds after the start, exit status, shards on disk, the folder's state) and the
 verdict; the exit status is 0 only if the dataset is identical and the training ran. A run that ended before its
@@ -401,6 +402,14 @@ def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_job
             if rc != 0:
                 print(f"soak: FAILED: sim2real run {i} exited {rc} without a signal", flush=True)
                 return False
+            if _sim2real_results(part) != want:
+                print(f"soak: FAILED: sim2real run {i} completed with results that differ from the uninterrupted "
+                      f"run's", flush=True)
+                return False
+            # complete and the reference's: removed, so that the next run has the whole workflow to be stopped in
+            # (a complete folder leaves a rerun nothing to do)
+            print("           complete and the uninterrupted run's; removed, the next run starts afresh", flush=True)
+            shutil.rmtree(part)
             continue
         print(f"sim2real {i:3d}/{runs}: {sig.name} after {at:5.2f} s -> exit {rc} (left: {state})", flush=True)
         if rc in (1, -signal.SIGINT) and sig == signal.SIGINT and "KeyboardInterrupt" in _stderr(part):
