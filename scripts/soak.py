@@ -10,13 +10,15 @@
    fall in the start-up (imports, lock, the check of the shards already there: uniform up to when the reference run
    wrote its first shard); the others while shards are written: once the run has described the folder as running
    (its start-up done) and written 0, 1 or 2 shards of its own, a random fraction of the reference's time per shard
-   later (so that the moments follow the run, whatever the machine's load).
+   later (so that the moments follow the run, whatever the machine's load). A dataset that a run completed is
+   compared with the reference (byte for byte) and removed, so that every run has shards left to write.
    The signals and moments come from ``--seed``.
 3. One more run finishes the dataset. It must be byte-identical to the reference: every file, the shards, the
    ``dataset_info.json`` with its shard checksums and the ``README.md`` card.
 4. ``acbb train`` (one epoch, small windows, no baseline) must run on it: the reference run.
 5. ``--train-runs`` times, starts the same ``acbb train`` into a second run folder and stops it at a random moment of
-   the reference run's time with SIGINT (Ctrl-C), SIGTERM or SIGKILL, chosen at random. After SIGINT or SIGTERM the
+   the reference run's time (or of the shortest run so far that ended before its signal) with SIGINT (Ctrl-C),
+   SIGTERM or SIGKILL, chosen at random. After SIGINT or SIGTERM the
    run must exit 130 or 143 and leave no folder (it created it); after SIGKILL whatever is left must be either
    nothing of the run's results or a complete ``model.pt`` (written by rename), never a truncated one. Then the
    rerun a user would type (``--overwrite`` only where a SIGKILL left results) must give the reference run's
@@ -190,8 +192,16 @@ def soak(runs: int, seed: int, folder: Path, samples_per_condition: int = 2, n_j
     per_shard_s = (ref_s - first_s) / max(total, 1)
     for i in range(1, runs + 1):
         sig = rng.choice(SIGNALS)
-        left = total - _shards(part) if _state(part) != "complete" else 0
-        if rng.random() < 0.25 or left == 0:
+        if _state(part) == "complete":  # checked now and removed: the next runs have shards to write again
+            if snapshot(part) != snapshot(reference):
+                print(f"soak: FAILED: the dataset completed by run {i - 1} differs from the uninterrupted one",
+                      flush=True)
+                return False
+            print(f"           complete and byte-identical to the uninterrupted run; removed, run {i} starts afresh",
+                  flush=True)
+            shutil.rmtree(part)
+        left = total - _shards(part)
+        if rng.random() < 0.25:
             when, delay, after = "in the start-up", rng.uniform(0.0, first_s), None
         else:
             after = rng.randrange(min(left, 3))
@@ -259,9 +269,11 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         leftover = [n for n in RESULTS if (folder / n).exists()]
         existed = folder.exists()
         before = set(os.listdir(folder)) if existed else set()
+        t0 = time.perf_counter()
         rc, at = interrupted_run(_train_cmd(data, folder, overwrite=bool(leftover)), sig, folder, delay)
         files = sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
         if at is None:  # it finished first: a complete run, which the next runs replace
+            train_s = min(train_s, time.perf_counter() - t0)  # later moments fall inside a run as long as this one
             print(f"train {i:3d}/{runs}: ended before the {sig.name}, exit {rc} ({len(files)} files)", flush=True)
             if rc != 0 or _metrics(folder) != want:
                 print(f"soak: FAILED: train run {i} exited {rc} or its metrics differ from the reference's",
@@ -271,11 +283,11 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
         counts[sig.name] += 1
         print(f"train {i:3d}/{runs}: {sig.name} after {at:5.2f} s -> exit {rc} (left: {', '.join(files) or 'nothing'})",
               flush=True)
-        if rc == -signal.SIGINT and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
-            # Ctrl-C after the command's work was done (at the interpreter's exit, outside acbb's handler): Python's
-            # own exit by the signal, the results complete
-            print("           the SIGINT came after the run had written its results (exit by the signal); they "
-                  "are complete and the reference's", flush=True)
+        if rc == -sig and sig != signal.SIGKILL and "metrics.json" in files and _metrics(folder) == want:
+            # Ctrl-C or SIGTERM after the command's work was done (at the interpreter's exit, once acbb's handlers
+            # are gone): the default exit by the signal, the results complete
+            print(f"           the {sig.name} came after the run had written its results (exit by the signal); "
+                  f"they are complete and the reference's", flush=True)
             continue
         if rc == 0 and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
             # A Ctrl-C inside the import of a compiled extension became that import's ImportError, which a library's
@@ -395,9 +407,11 @@ def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_job
     counts = {s.name: 0 for s in TRAIN_SIGNALS} | {"start-up": 0, "lost": 0}
     for i in range(1, runs + 1):
         sig = rng.choice(TRAIN_SIGNALS)
+        t0 = time.perf_counter()
         rc, at = interrupted_run(_sim2real_cmd(grid, manifest, part, n_jobs), sig, part, rng.uniform(0.0, ref_s))
         state = ", ".join(sorted(p.name for p in part.iterdir())) if part.is_dir() else "nothing"
         if at is None:
+            ref_s = min(ref_s, time.perf_counter() - t0)  # later moments fall inside a run as long as this one
             print(f"sim2real {i:3d}/{runs}: ended before the {sig.name}, exit {rc} (left: {state})", flush=True)
             if rc != 0:
                 print(f"soak: FAILED: sim2real run {i} exited {rc} without a signal", flush=True)
@@ -412,6 +426,13 @@ def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_job
             shutil.rmtree(part)
             continue
         print(f"sim2real {i:3d}/{runs}: {sig.name} after {at:5.2f} s -> exit {rc} (left: {state})", flush=True)
+        if rc == -sig and sig != signal.SIGKILL and _sim2real_results(part) == want:
+            # after the workflow had written everything, at the interpreter's exit (acbb's handlers gone): the
+            # default exit by the signal, every result complete and the uninterrupted run's (seen 2026-12-24)
+            counts["start-up"] += 1
+            print(f"           the {sig.name} came after the run had written its results (exit by the signal); "
+                  f"complete and the uninterrupted run's", flush=True)
+            continue
         if rc in (1, -signal.SIGINT) and sig == signal.SIGINT and "KeyboardInterrupt" in _stderr(part):
             # Python's own KeyboardInterrupt, outside acbb's handler: in the interpreter's start-up, or after the
             # work was done (see soak_train); the rerun below checks that nothing was lost or left wrong
@@ -436,7 +457,7 @@ def soak_sim2real(runs: int, rng: random.Random, grid: Path, folder: Path, n_job
         print(f"soak: FAILED: the rerun of acbb sim2real differs from the uninterrupted one in: {', '.join(differ)}",
               flush=True)
         return False
-    print(f"soak: sim2real: after {runs} runs ({_tally(runs, counts, 'SIGINT outside acbb (start-up or exit)')}) "
+    print(f"soak: sim2real: after {runs} runs ({_tally(runs, counts, 'outside acbb (start-up or exit)')}) "
           f"the rerun gives the uninterrupted run's dataset (byte for byte), run (metrics and weights) and report "
           f"({ref_s:.1f} s each)", flush=True)
     return True
