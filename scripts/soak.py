@@ -478,6 +478,10 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="work folder (created; default: a temporary folder)")
     ap.add_argument("--keep", action="store_true", help="keep the work folder")
     args = ap.parse_args(argv)
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        # started with Ctrl-C ignored (a shell's background job, nohup): the commands would inherit that and, as Python
+        # does, keep ignoring it, so every SIGINT of the soak would read as lost; they get Ctrl-C as from a terminal
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if min(args.runs, args.train_runs, args.sim2real_runs) < 0 or args.samples_per_condition < 1 or args.n_jobs < 1:
         ap.error("--runs, --train-runs and --sim2real-runs must be >= 0, --samples-per-condition and --n-jobs >= 1")
     if args.out:

@@ -531,6 +531,21 @@ def test_foreign_folder_is_never_touched(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
 
 
+def test_a_folder_left_with_only_an_empty_data_dir_is_generated_into(tmp_path):
+    """A run stopped between making the folder's data/ and describing it leaves an empty data/ (a SIGTERM there, found
+    by scripts/soak.py): the rerun generates into it; data/ holding anything else is still a foreign folder."""
+    out = tmp_path / "ds"
+    (out / "data").mkdir(parents=True)
+    generate(tiny(), out, n_jobs=1, progress=False)
+    assert (out / "dataset_info.json").is_file() and list((out / "data").glob("*.parquet"))
+    other = tmp_path / "other"
+    (other / "data").mkdir(parents=True)
+    (other / "data" / "mine.txt").write_text("precious")
+    with pytest.raises(DatasetFolderError, match="not an acbb-sim dataset"):
+        generate(tiny(), other, n_jobs=1, progress=False)
+    assert [p.name for p in (other / "data").iterdir()] == ["mine.txt"]
+
+
 def test_failed_samples_are_counted_not_written(tmp_path, monkeypatch):
     real = gen.simulate_batch
 

@@ -42,8 +42,15 @@ TEMPORARY_NAME = re.compile(r"^\..+\.tmp-\d+$")
 # Output folder
 
 
+def _left_by_a_start(entry: Path) -> bool:
+    """An empty ``data/``: what a run stopped between making the folder and describing it leaves (a SIGTERM there
+    left a folder that refused the rerun, ``scripts/soak.py`` 2026-12-24); such a folder counts as new."""
+    return entry.name == DATA_DIR and entry.is_dir() and not entry.is_symlink() and not any(entry.iterdir())
+
+
 def _folder_state(out: Path, grid: GridConfig) -> tuple[str, str]:
-    """``("new", "")`` (absent or empty), ``("same", "")`` (this grid) or ``("different", why)``.
+    """``("new", "")`` (absent, empty, or holding only an empty ``data/``), ``("same", "")`` (this grid) or
+    ``("different", why)``.
 
     Raises
     ------
@@ -52,7 +59,7 @@ def _folder_state(out: Path, grid: GridConfig) -> tuple[str, str]:
     """
     if out.exists() and not out.is_dir():
         raise DatasetFolderError(f"--out: {out} exists and is not a folder")
-    if not out.exists() or not any(out.iterdir()):
+    if not out.exists() or all(_left_by_a_start(e) for e in out.iterdir()):
         return "new", ""
     info_path = out / INFO_FILE
     if not info_path.is_file():
