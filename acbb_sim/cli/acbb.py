@@ -663,9 +663,10 @@ TERMINATING = (signal.SIGTERM, signal.SIGHUP)
 def _swallowed(unraisable) -> None:
     """``sys.unraisablehook`` while acbb's handlers are in place: an interrupt raised while a finaliser ran (a
     ``__del__`` or a weakref callback, which the garbage collector calls anywhere) is one that Python only prints
-    ("Exception ignored in ...") and drops, so the run went on to its end (``scripts/soak.py`` lost a Ctrl-C so at
-    1.02 s into ``acbb train``). It is sent again (:class:`_Deferred`) to land outside the finaliser; anything else
-    goes to the hook that was there before."""
+    ("Exception ignored in ...") and drops, so the run would go on to its end (shown by a busy ``__del__`` and a timed
+    SIGINT; one of two ways ``scripts/soak.py`` can see a Ctrl-C lost, the other a soak started with Ctrl-C ignored).
+    It is sent again (:class:`_Deferred`) to land outside the finaliser; anything else goes to the hook that was there
+    before."""
     exc = unraisable.exc_value
     if not isinstance(exc, KeyboardInterrupt):
         _PREVIOUS_UNRAISABLEHOOK(unraisable)
