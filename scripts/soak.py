@@ -290,14 +290,10 @@ def soak_train(runs: int, rng: random.Random, data: Path, reference: Path, folde
                   f"they are complete and the reference's", flush=True)
             continue
         if rc == 0 and sig == signal.SIGINT and "metrics.json" in files and _metrics(folder) == want:
-            # A Ctrl-C inside the import of a compiled extension became that import's ImportError, which a library's
-            # optional import caught, and the run went on (seen at 1.23 s into a run on 2026-12-24). acbb now holds a
-            # signal back until the import is done (acbb_sim.cli.acbb._Deferred). One was lost again at 1.02 s the
-            # same day, cause not shown; two ways were found later: a KeyboardInterrupt raised while a finaliser runs
-            # is printed and dropped by Python (acbb's unraisable hook now sends it again, acbb_sim.cli.acbb._swallowed)
-            # and a soak started with Ctrl-C ignored passes that on to the commands (main() now gives it back).
-            # Should one be lost still, nothing is lost or wrong (the results are the reference's, the rerun below
-            # checks the weights too), but the Ctrl-C was ignored: said and counted
+            # A lost Ctrl-C. The ways known are closed: inside an import (acbb_sim.cli.acbb._Deferred), inside a
+            # finaliser (acbb_sim.cli.acbb._swallowed), a soak started with Ctrl-C ignored (main()). Should one be
+            # lost still, nothing is lost or wrong (the results are the reference's, the rerun below checks the
+            # weights too), but the Ctrl-C was ignored: said and counted
             counts["SIGINT"] -= 1
             counts["lost"] += 1
             print("           LOST: the SIGINT never reached acbb; the run completed, its results complete and the "
