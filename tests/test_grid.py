@@ -449,6 +449,38 @@ def test_floor_rel_follows_the_reference_fault_and_shaft_harmonics_follow_the_sp
     assert abs(levels[1] / levels[0] - 1) > 0.05  # the level is the condition's own, not a constant
 
 
+def test_floor_reference_sample_scales_the_floor_by_the_samples_own_defect():
+    """noise.floor_reference: sample: a fault sample's floor is floor_rel x the reference fault at its own defect
+    length, a healthy sample's that at the grid's geometric mean, as under the default (grid), which stays out of
+    the resolved grid so that grids without the key keep their fingerprint."""
+    from acbb_sim.dataset.plan import make_plan
+    from acbb_sim.dataset.sampling import reference_level_m_s2, sample_config
+
+    d = copy.deepcopy(BASE)
+    d["grid"]["defect_length_mm"] = [0.178, 0.533]
+    d["noise"] = {"floor_rel": 0.1}
+    g_grid = grid_from_dict(d)
+    d["noise"]["floor_reference"] = "sample"
+    g = grid_from_dict(d)
+    assert "floor_reference" not in g_grid.to_dict()["noise"] and g.to_dict()["noise"]["floor_reference"] == "sample"
+    assert g.fingerprint() != g_grid.fingerprint()
+    plan = make_plan(g)
+    mean = reference_level_m_s2(g, 1797.0, 300.0, 0.0)
+    seen = set()
+    for c in plan.conditions:
+        cfg, _ = sample_config(g, plan.conditions, c.condition_id * g.samples_per_condition)
+        cfg_grid, _ = sample_config(g_grid, make_plan(g_grid).conditions, c.condition_id * g.samples_per_condition)
+        own = mean if c.fault == "healthy" else reference_level_m_s2(g, 1797.0, 300.0, 0.0, c.defect_length_mm)
+        assert cfg.noise_rms_m_s2 == pytest.approx(0.1 * own)
+        assert cfg_grid.noise_rms_m_s2 == pytest.approx(0.1 * reference_level_m_s2(g_grid, 1797.0, 300.0, 0.0))
+        seen.add((c.fault, c.defect_length_mm))
+    assert {f for f, _ in seen} == {"healthy", "outer_race"} and len(seen) == 3
+    small, large = (reference_level_m_s2(g, 1797.0, 300.0, 0.0, L) for L in (0.178, 0.533))
+    assert small < mean < large  # the rigid-ball cap: a longer pit is louder, so the two choices differ
+    with pytest.raises(ValueError, match="floor_reference"):
+        grid_from_dict(copy.deepcopy(d) | {"noise": {"floor_rel": 0.1, "floor_reference": "own"}})
+
+
 def test_floor_lines_on_a_fault_line_are_left_out():
     """interference.clear_orders: the mains AM (2x, 4x line_hz) and any floor tone within that many shaft orders of
     1-3 x BPFO / BPFI / 2xBSF is dropped from the sample (after its draws); lines clear of them are kept."""

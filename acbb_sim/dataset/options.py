@@ -119,6 +119,11 @@ bound, ``MAX_TONES_AM``): a measured healthy machine's envelope is a comb at who
 Condition Monitoring", 2011, sec. 2.2.1 and 5.5; the HIT-SM MFS healthy records, docs/experiments.md, "The floor's
 shaft-order comb in every class"), in every class, since a fault sits on top of a healthy machine."""
 FLOOR_REL = Range(0.006, 0.25)  # the standard profile's floor, and a background's level: a share of the reference fault
+FLOOR_REFERENCES = ("grid", "sample")
+"""What ``noise.floor_rel`` is a share of: the reference fault (``sampling.reference_level_m_s2``) at the geometric
+mean of the grid's defect lengths, the same for every sample of a condition (``grid``), or at the sample's own
+defect length (``sample``; a healthy sample: the grid's), so that a fault line's height over the floor does not
+follow the defect size."""
 
 
 @dataclass(frozen=True)
@@ -294,6 +299,11 @@ OPTIONS: tuple[Option, ...] = (
            "RMS of a reference fault of the grid at the sample's condition (generate.reference_level_m_s2), fixed or "
            "[low, high]; exclusive with rms_m_s2; null: none", Bounds(ge=0.0), stream=4, write="if_set",
            standard=FLOOR_REL),
+    Option("noise", "floor_reference", "", "grid", "choice", "fixed", "what noise.floor_rel (and a background's "
+           "level) is a share of: grid, the reference fault at the geometric mean of the grid's defect lengths, alike "
+           "for every sample of a condition; sample, the reference fault at the sample's own defect length (healthy: "
+           "the grid's), so that a fault line's height over the floor does not follow the defect size",
+           choices=FLOOR_REFERENCES, write="if_set"),
     Option("noise", "structural", "-", None, "range", "uniform", "share of the floor's power that is machine "
            "background reaching the sensor through the transfer path, fixed or [low, high]; needs a floor; null: "
            "none", Bounds(ge=0.0, le=1.0), stream=5,

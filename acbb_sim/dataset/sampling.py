@@ -21,6 +21,7 @@ from .simulate import SimulationConfig
 __all__ = [
     "sample_seed",
     "sample_config",
+    "reference_length_mm",
 ]
 
 
@@ -37,11 +38,13 @@ def sample_seed(root_seed: int, sample_id: int) -> int:
 _REFERENCE_LEVELS: dict = {}
 
 
-def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: float, axial_load_n: float) -> float:
+def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: float, axial_load_n: float,
+                         defect_length_mm: float | None = None) -> float:
     """RMS [m/s^2] of the grid's reference fault at one condition: the level ``noise.floor_rel`` is relative to.
 
-    The reference is a noiseless outer-race defect of the geometric mean of the grid's defect lengths (the
-    grid's width, depth, excitation, cap and angle), 8 shaft revolutions (at least 0.05 s) at the grid's ``fs_hz``,
+    The reference is a noiseless outer-race defect of ``defect_length_mm`` [mm] (None: the geometric mean of the
+    grid's defect lengths; see :func:`reference_length_mm`) with the grid's width, depth, excitation, cap and angle,
+    8 shaft revolutions (at least 0.05 s) at the grid's ``fs_hz``,
     seen through one mode at the geometric centre of the transfer-path frequency range (damping at its middle;
     no path when the grid has none), seed 0. It follows the machine: at 51.2 kHz the simulated OR level of a
     6205 grows 5.5x from 600 to 1797 rpm, at 12 kHz 2.2x (``scripts/experiments/realism_levels.py``), so a floor fixed
@@ -51,16 +54,18 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
 
     from .simulate import simulate
 
-    key = (grid.fingerprint(), float(speed_rpm), float(radial_load_n), float(axial_load_n))
+    if defect_length_mm is None:
+        lengths = [v for v in grid.grid.defect_length_mm if v > 0] or [0.3]
+        defect_length_mm = float(np.exp(np.mean(np.log(lengths))))
+    key = (grid.fingerprint(), float(speed_rpm), float(radial_load_n), float(axial_load_n), float(defect_length_mm))
     if key not in _REFERENCE_LEVELS:
         tp, d = grid.transfer_path, grid.defect
-        lengths = [v for v in grid.grid.defect_length_mm if v > 0] or [0.3]
         modes = (Mode(math.sqrt(tp.frequency_hz.low * tp.frequency_hz.high),
                       0.5 * (tp.damping_ratio.low + tp.damping_ratio.high)),) if tp.enabled else ()
         cfg = SimulationConfig(
             bearing=grid.bearing, speed_rpm=float(speed_rpm), radial_load_n=float(radial_load_n),
             axial_load_n=float(axial_load_n), fault="outer_race",
-            defect_length_mm=float(np.exp(np.mean(np.log(lengths)))), defect_width_mm=d.width_mm,
+            defect_length_mm=float(defect_length_mm), defect_width_mm=d.width_mm,
             defect_depth_mm=d.depth_mm, excitation=d.excitation, cap=d.cap, coupling=d.coupling,
             defect_angle_deg=0.5 * (d.angle_deg.low + d.angle_deg.high), model=grid.model,
             duration_s=max(0.05, 8 * 60.0 / speed_rpm), fs_hz=grid.signal.fs_hz, transfer_modes=modes, seed=0,
@@ -70,6 +75,22 @@ def reference_level_m_s2(grid: GridConfig, speed_rpm: float, radial_load_n: floa
         x = np.asarray(simulate(cfg)["accel_y_m_s2"], dtype=np.float64)
         _REFERENCE_LEVELS[key] = float(x.std())
     return _REFERENCE_LEVELS[key]
+
+
+def reference_length_mm(grid: GridConfig, cond: Condition) -> float | None:
+    """The defect length [mm] of a condition's reference fault (:func:`reference_level_m_s2`) under
+    ``noise.floor_reference``: the condition's own for a fault under ``sample``; otherwise None (the geometric mean
+    of the grid's lengths).
+
+    Why ``sample`` exists: in the model a narrow pit's level grows steeply with its length (the rigid-ball cap:
+    the drop into a pit of length L is about L^2 / (4 D)), 15x from 0.178 to 0.533 mm on the CWRU grid at 12 kHz,
+    so under ``grid`` the small defects' lines sit deep in the floor and the large ones' high over it; on the real
+    CWRU and HIT-SM MFS recordings neither the RMS nor the fault line's height follows the size
+    (docs/experiments.md, "Why defect size does not carry", "Does a HIT-SM MFS recording's level follow its defect
+    size?")."""
+    if grid.noise.floor_reference == "sample" and cond.fault != "healthy" and cond.defect_length_mm > 0:
+        return float(cond.defect_length_mm)
+    return None
 
 
 FAULT_LINE_HARMONICS = 3  # the harmonics of each fault frequency an envelope diagnosis reads (envelope_diagnosis)
@@ -124,7 +145,8 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     speed = cond.speed_rpm + jitter * (2.0 * rng("variation.speed_jitter_rpm").random() - 1.0)
     if grid.noise.floor_rel is not None:  # the floor as a share of the reference fault at this condition
         values["noise_rms_m_s2"] = float(grid.noise.floor_rel.draw(rng("noise.floor_rel").random())) \
-            * reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n)
+            * reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n,
+                                   reference_length_mm(grid, cond))
     tp = grid.transfer_path
     values["transfer_modes"] = random_modes(rng("transfer_path.enabled"), tp.n_modes, (tp.frequency_hz.low,
                                             tp.frequency_hz.high), (tp.damping_ratio.low, tp.damping_ratio.high)) \
@@ -193,7 +215,8 @@ def _background_columns(grid: GridConfig, cond: Condition, d) -> dict:
     """The provenance columns and the ``_mix`` spec of a background draw ``d`` (``background.Draw``)."""
     bg = grid.background
     add = cond.fault != "healthy" or bg.healthy_bearing
-    reference = reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n) if add else 1.0
+    reference = reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n,
+                                     reference_length_mm(grid, cond)) if add else 1.0
     return {"background_recording": bg.recordings[d.index].name, "background_start_s": d.start_s,
             "background_speed_ratio": d.ratio, "background_floor_rel": d.floor_rel if add else None,
             "_mix": {"recording": bg.recordings[d.index], "draw": d, "n_samples": grid.signal.n_samples,
