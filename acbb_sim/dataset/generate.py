@@ -485,7 +485,7 @@ def _recorded_checksums(out: Path) -> dict:
 
 def _integrator_cached() -> bool:
     """Whether the compiled integrator is loaded in this process or in numba's on-disk cache (else the first
-    simulation compiles it: 1-2 min on two cores)."""
+    simulation compiles it: about half a minute on two quiet cores)."""
     from acbb_sim.physics.dynamics import _integrate_serial
 
     if _integrate_serial.signatures:
@@ -503,7 +503,8 @@ def _warm_up(plan: Plan, sample_id: int) -> None:
 
     cold = not _integrator_cached()
     if cold:
-        print("acbb: compiling the integrator (first run only, 1-2 min on two cores)...", file=sys.stderr, flush=True)
+        print("acbb: compiling the integrator (first run only, about half a minute on two cores)...", file=sys.stderr,
+              flush=True)
     t0 = time.monotonic()
     cfg, _ = sample_config(plan.grid, plan.conditions, sample_id)
     try:

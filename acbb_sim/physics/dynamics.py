@@ -630,43 +630,58 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
             m += 1
         t = grid[n]
         h = grid[m] - t
-        if not have_start:
-            ptr = _kinematics(t + eps * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
-        if not have_k1:
-            _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
-        ptr = _kinematics(t + 0.5 * h, p, ct, cp, ptr, dtab, gate, ck, sk, cm, sm, hm)
-        for q in range(6):
-            tmp[q] = s[q] + 0.5 * h * k1[q]
-        _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k2)
-        for q in range(6):
-            tmp[q] = s[q] + 0.5 * h * k2[q]
-        _forces(tmp, p, fpoly, atab, cm, sm, hm, cf, cf2, a2s, k3)
-        have_start = (flags[m] & 2) == 0
-        if have_start:
-            ptr = _kinematics(grid[m], p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
-        else:
-            ptr = _kinematics(t + (1.0 - eps) * h, p, ct, cp, ptr, dtab, gate, ck, sk, ca, sa, ha)
-        for q in range(6):
-            tmp[q] = s[q] + h * k3[q]
-        _forces(tmp, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k4)
+        # The kinematics and the right-hand side are evaluated at one call site each, in a loop over the stages (k1 at
+        # the step's start unless a long step left it; k2 and k3 at the middle; k4 at the end; after the update, at a
+        # long step's end, the next step's k1), so that numba inlines one copy of each, not four and five: the cold
+        # compile 108 -> 34 s, the kernel as fast, every operation the one it was (docs/experiments.md, "Numba's
+        # inlining and the cold compile").
         dense = m > n + 1
+        stage = 1 if have_k1 else 0  # have_k1: the last step was long, so it did not end on an edge (have_start)
+        x, out, kc, ks, kh = s, k1, ca, sa, ha
+        while stage < 5:
+            tk = t
+            kin = stage == 1 or stage == 3 or (stage == 0 and not have_start)
+            if stage == 0:
+                tk = t + eps * h
+                x, out, kc, ks, kh = s, k1, ca, sa, ha
+            elif stage == 1:
+                tk = t + 0.5 * h
+                for q in range(6):
+                    tmp[q] = s[q] + 0.5 * h * k1[q]
+                x, out, kc, ks, kh = tmp, k2, cm, sm, hm
+            elif stage == 2:
+                for q in range(6):
+                    tmp[q] = s[q] + 0.5 * h * k2[q]
+                x, out, kc, ks, kh = tmp, k3, cm, sm, hm
+            elif stage == 3:
+                have_start = (flags[m] & 2) == 0
+                tk = grid[m] if have_start else t + (1.0 - eps) * h
+                for q in range(6):
+                    tmp[q] = s[q] + h * k3[q]
+                x, out, kc, ks, kh = tmp, k4, ca, sa, ha
+            else:  # stage 4: the update, then (a long step) the right-hand side at its end
+                if dense:
+                    for q in range(6):
+                        s_prev[q] = s[q]
+                        k_prev[q] = k1[q]
+                for q in range(6):
+                    s[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
+                if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])
+                        and math.isfinite(s[3]) and math.isfinite(s[4]) and math.isfinite(s[5])):
+                    return STATUS_NON_FINITE
+                if abs(s[0]) > _DIVERGENCE_LIMIT or abs(s[1]) > _DIVERGENCE_LIMIT or abs(s[2]) > _DIVERGENCE_LIMIT:
+                    return STATUS_DIVERGED
+                if not dense:
+                    break
+                # the right-hand side at the end (a long step never ends on an edge: have_start holds): the next
+                # step's k1, and the end slope of the interpolant
+                x, out, kc, ks, kh = s, k1, ca, sa, ha
+            if kin:
+                ptr = _kinematics(tk, p, ct, cp, ptr, dtab, gate, ck, sk, kc, ks, kh)
+            _forces(x, p, fpoly, atab, kc, ks, kh, cf, cf2, a2s, out)
+            stage += 1
+        have_k1 = dense
         if dense:
-            for q in range(6):
-                s_prev[q] = s[q]
-                k_prev[q] = k1[q]
-        for q in range(6):
-            s[q] += h / 6.0 * (k1[q] + 2.0 * k2[q] + 2.0 * k3[q] + k4[q])
-        if not (math.isfinite(s[0]) and math.isfinite(s[1]) and math.isfinite(s[2])
-                and math.isfinite(s[3]) and math.isfinite(s[4]) and math.isfinite(s[5])):
-            return STATUS_NON_FINITE
-        if abs(s[0]) > _DIVERGENCE_LIMIT or abs(s[1]) > _DIVERGENCE_LIMIT or abs(s[2]) > _DIVERGENCE_LIMIT:
-            return STATUS_DIVERGED
-        have_k1 = False
-        if dense:
-            # the right-hand side at the end (a long step never ends on an edge: have_start holds): the next
-            # step's k1, and the end slope of the interpolant
-            _forces(s, p, fpoly, atab, ca, sa, ha, cf, cf2, a2s, k1)
-            have_k1 = True
             for j in range(n + 1, m):
                 _hermite_state(s_prev, k_prev, s, k1, h, (grid[j] - t) / h, tmp)
                 if flags[j] & 1:
