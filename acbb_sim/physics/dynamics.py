@@ -630,11 +630,9 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
             m += 1
         t = grid[n]
         h = grid[m] - t
-        # The kinematics and the right-hand side are evaluated at one call site each, in a loop over the stages (k1 at
-        # the step's start unless a long step left it; k2 and k3 at the middle; k4 at the end; after the update, at a
-        # long step's end, the next step's k1), so that numba inlines one copy of each, not four and five: the cold
-        # compile 108 -> 34 s, the kernel as fast, every operation the one it was (docs/experiments.md, "Numba's
-        # inlining and the cold compile").
+        # One call site each of _kinematics and _forces, in a loop over the stages (k1 unless a long step left it, k2,
+        # k3, k4, then a long step's end slope): numba inlines one copy of each, not four and five (cold compile 108 ->
+        # 34 s, the same operations; docs/experiments.md, "Numba's inlining and the cold compile").
         dense = m > n + 1
         stage = 1 if have_k1 else 0  # have_k1: the last step was long, so it did not end on an edge (have_start)
         x, out, kc, ks, kh = s, k1, ca, sa, ha
@@ -673,8 +671,7 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
                     return STATUS_DIVERGED
                 if not dense:
                     break
-                # the right-hand side at the end (a long step never ends on an edge: have_start holds): the next
-                # step's k1, and the end slope of the interpolant
+                # a long step's end (never on an edge): the next step's k1, the interpolant's end slope
                 x, out, kc, ks, kh = s, k1, ca, sa, ha
             if kin:
                 ptr = _kinematics(tk, p, ct, cp, ptr, dtab, gate, ck, sk, kc, ks, kh)
