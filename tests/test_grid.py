@@ -479,6 +479,8 @@ def test_floor_reference_sample_scales_the_floor_by_the_samples_own_defect():
     assert small < mean < large  # the rigid-ball cap: a longer pit is louder, so the two choices differ
     with pytest.raises(ValueError, match="floor_reference"):
         grid_from_dict(copy.deepcopy(d) | {"noise": {"floor_rel": 0.1, "floor_reference": "own"}})
+    with pytest.raises(ValueError, match="noise.floor_reference: sample .* needs noise.floor_rel or a background"):
+        grid_from_dict(copy.deepcopy(d) | {"noise": {"rms_m_s2": 0.1, "floor_reference": "sample"}})
 
 
 def test_floor_lines_on_a_fault_line_are_left_out():

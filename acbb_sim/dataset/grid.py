@@ -612,6 +612,10 @@ def grid_from_dict(d, *, base_dir: str | Path | None = None, real_dir: str | Pat
     if d.get("background") is not None:
         cfg = replace(cfg, background=_background(d["background"], None if base_dir is None else Path(base_dir),
                                                   cfg, real_dir=real_dir))
+    if cfg.noise.floor_reference != "grid" and cfg.noise.floor_rel is None and cfg.background is None:
+        _fail("noise.floor_reference", f"{cfg.noise.floor_reference} scales a floor given relative to the reference "
+                                       "fault: it needs noise.floor_rel or a background (without one it changes "
+                                       "nothing)")
     return cfg
 
 
