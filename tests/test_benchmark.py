@@ -291,6 +291,9 @@ def test_benchmark_scores_the_label_consistent_subset(tiny_model, tmp_path):
     # the all-window ceiling the subset sets, and the windows outside it called by their label
     outside = [r for r in m["per_recording"] if not r["label_consistent"]]
     assert lc["all_windows_ceiling"] == pytest.approx(lc["n_windows"] / m["n_windows"])
+    # its balanced accuracy, hand-counted: healthy and inner race wholly in the subset, outer race not at all,
+    # ball 5200 // 512 = 10 of the 10 + 2600 // 512 = 15 windows
+    assert lc["balanced_ceiling"] == pytest.approx((1 + 0 + 1 + 10 / 15) / 4)
     assert lc["n_windows_outside"] == m["n_windows"] - lc["n_windows"] == sum(r["n_windows"] for r in outside)
     assert lc["n_right_outside"] == round(sum(r["accuracy"] * r["n_windows"] for r in outside))
     assert m["accuracy"] * m["n_windows"] == pytest.approx(lc["accuracy"] * lc["n_windows"] + lc["n_right_outside"])

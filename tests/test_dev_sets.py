@@ -54,9 +54,11 @@ def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_
     def row(name, **kw):
         return {"set": name, "accuracy": 0.5, "balanced_accuracy": 0.5, **kw}
 
-    rows = [row("CWRU 12k DE", false_alarm_rate=0.0, healthy_recall=1.0, balanced_accuracy=0.9),
-            row("CWRU 12k DE label-consistent", accuracy=0.995), row("CWRU 48k DE", false_alarm_rate=0.06),
-            row("CWRU 12k FE"), row("MFPT", accuracy=0.97, balanced_accuracy=1.0),
+    rows = [row("CWRU 12k DE", false_alarm_rate=0.0, healthy_recall=1.0, balanced_accuracy=0.9,
+                label_consistent={"balanced_ceiling": 0.8}),
+            row("CWRU 12k DE label-consistent", accuracy=0.995),
+            row("CWRU 48k DE", false_alarm_rate=0.06, label_consistent={"balanced_ceiling": 0.9}),
+            row("CWRU 12k FE", label_consistent={"balanced_ceiling": 0.8}), row("MFPT", accuracy=0.97, balanced_accuracy=1.0),
             row("HIT-SM MFS", accuracy=0.98, size_mae_mm=0.31, size_kendall_tau={"outer_race": 0.8, "inner_race": 0.1})]
     first, second = tmp_path / "dev_sets-a.json", tmp_path / "dev_sets-b.json"
     first.write_text(json.dumps({"rows": rows}))
@@ -75,5 +77,13 @@ def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_
                                                                      "- |"]
     # met in the first column: DE false alarms and healthy recall, DE label-consistent, MFPT, HIT accuracy, tau OR
     assert lines[f"targets met (of {len(dev.TARGETS)})"] == ["6", "2 |"]
+    # the labels' ceiling on that mean: the three CWRU sets' own, 1 for MFPT and HIT-SM (no subset); a summary
+    # with a set missing has none
+    ceiling = "the five sets: mean balanced accuracy's ceiling (labels their spectra contradict all missed)"
+    assert lines[ceiling] == [f"{(0.8 + 0.9 + 0.8 + 1 + 1) / 5:.3f}", "- |"]
+    rows[2]["label_consistent"] = {}  # a summary from before the figure: none either
+    first.write_text(json.dumps({"rows": rows}))
+    assert dev.main(["--targets", str(first)]) == 0
+    assert f"| {ceiling} | - |" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         dev.main(["--targets", str(tmp_path / "missing.json")])

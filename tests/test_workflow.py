@@ -231,6 +231,7 @@ def test_sim2real_end_to_end(tiny, tmp_path, capsys):
         lc = m.get("label_consistent")
         assert r["label_consistent_accuracy"] == (lc.get("accuracy") if isinstance(lc, dict) else None)
         assert r["all_windows_ceiling"] == (lc.get("all_windows_ceiling") if isinstance(lc, dict) else None)
+        assert r["balanced_ceiling"] == (lc.get("balanced_ceiling") if isinstance(lc, dict) else None)
     assert set(s["seconds"]) == {"generate", "train", "benchmark", "total"}
     assert s["seconds"]["total"] >= s["seconds"]["generate"] + s["seconds"]["train"] + s["seconds"]["benchmark"]
     assert s["n_members"] == 2 and s["dataset_id"] == "tiny-workflow"
@@ -305,13 +306,14 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
 
     row = {"name": "cwru", "report": "/x/report-1-cwru", "real": "cwru:x", "accuracy": 0.79, "macro_f1": 0.77,
            "baseline_envelope_accuracy": 0.6, "label_consistent_accuracy": 0.988, "all_windows_ceiling": 0.781,
-           "n_windows": 2162, "n_recordings": 37, "per_class_recall": {"healthy": 0.9, "ball": 0.7}}
-    s = {"rows": [row, {**row, "name": "mfpt", "label_consistent_accuracy": None, "all_windows_ceiling": None}],
+           "balanced_ceiling": 0.875, "n_windows": 2162, "n_recordings": 37, "per_class_recall": {"healthy": 0.9, "ball": 0.7}}
+    s = {"rows": [row, {**row, "name": "mfpt", "label_consistent_accuracy": None, "all_windows_ceiling": None,
+                         "balanced_ceiling": None}],
          "grid": "g", "dataset_id": "d", "dataset": "D", "run": "r", "n_members": 2, "synthetic_test_accuracy": 0.95,
          "seconds": {"generate": 1.0, "train": 2.0, "benchmark": 3.0, "total": 6.0}}
     md = _summary_md(s)
-    assert "| envelope baseline | label-consistent | all-window ceiling | windows |" in md
-    assert "| 0.600 | 0.988 | 0.781 | 2162 |" in md and "| 0.600 | - | - | 2162 |" in md
+    assert "| envelope baseline | label-consistent | all-window ceiling | balanced ceiling | windows |" in md
+    assert "| 0.600 | 0.988 | 0.781 | 0.875 | 2162 |" in md and "| 0.600 | - | - | - | 2162 |" in md
     # healthy recall and false alarms as columns; a set without healthy windows shows none (-), not 0
     s["rows"][0] |= {"balanced_accuracy": 0.8, "healthy_recall": 0.9, "false_alarm_rate": 0.1}
     md = _summary_md(s)

@@ -336,12 +336,16 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
 def _subset_scores(y_true, y_pred, y_base, keep, labels, per_rec) -> dict:
     """Model and envelope-baseline scores on the windows of the label-consistent recordings (``keep``, (N,) bool).
 
-    Also the all-window ceiling they set: ``all_windows_ceiling``, the all-window accuracy of a model right on every
-    label-consistent window and on none of the others (whose spectra contradict their labels), and
-    ``n_right_outside``, the windows outside the subset this model calls by their label.
+    Also the all-window ceilings they set, those of a model right on every label-consistent window and on none of
+    the others (whose spectra contradict their labels): ``all_windows_ceiling``, its all-window accuracy (the
+    subset's share of the windows), and ``balanced_ceiling``, its all-window balanced accuracy (the mean over the
+    classes present of the share of each class's windows in the subset); and ``n_right_outside``, the windows
+    outside the subset this model calls by their label.
     """
+    held = [c for c in range(len(labels)) if np.any(y_true == c)]
     out = {"n_recordings": sum(r["label_consistent"] for r in per_rec), "n_windows": int(keep.sum()),
            "all_windows_ceiling": float(keep.mean()),
+           "balanced_ceiling": float(np.mean([keep[y_true == c].mean() for c in held])),
            "n_right_outside": int(np.sum((y_true == y_pred) & ~keep)), "n_windows_outside": int(np.sum(~keep))}
     if not keep.any():
         return out | {"accuracy": None, "macro_f1": None, "per_class_recall": dict.fromkeys(labels),
@@ -400,7 +404,8 @@ def _summary(m: dict) -> str:
                   f"{_score(lc['baseline_envelope_macro_f1'])} | | | |", "",
                   f"The label-consistent windows are {lc['n_windows']} of {m['n_windows']}: a model right on all of "
                   f"them and on none of the other {lc['n_windows_outside']}, whose recordings' spectra contradict "
-                  f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows. This one calls "
+                  f"their labels, scores {lc['all_windows_ceiling']:.3f} on all windows (balanced accuracy "
+                  f"{_score(lc.get('balanced_ceiling'))}). This one calls "
                   f"{lc['n_right_outside']} of those {lc['n_windows_outside']} by their label."]
     lines += ["", "False alarms: the share of healthy windows called faulty (n/a where a set holds no healthy window; "
                   "missed faults: the share of faulty windows called healthy)."]

@@ -202,6 +202,7 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "label_consistent": lc if isinstance(lc, dict) else None,  # the subset's figures (benchmark metrics)
         # the all-window accuracy of a model right on every label-consistent window and on none of the others
         "all_windows_ceiling": lc.get("all_windows_ceiling") if isinstance(lc, dict) else None,
+        "balanced_ceiling": lc.get("balanced_ceiling") if isinstance(lc, dict) else None,  # its balanced accuracy
         "n_windows": m["n_windows"], "n_recordings": m["n_recordings"],
         "per_class_recall": m["per_class_recall"], "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_kendall_tau": m.get("size_kendall_tau"),
@@ -218,7 +219,7 @@ def _summary_md(s: dict) -> str:
     with_lc = any(r["label_consistent_accuracy"] is not None for r in rows)
     head = (["real set", "accuracy", "macro-F1", "balanced accuracy", "healthy recall", "false alarms",
              "envelope baseline"]
-            + (["label-consistent", "all-window ceiling"] if with_lc else [])
+            + (["label-consistent", "all-window ceiling", "balanced ceiling"] if with_lc else [])
             + ["windows", "recordings"] + [f"recall {lab}" for lab in labels])
     lines = [f"# Sim-to-real: {s['grid']}", "",
              f"Dataset `{s['dataset_id']}` ({s['dataset']}), model {s['run']} "
@@ -230,7 +231,8 @@ def _summary_md(s: dict) -> str:
         cells = ([f"[{r['name']}]({Path(r['report']).name}/summary.md)", f"{r['accuracy']:.3f}",
                   f"{r['macro_f1']:.3f}", _cell(r.get("balanced_accuracy")), _cell(r.get("healthy_recall")),
                   _cell(r.get("false_alarm_rate")), f"{r['baseline_envelope_accuracy']:.3f}"]
-                 + ([_cell(lc), _cell(r.get("all_windows_ceiling"))] if with_lc else [])
+                 + ([_cell(lc), _cell(r.get("all_windows_ceiling")), _cell(r.get("balanced_ceiling"))]
+                    if with_lc else [])
                  + [str(r["n_windows"]), str(r["n_recordings"])]
                  + [f"{r['per_class_recall'][lab]:.3f}" for lab in labels])
         lines.append("| " + " | ".join(cells) + " |")

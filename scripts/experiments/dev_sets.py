@@ -147,9 +147,23 @@ def target_figure(rows: list[dict], name: str, figure: str) -> float | None:
     return row.get(figure)
 
 
+def mean_balanced_ceiling(rows: list[dict]) -> float | None:
+    """The highest five-set mean balanced accuracy the labels allow: each set's balanced accuracy of a model right
+    on every label-consistent window and on none of the windows whose recordings' spectra contradict their labels
+    (``balanced_ceiling`` of the benchmark's subset scores), 1 for a set without such recordings. None where a set
+    is missing or a summary predates the figure."""
+    by_set = {r["set"]: r for r in rows}
+    if not all(k in by_set for k in DEV_SETS):
+        return None
+    subsets = [by_set[k].get("label_consistent") for k in DEV_SETS]  # None: no recording outside the subset
+    values = [1.0 if lc is None else lc.get("balanced_ceiling") for lc in subsets]
+    return None if any(v is None for v in values) else sum(values) / len(values)
+
+
 def target_table(records: dict[str, dict]) -> list[str]:
     """Markdown lines: one row per target, one column per summary (``{column title: dev_sets summary}``), each
-    figure with "met" or "short"; the last row counts the targets met per column."""
+    figure with "met" or "short"; the last rows count the targets met per column and give the ceiling the labels
+    set on the five-set mean balanced accuracy (``mean_balanced_ceiling``)."""
     titles = list(records)
     lines = [f"| target | {' | '.join(titles)} |", "|---|" + "---|" * len(titles)]
     met = dict.fromkeys(titles, 0)
@@ -165,6 +179,9 @@ def target_table(records: dict[str, dict]) -> list[str]:
             cells.append(f"{v:.3f} {'met' if ok else 'short'}")
         lines.append(f"| {name}: {what} {'>=' if at_least else '<='} {bound:g} | {' | '.join(cells)} |")
     lines.append(f"| targets met (of {len(TARGETS)}) | {' | '.join(str(met[t]) for t in titles)} |")
+    ceilings = [mean_balanced_ceiling(records[t]["rows"]) for t in titles]
+    lines.append("| the five sets: mean balanced accuracy's ceiling (labels their spectra contradict all missed) | "
+                 + " | ".join("-" if c is None else f"{c:.3f}" for c in ceilings) + " |")
     return lines
 
 
