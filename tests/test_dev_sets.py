@@ -58,7 +58,8 @@ def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_
                 label_consistent={"balanced_ceiling": 0.8}),
             row("CWRU 12k DE label-consistent", accuracy=0.995),
             row("CWRU 48k DE", false_alarm_rate=0.06, label_consistent={"balanced_ceiling": 0.9}),
-            row("CWRU 12k FE", label_consistent={"balanced_ceiling": 0.8}), row("MFPT", accuracy=0.97, balanced_accuracy=1.0),
+            row("CWRU 12k FE", label_consistent={"balanced_ceiling": 0.8}),
+            row("MFPT", accuracy=0.97, balanced_accuracy=1.0),
             row("HIT-SM MFS", accuracy=0.98, size_mae_mm=0.31, size_kendall_tau={"outer_race": 0.8, "inner_race": 0.1})]
     first, second = tmp_path / "dev_sets-a.json", tmp_path / "dev_sets-b.json"
     first.write_text(json.dumps({"rows": rows}))

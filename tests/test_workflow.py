@@ -306,7 +306,8 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
 
     row = {"name": "cwru", "report": "/x/report-1-cwru", "real": "cwru:x", "accuracy": 0.79, "macro_f1": 0.77,
            "baseline_envelope_accuracy": 0.6, "label_consistent_accuracy": 0.988, "all_windows_ceiling": 0.781,
-           "balanced_ceiling": 0.875, "n_windows": 2162, "n_recordings": 37, "per_class_recall": {"healthy": 0.9, "ball": 0.7}}
+           "balanced_ceiling": 0.875, "n_windows": 2162, "n_recordings": 37,
+           "per_class_recall": {"healthy": 0.9, "ball": 0.7}}
     s = {"rows": [row, {**row, "name": "mfpt", "label_consistent_accuracy": None, "all_windows_ceiling": None,
                          "balanced_ceiling": None}],
          "grid": "g", "dataset_id": "d", "dataset": "D", "run": "r", "n_members": 2, "synthetic_test_accuracy": 0.95,
