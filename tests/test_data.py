@@ -582,3 +582,57 @@ def test_envelope_resolution_is_one_over_the_revolutions():
             peak = e[np.argmin(abs(orders - 3.6))]
             dips[rev] = e[between] < peak - 0.5 * (peak - np.median(e))
         assert dips == {8: True, 2: False}, (fs, rpm)
+
+
+def test_knock_signal_is_a_poisson_train_of_rings_of_the_rows_own_stream():
+    """``knock_signal``: zero for a bound of 0; the same row, the same knocks; the mean count per revolution
+    ``bound / 2`` (rate from U(0, bound)); each ring's peak within ``KNOCK_PEAK`` times the level; and a window
+    of noise with knocks more impulsive (kurtosis) than the noise alone."""
+    from acbb_sim.physics.spectra import kurtosis
+    from training.data import KNOCK_PEAK, knock_signal
+
+    fs, rpm, n = 12000.0, 1800.0, 12000  # 30 revolutions
+    assert not knock_signal(n, fs, rpm, 0.0, 1, 5, 1.0).any()
+    np.testing.assert_array_equal(knock_signal(n, fs, rpm, 2.0, 1, 5, 1.0), knock_signal(n, fs, rpm, 2.0, 1, 5, 1.0))
+    assert not np.array_equal(knock_signal(n, fs, rpm, 2.0, 1, 5, 1.0), knock_signal(n, fs, rpm, 2.0, 1, 6, 1.0))
+    counts = []
+    for sid in range(300):  # sparse knocks (0.1 per revolution on average), so that rings seldom overlap
+        k = knock_signal(n, fs, rpm, 0.2, 3, sid, 0.5)
+        counts.append(np.count_nonzero((k[1:] != 0) & (k[:-1] == 0)))  # a ring starts at sin(0) = 0
+        if k.any():  # a ring alone reaches its peak, within the bounds (rings overlap seldom here)
+            assert KNOCK_PEAK[0] * 0.5 * 0.99 <= np.abs(k).max() <= 2 * KNOCK_PEAK[1] * 0.5
+    assert abs(np.mean(counts) / 30 - 0.1) < 0.015  # bound / 2 knocks per revolution on average
+    kurt_gain = []
+    for sid in range(50):
+        noise = np.random.default_rng(sid).standard_normal(n) * 0.5
+        k = knock_signal(n, fs, rpm, 2.0, 3, sid, 0.5)
+        kurt_gain.append(kurtosis((noise + k)[None])[0] - kurtosis(noise[None])[0])
+    assert np.median(kurt_gain) > 0.3 and min(kurt_gain) > -0.3
+
+
+def test_knocks_add_to_each_row_once_in_every_class(fixture_dataset):
+    """With ``knocks``, each row (healthy ones too) gets its own knocks before it is cut, scaled by the row's
+    std: its inputs are the clean reader's on ``sig + knock_signal(...)``, the same in every epoch (cached)."""
+    from training.data import Augment, knock_signal
+
+    files = split_files(fixture_dataset, "train")
+    got = augmented_inputs(files, Augment(knocks=3.0), 0)
+    spec = AUGMENT_SPEC
+    faults, changed = set(), 0
+    for f in files:
+        for rg in range(pq.ParquetFile(f).num_row_groups):
+            for sig, meta in iter_rows(f, rg, spec.channels):
+                k = knock_signal(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 3.0, 3, int(meta["sample_id"]),
+                                 float(np.std(sig)))
+                w = spec.cut(sig + k, meta["fs_hz"], meta["speed_rpm"])
+                want = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), meta["speed_rpm"]))
+                mine = np.stack([x for i, x in got if i == int(meta["sample_id"])])
+                np.testing.assert_allclose(mine, want, atol=1e-6)
+                faults.add(meta["fault"])
+                changed += bool(k.any())
+    assert "healthy" in faults and changed > 0
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, augmented_inputs(files, Augment(knocks=3.0), 1),
+                                                              strict=True))
+    assert not Augment(knocks=3.0).per_epoch and Augment(knocks=3.0).enabled
+    with pytest.raises(ValueError, match="knocks"):
+        load_config(None, {"data": str(fixture_dataset), "out": "x", "knocks": -1})

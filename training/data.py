@@ -231,6 +231,44 @@ def shaft_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed:
     return np.exp(s * g - 0.5 * s**2)
 
 
+KNOCK_PEAK = (2.0, 6.0)  # Augment.knocks: each knock's peak over the row's standard deviation, log-uniform [-]
+KNOCK_DAMPING = (0.01, 0.05)  # and its ring's damping ratio [-], uniform
+KNOCK_BAND = (0.15, 0.45)  # and its ring's frequency over the sample rate [-]: the demodulation band's
+
+
+def knock_signal(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: int, sample_id: int,
+                 level: float) -> np.ndarray:
+    """Impacts that belong to no bearing, added to one training row (``Augment.knocks``): shape (n,) [the row's
+    units].
+
+    A Poisson train of ``r`` knocks per shaft revolution on average, ``r`` ~ U(0, ``bound``), at times uniform
+    over the row (so no line at any order); each knock a decaying ring ``a exp(-2 pi f zeta t) sin(2 pi f t)``
+    [Harris & Piersol, "Shock and Vibration Handbook", 5th ed., ch. 2: the impulse response of one mode] with ``f /
+    fs_hz`` ~ U(``KNOCK_BAND``), ``zeta`` ~ U(``KNOCK_DAMPING``) and the peak ``a`` log-uniform in ``KNOCK_PEAK``
+    times ``level`` (the row's standard deviation). A measured machine knocks and clicks (loose parts, the other
+    machine elements, the electrical drive: Randall, "Vibration-based Condition Monitoring", Wiley 2011, sec.
+    5.5), which makes a healthy record impulsive (kurtosis of the HIT-SM MFS healthy windows 3.5-4.1 against 3.0
+    for a simulated floor, docs/experiments.md): without it, any impulsiveness in a window is evidence of a fault.
+    From the row's own stream ``SeedSequence(seed, spawn_key=(sample_id, 3))``: the same in every epoch.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample_id, 3)))
+    rate = bound * rng.random() * speed_rpm / 60.0  # [1/s]
+    k = int(rng.poisson(rate * n / fs_hz))
+    out = np.zeros(n)
+    if k == 0 or level <= 0.0:
+        return out
+    start = rng.integers(0, n, size=k)
+    f = rng.uniform(*KNOCK_BAND, size=k) * fs_hz  # [Hz]
+    zeta = rng.uniform(*KNOCK_DAMPING, size=k)
+    peak = level * np.exp(rng.uniform(np.log(KNOCK_PEAK[0]), np.log(KNOCK_PEAK[1]), size=k))
+    for i0, fi, zi, ai in zip(start, f, zeta, peak, strict=True):
+        m = min(n - i0, int(math.ceil(7.0 * fs_hz / (2.0 * math.pi * fi * zi))))  # ~7 time constants: e^-7
+        t = np.arange(m) / fs_hz
+        ring = np.exp(-2.0 * math.pi * fi * zi * t) * np.sin(2.0 * math.pi * fi * t)
+        out[i0:i0 + m] += ai * ring / np.abs(ring).max()
+    return out
+
+
 def row_fault_orders(meta: dict, n_harmonics: int = 3) -> np.ndarray:
     """The fault lines of a row's bearing at its speed: 1..n_harmonics x BPFO, BPFI and 2 x BSF over the shaft rate
     (the row's ``bpfo_hz``, ``bpfi_hz``, ``bsf_hz`` and ``speed_rpm``), shape (3 n_harmonics,) [shaft orders]."""
@@ -261,10 +299,13 @@ class Augment:
     # row: a measured healthy machine's envelope holds lines at whole shaft orders (unbalance, misalignment,
     # looseness); a simulated healthy floor holds none, so lines at shaft orders had become evidence of a fault
     shaft_lines: float = 0.0
+    # upper bound of the mean number per shaft revolution of impacts that belong to no bearing (knock_signal),
+    # drawn once per row: a measured machine's record is impulsive in every class, a simulated floor is Gaussian
+    knocks: float = 0.0
 
     @property
     def enabled(self) -> bool:
-        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0 or self.shaft_lines > 0
+        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0 or self.shaft_lines > 0 or self.knocks > 0
 
     @property
     def per_epoch(self) -> bool:
@@ -580,6 +621,9 @@ class ShardWindows(IterableDataset):
             if aug.shaft_lines:  # once per row, at the machine's own speed
                 sig = sig * shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.shaft_lines,
                                              self.seed, int(meta["sample_id"]), row_fault_orders(meta))
+            if aug.knocks:  # once per row, at the machine's own speed, relative to the row's level
+                sig = sig + knock_signal(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.knocks, self.seed,
+                                         int(meta["sample_id"]), float(np.std(sig)))
             w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
             if len(w) == 0:
                 w = spec.cut(sig, meta["fs_hz"], rpm)

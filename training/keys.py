@@ -232,6 +232,12 @@ class TrainConfig:
              "(training.data.shaft_modulation). Lines at whole shaft orders in every class, as a real machine's "
              "unbalance, misalignment and looseness put into a healthy one's envelope; 0: none (measured and not kept, "
              "docs/experiments.md)")
+    knocks: float = key(
+        0.0, ge=0, le=10.0,
+        help="augmentation: bound of the mean number per shaft revolution of impacts that belong to no bearing, "
+             "added to each training row (every class) at random times, drawn from U(0, bound) once per row: decaying "
+             "rings in the demodulation band with peaks of 2-6 times the row's std (training.data.knock_signal); a "
+             "measured machine's record is impulsive in every class, a simulated floor is Gaussian; 0: none")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",

@@ -124,6 +124,12 @@ slow_am: 0.1
 #   misalignment and looseness put into a healthy one's envelope; 0: none (measured and not kept, docs/experiments.md)
 shaft_lines: 0.0
 
+# knocks (float; in [0, 10]): augmentation: bound of the mean number per shaft revolution of impacts that belong to no
+#   bearing, added to each training row (every class) at random times, drawn from U(0, bound) once per row: decaying
+#   rings in the demodulation band with peaks of 2-6 times the row's std (training.data.knock_signal); a measured
+#   machine's record is impulsive in every class, a simulated floor is Gaussian; 0: none
+knocks: 0.0
+
 # order_masks (int; an integer >= 0): augmentation of the envelope_order input (training only): spans per window set
 #   to the z-scored spectrum's mean (0), each up to order_mask_width shaft orders wide at a uniform position
 #   (frequency masking, SpecAugment, Park et al. 2019): no single line may carry the decision
