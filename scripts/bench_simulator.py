@@ -50,10 +50,20 @@ Only the integration is timed (``integrate`` / ``solve_ivp_reference``); buildin
 quasi-static solution and the resampling are common to both and excluded. All setups of one case draw
 the spline profile from the same seed, so they simulate the same defect.
 
+``--process``: instead of the tables, **the whole process** a user runs, ``acbb simulate --preset qin2020
+--speed-rpm 30000 --fault outer_race --defect-length-mm 0.1 --duration-s 3 --fs-hz 51200`` (the same loads), timed
+as a fresh Python process from start to the written Parquet file (import, quasi-static solution, setup,
+integration, resampling, writing; the numba cache warmed by one untimed run first), per simulated second, against
+``PlainPeer`` (``solve_ivp`` RK45, rtol 1e-6, atol 1e-12, max_step = transit) on ``--t-ivp`` seconds of the same
+case, in three interleaved rounds: the ratio of the two s/s per round, and its median. The peer's s/s is per
+integrated second (its settling counted), the process's per recorded second (its settling, start-up and writing
+not subtracted), so the ratio is the user's, not flattered.
+
 Run from the repository root::
 
     python scripts/bench_simulator.py              # defaults: --t-fast 0.1 --t-ivp 0.01 (a few minutes)
     python scripts/bench_simulator.py --quick      # smoke test (tiny durations)
+    python scripts/bench_simulator.py --process    # acbb simulate as a whole process against the plain peer
 
 The numbers are wall times of this machine; no assertion is made on them.
 """
@@ -287,8 +297,14 @@ def main(argv=None) -> None:
     ap.add_argument("--t-ivp", type=float, default=0.01, help="signal length for solve_ivp and the errors [s]")
     ap.add_argument("--quick", action="store_true", help="tiny durations for a smoke test (0.01 s / 0.002 s)")
     ap.add_argument("--table-only", action="store_true", help="only the step-rule table (no solve_ivp column)")
+    ap.add_argument("--process", action="store_true",
+                    help="time acbb simulate as a whole process (3 s, 30 000 rpm, 0.1 mm outer race) against the "
+                         "plain solve_ivp peer, instead of the tables")
     args = ap.parse_args(argv)
     t_fast, t_ivp = (0.01, 0.002) if args.quick else (args.t_fast, args.t_ivp)
+    if args.process:
+        _print_process(t_ivp, duration=0.3 if args.quick else 3.0)
+        return
     if args.table_only:
         _print_rule_table(t_fast, max(t_ivp, 5 * t_ivp if not args.quick else t_ivp), {})
         return
@@ -352,6 +368,52 @@ def main(argv=None) -> None:
     print()
     _print_rule_table(t_fast, 5 * t_ivp if not args.quick else t_ivp,
                       {r["case"]: r["ivp_sps"] for r in rows})
+
+
+PROCESS_RPM, PROCESS_LENGTH = 30000.0, 0.1e-3  # the case of the whole-process figure [rpm], [m]
+
+
+def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
+    """``acbb simulate`` as a fresh process against ``PlainPeer``, per simulated second, ``n_rep`` interleaved
+    rounds (module docstring, ``--process``)."""
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    out = Path(tempfile.mkdtemp(prefix="acbb-bench-process-"))
+    cmd = [sys.executable, "-m", "acbb_sim.cli", "simulate", "--preset", "qin2020", "--speed-rpm",
+           f"{PROCESS_RPM:.0f}", "--axial-load-n", f"{LOADS[0]:.0f}", "--radial-load-n", f"{LOADS[1]:.0f}",
+           "--fault", "outer_race", "--defect-length-mm", f"{PROCESS_LENGTH * 1e3:g}", "--duration-s",
+           f"{duration:g}", "--fs-hz", f"{FS:.0f}", "--seed", str(SEED), "--out", str(out / "row.parquet")]
+
+    def process_s() -> float:
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+    bearing = get_preset("qin2020")
+    qs = solve_quasi_static(bearing, PROCESS_RPM, *LOADS)
+    defect = DefectSpec("outer_race", PROCESS_LENGTH, 0.1e-3, 0.1e-3, excitation="spline", angle=math.pi / 2)
+    r_track = (bearing.pitch_diameter + bearing.ball_diameter * math.cos(float(np.mean(qs.balls.alpha_o)))) / 2
+    transit = (PROCESS_LENGTH / r_track) / (qs.cage_speed_ratio * PROCESS_RPM * 2 * math.pi / 60)  # [s]
+    peer_span = 100 / FS + t_ivp  # the peer's integrated span, settling included [s]
+    print(f"machine yardstick: {machine_speed_s():.2f} s; numba threads {numba.get_num_threads()}")
+    print(f"acbb simulate, whole process: qin2020, {PROCESS_RPM:.0f} rpm, {PROCESS_LENGTH * 1e3:g} mm outer race, "
+          f"{duration:g} s at {FS:.0f} Hz; plain peer (solve_ivp RK45, rtol 1e-6, atol 1e-12, max_step = transit "
+          f"{transit * 1e6:.1f} us) on {t_ivp:g} s + {100 / FS * 1e3:.2f} ms settling")
+    warm = process_s()  # compiles on a cold cache, loads it on a warm one: not timed
+    ratios, procs, peers = [], [], []
+    for r in range(n_rep):
+        proc = process_s() / duration
+        peer = plain_peer_run(bearing, qs, defect, t_ivp, transit, PLAIN_TOLERANCES["tight"])[0] / peer_span
+        procs.append(proc)
+        peers.append(peer)
+        ratios.append(peer / proc)
+        print(f"  round {r + 1}: acbb simulate {proc:.3f} s/s, plain peer {peer:.1f} s/s, ratio {peer / proc:.0f}")
+    print(f"untimed first run {warm:.1f} s; medians: acbb simulate {statistics.median(procs):.3f} s/s, plain peer "
+          f"{statistics.median(peers):.1f} s/s, ratio {statistics.median(ratios):.0f} (range {min(ratios):.0f}-"
+          f"{max(ratios):.0f}); yardstick after {machine_speed_s():.2f} s")
 
 
 def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
