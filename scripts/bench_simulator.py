@@ -376,6 +376,7 @@ PROCESS_RPM, PROCESS_LENGTH = 30000.0, 0.1e-3  # the case of the whole-process f
 def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
     """``acbb simulate`` as a fresh process against ``PlainPeer``, per simulated second, ``n_rep`` interleaved
     rounds (module docstring, ``--process``)."""
+    import shutil
     import subprocess
     import sys
     import tempfile
@@ -402,15 +403,19 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
     print(f"acbb simulate, whole process: qin2020, {PROCESS_RPM:.0f} rpm, {PROCESS_LENGTH * 1e3:g} mm outer race, "
           f"{duration:g} s at {FS:.0f} Hz; plain peer (solve_ivp RK45, rtol 1e-6, atol 1e-12, max_step = transit "
           f"{transit * 1e6:.1f} us) on {t_ivp:g} s + {100 / FS * 1e3:.2f} ms settling")
-    warm = process_s()  # compiles on a cold cache, loads it on a warm one: not timed
     ratios, procs, peers = [], [], []
-    for r in range(n_rep):
-        proc = process_s() / duration
-        peer = plain_peer_run(bearing, qs, defect, t_ivp, transit, PLAIN_TOLERANCES["tight"])[0] / peer_span
-        procs.append(proc)
-        peers.append(peer)
-        ratios.append(peer / proc)
-        print(f"  round {r + 1}: acbb simulate {proc:.3f} s/s, plain peer {peer:.1f} s/s, ratio {peer / proc:.0f}")
+    try:
+        warm = process_s()  # compiles on a cold cache, loads it on a warm one: not timed
+        for r in range(n_rep):
+            proc = process_s() / duration
+            peer = plain_peer_run(bearing, qs, defect, t_ivp, transit, PLAIN_TOLERANCES["tight"])[0] / peer_span
+            procs.append(proc)
+            peers.append(peer)
+            ratios.append(peer / proc)
+            print(f"  round {r + 1}: acbb simulate {proc:.3f} s/s, plain peer {peer:.1f} s/s, ratio "
+                  f"{peer / proc:.0f}")
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
     print(f"untimed first run {warm:.1f} s; medians: acbb simulate {statistics.median(procs):.3f} s/s, plain peer "
           f"{statistics.median(peers):.1f} s/s, ratio {statistics.median(ratios):.0f} (range {min(ratios):.0f}-"
           f"{max(ratios):.0f}); yardstick after {machine_speed_s():.2f} s")
