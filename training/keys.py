@@ -237,7 +237,9 @@ class TrainConfig:
         help="augmentation: bound of the mean number per shaft revolution of impacts that belong to no bearing, "
              "added to each training row (every class) at random times, drawn from U(0, bound) once per row: decaying "
              "rings in the demodulation band with peaks of 2-6 times the row's std (training.data.knock_signal); a "
-             "measured machine's record is impulsive in every class, a simulated floor is Gaussian; 0: none")
+             "measured machine's record is impulsive in every class, a simulated floor is Gaussian; 0: none (2 and 0.5 "
+             "measured 2026-12-24: no false alarm on any set, but CWRU ball faults called healthy, five-set mean "
+             "-0.04: docs/experiments.md)")
     order_masks: int = key(
         0, ge=0,
         requires=((lambda c: not c.order_masks or c.representation == "envelope_order",
