@@ -55,9 +55,10 @@ the spline profile from the same seed, so they simulate the same defect.
 as a fresh Python process from start to the written Parquet file (import, quasi-static solution, setup,
 integration, resampling, writing; the numba cache warmed by one untimed run first), per simulated second, against
 ``PlainPeer`` (``solve_ivp`` RK45, rtol 1e-6, atol 1e-12, max_step = transit) on ``--t-ivp`` seconds of the same
-case, in three interleaved rounds: the ratio of the two s/s per round, and its median. The peer's s/s is per
-integrated second (its settling counted), the process's per recorded second (its settling, start-up and writing
-not subtracted), so the ratio is the user's, not flattered.
+case, in three interleaved rounds: the ratio of the two s/s per round, and its median; beside it the same
+simulation called in a warm process (``acbb_sim.dataset.simulate.simulate``: no start-up, imports or cache loading). The peer's
+s/s is per integrated second (its settling counted), the process's per recorded second (its settling, start-up
+and writing not subtracted), so the ratio is the user's, not flattered.
 
 Run from the repository root::
 
@@ -403,22 +404,32 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
     print(f"acbb simulate, whole process: qin2020, {PROCESS_RPM:.0f} rpm, {PROCESS_LENGTH * 1e3:g} mm outer race, "
           f"{duration:g} s at {FS:.0f} Hz; plain peer (solve_ivp RK45, rtol 1e-6, atol 1e-12, max_step = transit "
           f"{transit * 1e6:.1f} us) on {t_ivp:g} s + {100 / FS * 1e3:.2f} ms settling")
-    ratios, procs, peers = [], [], []
+    from acbb_sim.dataset.simulate import SimulationConfig, simulate
+
+    cfg = SimulationConfig(bearing=bearing, speed_rpm=PROCESS_RPM, radial_load_n=LOADS[1], axial_load_n=LOADS[0],
+                           fault="outer_race", defect_length_mm=PROCESS_LENGTH * 1e3, duration_s=duration, fs_hz=FS,
+                           seed=SEED)
+    ratios, procs, peers, inproc = [], [], [], []
     try:
         warm = process_s()  # compiles on a cold cache, loads it on a warm one: not timed
+        simulate(cfg)  # loads the kernel into this process: not timed
         for r in range(n_rep):
             proc = process_s() / duration
             peer = plain_peer_run(bearing, qs, defect, t_ivp, transit, PLAIN_TOLERANCES["tight"])[0] / peer_span
+            inproc.append(_timed(simulate, cfg)[1] / duration)
             procs.append(proc)
             peers.append(peer)
             ratios.append(peer / proc)
             print(f"  round {r + 1}: acbb simulate {proc:.3f} s/s, plain peer {peer:.1f} s/s, ratio "
-                  f"{peer / proc:.0f}")
+                  f"{peer / proc:.0f}; the same simulation in a warm process (dataset.simulate.simulate) {inproc[-1]:.3f} "
+                  f"s/s, ratio {peer / inproc[-1]:.0f}")
     finally:
         shutil.rmtree(out, ignore_errors=True)
     print(f"untimed first run {warm:.1f} s; medians: acbb simulate {statistics.median(procs):.3f} s/s, plain peer "
           f"{statistics.median(peers):.1f} s/s, ratio {statistics.median(ratios):.0f} (range {min(ratios):.0f}-"
-          f"{max(ratios):.0f}); yardstick after {machine_speed_s():.2f} s")
+          f"{max(ratios):.0f}); in a warm process {statistics.median(inproc):.3f} s/s, ratio "
+          f"{statistics.median(p / i for p, i in zip(peers, inproc, strict=True)):.0f}; yardstick after "
+          f"{machine_speed_s():.2f} s")
 
 
 def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:
