@@ -56,9 +56,9 @@ as a fresh Python process from start to the written Parquet file (import, quasi-
 integration, resampling, writing; the numba cache warmed by one untimed run first), per simulated second, against
 ``PlainPeer`` (``solve_ivp`` RK45, rtol 1e-6, atol 1e-12, max_step = transit) on ``--t-ivp`` seconds of the same
 case, in three interleaved rounds: the ratio of the two s/s per round, and its median; beside it the same
-simulation called in a warm process (``acbb_sim.dataset.simulate.simulate``: no start-up, imports or cache loading). The peer's
-s/s is per integrated second (its settling counted), the process's per recorded second (its settling, start-up
-and writing not subtracted), so the ratio is the user's, not flattered.
+simulation called in a warm process (``acbb_sim.dataset.simulate.simulate``: no start-up, imports or cache
+loading). The peer's s/s is per integrated second (its settling counted), the process's per recorded second (its
+settling, start-up and writing not subtracted), so the ratio is the user's, not flattered.
 
 Run from the repository root::
 
@@ -421,8 +421,8 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
             peers.append(peer)
             ratios.append(peer / proc)
             print(f"  round {r + 1}: acbb simulate {proc:.3f} s/s, plain peer {peer:.1f} s/s, ratio "
-                  f"{peer / proc:.0f}; the same simulation in a warm process (dataset.simulate.simulate) {inproc[-1]:.3f} "
-                  f"s/s, ratio {peer / inproc[-1]:.0f}")
+                  f"{peer / proc:.0f}; the same simulation in a warm process (dataset.simulate.simulate) "
+                  f"{inproc[-1]:.3f} s/s, ratio {peer / inproc[-1]:.0f}")
     finally:
         shutil.rmtree(out, ignore_errors=True)
     print(f"untimed first run {warm:.1f} s; medians: acbb simulate {statistics.median(procs):.3f} s/s, plain peer "
