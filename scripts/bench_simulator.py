@@ -203,12 +203,17 @@ def _timed(fn, *args):
     return out, time.perf_counter() - t0
 
 
+def _transit(bearing, qs, length: float, rpm: float) -> float:
+    """Time [s] a ball takes to cross an outer-race defect of ``length`` [m] at ``rpm``: the arc over the outer-race
+    track radius, over the cage's angular speed (Harris & Kotzalas 2007, Vol. 1 ch. 8)."""
+    r_track = (bearing.pitch_diameter + bearing.ball_diameter * math.cos(float(np.mean(qs.balls.alpha_o)))) / 2
+    return (length / r_track) / (qs.cage_speed_ratio * rpm * 2 * math.pi / 60)
+
+
 def run_case(bearing, rpm: float, length: float, t_fast: float, t_ivp: float, n_rep: int = 3) -> dict:
     qs = solve_quasi_static(bearing, rpm, *LOADS)
     defect = DefectSpec("outer_race", length, 0.1e-3, 0.1e-3, excitation="spline", angle=math.pi / 2)
-    r_track = (bearing.pitch_diameter + bearing.ball_diameter * math.cos(float(np.mean(qs.balls.alpha_o)))) / 2
-    omega_c = qs.cage_speed_ratio * rpm * 2 * math.pi / 60
-    transit = (length / r_track) / omega_c
+    transit = _transit(bearing, qs, length, rpm)
 
     integrate(_setup(bearing, qs, defect, 20 / FS, fine=False))  # numba warm-up
 
@@ -397,8 +402,7 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
     bearing = get_preset("qin2020")
     qs = solve_quasi_static(bearing, PROCESS_RPM, *LOADS)
     defect = DefectSpec("outer_race", PROCESS_LENGTH, 0.1e-3, 0.1e-3, excitation="spline", angle=math.pi / 2)
-    r_track = (bearing.pitch_diameter + bearing.ball_diameter * math.cos(float(np.mean(qs.balls.alpha_o)))) / 2
-    transit = (PROCESS_LENGTH / r_track) / (qs.cage_speed_ratio * PROCESS_RPM * 2 * math.pi / 60)  # [s]
+    transit = _transit(bearing, qs, PROCESS_LENGTH, PROCESS_RPM)
     peer_span = 100 / FS + t_ivp  # the peer's integrated span, settling included [s]
     print(f"machine yardstick: {machine_speed_s():.2f} s; numba threads {numba.get_num_threads()}")
     print(f"acbb simulate, whole process: qin2020, {PROCESS_RPM:.0f} rpm, {PROCESS_LENGTH * 1e3:g} mm outer race, "
