@@ -6,7 +6,9 @@ from one to two jobs, and the peak memory of the parent and of each worker.
 
 ``--against-commit REV`` runs the same configurations with the code of git revision REV (checked out into a temporary
 worktree) in the same run and prints the speed-up of this tree over it (e.g. ``--grid datasets/cwru.yaml
---samples-per-condition 2 --runs 2:auto --against-commit HEAD~1``). ``--against`` runs the same configurations on a
+--samples-per-condition 2 --runs 2:auto --against-commit HEAD~1``; ``--rounds R`` runs the two revisions R times
+in turn, the fastest of each kept, so that a machine whose speed drifts during the run moves both alike, and says
+whether the two wrote the same bytes). ``--against`` runs the same configurations on a
 second grid in the same run and prints its time over the first's
 (e.g. a hybrid grid against its synthetic-only original: ``--grid datasets/cwru.yaml --against
 datasets/cwru_hybrid.yaml --samples-per-condition 3 --runs 2:auto``). ``--samples-per-condition`` runs smaller
@@ -174,11 +176,13 @@ def main(argv=None) -> int:
     ap.add_argument("--samples-per-condition", type=int, default=None, help="run copies with this many per condition")
     ap.add_argument("--against-commit", default=None, metavar="REV",
                     help="also run the grid with the code of this git revision (speed-up printed)")
+    ap.add_argument("--rounds", type=int, default=1,
+                    help="with --against-commit: run both revisions this many times in turn, the fastest kept")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         grids = [_resized(g, args.samples_per_condition, Path(tmp)) for g in [args.grid, args.against] if g]
         if args.against_commit:
-            return _against_commit(grids[0], args.runs, args.against_commit, Path(tmp))
+            return _against_commit(grids[0], args.runs, args.against_commit, Path(tmp), max(1, args.rounds))
         walls, same = [], True
         for g in grids:
             wall, ok = _bench(g, args.runs)
@@ -193,8 +197,11 @@ def main(argv=None) -> int:
     return 0 if same else 1
 
 
-def _against_commit(grid: str, run_specs: list[str], rev: str, tmp: Path) -> int:
-    """The grid with the code of ``rev`` and with this tree, one after the other in one run; the speed-up."""
+def _against_commit(grid: str, run_specs: list[str], rev: str, tmp: Path, rounds: int = 1) -> int:
+    """The grid with the code of ``rev`` and with this tree in one run, ``rounds`` times in turn (``rev``, this tree,
+    ``rev``, ...) so that a machine that speeds up or slows down during the run moves both alike; each keeps its
+    fastest run per configuration. Prints both tables, the speed-up, and whether the two revisions wrote the same
+    bytes."""
     sha = subprocess.run(["git", "rev-parse", "--short", rev], cwd=ROOT, check=True, capture_output=True,
                          text=True).stdout.strip()
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, check=True, capture_output=True,
@@ -202,59 +209,91 @@ def _against_commit(grid: str, run_specs: list[str], rev: str, tmp: Path) -> int
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, check=True,
                            capture_output=True, text=True).stdout.strip()
     old = tmp / f"code-{sha}"
+    names = {"before": f"code of {rev} ({sha})",
+             "after": f"this tree ({head}{' + uncommitted changes' if dirty else ''})"}
     subprocess.run(["git", "worktree", "add", "--detach", str(old), sha], cwd=ROOT, check=True, capture_output=True)
+    runs = _parse_runs(run_specs)
+    results, digests = {"before": {}, "after": {}}, {"before": set(), "after": set()}
     try:
-        print(f"== code of {rev} ({sha}) ==")
-        before, same_old = _bench(grid, run_specs, old)
-        print()
-        print(f"== this tree ({head}{' + uncommitted changes' if dirty else ''}) ==")
-        after, same_new = _bench(grid, run_specs, ROOT)
+        n = _describe(grid)
+        for which, code in (("before", old), ("after", ROOT)):
+            print(f"numba cache warm-up, {names[which]} (one sample, own process): {_warm(grid, code):.1f} s")
+        with tempfile.TemporaryDirectory() as out:
+            for r in range(rounds):
+                for which, code in (("before", old), ("after", ROOT)):
+                    print(f"round {r + 1} of {rounds}, {names[which]}:")
+                    _time_runs(grid, runs, code, Path(out) / f"r{r}-{which}", results[which], digests[which])
+        print(f"load average after {os.getloadavg()[0]:.2f}")
+        same = True
+        for which, code in (("before", old), ("after", ROOT)):
+            print()
+            print(f"== {names[which]} ==")
+            same = _table(grid, n, results[which], digests[which], code) and same
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, capture_output=True)
     print()
-    print(f"this tree against {rev} ({sha}), same grid, same machine, one run:")
+    print(f"this tree against {rev} ({sha}), same grid, same machine, one run, {rounds} round(s) in turn, the "
+          "fastest of each:")
+    before, after = results["before"], results["after"]
     for key in after:
-        print(f"  n_jobs {key[0]} {key[1]}: {before[key]:.1f} s -> {after[key]:.1f} s = "
-              f"{before[key] / after[key]:.2f}x faster")
-    return 0 if same_old and same_new else 1
+        print(f"  n_jobs {key[0]} {key[1]}: {before[key]['wall_s']:.1f} s -> {after[key]['wall_s']:.1f} s = "
+              f"{before[key]['wall_s'] / after[key]['wall_s']:.2f}x faster")
+    both = digests["before"] | digests["after"]
+    print(f"datasets byte-identical between the two revisions: {'yes' if len(both) == 1 else 'no'}")
+    return 0 if same else 1
 
 
-def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dict, bool]:
-    """Time ``acbb generate`` of one grid for each N:BACKEND; print the table; (wall s per run, identical?)."""
+def _parse_runs(run_specs: list[str]) -> list[tuple[int, str]]:
     runs = []
     for text in run_specs:
         j, _, b = text.partition(":")
         runs.append((int(j), b or "auto"))
+    return runs
 
+
+def _describe(grid_path: str) -> int:
+    """Print the grid's size and the machine's; the number of samples."""
     sys.path.insert(0, str(ROOT))
-    from acbb_sim.dataset.generate import default_n_jobs, resolve_backend
+    from acbb_sim.dataset.generate import default_n_jobs
     from acbb_sim.dataset.grid import load_grid
     from acbb_sim.dataset.plan import make_plan
 
     grid = load_grid(grid_path, real_dir=_real_dir())
     plan = make_plan(grid)
-    n = plan.n_samples
-    print(f"grid {grid.dataset_id}: {len(plan.conditions)} conditions, {n} samples of {grid.signal.duration_s:g} s "
-          f"at {grid.signal.fs_hz:g} Hz, {len(plan.shards)} shards")
+    print(f"grid {grid.dataset_id}: {len(plan.conditions)} conditions, {plan.n_samples} samples of "
+          f"{grid.signal.duration_s:g} s at {grid.signal.fs_hz:g} Hz, {len(plan.shards)} shards")
     print(f"machine: {default_n_jobs()} usable cores, load average before {os.getloadavg()[0]:.2f}, yardstick "
           f"(30 M-step Python loop) {machine_speed_s():.2f} s")
-    # Fill numba's on-disk cache first (a fresh install or an edited kernel compiles once, 20-50 s): the timed runs
-    # then see what a user's second and later runs see. Each timed run is still a fresh process.
+    return plan.n_samples
+
+
+def _warm(grid_path: str, code: Path) -> float:
+    """Fill numba's on-disk cache of ``code`` (a fresh install or an edited kernel compiles once, 20-50 s): the timed
+    runs then see what a user's second and later runs see. Each timed run is still a fresh process. Seconds."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", _WARM, grid_path], cwd=code, env=_env(code), check=True)
-    print(f"numba cache warm-up (one sample, own process): {time.perf_counter() - t0:.1f} s")
-    results = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for i, (j, b) in enumerate(runs):
-            key = (j, resolve_backend(b, j))
-            # each run into a folder of its own (a repeated N:BACKEND is a fresh run, not a resume); a repeated
-            # configuration keeps its fastest run
-            r = _run(Path(grid_path), Path(tmp) / f"run{i}-jobs{j}-{b}", j, b, code)
-            if key not in results or r["wall_s"] < results[key]["wall_s"]:
-                results[key] = r
-            print(f"  n_jobs {j} backend {b} ({key[1]}): {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
-    print(f"load average after {os.getloadavg()[0]:.2f}")
-    print()
+    return time.perf_counter() - t0
+
+
+def _time_runs(grid_path: str, runs: list[tuple[int, str]], code: Path, out: Path, results: dict,
+               digests: set) -> None:
+    """One fresh ``acbb generate`` per N:BACKEND into folders of its own under ``out`` (a repeated N:BACKEND is a
+    fresh run, not a resume); ``results`` keeps the fastest run per configuration, ``digests`` every run's."""
+    sys.path.insert(0, str(ROOT))
+    from acbb_sim.dataset.generate import resolve_backend
+
+    for i, (j, b) in enumerate(runs):
+        key = (j, resolve_backend(b, j))
+        r = _run(Path(grid_path), out / f"run{i}-jobs{j}-{b}", j, b, code)
+        digests.add(r["digest"])
+        if key not in results or r["wall_s"] < results[key]["wall_s"]:
+            results[key] = r
+        print(f"  n_jobs {j} backend {b} ({key[1]}): {r['wall_s']:.1f} s  ({r['stdout']})", flush=True)
+
+
+def _table(grid_path: str, n: int, results: dict, digests: set, code: Path) -> bool:
+    """The table of the runs in ``results`` and the kernel probe of ``code``; whether every run wrote the same
+    bytes (one digest in ``digests``)."""
     # Wall-clock figures are what this machine gave; on a shared machine (load average above the core count)
     # they understate the scaling. The CPU-based figures assume each worker has a core of its own: n_jobs
     # workers finish in cpu_s / n_jobs, which is what an otherwise idle machine with n_jobs cores would show.
@@ -271,8 +310,21 @@ def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dic
               f"{r['cpu_s']:>7.1f} {est:>10.0f} {est / est_first:>7.2f}x {r['parent_rss'] / 1e6:>10.0f} "
               f"{worker / 1e6:>14.0f}")
     print(_kernel_scaling(grid_path, code))
-    same = len({r["digest"] for r in results.values()}) == 1
+    same = len(digests) == 1
     print(f"datasets byte-identical across runs: {'yes' if same else 'NO'}")
+    return same
+
+
+def _bench(grid_path: str, run_specs: list[str], code: Path = ROOT) -> tuple[dict, bool]:
+    """Time ``acbb generate`` of one grid for each N:BACKEND; print the table; (wall s per run, identical?)."""
+    n = _describe(grid_path)
+    print(f"numba cache warm-up (one sample, own process): {_warm(grid_path, code):.1f} s")
+    results, digests = {}, set()
+    with tempfile.TemporaryDirectory() as tmp:
+        _time_runs(grid_path, _parse_runs(run_specs), code, Path(tmp), results, digests)
+    print(f"load average after {os.getloadavg()[0]:.2f}")
+    print()
+    same = _table(grid_path, n, results, digests, code)
     return {k: r["wall_s"] for k, r in results.items()}, same
 
 

@@ -63,3 +63,34 @@ def test_a_tiny_grid_timed_once(load_script, tmp_path, capsys, monkeypatch):
     assert row and float(row.group(1)) > 0 and int(row.group(2)) > 0, out
     assert re.search(r"integration alone \(GIL released\), 4 of the grid's samples: 1 thread [\d.]+ s", out)
     assert "datasets byte-identical across runs: yes" in out
+
+
+def test_against_a_commit_runs_the_revisions_in_turn_and_compares_their_bytes(load_script, tmp_path, capsys,
+                                                                                monkeypatch):
+    """``--against-commit REV --rounds 2``: REV's code and this tree's run in turn (REV, tree, REV, tree), each
+    keeps its fastest run, and the revisions' datasets are compared. The runs are stand-ins (a real one is timed
+    in test_a_tiny_grid_timed_once); the worktree of REV is real."""
+    bench = load_script("bench_generate")
+    monkeypatch.setattr(bench, "machine_speed_s", lambda: 1.9)
+    monkeypatch.setattr(bench, "_warm", lambda grid, code: 0.0)
+    monkeypatch.setattr(bench, "_kernel_scaling", lambda grid, code: "integration alone: stand-in")
+    order, walls = [], iter([4.0, 2.0, 3.0, 2.5])
+    digests = {"first": "aaaa", "second": "bbbb"}
+
+    def run(grid, out, n_jobs, backend, code):
+        order.append("tree" if code == bench.ROOT else "rev")
+        return {"wall_s": next(walls), "cpu_s": 1.0, "parent_rss": 1e8, "worker_rss": 0, "n_workers": 0,
+                "digest": digests["first" if order[-1] == "rev" or len(order) < 4 else "second"], "stdout": "ok"}
+
+    monkeypatch.setattr(bench, "_run", run)
+    grid = tmp_path / "tiny.yaml"
+    grid.write_text(yaml.safe_dump(TINY))
+    assert bench.main(["--grid", str(grid), "--runs", "1:auto", "--against-commit", "HEAD", "--rounds", "2"]) == 1
+    out = capsys.readouterr().out
+    assert order == ["rev", "tree", "rev", "tree"]
+    assert "round 2 of 2" in out
+    # the fastest of each: REV 3.0 s (of 4.0, 3.0), the tree 2.0 s (of 2.0, 2.5)
+    assert "n_jobs 1 threads: 3.0 s -> 2.0 s = 1.50x faster" in out
+    # the tree's second run wrote other bytes: not identical across its runs, nor between the revisions
+    assert "datasets byte-identical across runs: NO" in out
+    assert "datasets byte-identical between the two revisions: no" in out

@@ -251,7 +251,7 @@ class SimulationSetup:
     grid : (n_steps + 1,) float64  step boundaries [s], starting at 0
     record : (n_steps + 1,) bool  True at the coarse (uniform, internal-rate) boundaries
     edge : (n_steps + 1,) bool  True at defect-window entries and exits (where the drop may jump)
-    dense : (n_steps + 1,) bool  True at recorded points inside a long step (not step boundaries; ``_time_grid``)
+    dense : (n_steps + 1,) bool  True at recorded points inside a long step (not step boundaries; ``time_grid``)
     cage_t, cage_psi : (n_knots,) piecewise-linear cage angle psi_c(t) [s], [rad] (slip jitter)
     defect_tables : (2, n_table) float64  h_eff(s) on linspace(0, L, n_table) [m]; row 0 is used on the
         outer race (and for race defects), row 1 when a ball defect meets the inner race
@@ -583,7 +583,7 @@ def _integrate_one(p, grid, flags, ct, cp, dtab, gate, fpoly, atab, rec_out, wor
     ``flags`` bit 0 is set.
 
     flags : (n + 1,) int8  bit 0: record the state at this boundary; bit 1: a defect-window edge; bit 2: not a step
-        boundary but a recorded point inside a long step (``_time_grid``'s ``long_step``): its state is the quintic
+        boundary but a recorded point inside a long step (``time_grid``'s ``long_step``): its state is the quintic
         Hermite interpolant of the step (``_hermite_state``), with the right-hand side at the step's end, which is the
         next step's first stage, so a long step costs its four stages and nothing more
     work : (_work_size(z),) float64 scratch, allocated by the caller: compiled without numba's reference counting
@@ -785,10 +785,10 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
     out = []
     for b, s in enumerate(setups):
         states = rec_out[roff[b]:roff[b + 1]]
-        # Boundaries sit at (j + 1/2) dt: start half a step before the end of settling, so that
-        # accel[0] is the mean over [settle - dt/2, settle + dt/2], centred on t = 0.
+        # boundaries at (j + 1/2) dt, from half a step before settling: accel[0] is the mean over settle +- dt/2
         states = states[int(round(s.settle_time / s.dt_coarse)) - 1:]
-        accel = np.diff(states[:, 3:6], axis=0) / s.dt_coarse
+        accel = np.diff(states[:, 3:6], axis=0)
+        accel /= s.dt_coarse  # in place: the same quotients, one (n, 3) array fewer
         t = np.arange(len(accel)) * s.dt_coarse
         out.append(Trajectory(t=t, state=states, accel=accel, fs=1.0 / s.dt_coarse, status=int(status[b])))
     return out

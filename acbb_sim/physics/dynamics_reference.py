@@ -2,7 +2,8 @@
 
 Runge-Kutta methods as data (:class:`ButcherTableau`, :data:`RK4`, :func:`explicit_rk_step`: the kernel unrolls
 RK4) and the same equations written with NumPy over balls (:class:`ReferenceRHS`, no shared code), integrated by
-``scipy.integrate.solve_ivp`` (:func:`solve_ivp_reference`).
+``scipy.integrate.solve_ivp`` (:func:`solve_ivp_reference`); the step grid as NumPy once wrote it
+(:func:`time_grid_reference`), against the compiled merge of :mod:`acbb_sim.physics.time_grid`.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .dynamics import _FIT_NC, FIT_N1, FIT_N2, STATUS_NON_FINITE, STATUS_OK, SimulationSetup, Trajectory
+from .time_grid import coarse_points
 
 __all__ = [
     "ReferenceRHS",
@@ -19,6 +21,7 @@ __all__ = [
     "RK4",
     "explicit_rk_step",
     "solve_ivp_reference",
+    "time_grid_reference",
 ]
 
 
@@ -201,3 +204,79 @@ def solve_ivp_reference(setup: SimulationSetup, rtol: float = 1e-6, max_step: fl
     accel = np.diff(states[:, 3:6], axis=0) / setup.dt_coarse
     return Trajectory(t=np.arange(len(accel)) * setup.dt_coarse, state=states, accel=accel,
                       fs=1 / setup.dt_coarse, status=status)
+
+
+def time_grid_reference(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0,
+                        ring_steps=()):
+    """The NumPy formulation of :func:`acbb_sim.physics.time_grid.time_grid` (all points sorted by ``np.lexsort``,
+    the long steps marked by fancy indexing), which the compiled one must match bit for bit.
+
+    Step boundaries, their record flags, their edge flags (True on a defect-window entry or exit) and their
+    dense flags (True on a recorded point inside a long step, which is not a step boundary).
+
+    windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
+    knots : (n_k,) [s] extra boundaries, neither recorded nor edges: the kinks of the piecewise-linear cage angle
+        (slip), where the ball speeds jump; a step across one would lose RK4's order there.
+    long_step : int  recording intervals per RK4 step where the ring moves smoothly: the coarse intervals are
+        grouped m at a time from the first recorded point, and a group that holds no other boundary (no window, no
+        knot, no sub-step) and does not end on an edge becomes one step; its m - 1 inner recorded points are
+        marked dense (filled by the kernel's interpolant). 1: every recording interval is a step.
+    ring_down : float  [s] no long step starts less than this after the end of a window (the impact's ringing)
+    ring_steps : ((k, quiet), ...)  shorter steps inside the ring-down, tried in turn where no longer step lies:
+        steps of k <= long_step recording intervals (grouped k at a time, as above) that start at least quiet [s]
+        after the end of a window
+    """
+    coarse = coarse_points(t_end, dt_coarse)
+    windows = np.asarray(windows, dtype=float).reshape(-1, 2)
+    a, b = windows[:, 0], windows[:, 1]
+    # points per window, as linspace(a, b, m); the 1e-9 keeps a window of exactly k dt_fine at k steps, not k + 1
+    m = np.maximum(2, np.ceil((b - a) / dt_fine - 1e-9).astype(np.int64) + 1)
+    win = np.repeat(np.arange(len(a)), m)
+    j = np.arange(len(win)) - np.repeat(np.cumsum(m) - m, m)
+    frac = j / (m[win] - 1)
+    extra_pts = a[win] + frac * (b - a)[win]
+    extra_pts[j == m[win] - 1] = b[win][j == m[win] - 1]  # exact end points, as linspace
+    extras = [extra_pts]
+    edges = [(j == 0) | (j == m[win] - 1)]
+    if substeps > 1:
+        extras.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
+        edges.append(np.zeros(len(extras[-1]), bool))
+    extras.append(np.asarray(knots, dtype=float))
+    edges.append(np.zeros(len(extras[-1]), bool))
+    pts = np.concatenate([[0.0], coarse] + extras)
+    flag = np.concatenate([[False], np.ones(len(coarse), bool), np.zeros(len(pts) - len(coarse) - 1, bool)])
+    edge = np.concatenate([np.zeros(len(coarse) + 1, bool)] + edges)
+    keep = (pts >= 0) & (pts <= coarse[-1])
+    pts, flag, edge = pts[keep], flag[keep], edge[keep]
+    order = np.lexsort((~flag, pts))
+    pts, flag, edge = pts[order], flag[order], edge[order]
+    eps = 1e-3 * dt_fine
+    drop = np.zeros(len(pts), bool)
+    close = np.nonzero(np.diff(pts) < eps)[0]
+    for i in close:  # keep coarse points; among extras keep the first; an edge stays an edge
+        if flag[i + 1]:
+            drop[i] = True
+            edge[i + 1] |= edge[i]
+        else:
+            drop[i + 1] = True
+            edge[i] |= edge[i + 1]
+    pts, flag, edge = pts[~drop], flag[~drop], edge[~drop]
+    dense = np.zeros(len(pts), bool)
+    m = int(long_step)
+    if m > 1:
+        idx = np.nonzero(flag)[0]  # positions of the recorded (coarse) points
+        w_end = np.sort(windows[:, 1])
+        # the longest steps first, each level only where no longer step lies: (recording intervals, quiet time)
+        levels = [(m, ring_down)] + [(min(int(k), m), float(q)) for k, q in ring_steps if 1 < min(int(k), m)]
+        for k, q in levels:
+            starts = idx[:len(idx) - 1 - (len(idx) - 1) % k:k]
+            ends = idx[k::k]
+            ok = (ends - starts == k) & ~edge[starts] & ~edge[ends] & ~dense[starts] & ~dense[ends]
+            ok &= ~np.any(dense[starts[:, None] + np.arange(1, k)], axis=1)  # no longer step inside
+            if len(w_end) and q > 0:
+                last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
+                quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
+                ok &= quiet >= q
+            inner = (starts[ok][:, None] + np.arange(1, k)).ravel()
+            dense[inner] = True
+    return pts, flag, edge, dense

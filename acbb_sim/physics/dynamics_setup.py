@@ -40,6 +40,7 @@ from .dynamics import (
 )
 from .hertz import bearing_hertz_constants
 from .quasi_static import QuasiStaticSolution, ball_force_table, static_rigid_ring
+from .time_grid import coarse_points, time_grid
 
 __all__ = [
     "build_setup",
@@ -270,84 +271,6 @@ def _windows_linear(t_a, t_b, th_a, th_b, thd, period):
     b = np.minimum(np.maximum(ta, tb), t_b[seg])
     ok = b > a
     return np.stack([a[ok], b[ok]], axis=-1)
-
-
-def _coarse_points(t_end, dt_coarse):
-    """Recorded boundaries at (j + 1/2) dt, so the mean acceleration of interval j is centred on j dt."""
-    n_c = int(round(t_end / dt_coarse))
-    return (np.arange(n_c + 1) + 0.5) * dt_coarse
-
-
-def _time_grid(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0, ring_steps=()):
-    """Step boundaries, their record flags, their edge flags (True on a defect-window entry or exit) and their
-    dense flags (True on a recorded point inside a long step, which is not a step boundary).
-
-    windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
-    knots : (n_k,) [s] extra boundaries, neither recorded nor edges: the kinks of the piecewise-linear cage angle
-        (slip), where the ball speeds jump; a step across one would lose RK4's order there.
-    long_step : int  recording intervals per RK4 step where the ring moves smoothly: the coarse intervals are
-        grouped m at a time from the first recorded point, and a group that holds no other boundary (no window, no
-        knot, no sub-step) and does not end on an edge becomes one step; its m - 1 inner recorded points are
-        marked dense (filled by the kernel's interpolant). 1: every recording interval is a step.
-    ring_down : float  [s] no long step starts less than this after the end of a window (the impact's ringing)
-    ring_steps : ((k, quiet), ...)  shorter steps inside the ring-down, tried in turn where no longer step lies:
-        steps of k <= long_step recording intervals (grouped k at a time, as above) that start at least quiet [s]
-        after the end of a window
-    """
-    coarse = _coarse_points(t_end, dt_coarse)
-    windows = np.asarray(windows, dtype=float).reshape(-1, 2)
-    a, b = windows[:, 0], windows[:, 1]
-    # points per window, as linspace(a, b, m); the 1e-9 keeps a window of exactly k dt_fine at k steps, not k + 1
-    m = np.maximum(2, np.ceil((b - a) / dt_fine - 1e-9).astype(np.int64) + 1)
-    win = np.repeat(np.arange(len(a)), m)
-    j = np.arange(len(win)) - np.repeat(np.cumsum(m) - m, m)
-    frac = j / (m[win] - 1)
-    extra_pts = a[win] + frac * (b - a)[win]
-    extra_pts[j == m[win] - 1] = b[win][j == m[win] - 1]  # exact end points, as linspace
-    extras = [extra_pts]
-    edges = [(j == 0) | (j == m[win] - 1)]
-    if substeps > 1:
-        extras.append(((np.arange((len(coarse) - 1) * substeps) / substeps) + 0.5) * dt_coarse)
-        edges.append(np.zeros(len(extras[-1]), bool))
-    extras.append(np.asarray(knots, dtype=float))
-    edges.append(np.zeros(len(extras[-1]), bool))
-    pts = np.concatenate([[0.0], coarse] + extras)
-    flag = np.concatenate([[False], np.ones(len(coarse), bool), np.zeros(len(pts) - len(coarse) - 1, bool)])
-    edge = np.concatenate([np.zeros(len(coarse) + 1, bool)] + edges)
-    keep = (pts >= 0) & (pts <= coarse[-1])
-    pts, flag, edge = pts[keep], flag[keep], edge[keep]
-    order = np.lexsort((~flag, pts))
-    pts, flag, edge = pts[order], flag[order], edge[order]
-    eps = 1e-3 * dt_fine
-    drop = np.zeros(len(pts), bool)
-    close = np.nonzero(np.diff(pts) < eps)[0]
-    for i in close:  # keep coarse points; among extras keep the first; an edge stays an edge
-        if flag[i + 1]:
-            drop[i] = True
-            edge[i + 1] |= edge[i]
-        else:
-            drop[i + 1] = True
-            edge[i] |= edge[i + 1]
-    pts, flag, edge = pts[~drop], flag[~drop], edge[~drop]
-    dense = np.zeros(len(pts), bool)
-    m = int(long_step)
-    if m > 1:
-        idx = np.nonzero(flag)[0]  # positions of the recorded (coarse) points
-        w_end = np.sort(windows[:, 1])
-        # the longest steps first, each level only where no longer step lies: (recording intervals, quiet time)
-        levels = [(m, ring_down)] + [(min(int(k), m), float(q)) for k, q in ring_steps if 1 < min(int(k), m)]
-        for k, q in levels:
-            starts = idx[:len(idx) - 1 - (len(idx) - 1) % k:k]
-            ends = idx[k::k]
-            ok = (ends - starts == k) & ~edge[starts] & ~edge[ends] & ~dense[starts] & ~dense[ends]
-            ok &= ~np.any(dense[starts[:, None] + np.arange(1, k)], axis=1)  # no longer step inside
-            if len(w_end) and q > 0:
-                last = np.searchsorted(w_end, pts[starts], side="right") - 1  # the last window ended before the start
-                quiet = np.where(last >= 0, pts[starts] - w_end[np.maximum(last, 0)], np.inf)
-                ok &= quiet >= q
-            inner = (starts[ok][:, None] + np.arange(1, k)).ravel()
-            dense[inner] = True
-    return pts, flag, edge, dense
 
 
 @dataclass(frozen=True)
@@ -600,13 +523,13 @@ def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceMod
         ``uniform_dt``: the paper's fixed-step RK4, the edges falling inside steps. Otherwise the coarse grid at the
         recording interval with every defect window, split on its centre line, filled with steps of ``dt_fine``
         (default min(dt_coarse / substeps, transit / steps_per_transit)), and the cage-slip knots as boundaries
-        (``_time_grid``); ``step_rule="long"`` joins recording intervals into long steps (``long_step_rule``).
+        (``time_grid``); ``step_rule="long"`` joins recording intervals into long steps (``long_step_rule``).
     """
     if uniform_dt is not None:
         ratio = dt_coarse / uniform_dt
         if abs(ratio - round(ratio)) > 1e-9:
             raise ValueError("uniform_dt must divide dt_coarse")
-        coarse = _coarse_points(t_end, dt_coarse)
+        coarse = coarse_points(t_end, dt_coarse)
         n_sub = int(round(ratio))
         fine = (np.arange(n_sub * (len(coarse) - 1) + 1) / n_sub + 0.5) * dt_coarse
         grid = np.concatenate([[0.0], fine])
@@ -631,7 +554,7 @@ def step_grid(params: RingParams, kinematics: DefectKinematics, forces: ForceMod
         t_ring = rule[1] if ring_down is None else float(ring_down)
         if ring_steps is None:
             ring_steps = ((2, rule[2]),) if rule[2] > 0 and len(kinematics.windows) else ()
-    grid, record, edge, dense = _time_grid(t_end, dt_coarse, kinematics.halves, dt_fine, substeps, knots, m_long,
+    grid, record, edge, dense = time_grid(t_end, dt_coarse, kinematics.halves, dt_fine, substeps, knots, m_long,
                                            t_ring, ring_steps or ())
     return StepGrid(grid=grid, record=record, edge=edge, dense=dense)
 
@@ -663,7 +586,7 @@ def build_setup(bearing: Bearing, qs: QuasiStaticSolution, defect: DefectSpec, *
         and their ``ring_down`` (``long_step_rule`` gives both from the ring's linearised dynamics); the recorded
         states inside a long step come from its quintic Hermite interpolant (``_hermite_state``)
     long_step, ring_down : int, float [s]  override ``long_step_rule`` (``step_rule="long"`` only)
-    ring_steps : ((k, quiet [s]), ...), optional  override the rule's steps inside the ring-down (``_time_grid``);
+    ring_steps : ((k, quiet [s]), ...), optional  override the rule's steps inside the ring-down (``time_grid``);
         default: pairs of recording intervals after its pair time, with a defect only; () for none
     force_tolerance : float  ``high_speed``: tabulate the ball forces at the nearest speed of a lattice on which
         they stay within this share of those at the running speed (``force_speed_lattice``, ``_force_table``), so
