@@ -322,11 +322,15 @@ def test_summary_shows_the_subset_and_its_all_window_ceiling():
     assert "called by the network's own (training) prior" in md  # a summary without the key: no prior stated
 
 
-def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path):
+def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path, monkeypatch):
     """Default recipe end to end: 0.05 s rows at 10 000 / 20 000 rpm hold 8.3 / 16.7 turns -> 1 / 3 windows of 5;
-    one network on the plain and one on the whitened envelope spectrum (what acbb train does)."""
+    one network on the plain and one on the whitened envelope spectrum (what acbb train does); the freed heap is
+    given back after each member, so the next one does not start on it."""
+    from acbb_sim.cli import workflow
     from acbb_sim.cli.workflow import train_run
 
+    released, real = [], workflow.release_memory
+    monkeypatch.setattr(workflow, "release_memory", lambda: released.append(real()))
     run = train_run(load_config(None, {"data": str(fixture_dataset), "out": str(tmp_path / "run"), "epochs": 1,
                                        "batch_size": 8, "threads": 2}))
     assert run["n_members"] == 2 and [m["view"] for m in run["members"]] == ["none", "whitened"]
@@ -336,3 +340,4 @@ def test_train_with_the_defaults_on_revolution_windows(fixture_dataset, tmp_path
         _, ckpt = load_checkpoint(tmp_path / "run" / member["path"])
         assert ckpt["window"]["window_revolutions"] == 5.0 and ckpt["window"]["envelope_log"]
         assert ckpt["window"]["envelope_whiten"] == member["view"]
+    assert released == [None, None]  # once after each member

@@ -95,6 +95,22 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
         return _train_ensemble(cfg, n_seeds, out, overwrite)
 
 
+def release_memory() -> None:
+    """Collect what a finished training left unreachable and give the freed heap back to the system (glibc's
+    ``malloc_trim``; elsewhere only the collection). Without it the next member of an ensemble starts on the first
+    one's fragmented heap (and ``sim2real``'s training on the generator's): peak memory of the default pair on the
+    quick grid 0.77 -> 0.71 GiB (docs/experiments.md, "Peak memory of the pair and of sim2real"). Changes no
+    result."""
+    import ctypes
+    import gc
+
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc: nothing to trim
+        pass
+
+
 def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
     from training.data import read_dataset_info
     from training.evaluate import ensemble_report, plot_confusion
@@ -115,6 +131,7 @@ def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
                           overwrite=overwrite, baseline_metrics=same_seed_baseline.get(seed), predictions=got)
                 same_seed_baseline.setdefault(seed, m)  # the baseline reads raw windows: one fit per seed
                 test_predictions.append(got["test"])
+                release_memory()  # the member's cached inputs, before the next member caches its own
                 members.append({"seed": seed, "view": view, "path": f"{name}/model.pt",
                                 "test_accuracy": m["test_accuracy"], "test_macro_f1": m["test_macro_f1"]})
         # the model the user gets is the pooled ensemble: its own metrics.json and confusion matrix, beside the
@@ -323,6 +340,7 @@ def sim2real(grid_path, real_specs: list[str], out, *, n_seeds: int = 1, overrid
         info = generate(grid, out / "dataset", n_jobs=n_jobs, progress=progress, lock=False)  # under dataset_lock
         dataset_lock.share()  # the training may read it now; still no other writer
         seconds["generate"] = time.perf_counter() - t0
+        release_memory()  # the generator's heap, before the training fills its own
         # again, now that the dataset exists: it may recommend training keys (its grid's `training:`), as for
         # acbb train
         cfg = load_config(None, overrides | {"data": str(out / "dataset"), "out": str(out / run_name)})
