@@ -1,5 +1,6 @@
 """Wall time and peak memory of each stage a user waits for, for this tree and (``--against REV``) another
-revision, side by side in one run on one machine.
+revision, side by side in one run on one machine, stage by stage in turn (the other revision's cold quick run, this
+tree's, the other's warm run, ...), so that a machine whose speed drifts during the run moves both alike.
 
     python scripts/bench_workflow.py [--against HEAD~1] [--stages quick,train_quick,sim2real_cwru]
         [--cwru-samples K] [--work DIR]
@@ -16,10 +17,10 @@ Stages, each a fresh ``python -m acbb_sim.cli ...`` process of the revision's co
   writes one. ``--cwru-samples K`` runs a copy of the grid with K samples per condition (a shorter check; the
   target is for the full grid).
 
-Memory is the peak resident set size of the stage's process tree, sampled every 0.2 s with psutil. Both
-revisions use the same numba cache folder per stage kind, so only ``quick cold`` compiles. A machine yardstick
-(``_yardstick.machine_speed_s``, ~1.9 s when the machine is quiet) is printed before and after: two runs compare
-only where it agrees. The real-data root is ``ACBB_REAL_DATA`` where set, else the development checkout's
+Memory is the peak resident set size of the stage's process tree, sampled every 0.2 s with psutil. Each
+revision's stages share one numba cache folder of their own, so only its ``quick cold`` run compiles. A machine
+yardstick (``_yardstick.machine_speed_s``, ~1.9 s when the machine is quiet) is printed before and after: two runs
+compare only where it agrees. The real-data root is ``ACBB_REAL_DATA`` where set, else the development checkout's
 ``../shared/realdata``; ``sim2real_cwru`` is left out with a note without it.
 """
 
@@ -92,37 +93,45 @@ def run_stage(args: list[str], code: Path, numba_cache: Path, stdout: bool = Fal
     return {"wall_s": wall, "peak_bytes": peak, "stages": stages, "stdout": out}
 
 
-def stages_of(code: Path, work: Path, stages: list[str], cwru_samples: int | None) -> dict:
-    """Every asked stage with the code in ``code``, in ``work`` (emptied first)."""
+def stage_steps(code: Path, work: Path, stages: list[str], cwru_samples: int | None) -> list:
+    """Every asked stage with the code in ``code``, in ``work`` (emptied first), as ``(name, run)`` steps in order:
+    ``run()`` times the step and returns its result. A step may need the ones before it of the same revision (the
+    quick dataset, the numba cache), so one revision's steps run in this order; ``main`` runs two revisions' steps
+    in turn."""
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
-    res = {}
+    cache = work / "numba-cold"
+    steps = []
     if "quick" in stages or "train_quick" in stages:
-        cache = work / "numba-cold"
-        res["generate quick, cold"] = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out",
-                                                 str(work / "quick"), "--no-progress"], code, cache)
-        if "quick" in stages:
+        steps.append(("generate quick, cold", lambda: run_stage(
+            ["generate", "--grid", "datasets/quick.yaml", "--out", str(work / "quick"), "--no-progress"], code,
+            cache)))
+    if "quick" in stages:
+        def warm():
             dry = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out", str(work / "quick-warm"),
                              "--dry-run"], code, cache, stdout=True)
-            res["generate quick, warm"] = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out",
-                                                     str(work / "quick-warm"), "--no-progress"], code, cache)
+            r = run_stage(["generate", "--grid", "datasets/quick.yaml", "--out", str(work / "quick-warm"),
+                           "--no-progress"], code, cache)
             said = re.search(r"estimated time: ([^,(]+)", dry["stdout"])
-            res["generate quick, warm"]["estimate"] = said.group(1).strip() if said else None
+            return r | {"estimate": said.group(1).strip() if said else None}
+        steps.append(("generate quick, warm", warm))
     if "train_quick" in stages:
-        res["train quick (default pair)"] = run_stage(["train", "--data", str(work / "quick"), "--out",
-                                                       str(work / "quick-run")], code, work / "numba-cold")
-        res["train quick (default pair)"]["members"] = _members(work / "quick-run")
+        def train():
+            r = run_stage(["train", "--data", str(work / "quick"), "--out", str(work / "quick-run")], code, cache)
+            return r | {"members": _members(work / "quick-run")}
+        steps.append(("train quick (default pair)", train))
     if "sim2real_cwru" in stages:
         if not _real_dir() or not (Path(_real_dir()) / "cwru").is_dir():
             print("note: sim2real_cwru left out: no CWRU recordings under the real-data root (ACBB_REAL_DATA)")
         else:
-            grid = _resized(str(code / "datasets" / "cwru.yaml"), cwru_samples, work)
-            # the cache of the quick runs: the integrator is compiled already, as on a user's second command
-            r = run_stage(["sim2real", "--grid", grid, "--real", f"cwru:{_real_dir()}/cwru", "--out",
-                           str(work / "cwru")], code, work / "numba-cold")
-            r["members"] = _members(work / "cwru" / "run")
-            res["sim2real cwru"] = r
-    return res
+            def sim2real():
+                grid = _resized(str(code / "datasets" / "cwru.yaml"), cwru_samples, work)
+                # the cache of the quick runs: the integrator is compiled already, as on a user's second command
+                r = run_stage(["sim2real", "--grid", grid, "--real", f"cwru:{_real_dir()}/cwru", "--out",
+                               str(work / "cwru")], code, cache)
+                return r | {"members": _members(work / "cwru" / "run")}
+            steps.append(("sim2real cwru", sim2real))
+    return steps
 
 
 def _members(run: Path) -> dict:
@@ -159,7 +168,7 @@ def main(argv=None) -> int:
                           text=True).stdout.strip()
     dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=ROOT, capture_output=True,
                            text=True).stdout.strip()
-    runs, old = {}, None
+    runs, plans, old = {}, {}, None
     try:
         if a.against:
             sha = subprocess.run(["git", "rev-parse", "--short", a.against], cwd=ROOT, check=True,
@@ -167,10 +176,16 @@ def main(argv=None) -> int:
             old = work / f"code-{sha}"
             subprocess.run(["git", "worktree", "add", "--detach", str(old), sha], cwd=ROOT, check=True,
                            capture_output=True)
-            print(f"== the code of {a.against} ({sha}) ==", flush=True)
-            runs[f"{a.against} ({sha})"] = stages_of(old, work / "old", stages, a.cwru_samples)
-        print(f"== this tree ({head}{' + uncommitted changes' if dirty else ''}) ==", flush=True)
-        runs[f"this tree ({head})"] = stages_of(ROOT, work / "new", stages, a.cwru_samples)
+            plans[f"{a.against} ({sha})"] = stage_steps(old, work / "old", stages, a.cwru_samples)
+        plans[f"this tree ({head}{' + uncommitted changes' if dirty else ''})"] = stage_steps(
+            ROOT, work / "new", stages, a.cwru_samples)
+        # stage by stage, the revisions in turn: a machine whose speed drifts during the run moves both alike
+        for i in range(max(len(p) for p in plans.values())):
+            for name, plan in plans.items():
+                if i < len(plan):
+                    step, run = plan[i]
+                    print(f"== {step}: {name} ==", flush=True)
+                    runs.setdefault(name, {})[step] = run()
     finally:
         if old is not None:
             subprocess.run(["git", "worktree", "remove", "--force", str(old)], cwd=ROOT, capture_output=True)
