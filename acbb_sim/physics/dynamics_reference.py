@@ -209,23 +209,8 @@ def solve_ivp_reference(setup: SimulationSetup, rtol: float = 1e-6, max_step: fl
 def time_grid_reference(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0,
                         ring_steps=()):
     """The NumPy formulation of :func:`acbb_sim.physics.time_grid.time_grid` (all points sorted by ``np.lexsort``,
-    the long steps marked by fancy indexing), which the compiled one must match bit for bit.
-
-    Step boundaries, their record flags, their edge flags (True on a defect-window entry or exit) and their
-    dense flags (True on a recorded point inside a long step, which is not a step boundary).
-
-    windows : (n_w, 2) [s]; each is filled with ceil(length / dt_fine) equal steps (at least one).
-    knots : (n_k,) [s] extra boundaries, neither recorded nor edges: the kinks of the piecewise-linear cage angle
-        (slip), where the ball speeds jump; a step across one would lose RK4's order there.
-    long_step : int  recording intervals per RK4 step where the ring moves smoothly: the coarse intervals are
-        grouped m at a time from the first recorded point, and a group that holds no other boundary (no window, no
-        knot, no sub-step) and does not end on an edge becomes one step; its m - 1 inner recorded points are
-        marked dense (filled by the kernel's interpolant). 1: every recording interval is a step.
-    ring_down : float  [s] no long step starts less than this after the end of a window (the impact's ringing)
-    ring_steps : ((k, quiet), ...)  shorter steps inside the ring-down, tried in turn where no longer step lies:
-        steps of k <= long_step recording intervals (grouped k at a time, as above) that start at least quiet [s]
-        after the end of a window
-    """
+    the long steps marked by fancy indexing), which the compiled one must match bit for bit: the same arguments
+    and returns, documented there."""
     coarse = coarse_points(t_end, dt_coarse)
     windows = np.asarray(windows, dtype=float).reshape(-1, 2)
     a, b = windows[:, 0], windows[:, 1]
