@@ -27,7 +27,7 @@ from acbb_sim.dataset import rebuild, shards
 from acbb_sim.dataset.checks import static_load_rating_n
 from acbb_sim.dataset.folder import DatasetFolderError
 from acbb_sim.dataset.generate import generate
-from acbb_sim.dataset.grid import grid_from_dict, load_grid
+from acbb_sim.dataset.grid import GridError, grid_from_dict, load_grid
 from acbb_sim.dataset.plan import make_plan
 from acbb_sim.dataset.sampling import sample_config, sample_seed
 from acbb_sim.dataset.shards import shard_schema
@@ -116,6 +116,37 @@ def test_group_by_speed_keeps_each_speed_in_one_split():
     for c in plan.conditions:
         assert split_of_speed.setdefault(c.speed_rpm, c.split) == c.split
     assert sorted(Counter(split_of_speed.values()).values()) == [1, 1, 2]
+
+
+def test_healthy_copies_give_healthy_as_many_samples_as_a_fault_class():
+    g = load_grid(ROOT / "datasets" / "qin2020.yaml")
+    d = g.to_dict()
+    assert "healthy_copies" not in d["grid"]  # unset: the resolved grid, and so the fingerprint, as before
+    d["grid"]["healthy_copies"] = 3
+    g3 = grid_from_dict(d)
+    assert g3.to_dict()["grid"]["healthy_copies"] == 3 and g3.fingerprint() != g.fingerprint()
+    plan, plan3 = make_plan(g), make_plan(g3)
+    count = Counter(c.fault for c in plan3.conditions)
+    assert count["healthy"] == 3 * Counter(c.fault for c in plan.conditions)["healthy"]
+    assert set(count.values()) == {count["healthy"]}  # 3 lengths: every class the same number of conditions
+    # a healthy condition's copies are one split group: same operating point, same split, new sample ids
+    by_point = {}
+    for c in plan3.conditions:
+        if c.fault == "healthy":
+            by_point.setdefault((c.speed_rpm, c.radial_load_n, c.axial_load_n), set()).add(c.split)
+    assert all(len(s) == 1 for s in by_point.values()) and len(by_point) == 3
+    ids = sorted(i for s in plan3.shards for i in s.sample_ids)
+    assert ids == list(range(plan3.n_samples))
+
+
+@pytest.mark.parametrize("value, message", [(0, "grid.healthy_copies: must be >= 1, got 0"),
+                                            (2.0, "grid.healthy_copies: must be an integer, got 2.0"),
+                                            ("3", "grid.healthy_copies: must be an integer")])
+def test_healthy_copies_errors_name_the_key(value, message):
+    d = copy.deepcopy(TINY)
+    d["grid"]["healthy_copies"] = value
+    with pytest.raises(GridError, match=message.replace(".", r"\.")):
+        grid_from_dict(d)
 
 
 def test_sample_streams_and_fixed_values():

@@ -27,6 +27,10 @@ Schema (``schema_version: 1``); defaults in brackets::
       axial_load_n: [500]             #   >= 0 (radial and axial not both 0)
       fault: [healthy, outer_race, inner_race, ball]
       defect_length_mm: [0.1, 0.3]    #   > 0; not multiplied for healthy
+      healthy_copies: 1               #   healthy conditions per operating point, each with samples_per_condition
+                                      #   new samples (integer >= 1; the number of defect lengths gives healthy
+                                      #   as many samples, and as many draws of floor and interference, as each
+                                      #   fault class) [1]
     samples_per_condition: 8          # required, integer >= 1
     shard_size: 256                   # samples per Parquet shard at most [256]
     realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,
@@ -69,7 +73,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import yaml
@@ -172,13 +176,15 @@ class SignalSpec:
 
 @dataclass(frozen=True)
 class GridAxes:
-    """The lists whose cartesian product gives the conditions (healthy is not multiplied by the lengths)."""
+    """The lists whose cartesian product gives the conditions (healthy is not multiplied by the lengths; it is
+    repeated ``healthy_copies`` times instead)."""
 
     speed_rpm: tuple[float, ...]
     radial_load_n: tuple[float, ...]
     axial_load_n: tuple[float, ...]
     fault: tuple[str, ...]
     defect_length_mm: tuple[float, ...]
+    healthy_copies: int = 1
 
 
 @dataclass(frozen=True)
@@ -237,7 +243,9 @@ class GridConfig:
             "model": self.model,
             "signal": {"fs_hz": self.signal.fs_hz, "duration_s": self.signal.duration_s,
                        "channels": list(self.signal.channels)},
-            "grid": {k: list(v) for k, v in asdict(self.grid).items()},
+            "grid": {**{k: list(getattr(self.grid, k)) for k in GRID_AXES},
+                     # only when set: grids without it keep their fingerprint
+                     **({} if self.grid.healthy_copies == 1 else {"healthy_copies": self.grid.healthy_copies})},
             "samples_per_condition": self.samples_per_condition,
             "shard_size": self.shard_size,
             **{section: _section_dict(getattr(self, section), section) for section in OPTION_SECTIONS},
@@ -282,7 +290,7 @@ def _signal(d, key="signal") -> SignalSpec:
 
 def _axes(d, key="grid") -> GridAxes:
     d = _mapping(d, key)
-    _check_keys(d, key, GRID_AXES, ())
+    _check_keys(d, key, GRID_AXES, ("healthy_copies",))
     speed = _list(d["speed_rpm"], f"{key}.speed_rpm", lambda x, k: _real(x, k, gt=0))
     radial = _list(d["radial_load_n"], f"{key}.radial_load_n", lambda x, k: _real(x, k, ge=0))
     axial = _list(d["axial_load_n"], f"{key}.axial_load_n", lambda x, k: _real(x, k, ge=0))
@@ -291,7 +299,8 @@ def _axes(d, key="grid") -> GridAxes:
     if 0.0 in radial and 0.0 in axial:
         _fail(f"{key}.radial_load_n", "0 is combined with axial_load_n 0 in the cartesian product; "
                                       "at least one load of every condition must be > 0")
-    return GridAxes(speed, radial, axial, fault, lengths)
+    copies = _int(d.get("healthy_copies", 1), f"{key}.healthy_copies", ge=1)
+    return GridAxes(speed, radial, axial, fault, lengths, copies)
 
 
 OPTION_SECTIONS = ("defect", "noise", "interference", "transfer_path", "variation", "solver")

@@ -1,8 +1,9 @@
 """The plan of a dataset, before any simulation: conditions, splits and shards (:func:`make_plan`).
 
-The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths), the
-condition groups are allotted to splits (stratified by fault class, shuffled with the root seed), and each split's
-samples, in id order, are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
+The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths but
+repeated ``grid.healthy_copies`` times), the condition groups are allotted to splits (stratified by fault class,
+shuffled with the root seed; a healthy condition's copies share its group), and each split's samples, in id order,
+are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
 (:mod:`acbb_sim.dataset.generate` runs the plan).
 """
 
@@ -84,7 +85,7 @@ def _conditions(grid: GridConfig) -> list[tuple]:
         for radial in g.radial_load_n:
             for axial in g.axial_load_n:
                 for fault in g.fault:
-                    for length in (g.defect_length_mm if fault != "healthy" else (0.0,)):
+                    for length in (g.defect_length_mm if fault != "healthy" else (0.0,) * g.healthy_copies):
                         out.append((speed, radial, axial, fault, length))
     return out
 
