@@ -76,6 +76,16 @@ GRID = {
 }
 
 
+# 4 conditions x 1 sample of 0.01 s of the CWRU bearing, cheap: for runs that are refused or fail, and bad values
+# (tests/test_generate.py, test_grid.py)
+CHEAP_GRID = {
+    "schema_version": 1, "dataset_id": "err", "seed": 1, "bearing": "skf6205", "model": "high_speed",
+    "signal": {"fs_hz": 12000, "duration_s": 0.01},
+    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0],
+             "fault": ["healthy", "outer_race", "inner_race", "ball"], "defect_length_mm": [0.178]},
+    "samples_per_condition": 1, "splits": {"fractions": {"train": 0.5, "validation": 0.25, "test": 0.25}},
+}
+
 def grid(**changes):
     from acbb_sim.dataset.grid import grid_from_dict
 

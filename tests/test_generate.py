@@ -18,7 +18,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
-from conftest import grid, one_error_line
+from conftest import CHEAP_GRID, grid, one_error_line
 
 from acbb_sim import __version__
 from acbb_sim.cli.acbb import main
@@ -713,13 +713,7 @@ def test_generate_overwrite_and_resume_keep_a_users_files(dataset, tmp_path, cap
 SIM = ["simulate", "--preset", "qin2020", "--speed-rpm", "10000", "--radial-load-n", "500", "--axial-load-n", "500",
        "--fault", "healthy", "--duration-s", "0.005", "--fs-hz", "51200"]
 
-GRID = {  # 4 conditions x 1 sample of 0.01 s of the CWRU bearing: cheap
-    "schema_version": 1, "dataset_id": "err", "seed": 1, "bearing": "skf6205", "model": "high_speed",
-    "signal": {"fs_hz": 12000, "duration_s": 0.01},
-    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0],
-             "fault": ["healthy", "outer_race", "inner_race", "ball"], "defect_length_mm": [0.178]},
-    "samples_per_condition": 1, "splits": {"fractions": {"train": 0.5, "validation": 0.25, "test": 0.25}},
-}
+GRID = CHEAP_GRID  # refused or failed runs, and bad values (tests/conftest.py)
 
 
 def test_dask_scheduler_without_workers(tmp_path, capsys, monkeypatch):

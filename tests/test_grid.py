@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import one_error_line
+from conftest import CHEAP_GRID, one_error_line
 
 from acbb_sim.cli.acbb import main
 from acbb_sim.dataset.grid import Range, grid_from_dict, load_grid
@@ -553,13 +553,7 @@ def test_a_yaml_alias_bomb_is_refused_before_it_expands(tmp_path):
 
 # --- implausible noise and defect sizes: refused or warned before anything is simulated -----------------------------
 
-GRID = {  # 4 conditions x 1 sample of 0.01 s of the CWRU bearing: cheap
-    "schema_version": 1, "dataset_id": "err", "seed": 1, "bearing": "skf6205", "model": "high_speed",
-    "signal": {"fs_hz": 12000, "duration_s": 0.01},
-    "grid": {"speed_rpm": [1797], "radial_load_n": [300], "axial_load_n": [0],
-             "fault": ["healthy", "outer_race", "inner_race", "ball"], "defect_length_mm": [0.178]},
-    "samples_per_condition": 1, "splits": {"fractions": {"train": 0.5, "validation": 0.25, "test": 0.25}},
-}
+GRID = CHEAP_GRID  # refused or failed runs, and bad values (tests/conftest.py)
 
 
 def test_implausible_noise_and_defects(tmp_path, capsys):
