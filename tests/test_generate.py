@@ -129,14 +129,24 @@ def test_healthy_copies_give_healthy_as_many_samples_as_a_fault_class():
     count = Counter(c.fault for c in plan3.conditions)
     assert count["healthy"] == 3 * Counter(c.fault for c in plan.conditions)["healthy"]
     assert set(count.values()) == {count["healthy"]}  # 3 lengths: every class the same number of conditions
-    # a healthy condition's copies are one split group: same operating point, same split, new sample ids
-    by_point = {}
-    for c in plan3.conditions:
-        if c.fault == "healthy":
-            by_point.setdefault((c.speed_rpm, c.radial_load_n, c.axial_load_n), set()).add(c.split)
-    assert all(len(s) == 1 for s in by_point.values()) and len(by_point) == 3
     ids = sorted(i for s in plan3.shards for i in s.sample_ids)
     assert ids == list(range(plan3.n_samples))
+
+    def healthy_splits(plan):  # operating point -> the splits its healthy copies went to
+        out = {}
+        for c in plan.conditions:
+            if c.fault == "healthy":
+                out.setdefault((c.speed_rpm, c.radial_load_n, c.axial_load_n), []).append(c.split)
+        return out
+
+    # grouped by defect length (the default), a copy is a split group of its own, as a fault's lengths are: the
+    # 9 healthy groups are allotted like 9 fault groups, so each split holds healthy rows of more operating points
+    split3 = healthy_splits(plan3)
+    assert sorted(Counter(s for v in split3.values() for s in v).values()) == [2, 2, 5]  # fractions 0.6/0.2/0.2
+    assert any(len(set(v)) > 1 for v in split3.values())
+    # grouped without the length, the copies of a point share its split
+    d["splits"] = dict(d["splits"], group_by=["speed_rpm", "radial_load_n", "axial_load_n", "fault"])
+    assert all(len(set(v)) == 1 for v in healthy_splits(make_plan(grid_from_dict(d))).values())
 
 
 @pytest.mark.parametrize("value, message", [(0, "grid.healthy_copies: must be >= 1, got 0"),

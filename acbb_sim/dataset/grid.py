@@ -28,9 +28,10 @@ Schema (``schema_version: 1``); defaults in brackets::
       fault: [healthy, outer_race, inner_race, ball]
       defect_length_mm: [0.1, 0.3]    #   > 0; not multiplied for healthy
       healthy_copies: 1               #   healthy conditions per operating point, each with samples_per_condition
-                                      #   new samples (integer >= 1; the number of defect lengths gives healthy
-                                      #   as many samples, and as many draws of floor and interference, as each
-                                      #   fault class) [1]
+                                      #   new samples and, where splits.group_by holds defect_length_mm, a split
+                                      #   group of its own, as a fault's lengths are (integer >= 1; the number
+                                      #   of defect lengths gives healthy as many samples, draws and operating
+                                      #   points per split as each fault class) [1]
     samples_per_condition: 8          # required, integer >= 1
     shard_size: 256                   # samples per Parquet shard at most [256]
     realism: standard                 # none | standard: a named signal chain (noise, interference, transfer_path,

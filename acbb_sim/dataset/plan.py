@@ -2,7 +2,8 @@
 
 The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths but
 repeated ``grid.healthy_copies`` times), the condition groups are allotted to splits (stratified by fault class,
-shuffled with the root seed; a healthy condition's copies share its group), and each split's samples, in id order,
+shuffled with the root seed; a healthy point's copies are groups of their own where the defect length is a
+grouping axis, as the lengths of a fault are), and each split's samples, in id order,
 are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
 (:mod:`acbb_sim.dataset.generate` runs the plan).
 """
@@ -78,16 +79,23 @@ class Plan:
         return self.grid.splits.names
 
 
-def _conditions(grid: GridConfig) -> list[tuple]:
+def _conditions(grid: GridConfig) -> tuple[list[tuple], list[int]]:
+    """The grid points ``(speed, radial, axial, fault, length)`` in condition order, and each one's copy index (a
+    healthy point's copies 0 .. ``healthy_copies - 1``; 0 for a fault)."""
     g = grid.grid
-    out = []
+    out, copy = [], []
     for speed in g.speed_rpm:
         for radial in g.radial_load_n:
             for axial in g.axial_load_n:
                 for fault in g.fault:
-                    for length in (g.defect_length_mm if fault != "healthy" else (0.0,) * g.healthy_copies):
+                    if fault == "healthy":
+                        out += [(speed, radial, axial, fault, 0.0)] * g.healthy_copies
+                        copy += list(range(g.healthy_copies))
+                        continue
+                    for length in g.defect_length_mm:
                         out.append((speed, radial, axial, fault, length))
-    return out
+                        copy.append(0)
+    return out, copy
 
 
 def _allocate(n: int, fractions: np.ndarray, so_far: np.ndarray) -> np.ndarray:
@@ -106,13 +114,15 @@ def _allocate(n: int, fractions: np.ndarray, so_far: np.ndarray) -> np.ndarray:
     return counts
 
 
-def _assign_splits(grid: GridConfig, points: list[tuple]) -> tuple[list[str], list[str]]:
+def _assign_splits(grid: GridConfig, points: list[tuple], copy: list[int]) -> tuple[list[str], list[str]]:
     names = grid.splits.names
     fractions = np.array([f for _, f in grid.splits.fractions])
     pos = [GRID_AXES.index(a) for a in grid.splits.group_by]
+    by_length = "defect_length_mm" in grid.splits.group_by  # a healthy point's copies stand where lengths do
     groups: dict[tuple, list[int]] = {}
     for i, p in enumerate(points):
-        groups.setdefault(tuple(p[j] for j in pos), []).append(i)
+        key = tuple(p[j] for j in pos) + ((copy[i],) if by_length and copy[i] else ())
+        groups.setdefault(key, []).append(i)
     keys = list(groups)
     by_fault = "fault" in grid.splits.group_by
     fault_pos = grid.splits.group_by.index("fault") if by_fault else None
@@ -159,12 +169,12 @@ def make_plan(grid: GridConfig) -> Plan:
     """
     from .checks import check_memory
 
-    points = _conditions(grid)
+    points, copy = _conditions(grid)
     spc = grid.samples_per_condition
     n = len(points) * spc  # before any list of them is built: a plan of 1e8 samples is refused, not swapped
     check_memory(PLAN_BYTES_PER_SAMPLE * n, f"the plan of {n:,} samples ({len(points):,} conditions x {spc:,})",
                  "split the grid into several datasets (fewer conditions or samples_per_condition each)")
-    split_of, notes = _assign_splits(grid, points)
+    split_of, notes = _assign_splits(grid, points, copy)
     conditions = tuple(Condition(i, *p, split=s) for i, (p, s) in enumerate(zip(points, split_of, strict=True)))
     shards = []
     for name in grid.splits.names:
