@@ -131,6 +131,13 @@ def test_healthy_copies_give_healthy_as_many_samples_as_a_fault_class():
     assert set(count.values()) == {count["healthy"]}  # 3 lengths: every class the same number of conditions
     ids = sorted(i for s in plan3.shards for i in s.sample_ids)
     assert ids == list(range(plan3.n_samples))
+    # the product's conditions keep their ids and splits, and so their samples: the copies only add rows
+    n = len(plan.conditions)
+    assert plan3.conditions[:n] == plan.conditions
+    assert all(c.fault == "healthy" for c in plan3.conditions[n:])
+    spc = g.samples_per_condition
+    for i in (0, 5 * spc + 1, n * spc - 1):
+        assert sample_config(g3, plan3.conditions, i) == sample_config(g, plan.conditions, i)
 
     def healthy_splits(plan):  # operating point -> the splits its healthy copies went to
         out = {}

@@ -1,11 +1,11 @@
 """The plan of a dataset, before any simulation: conditions, splits and shards (:func:`make_plan`).
 
 The grid's cartesian product becomes numbered conditions (healthy not multiplied by the defect lengths but
-repeated ``grid.healthy_copies`` times), the condition groups are allotted to splits (stratified by fault class,
-shuffled with the root seed; a healthy point's copies are groups of their own where the defect length is a
-grouping axis, as the lengths of a fault are), and each split's samples, in id order,
-are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or the backend
-(:mod:`acbb_sim.dataset.generate` runs the plan).
+repeated ``grid.healthy_copies`` times, the copies numbered after the product), the condition groups are allotted
+to splits (stratified by fault class, shuffled with the root seed; a healthy point's copies are groups of their own
+where the defect length is a grouping axis, as the lengths of a fault are, allotted after the product's groups),
+and each split's samples, in id order, are cut into shards of balanced size. Nothing here depends on ``n_jobs`` or
+the backend (:mod:`acbb_sim.dataset.generate` runs the plan).
 """
 
 from __future__ import annotations
@@ -80,21 +80,24 @@ class Plan:
 
 
 def _conditions(grid: GridConfig) -> tuple[list[tuple], list[int]]:
-    """The grid points ``(speed, radial, axial, fault, length)`` in condition order, and each one's copy index (a
-    healthy point's copies 0 .. ``healthy_copies - 1``; 0 for a fault)."""
+    """The grid points ``(speed, radial, axial, fault, length)`` in condition order, and each one's copy index.
+
+    The cartesian product first (healthy once per operating point, copy 0), then the further copies of the healthy
+    points (``grid.healthy_copies`` > 1), copy by copy: the conditions of the product keep their ids, and so their
+    samples, whatever the number of copies."""
     g = grid.grid
-    out, copy = [], []
+    out = []
     for speed in g.speed_rpm:
         for radial in g.radial_load_n:
             for axial in g.axial_load_n:
                 for fault in g.fault:
-                    if fault == "healthy":
-                        out += [(speed, radial, axial, fault, 0.0)] * g.healthy_copies
-                        copy += list(range(g.healthy_copies))
-                        continue
-                    for length in g.defect_length_mm:
+                    for length in (g.defect_length_mm if fault != "healthy" else (0.0,)):
                         out.append((speed, radial, axial, fault, length))
-                        copy.append(0)
+    healthy = [p for p in out if p[3] == "healthy"]
+    copy = [0] * len(out)
+    for k in range(1, g.healthy_copies):
+        out += healthy
+        copy += [k] * len(healthy)
     return out, copy
 
 
@@ -127,13 +130,16 @@ def _assign_splits(grid: GridConfig, points: list[tuple], copy: list[int]) -> tu
     by_fault = "fault" in grid.splits.group_by
     fault_pos = grid.splits.group_by.index("fault") if by_fault else None
     strata: dict[str, list[tuple]] = {}
+    copies = "healthy copies"  # allotted last, so the product's groups keep the splits they have without copies
     for k in keys:
-        strata.setdefault(k[fault_pos] if by_fault else "all", []).append(k)
+        stratum = copies if len(k) > len(pos) else k[fault_pos] if by_fault else "all"
+        strata.setdefault(stratum, []).append(k)
     rng = np.random.default_rng(np.random.SeedSequence(grid.seed))  # the root stream: only the split shuffle
     split_of = [""] * len(points)
     so_far = np.zeros(len(names), dtype=int)
     notes = []
-    for stratum in sorted(strata, key=lambda s: FAULTS.index(s) if s in FAULTS else -1):
+    for stratum in sorted(strata, key=lambda s: FAULTS.index(s) if s in FAULTS else len(FAULTS) if s == copies
+                          else -1):
         members = strata[stratum]
         counts = _allocate(len(members), fractions, so_far)
         so_far += counts
@@ -144,7 +150,7 @@ def _assign_splits(grid: GridConfig, points: list[tuple], copy: list[int]) -> tu
                 for i in groups[members[m]]:
                     split_of[i] = name
         missing = [name for name, c in zip(names, counts, strict=True) if c == 0]
-        if missing:
+        if missing and stratum != copies:  # the copies add to a class present already
             what = f"class {stratum!r}" if by_fault else "the grid"
             notes.append(f"{what} has {len(members)} condition group(s), too few for {len(names)} splits; "
                          f"it is absent from: {', '.join(missing)}")
