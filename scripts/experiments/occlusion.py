@@ -1,18 +1,20 @@
 """Which shaft orders make a trained model call a real recording's windows what it calls them: occlusion of the
 order axis, and the level of the lowest orders beside the synthetic classes'.
 
-    python scripts/experiments/occlusion.py --model RUN --real SPEC [--label healthy] [--cls ball] [--data DATASET]
-        [--real-dir DIR]
+    python scripts/experiments/occlusion.py --model RUN --real SPEC [--label healthy] [--cls ball] [--called]
+        [--data DATASET] [--real-dir DIR]
 
 For every recording of ``--real`` with label ``--label`` (default healthy), the windows are scored as ``acbb
 benchmark`` scores them (each member's calibrated logits, pooled, under the benchmark's healthy prior), and then
-again with one span of the order axis (``WIDTH_ORDERS`` wide, in steps of half that) replaced in every member's input
-by that window's median (its floor): the spans whose removal lowers the median probability of ``--cls`` (default
-ball) the most are the ones the call rests on (Zeiler & Fergus, "Visualizing and understanding convolutional
-networks", ECCV 2014, occlusion sensitivity). Beside it, the low-order level of the input of the first member: the mean
-of the bins below ``LOW_ORDERS`` (the DC bin left out) minus the median above ``FLOOR_FROM_ORDERS`` orders, in the
-input's own units (log envelope spectrum), per recording; with ``--data``, the same per class over the synthetic
-test split of the dataset the model was trained on (its 10th / 50th / 90th percentiles).
+again with one span of the order axis (``WIDTH_ORDERS`` wide, in steps of half that) replaced in every member's
+input by that window's median (its floor): the spans whose removal lowers the median probability of ``--cls``
+(default ball) the most are the ones the call rests on (Zeiler & Fergus, "Visualizing and understanding
+convolutional networks", ECCV 2014, occlusion sensitivity); with ``--called``, over only the windows called
+``--cls`` (a healthy recording's false alarms), each named with its probability. Beside it, the low-order level of
+the input of the first member: the mean of the bins below ``LOW_ORDERS`` (the DC bin left out) minus the median
+above ``FLOOR_FROM_ORDERS`` orders, in the input's own units (log envelope spectrum), per recording; with
+``--data``, the same per class over the synthetic test split of the dataset the model was trained on (its 10th /
+50th / 90th percentiles).
 
 Prints one block per recording and, with ``--data``, one line per class. Inference only: nothing is trained or
 written.
@@ -78,6 +80,8 @@ def main(argv=None) -> int:
     ap.add_argument("--real", required=True, help="real recordings, as acbb benchmark --real")
     ap.add_argument("--label", default="healthy", help="the recordings' label to look at [healthy]")
     ap.add_argument("--cls", default="ball", help="the class whose probability is followed [ball]")
+    ap.add_argument("--called", action="store_true",
+                    help="occlude only the windows called --cls (e.g. a healthy recording's false alarms)")
     ap.add_argument("--data", help="the synthetic dataset the model was trained on: its test split's low-order "
                                    "level per class beside the recordings'")
     ap.add_argument("--real-dir", help="the real-data root of a '# root: data' manifest (or ACBB_REAL_DATA)")
@@ -109,6 +113,12 @@ def main(argv=None) -> int:
         called = int(np.sum(p.argmax(1) == cls))
         print(f"{rec.name}: {len(p)} windows, {called} called {args.cls}, median p({args.cls}) "
               f"{np.median(p[:, cls]):.2f}; low-order level {np.median(low_order_level(xs[0], orders)):+.2f}")
+        if args.called:
+            sel = np.flatnonzero(p.argmax(1) == cls)
+            if not len(sel):
+                continue
+            print(f"  windows called {args.cls}: " + ", ".join(f"{i} (p {p[i, cls]:.2f})" for i in sel))
+            xs = [x[sel] for x in xs]
         spans = occlusion(models, temps, xs, labels, prior, orders, cls)[:TOP]
         print("  spans whose occlusion lowers it most: "
               + ", ".join(f"{a:.1f}-{b:.1f} orders {d:+.2f}" for d, a, b in spans))
