@@ -138,8 +138,7 @@ def _assign_splits(grid: GridConfig, points: list[tuple], copy: list[int]) -> tu
     split_of = [""] * len(points)
     so_far = np.zeros(len(names), dtype=int)
     notes = []
-    for stratum in sorted(strata, key=lambda s: FAULTS.index(s) if s in FAULTS else len(FAULTS) if s == copies
-                          else -1):
+    for stratum in sorted(strata, key=["all", *FAULTS, copies].index):
         members = strata[stratum]
         counts = _allocate(len(members), fractions, so_far)
         so_far += counts

@@ -110,11 +110,10 @@ def main(argv=None) -> int:
     for rec in recs:
         xs, _ = _inputs(rec, members)
         p = _probabilities(models, temps, xs, labels, prior)
-        called = int(np.sum(p.argmax(1) == cls))
-        print(f"{rec.name}: {len(p)} windows, {called} called {args.cls}, median p({args.cls}) "
+        sel = np.flatnonzero(p.argmax(1) == cls)  # the windows called cls
+        print(f"{rec.name}: {len(p)} windows, {len(sel)} called {args.cls}, median p({args.cls}) "
               f"{np.median(p[:, cls]):.2f}; low-order level {np.median(low_order_level(xs[0], orders)):+.2f}")
         if args.called:
-            sel = np.flatnonzero(p.argmax(1) == cls)
             if not len(sel):
                 continue
             print(f"  windows called {args.cls}: " + ", ".join(f"{i} (p {p[i, cls]:.2f})" for i in sel))
