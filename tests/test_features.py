@@ -49,6 +49,32 @@ def test_log_envelope_compresses_lines_and_stays_scale_free():
     assert weak_log > 3 * weak_lin and weak_log > 0.3, (weak_lin, weak_log)
 
 
+def test_low_order_floor_reads_the_floor_below_it():
+    """``low_order_floor``: a slow level wander (0.2 orders, five revolutions per cycle) stands out in the lowest bins
+    of the plain input, up to the next Fourier bin of the five-revolution window (0.4 orders); with the floor at 0.4
+    orders those bins read the spectrum's median, the fault line at 3.6 orders is the peak, and the bins above keep
+    their order (the z-score moves them alike)."""
+    fs, rpm, n = 12000.0, 1800.0, 2000  # five revolutions
+    t = np.arange(n) / fs
+    fr = rpm / 60
+    rng = np.random.default_rng(1)
+    env = (1 + 0.6 * np.cos(2 * np.pi * 0.2 * fr * t)) * (1 + 0.3 * np.cos(2 * np.pi * 3.5 * fr * t))
+    x = (env * np.sin(2 * np.pi * 3000 * t) + 0.05 * rng.standard_normal(n))[None]
+    orders = np.linspace(32 / 512, 32, 512)
+    low = orders < 0.4
+    plain = envelope_order(x, fs, rpm, log=True)[0]
+    floored = envelope_order(x, fs, rpm, log=True, floor_below=0.4)[0]
+    assert plain[low].max() > np.percentile(plain, 99)  # the wander stands out without the floor
+    assert np.ptp(floored[low]) == 0.0 and abs(floored[low][0] - np.median(floored)) < 0.05
+    assert abs(orders[np.argmax(floored)] - 3.6) <= 0.25
+    hi = ~low
+    assert (np.argsort(floored[hi], kind="stable") == np.argsort(plain[hi], kind="stable")).mean() > 0.99
+    spec = WindowSpec(representation="envelope_order", envelope_log=True, low_order_floor=0.4)
+    np.testing.assert_allclose(spec.inputs(x[:, None], [fs], [rpm])[0, 0], floored, atol=1e-3)  # z-scored window
+    with pytest.raises(ValueError, match="low_order_floor"):
+        WindowSpec(low_order_floor=-0.1)
+
+
 def test_whitened_views_stack_plain_first_and_count_channels():
     x = np.random.default_rng(0).standard_normal((3, 2, 2048))
     fs, rpm = [12000.0] * 3, [1797.0] * 3

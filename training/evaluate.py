@@ -433,12 +433,13 @@ def window_spec(ckpt: dict) -> WindowSpec:
     return WindowSpec(**w)
 
 
-VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log")  # WindowSpec fields that change a window's input
+# WindowSpec fields that change a window's input, not its cut
+VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log", "low_order_floor")
 
 
 def window_cut(spec: WindowSpec) -> WindowSpec:
-    """A window spec less its input view (``VIEW_FIELDS``: pre-whitening, demodulation band, log compression):
-    what decides the windows a signal is cut into, on which an ensemble's members must agree."""
+    """A window spec less its input view (``VIEW_FIELDS``: pre-whitening, demodulation band, log compression,
+    low-order floor): what decides the windows a signal is cut into, on which an ensemble's members must agree."""
     defaults = {f.name: f.default for f in dataclasses.fields(WindowSpec) if f.name in VIEW_FIELDS}
     return dataclasses.replace(spec, **defaults)
 

@@ -49,7 +49,7 @@ def order_axis(max_order: float, n_orders: int) -> np.ndarray:
 def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_order: float = 32.0,
                    n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False,
                    whiten: bool = False, *, orders: np.ndarray | None = None, normalise: str = "zscore",
-                   min_order: float = 0.5) -> np.ndarray:
+                   min_order: float = 0.5, floor_below: float = 0.0) -> np.ndarray:
     """Squared-envelope spectrum on a shaft-order axis, z-scored (the model input) or normalised to unit sum.
 
     Parameters
@@ -82,6 +82,9 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
         float64: a distribution over orders (``training.compare``'s envelope distance).
     min_order : float
         ``"unit_sum"`` only: the lowest order kept [-].
+    floor_below : float
+        The orders below it [-] set to the spectrum's median (its floor) before the log and the z-score, so that
+        they carry nothing; 0: none (``WindowSpec.low_order_floor``).
 
     Returns
     -------
@@ -106,6 +109,10 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
             freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
         for k, j in enumerate(idx):
             out[j] = np.interp(orders, freqs / (speed_rpm[j] / 60.0), ses[k], right=0.0)
+    if floor_below > 0:
+        low = orders < floor_below
+        if low.any():
+            out[:, low] = np.median(out, axis=-1, keepdims=True)
     if log:
         med = np.median(out, axis=-1, keepdims=True)
         out = np.log1p(np.divide(out, med, out=np.zeros_like(out), where=med > 0))
@@ -147,12 +154,14 @@ def log_rms(windows: np.ndarray) -> np.ndarray:
 
 def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_order: float = 32.0,
               n_orders: int = 512, envelope_band: tuple[float, float] | None = None,
-              amplitude: bool = False, envelope_log: bool = False, envelope_whiten: str = "none") -> np.ndarray:
+              amplitude: bool = False, envelope_log: bool = False, envelope_whiten: str = "none",
+              low_order_floor: float = 0.0) -> np.ndarray:
     """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored.
 
     ``envelope_whiten`` (``envelope_order`` only): ``"none"``, ``"whitened"`` (cepstrum pre-whitening before the
     envelope, ``envelope_order(whiten=True)``) or ``"both"``: the plain and the whitened spectrum of each signal
-    channel, ``(B, 2C, L)``, plain first.
+    channel, ``(B, 2C, L)``, plain first. ``low_order_floor`` (``envelope_order`` only): the orders below it read
+    the spectrum's floor (``envelope_order(floor_below=...)``).
 
     With ``amplitude``, C more channels follow, each constant at ``log_rms`` of its signal channel: the absolute
     level, which z-scoring removes, for models that may use it (the defect size of a simulated dataset with a
@@ -171,7 +180,8 @@ def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_or
         sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
         views = {"none": (False,), "whitened": (True,), "both": (False, True)}[envelope_whiten]
         x = np.concatenate([envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band,
-                                           envelope_log, wh).reshape(B, C, n_orders) for wh in views], axis=1)
+                                           envelope_log, wh, floor_below=low_order_floor).reshape(B, C, n_orders)
+                            for wh in views], axis=1)
     if amplitude:
         level = np.broadcast_to(log_rms(windows)[:, :, None], (B, C, x.shape[-1])).astype(np.float32)
         x = np.concatenate([x, level], axis=1)  # (B, 2C or 3C, L)

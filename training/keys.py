@@ -176,6 +176,12 @@ class TrainConfig:
     envelope_log: bool = key(
         True, help="envelope_order: log1p(SES / median) before the z-score, so lines count against the window's own "
                    "floor (training.features.envelope_order)")
+    low_order_floor: float = key(
+        0.0, ge=0, lt=8.0,
+        help="envelope_order: the shaft orders below it read the spectrum's floor (its median) in every window, in "
+             "training and at test time: a measured machine's slow level wander lives there, and no fault line of a "
+             "ball bearing (the cage order, 0.35-0.5, is the lowest); 0.4 covers the lowest Fourier bin of a "
+             "five-revolution window (0.2 orders) and its interpolation; 0: none")
     envelope_whiten: str | tuple[str, ...] = key(
         ("none", "whitened"), choices=WHITEN_MODES, normalise=_one_view,
         check=lambda v: isinstance(v, str) or 0 < len(v) == len(set(v)),

@@ -229,7 +229,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
     window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                   max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
                   amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.views[0],
-                  window_revolutions=cfg.window_revolutions, samples_per_revolution=cfg.samples_per_revolution)
+                  low_order_floor=cfg.low_order_floor, window_revolutions=cfg.window_revolutions,
+                  samples_per_revolution=cfg.samples_per_revolution)
     train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
     eval_spec = WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, cfg.train_splits, train_spec)}

@@ -54,6 +54,12 @@ amplitude_input: false
 #   floor (training.features.envelope_order)
 envelope_log: true
 
+# low_order_floor (float; in [0, 8)): envelope_order: the shaft orders below it read the spectrum's floor (its median)
+#   in every window, in training and at test time: a measured machine's slow level wander lives there, and no fault
+#   line of a ball bearing (the cage order, 0.35-0.5, is the lowest); 0.4 covers the lowest Fourier bin of a
+#   five-revolution window (0.2 orders) and its interpolation; 0: none
+low_order_floor: 0.0
+
 # envelope_whiten (str or list of str; one of none, whitened, both or a list of them (one network each, no repeats)):
 #   envelope_order: cepstrum pre-whitening (spectra.prewhiten, Borghesani et al. 2013: every Fourier coefficient at
 #   unit magnitude, so the transfer path's resonances and the discrete lines are gone and the impulse timing is left):
