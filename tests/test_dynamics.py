@@ -60,6 +60,19 @@ def test_healthy_mean_displacement_equals_quasi_static(qin, rpm):
     assert abs(tr.state[:, 0].mean()) < 1e-2 * qs.radial_displacement
 
 
+def test_trajectory_acceleration_is_the_velocity_difference_over_dt(qin, qs10):
+    """``Trajectory.acceleration(axis)`` is ``accel[:, axis]`` to the last bit, before and after ``accel`` is made,
+    and both are the velocity difference over an interval divided by dt; ``t`` and ``fs`` follow dt."""
+    tr = integrate(_setup(qin, qs10, DefectSpec("outer_race", 0.1e-3, 0.1e-3, 0.1e-3, angle=math.pi / 2)))
+    alone = [tr.acceleration(k) for k in range(3)]
+    assert "accel" not in tr.__dict__  # one column made without the other two
+    for k in range(3):
+        assert np.array_equal(alone[k], tr.accel[:, k]) and np.array_equal(tr.acceleration(k), alone[k])
+        assert np.array_equal(alone[k], np.diff(tr.state[:, 3 + k]) / tr.dt)
+    assert tr.accel.shape == (len(tr.state) - 1, 3) and tr.t.shape == (len(tr.state) - 1,)
+    assert tr.t[1] == tr.dt and tr.fs == 1.0 / tr.dt
+
+
 def test_zero_defect_length_is_exactly_healthy(qin, qs10):
     a = integrate(_setup(qin, qs10, DefectSpec("none", 0, 0, 0)))
     b = integrate(_setup(qin, qs10, DefectSpec("outer_race", 0.0, 0.1e-3, 0.1e-3, angle=math.pi / 2)))

@@ -8,7 +8,7 @@ acbb_sim (the package top)
     ``__init__.py`` alone: ``__version__``, ``DATA_FORMAT_VERSION`` and the Python API re-exported lazily.
 acbb_sim/physics
     the signal chain as pure functions on arrays: bearing, hertz, kinematics, quasi_static, defects, the ring
-    dynamics (kernel ``dynamics``, ``dynamics_setup``, ``time_grid``, ``dynamics_reference``), sensor,
+    dynamics (kernel ``dynamics``, ``dynamics_setup``, ``time_grid``, ``trajectory``, ``dynamics_reference``), sensor,
     spectra.
 acbb_sim/dataset
     the table of per-sample options and one sample through the stages (``options``, ``simulate``); the grid file

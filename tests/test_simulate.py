@@ -165,3 +165,15 @@ def test_tones_put_their_lines_into_the_envelope_of_a_healthy_floor(skf):
     assert np.array_equal(plain["accel_y_m_s2"], simulate(_cfg(skf, seed=0, tones=()))["accel_y_m_s2"])
     # without a floor they modulate nothing, but they draw their phases: the row holds them as given
     assert simulate(_cfg(skf, noise_rms_m_s2=None, tones=((45.0, 0.4),)))["tones"] == "[[45.0, 0.4]]"
+
+
+def test_a_channel_does_not_depend_on_which_others_are_made(skf):
+    """y alone, x alone and both: each channel's signal is the same to the last bit (the transfer path and the
+    resampling filter each row of the (channels, n) block alone), with a transfer path and an outer-race fault."""
+    kw = dict(fault="outer_race", defect_length_mm=0.356, duration_s=0.2, snr_db=10.0)
+    both = simulate(_cfg(skf, channels=("accel_y_m_s2", "accel_x_m_s2"), **kw))
+    y = simulate(_cfg(skf, channels=("accel_y_m_s2",), **kw))
+    x = simulate(_cfg(skf, channels=("accel_x_m_s2",), **kw))
+    assert np.array_equal(both["accel_y_m_s2"], y["accel_y_m_s2"]) and x["accel_y_m_s2"] is None
+    assert np.array_equal(both["accel_x_m_s2"], x["accel_x_m_s2"]) and y["accel_x_m_s2"] is None
+    assert not np.array_equal(both["accel_x_m_s2"], both["accel_y_m_s2"])

@@ -217,7 +217,8 @@ def _finish(cfg: SimulationConfig, qs, traj) -> dict:
         # (c, n): the channels asked for (y is state 1, x state 0); the path and the resampling filter all rows at
         # once, row by row, so a channel's signal does not depend on which others are made
         made = [c for c in CHANNELS if c in cfg.channels]
-        both = traj.accel[:, [1 if c == "accel_y_m_s2" else 0 for c in made]].T
+        # (c, n) C-ordered, as the fancy-indexed accel[:, cols].T was: the filters' sums follow the strides
+        both = np.stack([traj.acceleration(1 if c == "accel_y_m_s2" else 0) for c in made])
         both = both - both.mean(axis=1, keepdims=True)  # an accelerometer does not see the static mean
         if modes:
             both = transfer_path(both, fs_int, modes)

@@ -55,10 +55,14 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
+from .trajectory import STATUS_DIVERGED, STATUS_NAMES, STATUS_NON_FINITE, STATUS_OK, Trajectory
+
 __all__ = [
     "MODELS",
     "RingParams",
     "SimulationSetup",
+    "Trajectory",
+    "STATUS_NAMES",
     "integrate",
     "integrate_batch",
     "STATUS_OK",
@@ -69,8 +73,6 @@ __all__ = [
 MODELS = ("high_speed", "original", "qin2020_as_printed")
 _MODEL_CODE = {"high_speed": 0, "original": 1, "qin2020_as_printed": 2}
 _DEFECT_CODE = {"none": 0, "outer_race": 1, "inner_race": 2, "ball": 3}
-STATUS_OK, STATUS_NON_FINITE, STATUS_DIVERGED = 0, 2, 3
-STATUS_NAMES = {STATUS_OK: "ok", STATUS_NON_FINITE: "non_finite", STATUS_DIVERGED: "diverged"}
 # Fine RK4 steps per defect transit (``steps_per_transit_for``): 20 for the paper's uncapped drop (reference §3.5(c):
 # >= 20), 10 with a geometric cap. With a step boundary on the defect's centre line, 6-80 steps give the same error
 # against a fine-step reference for capped profiles (30 krpm, 0.1 mm: 1.4e-5 at 6, 1.9e-5 at 10 and 20; the coarse
@@ -732,29 +734,6 @@ def _offsets(arrays):
     return off
 
 
-@dataclass(frozen=True)
-class Trajectory:
-    """Ring state at the coarse boundaries after the settle time.
-
-    Attributes
-    ----------
-    t : (n,) centres of the coarse intervals [s] (0 at the end of settling)
-    state : (n + 1, 6) x, y, z [m], vx, vy, vz [m/s] at the interval boundaries t - dt/2
-    accel : (n, 3) mean ring acceleration over each coarse interval [m/s^2] (x, y, z)
-    fs : float  internal sample rate 1/dt_coarse [Hz];  status : int (0 ok)
-    """
-
-    t: np.ndarray
-    state: np.ndarray
-    accel: np.ndarray
-    fs: float
-    status: int
-
-    @property
-    def status_name(self) -> str:
-        return STATUS_NAMES[self.status]
-
-
 def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> list[Trajectory]:
     """Integrate a batch of simulations, in parallel over numba threads (``parallel``) or in the calling thread.
 
@@ -787,10 +766,7 @@ def integrate_batch(setups: list[SimulationSetup], parallel: bool = True) -> lis
         states = rec_out[roff[b]:roff[b + 1]]
         # boundaries at (j + 1/2) dt, from half a step before settling: accel[0] is the mean over settle +- dt/2
         states = states[int(round(s.settle_time / s.dt_coarse)) - 1:]
-        accel = np.diff(states[:, 3:6], axis=0)
-        accel /= s.dt_coarse  # in place: the same quotients, one (n, 3) array fewer
-        t = np.arange(len(accel)) * s.dt_coarse
-        out.append(Trajectory(t=t, state=states, accel=accel, fs=1.0 / s.dt_coarse, status=int(status[b])))
+        out.append(Trajectory(state=states, dt=s.dt_coarse, status=int(status[b])))
     return out
 
 

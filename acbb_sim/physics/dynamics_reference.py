@@ -201,9 +201,7 @@ def solve_ivp_reference(setup: SimulationSetup, rtol: float = 1e-6, max_step: fl
                     atol=1e-12, max_step=max_step if max_step is not None else np.inf)
     states = sol.y.T[int(round(setup.settle_time / setup.dt_coarse)) - 1:]
     status = STATUS_OK if sol.success else STATUS_NON_FINITE
-    accel = np.diff(states[:, 3:6], axis=0) / setup.dt_coarse
-    return Trajectory(t=np.arange(len(accel)) * setup.dt_coarse, state=states, accel=accel,
-                      fs=1 / setup.dt_coarse, status=status)
+    return Trajectory(state=states, dt=setup.dt_coarse, status=status)
 
 
 def time_grid_reference(t_end, dt_coarse, windows, dt_fine, substeps=1, knots=(), long_step=1, ring_down=0.0,
