@@ -48,7 +48,10 @@ from bench_generate import _resized  # noqa: E402
 
 
 def _real_dir() -> str | None:
-    return os.environ.get("ACBB_REAL_DATA") or (str(REAL_DIR) if REAL_DIR.is_dir() else None)
+    """The real-data root as an absolute path (each stage runs in its own code folder, so a relative one would not
+    resolve there)."""
+    given = os.environ.get("ACBB_REAL_DATA")
+    return str(Path(given).resolve()) if given else (str(REAL_DIR) if REAL_DIR.is_dir() else None)
 
 
 def run_stage(args: list[str], code: Path, numba_cache: Path, stdout: bool = False) -> dict:
