@@ -19,9 +19,9 @@ def test_low_order_cue_per_class_and_bound(fixture_dataset, capsys, load_script)
 
     rows = pd.concat([pd.read_parquet(f, columns=cue.COLUMNS) for f in (fixture_dataset / "data").glob("train-*")])
     from training.data import WindowSpec
+    from training.train import load_config, window_options
 
-    spec = WindowSpec(representation="envelope_order", envelope_band=(0.15, 0.45), envelope_log=True,
-                      window_revolutions=5.0)
+    spec = WindowSpec(**window_options(load_config(None)))  # the trainer's default input
     plain, strong = cue.cue_by_class(rows, spec, 0.0, 0), cue.cue_by_class(rows, spec, 1.0, 0)
     assert all(len(plain[c]) == len(strong[c]) > 0 for c in plain)
     assert np.median(strong["healthy"]) > np.median(plain["healthy"]) + 1.0

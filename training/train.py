@@ -216,6 +216,18 @@ def train(cfg: TrainConfig, *, overwrite: bool = False, baseline_metrics: dict |
             raise
 
 
+def window_options(cfg: TrainConfig) -> dict:
+    """The ``WindowSpec`` fields a config sets for its evaluation windows (its first view; training windows add the
+    hop and overlap)."""
+    band = cfg.envelope_band if cfg.envelope_band is None or isinstance(cfg.envelope_band, str) \
+        else tuple(cfg.envelope_band)
+    return dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
+                max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
+                amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.views[0],
+                low_order_floor=cfg.low_order_floor, window_revolutions=cfg.window_revolutions,
+                samples_per_revolution=cfg.samples_per_revolution)
+
+
 def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | None, predictions: dict | None) -> dict:
     t_start = time.time()
     torch.manual_seed(cfg.seed)  # seed once: weights, dropout; the data streams seed themselves from cfg.seed
@@ -224,13 +236,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
     device = ("cuda" if torch.cuda.is_available() else "cpu") if cfg.device == "auto" else cfg.device
 
     # Data: a metadata pass over each split (checks schema, labels, emptiness), then streaming datasets.
-    band = cfg.envelope_band if cfg.envelope_band is None or isinstance(cfg.envelope_band, str) \
-        else tuple(cfg.envelope_band)
-    window = dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
-                  max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
-                  amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.views[0],
-                  low_order_floor=cfg.low_order_floor, window_revolutions=cfg.window_revolutions,
-                  samples_per_revolution=cfg.samples_per_revolution)
+    window = window_options(cfg)
     train_spec = WindowSpec(hop=cfg.train_hop, overlap=cfg.train_overlap, **window)
     eval_spec = WindowSpec(**window)
     splits = {"train": scan_split(cfg.data, cfg.train_splits, train_spec)}

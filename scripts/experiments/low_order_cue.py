@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     from sklearn.metrics import roc_auc_score
 
     from training.data import WindowSpec
-    from training.train import load_config
+    from training.train import load_config, window_options
 
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--data", required=True, help="a generated dataset folder")
@@ -74,11 +74,7 @@ def main(argv=None) -> int:
     keep = [np.sort(rng.permutation(np.flatnonzero(rows.fault.to_numpy() == f))[:args.rows])
             for f in sorted(set(rows.fault))]
     rows = rows.iloc[np.concatenate(keep)]
-    cfg = load_config(None, {"data": args.data, "out": "unused"})
-    band = cfg.envelope_band if cfg.envelope_band is None or isinstance(cfg.envelope_band, str) \
-        else tuple(cfg.envelope_band)
-    spec = WindowSpec(representation=cfg.representation, max_order=cfg.max_order, n_orders=cfg.n_orders,
-                      envelope_band=band, envelope_log=cfg.envelope_log, window_revolutions=cfg.window_revolutions)
+    spec = WindowSpec(**window_options(load_config(None, {"data": args.data, "out": "unused"})))
     for bound in args.slow_am:
         cue = cue_by_class(rows, spec, bound, args.seed)
         h, b = cue["healthy"], cue["ball"]
