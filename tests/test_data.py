@@ -130,6 +130,30 @@ def test_input_cache_gives_the_same_windows_every_epoch(fixture_dataset):
     assert aug._cached_bytes == 0
 
 
+@pytest.mark.parametrize("whiten", ["none", "whitened"])
+def test_rows_made_in_threads_are_the_same_windows_in_the_same_order(fixture_dataset, whiten):
+    """threads > 1 makes a row group's rows in a thread pool: every window, label, size and sample id is the one the
+    serial pass yields, in the same order, epoch after epoch, cached or not, with every augmentation that draws."""
+    from training.data import Augment
+
+    files = split_files(fixture_dataset, "train")
+    spec = WindowSpec(representation="envelope_order", window_revolutions=5, overlap=0.5, envelope_log=True,
+                      envelope_band=(0.15, 0.45), envelope_whiten=whiten)
+    for augment, cache in ((Augment(speed_error=0.02, slow_am=0.1, shaft_lines=0.1, knocks=1.0), 2**26),
+                           (Augment(noise_std=0.1, gain=0.2, max_shift=16), 0)):
+        serial = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3, augment=augment, cache_bytes=cache)
+        threaded = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3, augment=augment,
+                                cache_bytes=cache, threads=2)
+        for epoch in (0, 1):
+            serial.set_epoch(epoch)
+            threaded.set_epoch(epoch)
+            a, b = list(serial), list(threaded)
+            assert len(a) == len(b) > 0
+            assert all(x.dtype == y.dtype and torch.equal(x, y)
+                       for p, q in zip(a, b, strict=True) for x, y in zip(p, q, strict=True))
+        assert threaded._cached_bytes == serial._cached_bytes
+
+
 def test_reads_a_generated_dataset(tmp_path):
     """The trainer reads what `acbb generate` writes (the real producer, not a hand-made fixture)."""
     from acbb_sim.dataset.generate import generate

@@ -17,7 +17,7 @@ from acbb_sim.dataset import generate as gen
 from acbb_sim.dataset.checks import folder_lock, held_lock
 from training.data import LABELS, ShardWindows, WindowSpec, scan_split
 from training.evaluate import evaluate_checkpoint, load_checkpoint
-from training.train import load_config, train
+from training.train import draw_as_a_validation_would, load_config, train
 
 torch.set_num_threads(2)
 
@@ -215,23 +215,32 @@ def test_weight_averaging_keeps_the_mean_of_the_epochs_with_its_own_batch_norm(f
 
 def test_val_every_validates_every_nth_and_the_last_epoch_and_keeps_the_same_weights(fixture_dataset, tmp_path):
     """val_every: with weight averaging the validation split only reports, so it may be read every n-th epoch (and
-    after the last); the first epoch, before any validation, trains alike. Early stopping needs every epoch's
-    validation loss."""
+    after the last); a skipped validation takes what a validation takes from torch's random stream, so the dropout
+    masks and the weights are the same bit for bit. Early stopping validates every epoch whatever val_every."""
     cfg = {"data": str(fixture_dataset), "batch_size": 8, "threads": 2, "epochs": 3, "average_from": 1,
-           "baseline": False, "envelope_whiten": "none"}
-    every = train(load_config(None, {**cfg, "out": str(tmp_path / "a")}))
+           "baseline": False, "envelope_whiten": "none", "model": {"dropout": 0.5}}
+    every = train(load_config(None, {**cfg, "out": str(tmp_path / "a"), "val_every": 1}))
     second = train(load_config(None, {**cfg, "out": str(tmp_path / "b"), "val_every": 2}))
     assert ["val_loss" in h for h in every["history"]] == [True, True, True]
     assert ["val_loss" in h for h in second["history"]] == [False, True, True]  # epoch 2, and the last
-    assert second["history"][0]["train_loss"] == every["history"][0]["train_loss"]
+    assert [h["train_loss"] for h in second["history"]] == [h["train_loss"] for h in every["history"]]
     assert second["best_epoch"] == 3 and second["n_validation_windows"] == every["n_validation_windows"]
     a, b = (torch.load(tmp_path / r / "model.pt", weights_only=True) for r in ("a", "b"))
     assert (a["config"]["val_every"], b["config"]["val_every"]) == (1, 2)
-    assert load_config(None, {}).val_every == 1
+    assert a["weights_sha256"] == b["weights_sha256"]
+    assert all(torch.equal(a["model_state"][k], b["model_state"][k]) for k in a["model_state"])
+    # the emulated draw is what makes them equal: without it the stream, and so the weights, would differ
+    torch.manual_seed(0)
+    draw_as_a_validation_would()
+    after_draw = torch.rand(3)
+    torch.manual_seed(0)
+    list(torch.utils.data.DataLoader(list(range(4)), batch_size=2))  # what a validation pass does to the stream
+    assert torch.equal(after_draw, torch.rand(3))
+    stop = train(load_config(None, {**cfg, "out": str(tmp_path / "c"), "val_every": 2, "average_from": 0}))
+    assert all("val_loss" in h for h in stop["history"])
+    assert load_config(None, {}).val_every == 4
     with pytest.raises(ValueError, match="config.val_every: must be an integer >= 1, got 0"):
         load_config(None, {"val_every": 0})
-    with pytest.raises(ValueError, match=r"config.val_every: early stopping \(average_from 0\)"):
-        load_config(None, {"val_every": 2, "average_from": 0})
 
 
 def test_order_masks_zero_spans_and_need_the_order_axis():

@@ -28,10 +28,12 @@ Nothing is read that is not what was written, and nothing from two datasets at o
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import re
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -558,8 +560,9 @@ class ShardWindows(IterableDataset):
     """
 
     def __init__(self, files, spec: WindowSpec, labels=LABELS, *, shuffle: bool = False, buffer_size: int = 1024,
-                 augment: Augment | None = None, seed: int = 0, cache_bytes: int = 0):
+                 augment: Augment | None = None, seed: int = 0, cache_bytes: int = 0, threads: int = 1):
         super().__init__()
+        self.threads = threads  # rows of a row group made at once (threads; in the main process only)
         # Model inputs of a row group are the same every epoch unless augmentation draws anew: with
         # ``cache_bytes`` > 0 they are kept (up to that many bytes) and the envelope spectra are computed once.
         self.cache_bytes = cache_bytes
@@ -605,55 +608,68 @@ class ShardWindows(IterableDataset):
         info = get_worker_info()
         return units if info is None else units[info.id::info.num_workers]
 
-    def _row_group_windows(self, path: Path, rg: int):
-        """One row group -> tensors of its windows: x (W, C, L), label (W,), size (W,), sample id (W,)."""
+    def _row_windows(self, sig: np.ndarray, meta: dict):
+        """One row -> its windows' inputs ``(W, C or 2C, L)`` float32, label id, defect length [mm], sample id.
+        Pure in the row (its augmentation draws come from ``(seed, epoch, sample_id)``), so rows may run in threads."""
         spec, aug = self.spec, self.augment
-        xs, labels, sizes, ids = [], [], [], []
-        for sig, meta in iter_rows(path, rg, spec.channels):
-            rng = None
-            if aug.per_epoch:
-                rng = np.random.default_rng(np.random.SeedSequence(
-                    self.seed, spawn_key=(self.epoch, int(meta["sample_id"]))))
-            shift = int(rng.integers(0, aug.max_shift + 1)) if rng is not None and aug.max_shift else 0
-            rpm = meta["speed_rpm"]  # [rev/min]: the speed the windows are cut and order-tracked with
-            if aug.speed_error:  # once per row: its own stream (a key of one entry, unlike the epochs' two)
-                row_rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(int(meta["sample_id"]),)))
-                rpm = rpm * (1.0 + aug.speed_error * (2.0 * row_rng.random() - 1.0))
-            if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
-                sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
-                                            self.seed, int(meta["sample_id"]))
-            if aug.shaft_lines:  # once per row, at the machine's own speed
-                sig = sig * shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.shaft_lines,
-                                             self.seed, int(meta["sample_id"]), row_fault_orders(meta))
-            if aug.knocks:  # once per row, at the machine's own speed, relative to the row's level
-                sig = sig + knock_signal(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.knocks, self.seed,
-                                         int(meta["sample_id"]), float(np.std(sig)))
-            w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
-            if len(w) == 0:
-                w = spec.cut(sig, meta["fs_hz"], rpm)
-            if rng is not None:
-                sd = w.std(axis=-1, keepdims=True)
-                w = w * rng.uniform(1 - aug.gain, 1 + aug.gain, size=(w.shape[0], 1, 1))
-                w = w + aug.noise_std * sd * rng.standard_normal(w.shape)
-            xs.append(spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), rpm)))
-            k = w.shape[0]
-            labels += [self.label_id[meta["fault"]]] * k
-            sizes += [meta["defect_length_mm"] if meta["fault"] != "healthy" else 0.0] * k
-            ids += [meta["sample_id"]] * k
-        if not xs:
+        rng = None
+        if aug.per_epoch:
+            rng = np.random.default_rng(np.random.SeedSequence(self.seed,
+                                                               spawn_key=(self.epoch, int(meta["sample_id"]))))
+        shift = int(rng.integers(0, aug.max_shift + 1)) if rng is not None and aug.max_shift else 0
+        rpm = meta["speed_rpm"]  # [rev/min]: the speed the windows are cut and order-tracked with
+        if aug.speed_error:  # once per row: its own stream (a key of one entry, unlike the epochs' two)
+            row_rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(int(meta["sample_id"]),)))
+            rpm = rpm * (1.0 + aug.speed_error * (2.0 * row_rng.random() - 1.0))
+        if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
+            sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
+                                        self.seed, int(meta["sample_id"]))
+        if aug.shaft_lines:  # once per row, at the machine's own speed
+            sig = sig * shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.shaft_lines,
+                                         self.seed, int(meta["sample_id"]), row_fault_orders(meta))
+        if aug.knocks:  # once per row, at the machine's own speed, relative to the row's level
+            sig = sig + knock_signal(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.knocks, self.seed,
+                                     int(meta["sample_id"]), float(np.std(sig)))
+        w = spec.cut(sig, meta["fs_hz"], rpm, shift)  # (W, C, n)
+        if len(w) == 0:
+            w = spec.cut(sig, meta["fs_hz"], rpm)
+        if rng is not None:
+            sd = w.std(axis=-1, keepdims=True)
+            w = w * rng.uniform(1 - aug.gain, 1 + aug.gain, size=(w.shape[0], 1, 1))
+            w = w + aug.noise_std * sd * rng.standard_normal(w.shape)
+        x = spec.inputs(w, np.full(len(w), meta["fs_hz"]), np.full(len(w), rpm))
+        size = meta["defect_length_mm"] if meta["fault"] != "healthy" else 0.0
+        return x, self.label_id[meta["fault"]], size, meta["sample_id"]
+
+    def _row_group_windows(self, path: Path, rg: int, pool: ThreadPoolExecutor | None = None):
+        """One row group -> tensors of its windows: x (W, C, L), label (W,), size (W,), sample id (W,). With a
+        ``pool``, its rows are made in the pool's threads (the FFTs and filters release the GIL), in row order:
+        the same tensors bit for bit (``tests/test_data.py``)."""
+        rows = iter_rows(path, rg, self.spec.channels)
+        made = list(pool.map(lambda r: self._row_windows(*r), rows) if pool is not None
+                    else (self._row_windows(*r) for r in rows))
+        if not made:
             return None
-        x = np.concatenate(xs)  # (W, C or 2C, L): inputs per row, whose window lengths may differ
-        return (torch.from_numpy(x), torch.tensor(labels, dtype=torch.int64),
-                torch.tensor(sizes, dtype=torch.float32), torch.tensor(ids, dtype=torch.int64))
+        x = np.concatenate([m[0] for m in made])  # (W, C or 2C, L): inputs per row, whose window lengths may differ
+        k = [len(m[0]) for m in made]
+        return (torch.from_numpy(x), torch.tensor(np.repeat([m[1] for m in made], k), dtype=torch.int64),
+                torch.tensor(np.repeat([m[2] for m in made], k), dtype=torch.float32),
+                torch.tensor(np.repeat([m[3] for m in made], k), dtype=torch.int64))
 
     def __iter__(self):
         self._check_unchanged()
         rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(self.epoch,)))
+        threads = self.threads if get_worker_info() is None else 1
+        with ThreadPoolExecutor(threads) if threads > 1 else contextlib.nullcontext() as pool:
+            yield from self._windows(rng, pool)
+
+    def _windows(self, rng: np.random.Generator, pool: ThreadPoolExecutor | None):
         buffer = []
         for path, rg in self._units(rng):
             arrays = self._cache.get((path, rg))
+            kept = arrays is not None  # a cached row group stays alive anyway: its windows may be views of it
             if arrays is None:
-                arrays = self._row_group_windows(path, rg)
+                arrays = self._row_group_windows(path, rg, pool)
                 if arrays is None:
                     continue
                 size = sum(a.element_size() * a.nelement() for a in arrays)
@@ -661,8 +677,8 @@ class ShardWindows(IterableDataset):
                     self._cache[path, rg] = arrays
                     self._cached_bytes += size
             for i in range(len(arrays[0])):
-                # clone: a view would keep the whole row group's tensor alive in the shuffle buffer
-                item = tuple(a[i].clone() for a in arrays)
+                # clone unless cached: a view would keep the whole row group's tensor alive in the shuffle buffer
+                item = tuple(a[i] for a in arrays) if kept else tuple(a[i].clone() for a in arrays)
                 if not self.shuffle:
                     yield item
                 elif len(buffer) < self.buffer_size:

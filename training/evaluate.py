@@ -464,7 +464,8 @@ def _predict_members(paths, data_dir, split: str, batch_size: int, device: str) 
             raise ValueError(f"{path}: cuts other windows, or has other labels or size normalisation, than "
                              f"{paths[0]}: an ensemble's members may differ only in their seed and input view "
                              f"({', '.join(VIEW_FIELDS)})")
-        ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment())
+        ds = ShardWindows(scan_split(data_dir, split, spec, labels).files, spec, labels, augment=Augment(),
+                          threads=torch.get_num_threads())
         preds.append(predict(model, DataLoader(ds, batch_size=batch_size), norm["size_mean_mm"], norm["size_std_mm"],
                              device))
         temperatures.append(float(ckpt.get("temperature") or 1.0))

@@ -271,14 +271,12 @@ class TrainConfig:
              "accuracy no longer swings with the epoch an early stop happens to pick. 0: early stopping, the epoch "
              "of the best validation loss (select_on, patience)")
     val_every: int = key(
-        1, ge=1,
-        requires=((lambda c: c.val_every == 1 or c.average_from,
-                   "early stopping (average_from 0) reads the validation loss of every epoch; set val_every 1 or "
-                   "average_from >= 1"),),
+        4, ge=1,
         help="with weight averaging, where the validation split only reports: validate after every val_every-th "
              "epoch and after the last one (the other epochs' history and log lines have no validation figures). "
-             "Each validation draws one number of torch's random stream (its DataLoader's seed), so another "
-             "val_every trains with other dropout draws, as another seed would")
+             "A skipped validation takes from torch's random stream what a validation takes, so the weights are "
+             "the same whatever val_every; each validation of the CWRU grid costs about a second. Early stopping "
+             "(average_from 0) validates every epoch")
     train_splits: tuple[str, ...] = key(
         ("train",), choices=TRAIN_SPLITS, check=lambda v: "train" in v and len(set(v)) == len(v),
         must="list train, and validation at most once besides (never test)",

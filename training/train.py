@@ -122,6 +122,14 @@ def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generat
     return x * keep[:, None, :].to(x.dtype)
 
 
+def draw_as_a_validation_would() -> None:
+    """Take from torch's global random stream what one validation pass (``validate``) takes: the one int64 a
+    ``DataLoader`` iterator draws as its base seed when it starts (``torch.utils.data.dataloader._BaseDataLoaderIter``;
+    nothing else of a pass in eval mode draws). A validation skipped by ``val_every`` draws it too, so the dropout
+    masks after it, and so the weights, are those of validating every epoch, bit for bit (``tests/test_train.py``)."""
+    torch.empty((), dtype=torch.int64).random_()
+
+
 def validate(model, loader, size_mean_mm, size_std_mm, size_loss_weight, device) -> dict:
     """Validation losses (unweighted cross-entropy ``val_ce``; + size MSE: ``val_loss``), accuracy, size MAE [mm];
     ``TrainConfig.select_on`` picks which loss chooses the epoch kept."""
@@ -249,7 +257,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
     augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift, cfg.speed_error, cfg.slow_am, cfg.shaft_lines,
                       cfg.knocks)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
-                            augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20)
+                            augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20, threads=cfg.threads)
     batch_size = cfg.batch_size
     n_train = splits["train"].n_windows
     if n_train < batch_size:  # a smaller batch rather than no training; the config keeps what was asked
@@ -258,9 +266,9 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
              f"with batches of {batch_size}")
     _warn_small_or_one_class(splits["train"].class_counts, n_train)
     loader = DataLoader(train_ds, batch_size=batch_size, num_workers=cfg.num_workers, drop_last=True)
-    val_loader = DataLoader(ShardWindows(splits["validation"].files, eval_spec, cache_bytes=cfg.cache_mb * 2**20),
-                            batch_size=256)  # read every epoch: cached too
-    test_loader = DataLoader(ShardWindows(splits["test"].files, eval_spec), batch_size=256)
+    val_loader = DataLoader(ShardWindows(splits["validation"].files, eval_spec, cache_bytes=cfg.cache_mb * 2**20,
+                                         threads=cfg.threads), batch_size=256)  # read every epoch: cached too
+    test_loader = DataLoader(ShardWindows(splits["test"].files, eval_spec, threads=cfg.threads), batch_size=256)
     steps_per_epoch = n_train // batch_size
 
     # Model and optimiser: AdamW, linear warm-up then cosine decay over every step of every epoch.
@@ -313,7 +321,8 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
             sched.step()
             run_loss, run_n = run_loss + loss.item() * len(y), run_n + len(y)
             bar.set_postfix(loss=f"{loss.item():.3f}", ce=f"{ce.item():.3f}")
-        if (epoch + 1) % cfg.val_every and epoch + 1 < cfg.epochs:  # weight averaging: validation only reports
+        if cfg.average_from and (epoch + 1) % cfg.val_every and epoch + 1 < cfg.epochs:  # validation only reports
+            draw_as_a_validation_would()
             history.append({"epoch": epoch + 1, "train_loss": run_loss / max(run_n, 1), "seconds": time.time() - t0})
             tqdm.write(f"epoch {epoch + 1}: train loss {history[-1]['train_loss']:.4f}, "
                        f"{history[-1]['seconds']:.1f} s (validated every {cfg.val_every} epochs)")

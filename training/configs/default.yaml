@@ -164,9 +164,10 @@ average_from: 3
 
 # val_every (int; an integer >= 1): with weight averaging, where the validation split only reports: validate after
 #   every val_every-th epoch and after the last one (the other epochs' history and log lines have no validation
-#   figures). Each validation draws one number of torch's random stream (its DataLoader's seed), so another val_every
-#   trains with other dropout draws, as another seed would
-val_every: 1
+#   figures). A skipped validation takes from torch's random stream what a validation takes, so the weights are the
+#   same whatever val_every; each validation of the CWRU grid costs about a second. Early stopping (average_from 0)
+#   validates every epoch
+val_every: 4
 
 # train_splits (list of str; list train, and validation at most once besides (never test)): the dataset splits trained
 #   on: [train], or with weight averaging (the validation split then only reports) [train, validation]; early stopping
