@@ -480,32 +480,3 @@ def test_a_loss_that_turns_non_finite_stops_training_and_keeps_nothing(fixture_d
     err = capsys.readouterr().err
     assert "training diverged: the loss is nan at epoch 1, step 3; nothing is kept" in err
     assert not run.exists() and len(calls) == 3
-
-
-def test_hold_freed_heap_raises_glibcs_thresholds_and_is_a_no_op_elsewhere(monkeypatch):
-    """The trainer lets glibc keep freed blocks (mallopt M_MMAP_THRESHOLD -3 and M_TRIM_THRESHOLD -1); on another
-    C library it changes nothing and says so."""
-    import ctypes
-    import platform
-
-    from training import train as train_module
-
-    calls = []
-
-    class FakeLibc:
-        def mallopt(self, param, value):
-            calls.append((param, value))
-            return 1
-
-    monkeypatch.setattr(ctypes, "CDLL", lambda name: FakeLibc())
-    assert train_module.hold_freed_heap() is True
-    assert calls == [(-3, 32 * 2**20), (-1, 128 * 2**20)]
-
-    def no_glibc(name):
-        raise OSError(f"{name}: cannot open shared object file")
-
-    monkeypatch.setattr(ctypes, "CDLL", no_glibc)
-    assert train_module.hold_freed_heap() is False
-    monkeypatch.undo()
-    if platform.system() == "Linux" and platform.libc_ver()[0] == "glibc":
-        assert train_module.hold_freed_heap() is True  # the real glibc takes both values

@@ -667,7 +667,6 @@ class ShardWindows(IterableDataset):
         buffer = []
         for path, rg in self._units(rng):
             arrays = self._cache.get((path, rg))
-            kept = arrays is not None  # a cached row group stays alive anyway: its windows may be views of it
             if arrays is None:
                 arrays = self._row_group_windows(path, rg, pool)
                 if arrays is None:
@@ -676,6 +675,7 @@ class ShardWindows(IterableDataset):
                 if not self.augment.per_epoch and self._cached_bytes + size <= self.cache_bytes:
                     self._cache[path, rg] = arrays
                     self._cached_bytes += size
+            kept = (path, rg) in self._cache  # a cached row group stays alive anyway: its windows may be views of it
             for i in range(len(arrays[0])):
                 # clone unless cached: a view would keep the whole row group's tensor alive in the shuffle buffer
                 item = tuple(a[i] for a in arrays) if kept else tuple(a[i].clone() for a in arrays)

@@ -34,6 +34,7 @@ from .evaluate import (
     report,
     weights_sha256,
 )
+from .heap import hold_freed_heap
 from .keys import SELECT_ON, TRAIN_SPLITS, TrainConfig, check_recommended, resolve
 from .model import MODEL_PRESETS, NORMS, WDCNN, reestimate_batchnorm
 
@@ -120,30 +121,6 @@ def mask_orders(x: torch.Tensor, n_masks: int, max_bins: int, gen: torch.Generat
         start = (torch.rand(B, 1, generator=gen) * (L - width + 1)).long()
         keep &= ~((idx[None, :] >= start) & (idx[None, :] < start + width))
     return x * keep[:, None, :].to(x.dtype)
-
-
-M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc <malloc.h> mallopt parameters
-HEAP_MMAP_THRESHOLD = 32 * 2**20  # [B] glibc's largest (DEFAULT_MMAP_THRESHOLD_MAX on 64-bit systems)
-HEAP_TRIM_THRESHOLD = 128 * 2**20  # [B] free heap top kept for reuse
-
-
-def hold_freed_heap() -> bool:
-    """Let glibc's allocator keep freed blocks for reuse instead of handing them back to the system at once: blocks
-    below ``HEAP_MMAP_THRESHOLD`` come from the heap, not each from a mapping of its own, and up to
-    ``HEAP_TRIM_THRESHOLD`` of free heap top stays (``mallopt`` ``M_MMAP_THRESHOLD``, ``M_TRIM_THRESHOLD``). A training
-    step allocates and frees activations of 0.1-2 MiB; glibc's threshold starts at 128 KiB and rises only once a
-    larger mapped block is freed (a validation pass's, or the first epoch's inputs), so until then every step maps,
-    faults in and unmaps its activations: a later epoch of the quick grid 2.4 s with the thresholds set, 3.4-3.8 s
-    without (2026-12-25, 2 cores, docs/experiments.md). Changes no result (``acbb_sim.cli.workflow.release_memory``
-    still gives the heap back between stages). Returns whether it was set: False where the C library is not glibc.
-    """
-    import ctypes
-
-    try:
-        mallopt = ctypes.CDLL("libc.so.6").mallopt
-    except (OSError, AttributeError):  # not glibc: its defaults stand
-        return False
-    return bool(mallopt(M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD))
 
 
 def draw_as_a_validation_would() -> None:

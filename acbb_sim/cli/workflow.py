@@ -26,6 +26,7 @@ from pathlib import Path
 
 from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, write_json
 from training.evaluate import ENSEMBLE_FILE, HEALTHY_PRIOR, ensemble_checkpoints
+from training.heap import release_memory
 
 __all__ = ["ENSEMBLE_FILE", "ensemble_checkpoints", "member_name", "real_set_name", "sim2real", "train_ensemble",
            "train_run"]
@@ -93,22 +94,6 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
                          f"use --overwrite")
     with folder_lock(out, "--out"), folder_lock(cfg.data, "--data", shared=True):
         return _train_ensemble(cfg, n_seeds, out, overwrite)
-
-
-def release_memory() -> None:
-    """Collect what a finished training left unreachable and give the freed heap back to the system (glibc's
-    ``malloc_trim``; elsewhere only the collection). Without it the next member of an ensemble starts on the first
-    one's fragmented heap (and ``sim2real``'s training on the generator's): peak memory of the default pair on the
-    quick grid 0.77 -> 0.71 GiB (docs/experiments.md, "Peak memory of the pair and of sim2real"). Changes no
-    result."""
-    import ctypes
-    import gc
-
-    gc.collect()
-    try:
-        ctypes.CDLL("libc.so.6").malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc: nothing to trim
-        pass
 
 
 def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
