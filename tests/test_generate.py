@@ -3,6 +3,7 @@ safety, shards readable by pyarrow and pandas, dataset card and info, shard chec
 any work (impossible conditions, resources, another writer) or fails in it."""
 
 import copy
+import dataclasses
 import hashlib
 import json
 import os
@@ -17,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
+import scipy.stats
 import yaml
 from conftest import CHEAP_GRID, grid, one_error_line
 
@@ -29,7 +31,7 @@ from acbb_sim.dataset.folder import DatasetFolderError
 from acbb_sim.dataset.generate import generate
 from acbb_sim.dataset.grid import GridError, grid_from_dict, load_grid
 from acbb_sim.dataset.plan import make_plan
-from acbb_sim.dataset.sampling import sample_config, sample_seed
+from acbb_sim.dataset.sampling import defect_length_span, sample_config, sample_seed
 from acbb_sim.dataset.shards import shard_schema
 from acbb_sim.dataset.simulate import FAULTS, ROW_COLUMNS, simulate
 
@@ -164,6 +166,45 @@ def test_healthy_copies_errors_name_the_key(value, message):
     d["grid"]["healthy_copies"] = value
     with pytest.raises(GridError, match=message.replace(".", r"\.")):
         grid_from_dict(d)
+
+
+def test_defect_length_fill_draws_each_sample_between_the_midpoints_with_the_neighbouring_lengths():
+    lengths = (0.5, 1.5, 3.3)
+    assert defect_length_span(lengths, 1.5, 1.0) == pytest.approx((np.sqrt(0.75), np.sqrt(4.95)))
+    assert defect_length_span(lengths, 0.5, 1.0) == pytest.approx((0.5 / np.sqrt(3), np.sqrt(0.75)))  # mirrored
+    assert defect_length_span(lengths, 3.3, 1.0) == pytest.approx((np.sqrt(4.95), 3.3 * np.sqrt(2.2)))
+    assert defect_length_span(lengths, 1.5, 0.5) == pytest.approx((1.5 / 3**0.25, 1.5 * 2.2**0.25))
+    assert defect_length_span(lengths, 1.5, 0.0) == (1.5, 1.5) and defect_length_span((0.3,), 0.3, 1.0) == (0.3, 0.3)
+    d = copy.deepcopy(TINY) | {"samples_per_condition": 200, "noise": {"snr_db": 10}}
+    d["grid"] = dict(d["grid"], defect_length_mm=list(lengths))
+    d["variation"] = {"defect_length_fill": 1.0}
+    g = grid_from_dict(d)
+    assert g.to_dict()["variation"]["defect_length_fill"] == 1.0
+    assert "defect_length_fill" not in tiny().to_dict()["variation"]  # unset: the fingerprint as before
+    plan = make_plan(g)
+    spc = g.samples_per_condition
+    drawn = {}  # (fault, grid length) -> the samples' lengths
+    for c in plan.conditions:
+        for k in range(spc):
+            cfg, labels = sample_config(g, plan.conditions, c.condition_id * spc + k)
+            drawn.setdefault((c.fault, c.defect_length_mm), []).append(cfg.defect_length_mm)
+    assert set(drawn[("healthy", 0.0)]) == {0.0}
+    for (fault, length), v in drawn.items():
+        if fault == "healthy":
+            continue
+        low, high = defect_length_span(lengths, length, 1.0)
+        v = np.log(v)
+        assert low <= np.exp(v.min()) and np.exp(v.max()) <= high and len(set(v)) == spc
+        u = (v - np.log(low)) / (np.log(high) - np.log(low))  # log-uniform: u uniform on [0, 1]
+        assert scipy.stats.kstest(u, "uniform").pvalue > 1e-3
+    # the same sample draws the same length in every fault class (its own stream), and the fill 0 grid's own
+    d0 = copy.deepcopy(d)
+    d0["variation"] = {}
+    g0 = grid_from_dict(d0)
+    cfg0, _ = sample_config(g0, make_plan(g0).conditions, 3 * spc + 7)
+    cfg1, _ = sample_config(g, plan.conditions, 3 * spc + 7)
+    assert cfg0.defect_length_mm == plan.conditions[3].defect_length_mm != cfg1.defect_length_mm
+    assert dataclasses.replace(cfg1, defect_length_mm=cfg0.defect_length_mm) == cfg0
 
 
 def test_sample_streams_and_fixed_values():

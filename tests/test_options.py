@@ -145,11 +145,12 @@ def _configs(d: dict) -> list:
     ("noise", {"structural": [0.2, 0.9]}, {"noise_structural"}),
     ("variation", {"ball_track_fraction": [0.3, 0.9]}, {"ball_track_fraction"}),
     ("variation", {"speed_jitter_rpm": 9.0}, {"speed_rpm"}),
+    ("variation", {"defect_length_fill": 1.0}, {"defect_length_mm"}),
     ("transfer_path", {"enabled": True}, {"transfer_modes"}),
 ])
 def test_adding_an_option_does_not_shift_any_other_draw(section, extra, changed):
     """Each option draws from its own stream: a grid with one more option draws every other column as before."""
-    d = BASE | {"samples_per_condition": 4,
+    d = BASE | {"samples_per_condition": 4, "grid": BASE["grid"] | {"defect_length_mm": [0.178, 0.356]},
                 "defect": {"angle_deg": [0, 360]}, "noise": {"snr_db": [0, 20], "rms_m_s2": [0.5, 2.0]},
                 "interference": {"shaft_am": [0, 0.5], "line_am": [0, 0.5], "shaft_power": [0.5, 8]},
                 "variation": {"slip_std": [0, 0.02], "ball_track_memory": [0.5, 4]}}

@@ -15,7 +15,7 @@ from acbb_sim import __version__
 from .folder import DATA_DIR, FORMAT, FORMAT_VERSION, INFO_FILE, DatasetFolderError
 from .generate import _simulate_chunk
 from .grid import CHANNELS, GridConfig
-from .plan import Condition, make_plan
+from .plan import make_plan
 from .sampling import _background_columns
 from .shards import EXTRA_COLUMNS
 from .simulate import SimulationConfig
@@ -138,8 +138,7 @@ def config_from_row(row: dict, grid: GridConfig) -> tuple[SimulationConfig, dict
         if row["background_recording"] not in names:
             raise DatasetFolderError(f"the row's background recording {row['background_recording']!r} is not one of "
                                      f"the grid's ({', '.join(names)})")
-        cond = Condition(row["condition_id"], row["nominal_speed_rpm"], row["radial_load_n"], row["axial_load_n"],
-                         row["fault"], row["defect_length_mm"], row["split"])
+        cond = make_plan(grid).conditions[row["condition_id"]]  # the grid's length, not the row's drawn one
         floor_rel = row["background_floor_rel"]  # null: the background alone, the level unused
         d = Draw(names.index(row["background_recording"]), row["background_start_s"],
                  row["background_speed_ratio"], math.nan if floor_rel is None else floor_rel)

@@ -107,6 +107,41 @@ def fault_line_orders(bearing, speed_rpm: float, n_harmonics: int = FAULT_LINE_H
     return (np.arange(1, n_harmonics + 1)[:, None] * base[None, :]).ravel()
 
 
+def defect_length_span(lengths_mm, length_mm: float, fill: float) -> tuple[float, float]:
+    """The range [mm] a sample of grid length ``length_mm`` draws its defect length from, log-uniformly
+    (``variation.defect_length_fill``): ``fill`` of the way, on a log scale, to the geometric midpoint with each
+    neighbouring length of the grid's ``lengths_mm``; the smallest and the largest length mirror the half-gap to
+    their one neighbour, and a lone length keeps its value. With ``fill`` 1 the samples of all lengths together
+    cover the grid's size range without holes or overlaps, as ``variation.speed_jitter_rpm`` covers its speeds.
+
+    Why: real defects come in every size, and a regressor trained on three exact lengths learns three answers
+    (the HIT-SM MFS rig's 0.54-3.28 mm arcs against the grid's 0.5 / 1.5 / 3.3 mm; docs/experiments.md, "Defect
+    lengths that fill the gaps between grid lengths").
+
+    Parameters
+    ----------
+    lengths_mm : sequence of float
+        The grid's defect lengths [mm], > 0.
+    length_mm : float
+        One of them [mm].
+    fill : float
+        In [0, 1].
+
+    Returns
+    -------
+    (low, high) : tuple of float
+        [mm]; ``low <= length_mm <= high``.
+    """
+    logs = np.log(sorted({float(v) for v in lengths_mm}))
+    x = math.log(length_mm)
+    i = int(np.argmin(np.abs(logs - x)))
+    if fill <= 0 or len(logs) < 2:
+        return float(length_mm), float(length_mm)
+    below = (logs[i] - logs[i - 1]) / 2 if i > 0 else (logs[1] - logs[0]) / 2
+    above = (logs[i + 1] - logs[i]) / 2 if i + 1 < len(logs) else (logs[-1] - logs[-2]) / 2
+    return float(math.exp(x - fill * below)), float(math.exp(x + fill * above))
+
+
 def min_distance(orders: np.ndarray, lines: np.ndarray) -> float:
     """Smallest |order - line| over ``orders (k,)`` and ``lines (m,)`` [shaft orders]."""
     return float(np.min(np.abs(np.asarray(orders)[:, None] - np.asarray(lines)[None, :])))
@@ -143,6 +178,11 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
             values[o.attr] = o.off if v is None else float(v.draw(rng(o.name).random()))
     jitter = grid.variation.speed_jitter_rpm
     speed = cond.speed_rpm + jitter * (2.0 * rng("variation.speed_jitter_rpm").random() - 1.0)
+    length = cond.defect_length_mm
+    if grid.variation.defect_length_fill > 0 and cond.fault != "healthy":
+        low, high = defect_length_span(grid.grid.defect_length_mm, length, grid.variation.defect_length_fill)
+        length = float(math.exp(math.log(low) + (math.log(high) - math.log(low))
+                                * rng("variation.defect_length_fill").random()))
     if grid.noise.floor_rel is not None:  # the floor as a share of the reference fault at this condition
         values["noise_rms_m_s2"] = float(grid.noise.floor_rel.draw(rng("noise.floor_rel").random())) \
             * reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n,
@@ -162,7 +202,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
                                 if min_distance(np.array([t[0] / (speed / 60.0)]), lines) >= itf.clear_orders)
     config = SimulationConfig(
         bearing=grid.bearing, speed_rpm=float(speed), radial_load_n=cond.radial_load_n,
-        axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=cond.defect_length_mm, model=grid.model,
+        axial_load_n=cond.axial_load_n, fault=cond.fault, defect_length_mm=length, model=grid.model,
         duration_s=grid.signal.duration_s, fs_hz=grid.signal.fs_hz, seed=sample_seed(grid.seed, sample_id),
         channels=grid.signal.channels, **values)
     labels = {"sample_id": sample_id, "condition_id": cond.condition_id, "split": cond.split,
