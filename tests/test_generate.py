@@ -171,8 +171,8 @@ def test_healthy_copies_errors_name_the_key(value, message):
 def test_defect_length_fill_draws_each_sample_between_the_midpoints_with_the_neighbouring_lengths():
     lengths = (0.5, 1.5, 3.3)
     assert defect_length_span(lengths, 1.5, 1.0) == pytest.approx((np.sqrt(0.75), np.sqrt(4.95)))
-    assert defect_length_span(lengths, 0.5, 1.0) == pytest.approx((0.5 / np.sqrt(3), np.sqrt(0.75)))  # mirrored
-    assert defect_length_span(lengths, 3.3, 1.0) == pytest.approx((np.sqrt(4.95), 3.3 * np.sqrt(2.2)))
+    assert defect_length_span(lengths, 0.5, 1.0) == pytest.approx((0.5, np.sqrt(0.75)))  # never below the smallest
+    assert defect_length_span(lengths, 3.3, 1.0) == pytest.approx((np.sqrt(4.95), 3.3))  # nor above the largest
     assert defect_length_span(lengths, 1.5, 0.5) == pytest.approx((1.5 / 3**0.25, 1.5 * 2.2**0.25))
     assert defect_length_span(lengths, 1.5, 0.0) == (1.5, 1.5) and defect_length_span((0.3,), 0.3, 1.0) == (0.3, 0.3)
     d = copy.deepcopy(TINY) | {"samples_per_condition": 200, "noise": {"snr_db": 10}}
@@ -195,6 +195,7 @@ def test_defect_length_fill_draws_each_sample_between_the_midpoints_with_the_nei
         low, high = defect_length_span(lengths, length, 1.0)
         v = np.log(v)
         assert low <= np.exp(v.min()) and np.exp(v.max()) <= high and len(set(v)) == spc
+        assert min(lengths) <= low < high <= max(lengths)
         u = (v - np.log(low)) / (np.log(high) - np.log(low))  # log-uniform: u uniform on [0, 1]
         assert scipy.stats.kstest(u, "uniform").pvalue > 1e-3
     # the same sample draws the same length in every fault class (its own stream), and the fill 0 grid's own

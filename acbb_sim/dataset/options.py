@@ -388,7 +388,7 @@ OPTIONS: tuple[Option, ...] = (
            standard=Scaled("half the widest gap between grid speeds (profile_speed_jitter_rpm)", _speed_jitter)),
     Option("variation", "defect_length_fill", "-", 0.0, "number", "uniform", "faults: each sample's defect length "
            "drawn log-uniformly over this share of the way from its grid length to the geometric midpoints with the "
-           "neighbouring grid lengths (the outermost lengths mirror their one neighbour; defect_length_span), the "
+           "neighbouring grid lengths (none beyond the smallest and the largest; defect_length_span), the "
            "defect_length_mm column holding the drawn length; 0: every sample at its grid length",
            Bounds(ge=0.0, le=1.0), stream=23, write="if_set"),
     Option("variation", "ball_track_fraction", "-", None, "range", "uniform", "ball faults: share of race contacts "

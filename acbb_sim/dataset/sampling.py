@@ -110,9 +110,10 @@ def fault_line_orders(bearing, speed_rpm: float, n_harmonics: int = FAULT_LINE_H
 def defect_length_span(lengths_mm, length_mm: float, fill: float) -> tuple[float, float]:
     """The range [mm] a sample of grid length ``length_mm`` draws its defect length from, log-uniformly
     (``variation.defect_length_fill``): ``fill`` of the way, on a log scale, to the geometric midpoint with each
-    neighbouring length of the grid's ``lengths_mm``; the smallest and the largest length mirror the half-gap to
-    their one neighbour, and a lone length keeps its value. With ``fill`` 1 the samples of all lengths together
-    cover the grid's size range without holes or overlaps, as ``variation.speed_jitter_rpm`` covers its speeds.
+    neighbouring length of the grid's ``lengths_mm``. The smallest and the largest length do not reach beyond
+    themselves (the grid's lengths bound its size range), and a lone length keeps its value. With ``fill`` 1 the
+    samples of all lengths together cover the range from the smallest to the largest length without holes or
+    overlaps, as ``variation.speed_jitter_rpm`` fills the gaps between grid speeds.
 
     Why: real defects come in every size, and a regressor trained on three exact lengths learns three answers
     (the HIT-SM MFS rig's 0.54-3.28 mm arcs against the grid's 0.5 / 1.5 / 3.3 mm; docs/experiments.md, "Defect
@@ -130,15 +131,15 @@ def defect_length_span(lengths_mm, length_mm: float, fill: float) -> tuple[float
     Returns
     -------
     (low, high) : tuple of float
-        [mm]; ``low <= length_mm <= high``.
+        [mm]; ``min(lengths_mm) <= low <= length_mm <= high <= max(lengths_mm)``.
     """
     logs = np.log(sorted({float(v) for v in lengths_mm}))
     x = math.log(length_mm)
     i = int(np.argmin(np.abs(logs - x)))
-    if fill <= 0 or len(logs) < 2:
+    below = (logs[i] - logs[i - 1]) / 2 if i > 0 else 0.0
+    above = (logs[i + 1] - logs[i]) / 2 if i + 1 < len(logs) else 0.0
+    if fill <= 0 or below == above == 0.0:
         return float(length_mm), float(length_mm)
-    below = (logs[i] - logs[i - 1]) / 2 if i > 0 else (logs[1] - logs[0]) / 2
-    above = (logs[i + 1] - logs[i]) / 2 if i + 1 < len(logs) else (logs[-1] - logs[-2]) / 2
     return float(math.exp(x - fill * below)), float(math.exp(x + fill * above))
 
 
