@@ -59,7 +59,7 @@ from .checks import check_output_folder, folder_lock, held_lock, sha256_file, wa
 from .folder import DATA_DIR, INFO_FILE, SHARD_NAME, TEMPORARY_NAME, DatasetFolderError, _clear, _folder_state
 from .grid import GridConfig
 from .plan import Plan, Shard, make_plan
-from .sampling import defect_length_span, sample_config
+from .sampling import sample_config
 from .shards import _read_summary, _write_shard
 from .simulate import FAULTS, SimulationConfig, simulate_batch
 
@@ -400,10 +400,7 @@ def check_plan(plan: Plan, n_jobs: int | None) -> None:
     msg = speed_limit_error(bearing, top_speed)
     if msg:
         raise ValueError(f"grid.{msg}")
-    fill = grid.variation.defect_length_fill
     for fault, length in sorted({(c.fault, c.defect_length_mm) for c in plan.conditions}):
-        if fault != "healthy" and fill > 0:  # the longest a sample of this length can draw
-            length = defect_length_span(grid.grid.defect_length_mm, length, fill)[1]
         msg = defect_size_error(bearing, fault, length)
         if msg:
             raise ValueError(f"grid.{msg} ({fault})")

@@ -14,7 +14,7 @@ import numpy as np
 from acbb_sim.physics.sensor import random_modes
 
 from .grid import GridConfig
-from .options import column_options, option, option_rng
+from .options import Range, column_options, option, option_rng
 from .plan import Condition
 from .simulate import SimulationConfig
 
@@ -182,8 +182,7 @@ def sample_config(grid: GridConfig, conditions: tuple[Condition, ...], sample_id
     length = cond.defect_length_mm
     if grid.variation.defect_length_fill > 0 and cond.fault != "healthy":
         low, high = defect_length_span(grid.grid.defect_length_mm, length, grid.variation.defect_length_fill)
-        length = float(math.exp(math.log(low) + (math.log(high) - math.log(low))
-                                * rng("variation.defect_length_fill").random()))
+        length = math.exp(Range(math.log(low), math.log(high)).draw(rng("variation.defect_length_fill").random()))
     if grid.noise.floor_rel is not None:  # the floor as a share of the reference fault at this condition
         values["noise_rms_m_s2"] = float(grid.noise.floor_rel.draw(rng("noise.floor_rel").random())) \
             * reference_level_m_s2(grid, cond.speed_rpm, cond.radial_load_n, cond.axial_load_n,
