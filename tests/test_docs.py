@@ -98,7 +98,7 @@ def test_relative_links_resolve(page):
         where, _, anchor = target.partition("#")
         resolved = (page.parent / where).resolve() if where else page
         if not resolved.is_relative_to(ROOT):
-            if resolved.is_relative_to(ROOT.parent / "shared"):
+            if resolved.is_relative_to((ROOT.parent / "shared").resolve()):  # it may be a link
                 continue  # the read-only reference material beside the repository
             broken.append(f"{target} (outside the repository)")
             continue
