@@ -170,9 +170,6 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
      "noise.structural: needs noise.rms_m_s2"),
     ("id:structural-high", _set("noise", {"rms_m_s2": 1.0, "structural": [0.2, 1.5]}),
      "noise.structural[1]: must be <= 1, got 1.5"),
-    ("id:tone-sum", _set("interference", {"tone_count": [0, 5], "tone_am": [0, 0.3]}),
-     "interference.tone_am: the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am "
-     "high + shaft harmonics x shaft_harmonic_am high = 1.5) may sum past 0.9"),
     ("id:shaft-harmonics-nyquist", _set("interference", {"shaft_harmonics": [1, 400]}),
      "interference.shaft_harmonics: 400 x the fastest shaft rate"),
     ("id:shaft-harmonic-am-alone", _set("interference", {"shaft_harmonic_am": [0, 0.1]}),
@@ -571,3 +568,12 @@ def test_implausible_noise_and_defects(tmp_path, capsys):
                  "--axial-load-n", "0", "--fault", "outer_race", "--defect-length-mm", "0.0005", "--duration-s", "0.01",
                  "--fs-hz", "12000", "--out", str(tmp_path / "one.parquet")]) == 0
     assert "0.0005 mm (outer race) is below 1 um" in capsys.readouterr().err
+
+
+def test_a_grid_may_give_the_floor_a_comb_whose_depths_sum_past_1():
+    # the floor's amplitude is |1 + sum| (simulate._tone_modulation): no bound on the depths' sum
+    d = copy.deepcopy(CHEAP_GRID)
+    d.setdefault("noise", {})["rms_m_s2"] = 1.0
+    d["interference"] = {"shaft_harmonics": list(range(1, 17)), "shaft_harmonic_am": [0, 0.1]}
+    g = grid_from_dict(d)
+    assert len(g.interference.shaft_harmonics) * g.interference.shaft_harmonic_am.high == pytest.approx(1.6)

@@ -167,6 +167,26 @@ def test_tones_put_their_lines_into_the_envelope_of_a_healthy_floor(skf):
     assert simulate(_cfg(skf, noise_rms_m_s2=None, tones=((45.0, 0.4),)))["tones"] == "[[45.0, 0.4]]"
 
 
+def test_the_floor_amplitude_under_tones_is_the_absolute_value_of_their_sum():
+    from acbb_sim.dataset.simulate import _tone_modulation
+
+    t = np.arange(20000) / 20000.0
+    phases = 2 * np.pi * np.random.default_rng(5).random(3)
+    # depths summing below 1: the factor is 1 + sum itself, to the last bit (the rows of every grid that kept them so)
+    small = ((10.0, 0.3), (20.0, 0.3), (30.0, 0.3))
+    want = np.ones_like(t)
+    for (f, d), p in zip(small, phases, strict=True):
+        want += d * np.cos(2 * np.pi * f * t + p)
+    assert np.array_equal(_tone_modulation(t, small, np.random.default_rng(5)), want) and want.min() > 0
+    # depths summing past 1: the sum dips below 0 and the floor's amplitude is its absolute value
+    big = ((10.0, 0.8), (20.0, 0.8), (30.0, 0.8))
+    raw = np.ones_like(t)
+    for (f, d), p in zip(big, phases, strict=True):
+        raw += d * np.cos(2 * np.pi * f * t + p)
+    got = _tone_modulation(t, big, np.random.default_rng(5))
+    assert raw.min() < -0.1 and np.array_equal(got, np.abs(raw)) and got.min() >= 0
+
+
 def test_a_channel_does_not_depend_on_which_others_are_made(skf):
     """y alone, x alone and both: each channel's signal is the same to the last bit (the transfer path and the
     resampling filter each row of the (channels, n) block alone), with a transfer path and an outer-race fault."""

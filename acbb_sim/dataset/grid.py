@@ -83,7 +83,7 @@ from acbb_sim import DATA_FORMAT_VERSION, __version__
 from acbb_sim.physics.bearing import Bearing, BearingError, bearing_from_dict, load_bearing
 from acbb_sim.physics.dynamics import MODELS
 
-from .options import MAX_TONES_AM, Option, Range, section_options
+from .options import Option, Range, section_options
 from .realism import _expand_realism
 from .sections import (
     BackgroundOptions,
@@ -380,13 +380,6 @@ def _interference(d, signal: SignalSpec, key="interference") -> InterferenceOpti
         _fail(f"{key}.line_harmonics", f"{max(harmonics)} x line_hz = {max(harmonics) * out.line_hz:g} Hz must be "
                                        f"< fs_hz / 2")
     # shaft_harmonics against Nyquist: grid_from_dict (it needs the speeds)
-    worst = (0 if out.tone_count is None else out.tone_count[1] * out.tone_am.high) \
-        + len(harmonics) * out.line_harmonic_am.high + len(out.shaft_harmonics) * out.shaft_harmonic_am.high
-    if worst > MAX_TONES_AM:
-        _fail(f"{key}.tone_am" if not harmonics else f"{key}.line_harmonic_am",
-              f"the tone depths (tone_count high x tone_am high + line harmonics x line_harmonic_am high + shaft "
-              f"harmonics x shaft_harmonic_am high = "
-              f"{worst:g}) may sum past {MAX_TONES_AM:g} (the floor's envelope must stay > 0); lower them")
     return out
 
 

@@ -48,14 +48,13 @@ __all__ = ["Range", "Bounds", "Scaled", "Option", "OPTIONS", "SECTIONS", "REALIS
            "section_fields", "config_fields", "make_record", "option_rng", "check_simulation", "check_tones",
            "row_values", "config_values", "column_docs",
            "arrow_kind", "parse_flag", "keys_table", "MAX_AM_DEPTH", "MAX_RANDOM_AM", "MAX_SHAFT_POWER",
-           "MAX_TRACK_MEMORY", "MAX_TONES_AM", "BACKGROUND_UNITS", "CLEAR_ORDERS", "FLOOR_REL",
+           "MAX_TRACK_MEMORY", "BACKGROUND_UNITS", "CLEAR_ORDERS", "FLOOR_REL",
            "profile_speed_jitter_rpm"]
 
 MAX_AM_DEPTH = 0.6  # largest shaft_am / line_am under the cosine law: 1 - m - m/2 > 0
 MAX_RANDOM_AM = 1.5  # largest random_am (log-amplitude std): exp(+-3 sigma) spans a factor of 8000
 MAX_SHAFT_POWER = 32.0  # largest power of the raised-cosine shaft modulation (half-height width ~1/10 revolution)
 MAX_TRACK_MEMORY = 1000.0  # largest ball_track_memory [contacts]
-MAX_TONES_AM = 0.9  # largest sum of the tone depths: 1 - sum > 0
 BACKGROUND_UNITS = ("m/s2", "g")  # the units a background's recordings may be stored in
 
 
@@ -113,11 +112,12 @@ REALISM_PROFILES = ("none", "standard")
 
 CLEAR_ORDERS = 0.25  # shaft orders: a line closer to a fault line is one resolution bin of a 4-turn window away
 SHAFT_COMB = tuple(range(1, 17))
-"""The standard profile's floor lines at whole shaft orders, 1x-16x (depth 0-0.05 each: the 16 stay under the tones'
-bound, ``MAX_TONES_AM``): a measured healthy machine's envelope is a comb at whole shaft orders to 15x-16x
-(unbalance, misalignment, looseness and the coupling modulate its broadband vibration: Randall, "Vibration-based
-Condition Monitoring", 2011, sec. 2.2.1 and 5.5; the HIT-SM MFS healthy records, docs/experiments.md, "The floor's
-shaft-order comb in every class"), in every class, since a fault sits on top of a healthy machine."""
+"""The standard profile's floor lines at whole shaft orders, 1x-16x (depth 0-0.05 each: the 16 sum to at most 0.8,
+so the floor's amplitude ``1 + sum d_k cos(...)`` never dips to 0): a measured healthy machine's envelope is a comb
+at whole shaft orders to 15x-16x (unbalance, misalignment, looseness and the coupling modulate its broadband
+vibration: Randall, "Vibration-based Condition Monitoring", 2011, sec. 2.2.1 and 5.5; the HIT-SM MFS healthy
+records, docs/experiments.md, "The floor's shaft-order comb in every class"), in every class, since a fault sits on
+top of a healthy machine."""
 FLOOR_REL = Range(0.006, 0.25)  # the standard profile's floor, and a background's level: a share of the reference fault
 FLOOR_REFERENCES = ("grid", "sample")
 """What ``noise.floor_rel`` is a share of: the reference fault (``sampling.reference_level_m_s2``) at the geometric
@@ -351,17 +351,17 @@ OPTIONS: tuple[Option, ...] = (
                       "interference.clear_orders)", write="if_set"),
     Option("interference", "tone_hz", "Hz", Range(5.0, 600.0), "range", "log_uniform", "their frequencies",
            Bounds(gt=0.0, below_nyquist=True), stream=11, qualifies="tone_count"),
-    Option("interference", "tone_am", "-", Range(0.0, 0.2), "range", "uniform", "depth of each; with the harmonics "
-           "<= 0.9 in all", Bounds(ge=0.0), stream=12, qualifies="tone_count"),
+    Option("interference", "tone_am", "-", Range(0.0, 0.2), "range", "uniform", "depth of each",
+           Bounds(ge=0.0), stream=12, qualifies="tone_count"),
     Option("interference", "line_harmonics", "", (), "multiples", "list", "multiples of line_hz that modulate the "
            "floor as tones too, e.g. [1, 3, 6] (the motor's electrical lines); null: none", write="if_set"),
     Option("interference", "line_harmonic_am", "-", Range(0.0, 0.2), "range", "uniform", "depth of each, drawn "
-           "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=13, qualifies="line_harmonics"),
+           "independently", Bounds(ge=0.0), stream=13, qualifies="line_harmonics"),
     Option("interference", "shaft_harmonics", "", (), "multiples", "list", "multiples of the sample's shaft rate that "
            "modulate the floor as tones (a healthy machine's runout / unbalance lines in every class), e.g. [1, 2, 3, "
            "4]; null: none", write="if_set", standard=SHAFT_COMB),
     Option("interference", "shaft_harmonic_am", "-", Range(0.0, 0.2), "range", "uniform", "depth of each, drawn "
-           "independently; with the tones <= 0.9", Bounds(ge=0.0), stream=14, qualifies="shaft_harmonics",
+           "independently", Bounds(ge=0.0), stream=14, qualifies="shaft_harmonics",
            standard=Range(0.0, 0.05)),
     Option("interference", "clear_orders", "shaft orders", 0.0, "number", "fixed", "floor lines (mains AM, tones) "
            "within this many shaft orders of a fault line (1-3 x BPFO, BPFI, 2xBSF at the sample's speed) are left "
@@ -573,15 +573,14 @@ def _check_scalar(opt: Option, v, fs_hz: float, other_set) -> None:
 
 
 def check_tones(tones, fs_hz: float) -> tuple[tuple[float, float], ...]:
-    """The ``tones`` of a ``SimulationConfig`` as float pairs: frequencies in (0, fs_hz / 2), depths >= 0 summing to
-    at most ``MAX_TONES_AM`` (the floor's envelope ``1 + sum d_k cos(...)`` stays > 0)."""
+    """The ``tones`` of a ``SimulationConfig`` as float pairs: frequencies in (0, fs_hz / 2), depths >= 0 (the floor's
+    amplitude is ``|1 + sum d_k cos(...)|``, ``simulate._tone_modulation``, so the depths may sum past 1)."""
     try:
         out = tuple((float(f), float(d)) for f, d in tones)
     except (TypeError, ValueError):
         raise ValueError(f"tones: must be (frequency_hz, depth) pairs, got {tones!r}") from None
-    if any(not (0 < f < fs_hz / 2) or not (d >= 0) for f, d in out) or sum(d for _, d in out) > MAX_TONES_AM:
-        raise ValueError(f"tones: need frequencies in (0, fs_hz / 2) and depths >= 0 summing to <= {MAX_TONES_AM:g} "
-                         f"(the envelope stays > 0), got {tones!r}")
+    if any(not (0 < f < fs_hz / 2) or not (d >= 0) for f, d in out):
+        raise ValueError(f"tones: need frequencies in (0, fs_hz / 2) and depths >= 0, got {tones!r}")
     return out
 
 

@@ -331,18 +331,20 @@ def _modulation(t: np.ndarray, f0: float, depth: float, rng: np.random.Generator
 
 
 def _tone_modulation(t: np.ndarray, tones, rng: np.random.Generator) -> np.ndarray:
-    """Amplitude modulation of the background by other machinery, ``1 + sum_k d_k cos(2 pi f_k t + p_k)``, (n,).
+    """Amplitude of the background under other machinery, ``|1 + sum_k d_k cos(2 pi f_k t + p_k)|``, shape (n,).
 
     ``tones`` are (f_k [Hz], d_k) pairs, phases uniform (one draw per tone from ``rng``). A test rig's other rotating
     parts (motor fan and rotor bars, coupling, dynamometer, encoder) and the mains put discrete lines into every
     envelope spectrum that belong to no bearing fault (Randall & Antoni, MSSP 25 (2011) 485, Sec. 2; the healthy
-    CWRU record has lines at 45, 60, 75, 120, 240 and 360 Hz). Positive while sum d_k < 1 (``MAX_TONES_AM``).
+    CWRU record has lines at 45, 60, 75, 120, 240 and 360 Hz). The absolute value is the floor's amplitude where the
+    sum dips below -1 (a Gaussian floor times m(t) has the law of the floor times |m(t)|); where sum d_k < 1 the sum
+    never does, and the factor is ``1 + sum`` itself, bit for bit.
     """
     phases = 2 * np.pi * rng.random(len(tones))
     out = np.ones_like(t)
     for (f, d), p in zip(tones, phases, strict=True):
         out += d * np.cos(2 * np.pi * f * t + p)
-    return out
+    return np.abs(out, out=out)
 
 
 def _pulse_modulation(t: np.ndarray, f0: float, depth: float, power: float, rng: np.random.Generator) -> np.ndarray:
