@@ -2,7 +2,7 @@
 revision, side by side in one run on one machine, stage by stage in turn (the other revision's cold quick run, this
 tree's, the other's warm run, ...), so that a machine whose speed drifts during the run moves both alike.
 
-    python scripts/bench_workflow.py [--against HEAD~1] [--stages quick,train_quick,sim2real_cwru]
+    python scripts/bench_workflow.py [--against HEAD~1] [--stages quick,train_quick,sim2real_cwru,cli]
         [--cwru-samples K] [--work DIR]
 
 Stages, each a fresh ``python -m acbb_sim.cli ...`` process of the revision's code (its package first on
@@ -16,6 +16,8 @@ Stages, each a fresh ``python -m acbb_sim.cli ...`` process of the revision's co
   ``acbb: ==`` lines, and each network's ``seconds_by_stage`` from its ``metrics.json`` where the revision
   writes one. ``--cwru-samples K`` runs a copy of the grid with K samples per condition (a shorter check; the
   target is for the full grid).
+- ``cli``: the commands that simulate nothing, ``acbb --help``, ``acbb grids`` and ``acbb bearing`` (one operating
+  point's quasi-static solution), the median of three runs each: what a user waits for before any work starts.
 
 Memory is the peak resident set size of the stage's process tree, sampled every 0.2 s with psutil. Each
 revision's stages share one numba cache folder of their own, so only its ``quick cold`` run compiles. A machine
@@ -40,7 +42,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 REAL_DIR = ROOT.parent / "shared" / "realdata"
-STAGES = ("quick", "train_quick", "sim2real_cwru")
+STAGES = ("quick", "train_quick", "sim2real_cwru", "cli")
+LIGHT_COMMANDS = (["--help"], ["grids"], ["bearing", "--preset", "skf6205", "--speed-rpm", "1797"])
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _yardstick import machine_speed_s  # noqa: E402
@@ -84,7 +87,10 @@ def run_stage(args: list[str], code: Path, numba_cache: Path, stdout: bool = Fal
             peak = max(peak, sum(p.memory_info().rss for p in [root, *root.children(recursive=True)]))
         except psutil.Error:
             pass
-        time.sleep(0.2)
+        try:  # at most 0.2 s between samples; back at once when the process ends
+            proc.wait(timeout=0.2)
+        except subprocess.TimeoutExpired:
+            pass
     out = proc.stdout.read() if stdout else ""
     reader.join()
     wall = time.perf_counter() - t0
@@ -134,6 +140,12 @@ def stage_steps(code: Path, work: Path, stages: list[str], cwru_samples: int | N
                                str(work / "cwru")], code, cache)
                 return r | {"members": _members(work / "cwru" / "run")}
             steps.append(("sim2real cwru", sim2real))
+    if "cli" in stages:
+        for argv in LIGHT_COMMANDS:
+            def light(argv=argv):
+                runs = [run_stage(argv, code, cache) for _ in range(3)]
+                return sorted(runs, key=lambda r: r["wall_s"])[1]  # the median of three
+            steps.append((f"acbb {' '.join(argv)}", light))
     return steps
 
 

@@ -209,6 +209,28 @@ def test_generation_imports_no_training_or_plotting_stack():
     assert r.stdout.strip() == "[]"
 
 
+def test_the_light_commands_import_neither_the_simulator_nor_the_trainer():
+    heavy = ("numba", "scipy.signal", "training", "torch", "acbb_sim.dataset.simulate", "acbb_sim.physics.dynamics")
+    for argv in (["grids"], ["--help"], []):
+        code = (f"import sys; from acbb_sim.cli.acbb import main\ntry: main({argv!r})\nexcept SystemExit: pass\n"
+                f"print(sorted(m for m in {heavy!r} if m in sys.modules))")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.strip().splitlines()[-1] == "[]", (argv, r.stdout[-300:])
+
+
+def test_the_command_list_is_the_same_whichever_command_is_parsed():
+    from acbb_sim.cli.acbb import COMMANDS
+
+    full = build_parser()
+    assert build_parser(["--help"]).format_help() == full.format_help()
+    assert build_parser(["grids"]).format_help() == full.format_help()
+    assert list(_subparsers(full)) == list(COMMANDS)
+    # the one command parsed has all its options; the others are names only
+    assert _subparsers(build_parser(["simulate", "--out", "x"]))["simulate"].format_help() \
+        == _subparsers(full)["simulate"].format_help()
+
+
 # ----------------------------------------------------------------------------------------------
 # acbb grids
 

@@ -3,8 +3,9 @@
 Every user error (bad flag, bad file, impossible geometry) ends in one line on stderr and a non-zero
 exit status, never a traceback; so does an error a library (pyarrow, torch) raises about a file it reads or writes
 (a damaged shard or checkpoint): ``acbb: error: FILE: what`` (``acbb_sim.dataset.checks.library_error``). The simulator
-and the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module:
-``acbb --version`` answers at once.
+and the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module, and
+the parser builds the options of the command being run only (``COMMANDS``): ``acbb --version``, ``acbb --help`` and
+``acbb grids`` answer at once.
 """
 
 from __future__ import annotations
@@ -185,13 +186,62 @@ def _version() -> str:
     return f"acbb-sim {__version__}"
 
 
-def build_parser() -> argparse.ArgumentParser:
+COMMANDS = {
+    "bearing": ("Hertz constants, quasi-static state and characteristic frequencies", "bearing"),
+    "simulate": ("simulate one vibration signal and write it as one Parquet row", "simulate"),
+    "compare": ("compare a measured recording with a simulated row (Table 6-7 metrics and more)", "compare"),
+    "grids": ("list the grids that ship with acbb-sim, or copy one to edit", "grids"),
+    "plot": ("plot one row of a generated dataset: signal, spectrum, envelope spectrum", "plot"),
+    "generate": ("simulate a dataset grid into labelled Parquet shards (resumable)", "acbb_sim.cli.generate"),
+    "train": ("train the 1D-CNN fault classifier / defect-size regressor", "acbb_sim.cli.train"),
+    "evaluate": ("re-evaluate a trained checkpoint on a dataset's test split", "acbb_sim.cli.train"),
+    "benchmark": ("evaluate a synthetic-trained model on real recordings", "acbb_sim.cli.train"),
+    "sim2real": ("generate a grid, train on it and benchmark on real sets, in one command", "acbb_sim.cli.train"),
+}
+"""The subcommands in the order of ``acbb --help``: name -> (its one-line help, its registrar: a function of this
+module or a module with ``register(subparsers)``). A registrar builds its commands' options and imports what they
+need (the simulator, the trainer); only the registrar of the command being run is called, the other commands are
+listed from this table, so that ``acbb --help``, ``acbb grids`` and ``acbb bearing`` answer without importing either.
+"""
+
+
+def build_parser(argv=None) -> argparse.ArgumentParser:
+    """``acbb``'s parser. ``argv`` None: every command with its options (the docs, the tests); else the options of
+    the command ``argv`` names only, every other command a name and a help line."""
+    import importlib.util
+
     parser = _Parser(prog="acbb", description="Physics-based synthetic vibration of faulty ball bearings: simulate "
                      "labelled datasets, train a fault classifier on them, score it on real recordings.")
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    named = None if argv is None else next((a for a in argv if not a.startswith("-")), "")
+    wanted = None if named is None else COMMANDS.get(named, (None, None))[1]
+    done = set()
+    for name, (text, key) in COMMANDS.items():
+        if key in done:
+            continue
+        if key.startswith("acbb_sim.") and importlib.util.find_spec(key) is None:
+            continue  # a package built without that module: its commands are not offered
+        if argv is not None and key != wanted:
+            sub.add_parser(name, help=text, add_help=False)
+            continue
+        _registrar(key)(sub)
+        done.add(key)
+    return parser
 
-    p = sub.add_parser("bearing", help="Hertz constants, quasi-static state and characteristic frequencies",
+
+def _registrar(key: str):
+    """The function that adds the commands of ``COMMANDS`` registrar ``key`` to ``acbb``'s subparsers."""
+    if key.startswith("acbb_sim."):
+        import importlib
+
+        return importlib.import_module(key).register
+    return {"bearing": _register_bearing, "simulate": _register_simulate, "compare": _register_compare,
+            "grids": _register_grids, "plot": _register_plot}[key]
+
+
+def _register_bearing(sub) -> None:
+    p = sub.add_parser("bearing", help=COMMANDS["bearing"][0],
                        description="Print a bearing's Hertz constants, its quasi-static state at one speed and load "
                                    "(ring displacements; per ball contact angles, loads, centrifugal forces, "
                                    "gyroscopic moments) and its characteristic frequencies.")
@@ -202,10 +252,6 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solver_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object (units in the keys)")
     p.set_defaults(func=_cmd_bearing)
-
-    for register in _extra_commands():
-        register(sub)
-    return parser
 
 
 def _add_solver_options(p: argparse.ArgumentParser) -> None:
@@ -221,7 +267,7 @@ def _register_simulate(sub) -> None:
 
     from .generate import add_real_dir_argument
 
-    p = sub.add_parser("simulate", help="simulate one vibration signal and write it as one Parquet row",
+    p = sub.add_parser("simulate", help=COMMANDS["simulate"][0],
                        description="Simulate the ring acceleration of one bearing at one operating point, healthy "
                                    "or with one defect, and write it as a one-row Parquet file with the dataset "
                                    "row schema (optionally a PNG of the signal, spectrum and envelope spectrum). "
@@ -398,7 +444,7 @@ def _simulate_from_flags(args) -> dict:
 
 
 def _register_compare(sub) -> None:
-    p = sub.add_parser("compare", help="compare a measured recording with a simulated row (Table 6-7 metrics and more)",
+    p = sub.add_parser("compare", help=COMMANDS["compare"][0],
                        description="Compare a measured recording with one simulated row: the paper's Table 6-7 "
                                    "metrics (RMSE, MAE, SD of the error), the distance between envelope-order "
                                    "spectra, the fault-line error, kurtosis and crest factor; one JSON object.")
@@ -479,7 +525,7 @@ def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
 
 
 def _register_grids(sub) -> None:
-    p = sub.add_parser("grids", help="list the grids that ship with acbb-sim, or copy one to edit",
+    p = sub.add_parser("grids", help=COMMANDS["grids"][0],
                        description="List the shipped grid files (generate-dataset --grid NAME uses one by name, "
                                    "e.g. --grid quick), the real-data manifests and the training config; with "
                                    "--copy NAME DEST, copy a grid (and the bearing file and background manifest "
@@ -515,7 +561,7 @@ def _cmd_grids(args) -> int:
 
 
 def _register_plot(sub) -> None:
-    p = sub.add_parser("plot", help="plot one row of a generated dataset: signal, spectrum, envelope spectrum",
+    p = sub.add_parser("plot", help=COMMANDS["plot"][0],
                        description="Draw one sample of a dataset folder (generate-dataset --out DIR) as a PNG: the "
                                    "time signal, its amplitude spectrum and its squared envelope spectrum with the "
                                    "row's own fault lines (BPFO, BPFI, 2xBSF, shaft) and their harmonics marked.")
@@ -558,22 +604,6 @@ def _cmd_plot(args) -> int:
     print(f"wrote {out}: sample {args.sample_id}, {row['fault']} {row['defect_length_mm']:.3g} mm at "
           f"{row['speed_rpm']:.0f} rpm ({row['split']} split)")
     return 0
-
-
-def _extra_commands() -> list:
-    """Subcommands: simulate here; generate and train/evaluate/benchmark register themselves from their modules."""
-    import importlib
-
-    regs = [_register_simulate, _register_compare, _register_grids, _register_plot]
-    for name in ("acbb_sim.cli.generate", "acbb_sim.cli.train"):
-        try:
-            mod = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:
-                continue
-            raise
-        regs.append(mod.register)
-    return regs
 
 
 def _one_line(text: str) -> str:
@@ -726,7 +756,7 @@ def main(argv=None, parser: argparse.ArgumentParser | None = None) -> int:
 
 def _run(argv, parser) -> int:
     try:
-        args = (parser or build_parser()).parse_args(argv)
+        args = (parser or build_parser(argv)).parse_args(argv)
         return args.func(args)
     except ModuleNotFoundError as exc:
         top = (exc.name or "").partition(".")[0]

@@ -41,8 +41,10 @@ DESCRIPTION = (
 
 def register(subparsers) -> None:
     """Add the ``generate`` subcommand to ``acbb``'s subparsers."""
+    from .acbb import COMMANDS
+
     p = subparsers.add_parser(
-        "generate", help="simulate a dataset grid into labelled Parquet shards (resumable)", description=DESCRIPTION)
+        "generate", help=COMMANDS["generate"][0], description=DESCRIPTION)
     add_arguments(p)
 
 

@@ -70,11 +70,13 @@ _PRIOR_HELP = ("the prior probability of a healthy bearing each window is called
 def register(subparsers) -> None:
     """Add the ``train``, ``evaluate``, ``benchmark`` and ``sim2real`` subcommands to an ``argparse`` subparsers
     object."""
-    p = subparsers.add_parser("train", help="train the 1D-CNN fault classifier / defect-size regressor",
+    from .acbb import COMMANDS
+
+    p = subparsers.add_parser("train", help=COMMANDS["train"][0],
                               description=TRAIN_DESCRIPTION)
     add_train_arguments(p)
 
-    p = subparsers.add_parser("evaluate", help="re-evaluate a trained checkpoint on a dataset's test split",
+    p = subparsers.add_parser("evaluate", help=COMMANDS["evaluate"][0],
                               description="Score a trained checkpoint on one split of a dataset folder (the "
                                           "checkpoint's windows and normalisation), with the classical-feature "
                                           "baseline refitted beside it. Needs the 'train' extra.")
@@ -88,7 +90,7 @@ def register(subparsers) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace the results already in --out")
     p.set_defaults(func=_cmd_evaluate)
 
-    p = subparsers.add_parser("benchmark", help="evaluate a synthetic-trained model on real recordings",
+    p = subparsers.add_parser("benchmark", help=COMMANDS["benchmark"][0],
                               description="Score a model trained on simulation on real recordings (CWRU .mat "
                                           "files, or a manifest CSV of recordings with their fs [Hz] and speed "
                                           "[rpm]), each resampled to the model's training rate and cut into "
@@ -112,7 +114,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_benchmark)
 
     p = subparsers.add_parser(
-        "sim2real", help="generate a grid, train on it and benchmark on real sets, in one command",
+        "sim2real", help=COMMANDS["sim2real"][0],
         description="OUT/dataset (acbb generate, resumed if already there), OUT/run (acbb train with the "
                     "trainer's defaults and --set overrides; an ensemble with --seeds N > 1), one "
                     "OUT/report-<k>-<name> per --real (acbb benchmark), and OUT/summary.md, OUT/summary.json, "
