@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -189,9 +190,11 @@ def main(argv=None) -> int:
     from acbb_sim.cli.train import HEALTHY_PRIOR_DEFAULT, healthy_prior, key_value
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--real-dir", default=str(REAL_DIR),
+    p.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else os.environ.get("ACBB_REAL_DATA",
+                                                                                                   str(REAL_DIR)),
                    help="the real-data root, with cwru/, mfpt/ and hitsm_mfs/ (default ../shared/realdata beside "
-                        "the repository); passed to every manifest")
+                        "the repository where it exists, else ACBB_REAL_DATA, as the acbb commands read it); passed "
+                        "to every manifest")
     p.add_argument("--out", default=str(ROOT / "out" / "dev_sets"), help="work folder (datasets are reused)")
     p.add_argument("--seeds", type=int, default=1, help="models per workflow (> 1: a seed ensemble) [1]")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="training override")
