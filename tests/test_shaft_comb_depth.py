@@ -34,3 +34,12 @@ def test_depth_offset_reads_a_height_back_as_its_depth(load_script):
     # the lines of depth <= MIN_FIT_DEPTH (0.02) are left out of the fit; NaN (no such line) too
     heights[0, 0] = 99.0
     assert comb.depth_offset(heights, depths) == pytest.approx(40.0)
+
+
+def test_envelope_heights_find_a_line_at_a_mains_multiple(load_script):
+    comb = load_script("experiments/shaft_comb_depth")
+    fs, rpm = 51200.0, 900.0
+    t = np.arange(int(1.5 * fs)) / fs
+    x = np.random.default_rng(1).normal(size=t.size) * (1 + 0.1 * np.cos(2 * np.pi * 300.0 * t))
+    at, beside = comb.envelope_heights(x, fs, rpm, [300.0, 350.0])
+    assert at > 20 and beside < 10
