@@ -87,10 +87,8 @@ def run_stage(args: list[str], code: Path, numba_cache: Path, stdout: bool = Fal
             peak = max(peak, sum(p.memory_info().rss for p in [root, *root.children(recursive=True)]))
         except psutil.Error:
             pass
-        try:  # at most 0.2 s between samples; back at once when the process ends
-            proc.wait(timeout=0.2)
-        except subprocess.TimeoutExpired:
-            pass
+        # every 20 ms for the first 2 s (a short command's peak and its end), then every 0.2 s
+        time.sleep(0.02 if time.perf_counter() - t0 < 2.0 else 0.2)
     out = proc.stdout.read() if stdout else ""
     reader.join()
     wall = time.perf_counter() - t0

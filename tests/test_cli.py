@@ -220,7 +220,7 @@ def test_the_light_commands_import_neither_the_simulator_nor_the_trainer():
 
 
 def test_the_command_list_is_the_same_whichever_command_is_parsed():
-    from acbb_sim.cli.acbb import COMMANDS
+    from acbb_sim.cli.commands import COMMANDS
 
     full = build_parser()
     assert build_parser(["--help"]).format_help() == full.format_help()

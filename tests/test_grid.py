@@ -182,9 +182,6 @@ BAD = [  # (edit of BASE, or raw file text; expected fragment of the one-line me
     ("id:tone-count", _set("interference", {"tone_am": [0, 0.1]}), "interference.tone_count: required with"),
     ("id:tone-count-order", _set("interference", {"tone_count": [3, 1]}),
      "interference.tone_count: must satisfy low <= high, got [3, 1]"),
-    ("id:line-harmonics-sum", _set("interference", {"tone_count": [0, 3], "tone_am": [0, 0.2],
-                                                     "line_harmonics": [1, 3, 6], "line_harmonic_am": [0, 0.2]}),
-     "interference.line_harmonic_am: the tone depths"),
     ("id:line-harmonics-nyquist", _set("interference", {"line_harmonics": [1, 200]}),
      "interference.line_harmonics: 200 x line_hz = 12000 Hz must be < fs_hz / 2"),
     ("id:line-harmonics-int", _set("interference", {"line_harmonics": [0.5]}),
@@ -338,9 +335,15 @@ def test_tone_options_resolve_and_reach_the_samples():
     assert all(sample_config(plain, plan.conditions, i)[0].tones == () for i in range(plan.n_samples))
     assert [sample_config(plain, plan.conditions, i)[0].noise_rms_m_s2 for i in range(4)] == \
         [c.noise_rms_m_s2 for c in cfgs[:4]]
-    with pytest.raises(ValueError, match=r"tones: need frequencies in \(0, fs_hz / 2\)"):
-        SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, fs_hz=12000,
-                         tones=((100.0, 0.5), (200.0, 0.5)))
+    # depths summing past 1 are a floor amplitude |1 + sum| (simulate._tone_modulation); a negative depth or a tone
+    # at or past Nyquist is an error
+    deep = SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, fs_hz=12000,
+                            tones=((100.0, 0.6), (200.0, 0.6)))
+    assert deep.tones == ((100.0, 0.6), (200.0, 0.6))
+    for bad in (((100.0, -0.1),), ((6000.0, 0.1),)):
+        with pytest.raises(ValueError, match=r"tones: need frequencies in \(0, fs_hz / 2\) and depths >= 0"):
+            SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, fs_hz=12000,
+                             tones=bad)
     with pytest.raises(ValueError, match=r"tones: must be \(frequency_hz, depth\) pairs"):
         SimulationConfig(bearing=g.bearing, speed_rpm=1797, radial_load_n=300, axial_load_n=0, tones=(5.0,))
 

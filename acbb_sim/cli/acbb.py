@@ -4,8 +4,8 @@ Every user error (bad flag, bad file, impossible geometry) ends in one line on s
 exit status, never a traceback; so does an error a library (pyarrow, torch) raises about a file it reads or writes
 (a damaged shard or checkpoint): ``acbb: error: FILE: what`` (``acbb_sim.dataset.checks.library_error``). The simulator
 and the trainer (NumPy, SciPy, numba, torch) are imported by the commands that use them, not by this module, and
-the parser builds the options of the command being run only (``COMMANDS``): ``acbb --version``, ``acbb --help`` and
-``acbb grids`` answer at once.
+the parser builds the options of the command being run only: ``acbb --version``, ``acbb --help`` and
+``acbb grids`` answer at once (``acbb_sim.cli.commands``).
 """
 
 from __future__ import annotations
@@ -75,77 +75,6 @@ def _nonneg(name):
 
 # acbb bearing ---------------------------------------------------------------------------------
 
-def bearing_report(bearing, speed_rpm: float, axial_load_n: float, radial_load_n: float,
-                   race_control: str = "outer", gyro_sign: str = "harris") -> dict:
-    """The JSON object of ``acbb bearing --json`` (units in the keys)."""
-    import numpy as np
-
-    from acbb_sim.physics.hertz import bearing_hertz_constants
-    from acbb_sim.physics.kinematics import kinematic_frequencies
-    from acbb_sim.physics.quasi_static import solve_quasi_static
-
-    h = bearing_hertz_constants(bearing)
-    s = solve_quasi_static(bearing, speed_rpm, axial_load_n, radial_load_n, race_control=race_control,
-                           gyro_sign=gyro_sign)
-    b = s.balls
-
-    def lst(x, scale=1.0):
-        return [float(v) * scale for v in np.asarray(x)]
-
-    kin = kinematic_frequencies(bearing, speed_rpm)
-    return {
-        "bearing": bearing.name,
-        "speed_rpm": speed_rpm,
-        "axial_load_n": axial_load_n,
-        "radial_load_n": radial_load_n,
-        "race_control": race_control,
-        "gyro_sign": gyro_sign,
-        "hertz": {"k_inner_n_m15": h.k_inner, "k_outer_n_m15": h.k_outer, "k_total_n_m15": h.k_total},
-        "ring": {"axial_displacement_m": s.axial_displacement, "radial_displacement_m": s.radial_displacement,
-                 "reaction_moment_n_m": s.moment},
-        "balls": {
-            "azimuth_deg": lst(np.degrees(s.azimuth)),
-            "contact_angle_inner_deg": lst(np.degrees(b.alpha_i)),
-            "contact_angle_outer_deg": lst(np.degrees(b.alpha_o)),
-            "load_inner_n": lst(b.Q_i),
-            "load_outer_n": lst(b.Q_o),
-            "centrifugal_force_n": lst(b.F_c),
-            "gyroscopic_moment_n_m": lst(b.M_g),
-            "orbit_speed_ratio": lst(b.orbit_ratio),
-            "spin_speed_ratio": lst(b.spin_ratio),
-            "race_control_ratio": [float(v) if np.isfinite(v) else None for v in s.race_control_ratio],
-            "status": s.ball_status,
-        },
-        "cage_speed_ratio": s.cage_speed_ratio,
-        "frequencies_hz": {k: s.frequencies_hz[k] for k in ("shaft", "ftf", "bpfo", "bpfi", "bsf")},
-        "kinematic_frequencies_hz": {k: kin[k] for k in ("shaft", "ftf", "bpfo", "bpfi", "bsf")},
-        "notes": list(bearing.notes) + list(s.notes),
-    }
-
-
-def _print_bearing_table(rep: dict) -> None:
-    h, r = rep["hertz"], rep["ring"]
-    print(f"Bearing {rep['bearing']}  at {rep['speed_rpm']:g} rpm, Fa = {rep['axial_load_n']:g} N, "
-          f"Fr = {rep['radial_load_n']:g} N  ({rep['race_control']} raceway control, M_g {rep['gyro_sign']})")
-    print(f"Hertz constants [N/m^1.5]: K_i = {h['k_inner_n_m15']:.4e}  K_o = {h['k_outer_n_m15']:.4e}  "
-          f"K = {h['k_total_n_m15']:.4e}")
-    print(f"Ring: axial {r['axial_displacement_m'] * 1e6:.3f} um, radial {r['radial_displacement_m'] * 1e6:.3f} um")
-    print(f"{'ball':>4} {'psi deg':>8} {'a_i deg':>8} {'a_o deg':>8} {'Q_i N':>8} {'Q_o N':>8} {'F_c N':>7} "
-          f"{'M_g mNm':>8} {'status':>10}")
-    b = rep["balls"]
-    for k in range(len(b["azimuth_deg"])):
-        print(f"{k:4d} {b['azimuth_deg'][k]:8.2f} {b['contact_angle_inner_deg'][k]:8.3f} "
-              f"{b['contact_angle_outer_deg'][k]:8.3f} {b['load_inner_n'][k]:8.2f} {b['load_outer_n'][k]:8.2f} "
-              f"{b['centrifugal_force_n'][k]:7.2f} {b['gyroscopic_moment_n_m'][k] * 1e3:8.3f} {b['status'][k]:>10}")
-    print(f"Cage speed ratio {rep['cage_speed_ratio']:.5f}")
-    print(f"{'':14}{'shaft':>10}{'FTF':>10}{'BPFO':>10}{'BPFI':>10}{'BSF':>10}  [Hz]")
-    for label, key in (("quasi-static", "frequencies_hz"), ("kinematic", "kinematic_frequencies_hz")):
-        f = rep[key]
-        print(f"{label:14}" + "".join(f"{f[k]:10.2f}" for k in ("shaft", "ftf", "bpfo", "bpfi", "bsf")))
-    for note in rep["notes"]:
-        print("note:", note)
-
-
 def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, speed_rpm: float | None = None,
                           fs_hz: float | None = None, fault: str | None = None,
                           defect_length_mm: float | None = None) -> None:
@@ -169,6 +98,8 @@ def _warn_operating_point(bearing, radial_load_n: float, axial_load_n: float, sp
 def _cmd_bearing(args) -> int:
     bearing = _bearing_from_args(args)
     _warn_operating_point(bearing, args.radial_load_n, args.axial_load_n, args.speed_rpm)
+    from .bearing_report import bearing_report, print_bearing_table
+
     rep = bearing_report(bearing, args.speed_rpm, args.axial_load_n, args.radial_load_n,
                          args.race_control, args.gyro_sign)
     if args.json:
@@ -176,7 +107,7 @@ def _cmd_bearing(args) -> int:
 
         print(json_text(rep))
     else:
-        _print_bearing_table(rep)
+        print_bearing_table(rep)
     return 0
 
 
@@ -186,29 +117,12 @@ def _version() -> str:
     return f"acbb-sim {__version__}"
 
 
-COMMANDS = {
-    "bearing": ("Hertz constants, quasi-static state and characteristic frequencies", "bearing"),
-    "simulate": ("simulate one vibration signal and write it as one Parquet row", "simulate"),
-    "compare": ("compare a measured recording with a simulated row (Table 6-7 metrics and more)", "compare"),
-    "grids": ("list the grids that ship with acbb-sim, or copy one to edit", "grids"),
-    "plot": ("plot one row of a generated dataset: signal, spectrum, envelope spectrum", "plot"),
-    "generate": ("simulate a dataset grid into labelled Parquet shards (resumable)", "acbb_sim.cli.generate"),
-    "train": ("train the 1D-CNN fault classifier / defect-size regressor", "acbb_sim.cli.train"),
-    "evaluate": ("re-evaluate a trained checkpoint on a dataset's test split", "acbb_sim.cli.train"),
-    "benchmark": ("evaluate a synthetic-trained model on real recordings", "acbb_sim.cli.train"),
-    "sim2real": ("generate a grid, train on it and benchmark on real sets, in one command", "acbb_sim.cli.train"),
-}
-"""The subcommands in the order of ``acbb --help``: name -> (its one-line help, its registrar: a function of this
-module or a module with ``register(subparsers)``). A registrar builds its commands' options and imports what they
-need (the simulator, the trainer); only the registrar of the command being run is called, the other commands are
-listed from this table, so that ``acbb --help``, ``acbb grids`` and ``acbb bearing`` answer without importing either.
-"""
-
-
 def build_parser(argv=None) -> argparse.ArgumentParser:
     """``acbb``'s parser. ``argv`` None: every command with its options (the docs, the tests); else the options of
     the command ``argv`` names only, every other command a name and a help line."""
     import importlib.util
+
+    from .commands import COMMANDS
 
     parser = _Parser(prog="acbb", description="Physics-based synthetic vibration of faulty ball bearings: simulate "
                      "labelled datasets, train a fault classifier on them, score it on real recordings.")
@@ -230,6 +144,12 @@ def build_parser(argv=None) -> argparse.ArgumentParser:
     return parser
 
 
+def _help(name: str) -> str:
+    from .commands import COMMANDS
+
+    return COMMANDS[name][0]
+
+
 def _registrar(key: str):
     """The function that adds the commands of ``COMMANDS`` registrar ``key`` to ``acbb``'s subparsers."""
     if key.startswith("acbb_sim."):
@@ -241,7 +161,7 @@ def _registrar(key: str):
 
 
 def _register_bearing(sub) -> None:
-    p = sub.add_parser("bearing", help=COMMANDS["bearing"][0],
+    p = sub.add_parser("bearing", help=_help("bearing"),
                        description="Print a bearing's Hertz constants, its quasi-static state at one speed and load "
                                    "(ring displacements; per ball contact angles, loads, centrifugal forces, "
                                    "gyroscopic moments) and its characteristic frequencies.")
@@ -267,7 +187,7 @@ def _register_simulate(sub) -> None:
 
     from .generate import add_real_dir_argument
 
-    p = sub.add_parser("simulate", help=COMMANDS["simulate"][0],
+    p = sub.add_parser("simulate", help=_help("simulate"),
                        description="Simulate the ring acceleration of one bearing at one operating point, healthy "
                                    "or with one defect, and write it as a one-row Parquet file with the dataset "
                                    "row schema (optionally a PNG of the signal, spectrum and envelope spectrum). "
@@ -444,7 +364,7 @@ def _simulate_from_flags(args) -> dict:
 
 
 def _register_compare(sub) -> None:
-    p = sub.add_parser("compare", help=COMMANDS["compare"][0],
+    p = sub.add_parser("compare", help=_help("compare"),
                        description="Compare a measured recording with one simulated row: the paper's Table 6-7 "
                                    "metrics (RMSE, MAE, SD of the error), the distance between envelope-order "
                                    "spectra, the fault-line error, kurtosis and crest factor; one JSON object.")
@@ -525,7 +445,7 @@ def _warn_mismatch(row: dict, real_path, bearing, rpm: float) -> None:
 
 
 def _register_grids(sub) -> None:
-    p = sub.add_parser("grids", help=COMMANDS["grids"][0],
+    p = sub.add_parser("grids", help=_help("grids"),
                        description="List the shipped grid files (generate-dataset --grid NAME uses one by name, "
                                    "e.g. --grid quick), the real-data manifests and the training config; with "
                                    "--copy NAME DEST, copy a grid (and the bearing file and background manifest "
@@ -561,7 +481,7 @@ def _cmd_grids(args) -> int:
 
 
 def _register_plot(sub) -> None:
-    p = sub.add_parser("plot", help=COMMANDS["plot"][0],
+    p = sub.add_parser("plot", help=_help("plot"),
                        description="Draw one sample of a dataset folder (generate-dataset --out DIR) as a PNG: the "
                                    "time signal, its amplitude spectrum and its squared envelope spectrum with the "
                                    "row's own fault lines (BPFO, BPFI, 2xBSF, shaft) and their harmonics marked.")

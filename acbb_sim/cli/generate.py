@@ -41,7 +41,7 @@ DESCRIPTION = (
 
 def register(subparsers) -> None:
     """Add the ``generate`` subcommand to ``acbb``'s subparsers."""
-    from .acbb import COMMANDS
+    from .commands import COMMANDS
 
     p = subparsers.add_parser(
         "generate", help=COMMANDS["generate"][0], description=DESCRIPTION)

@@ -70,7 +70,7 @@ _PRIOR_HELP = ("the prior probability of a healthy bearing each window is called
 def register(subparsers) -> None:
     """Add the ``train``, ``evaluate``, ``benchmark`` and ``sim2real`` subcommands to an ``argparse`` subparsers
     object."""
-    from .acbb import COMMANDS
+    from .commands import COMMANDS
 
     p = subparsers.add_parser("train", help=COMMANDS["train"][0],
                               description=TRAIN_DESCRIPTION)
