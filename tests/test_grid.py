@@ -580,3 +580,13 @@ def test_a_grid_may_give_the_floor_a_comb_whose_depths_sum_past_1():
     d["interference"] = {"shaft_harmonics": list(range(1, 17)), "shaft_harmonic_am": [0, 0.1]}
     g = grid_from_dict(d)
     assert len(g.interference.shaft_harmonics) * g.interference.shaft_harmonic_am.high == pytest.approx(1.6)
+
+
+def test_a_missing_bearing_file_names_where_it_was_looked_for(tmp_path):
+    d = copy.deepcopy(CHEAP_GRID)
+    d["bearing"] = "real/nope.yaml"  # a path relative to the grid file, as the shipped MFPT grid's
+    (tmp_path / "g.yaml").write_text(yaml.safe_dump(d))
+    with pytest.raises(GridError, match=r"bearing: bearing file not found: real/nope.yaml \(looked for beside the "
+                                        r"grid file, in .*, and in the working folder\)") as e:
+        load_grid(tmp_path / "g.yaml")
+    assert str(tmp_path.resolve()) in str(e.value)

@@ -453,6 +453,8 @@ def _bearing(v, base_dir: Path | None, key="bearing") -> tuple[Bearing, str]:
         return load_bearing(v), v
     except BearingError as exc:
         msg = str(exc)
+        if msg.startswith("bearing file not found") and base_dir is not None and not Path(v).is_absolute():
+            msg += f" (looked for beside the grid file, in {base_dir.resolve()}, and in the working folder)"
         raise GridError(msg if msg.startswith((f"{key}.", f"{key}:")) else f"{key}: {msg}") from None
 
 
