@@ -69,6 +69,18 @@ def test_ses_of_am_carrier_peaks_at_modulation_frequency(band):
     assert_allclose(ses[np.argmin(np.abs(freqs - 137.0))], 0.5, rtol=0.05)
 
 
+def test_ses_window_keeps_a_line_between_two_bins():
+    # fm 137.5 Hz falls half-way between the 1 Hz bins of 1 s: unwindowed it spreads over the two (scalloping of a
+    # boxcar, 3.9 dB), under a Hann window it reads nearer its height (1.4 dB); the window's gain is divided out
+    x = _am_signal(fm=137.5)
+    freqs, plain = squared_envelope_spectrum(x, FS)
+    _, hann = squared_envelope_spectrum(x, FS, window="hann")
+    near = np.abs(freqs - 137.5) < 1.0
+    assert plain[near].max() == pytest.approx(0.5 * 0.637, rel=0.05)  # sinc(1/2) = 2/pi
+    assert hann[near].max() == pytest.approx(0.5 * 0.849, rel=0.05)  # Hann's scalloping at half a bin
+    assert np.array_equal(plain, squared_envelope_spectrum(x, FS, window=None)[1])
+
+
 @pytest.mark.parametrize(
     "band, match",
     [

@@ -145,7 +145,7 @@ def prewhiten(x, window="hann") -> np.ndarray:
 
 
 def squared_envelope_spectrum(
-    x, fs: float, band: tuple[float, float] | None = None, filter_order: int = 4
+    x, fs: float, band: tuple[float, float] | None = None, filter_order: int = 4, window=None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Squared envelope spectrum (SES), optionally of a band-passed signal.
 
@@ -155,9 +155,9 @@ def squared_envelope_spectrum(
        effective order is ``2 * filter_order`` and the phase is zero);
     2. analytic signal ``x_a = x + j H{x}`` (:func:`scipy.signal.hilbert`);
     3. squared envelope ``e = |x_a|^2``, with its mean removed so the DC bin does not dominate;
-    4. ``ses = |rfft(e)| / n``.
+    4. ``ses = |rfft(w e)| / sum(w)``, ``w`` the window (none by default: ``|rfft(e)| / n``).
 
-    No window is applied. Note the normalisation: for ``x = (1 + m cos(2 pi f_m t)) cos(2 pi f_c t)`` the
+    Note the normalisation: for ``x = (1 + m cos(2 pi f_m t)) cos(2 pi f_c t)`` the
     squared envelope contains ``2 m cos(2 pi f_m t)``, which shows as ``m`` at ``f_m`` (half the cosine
     amplitude, since the spectrum is not doubled).
 
@@ -173,6 +173,10 @@ def squared_envelope_spectrum(
     filter_order : int, optional
         Order of the Butterworth band-pass prototype (:func:`scipy.signal.butter`, ``output="sos"``),
         applied with :func:`scipy.signal.sosfiltfilt`. Default 4.
+    window : str, tuple or None, optional
+        Window on the squared envelope before its transform (:func:`scipy.signal.get_window`, periodic form, as
+        :func:`amplitude_spectrum`), e.g. ``"hann"`` where a line between two bins should keep its height. ``None``
+        (default): none.
 
     Returns
     -------
@@ -204,7 +208,11 @@ def squared_envelope_spectrum(
     # Randall & Antoni 2011: squared magnitude of the analytic signal (squared envelope).
     env2 = np.abs(scipy.signal.hilbert(x, axis=-1)) ** 2
     env2 -= np.mean(env2, axis=-1, keepdims=True)
-    ses = np.abs(scipy.fft.rfft(env2, axis=-1)) / n
+    if window is None:
+        ses = np.abs(scipy.fft.rfft(env2, axis=-1)) / n
+    else:
+        w = scipy.signal.get_window(window, n, fftbins=True)
+        ses = np.abs(scipy.fft.rfft(env2 * w, axis=-1)) / np.sum(w)
     return scipy.fft.rfftfreq(n, d=1.0 / fs), ses
 
 

@@ -49,21 +49,21 @@ REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 def envelope_heights(x: np.ndarray, fs_hz: float, speed_rpm: float, freqs_hz) -> np.ndarray:
     """Heights of the envelope lines at ``freqs_hz`` over their local floor [dB], shape (k,).
 
-    The squared envelope of ``x`` band-passed to ``BAND`` (Randall & Antoni, MSSP 25 (2011) 485), Hann-windowed; at each
+    The squared envelope spectrum of ``x`` band-passed to ``BAND`` (Randall & Antoni, MSSP 25 (2011) 485; Hann window,
+    ``acbb_sim.physics.spectra.squared_envelope_spectrum``), as power; at each
     frequency the largest bin within ``LINE_HALF_WIDTH`` shaft orders over the median bin ``FLOOR_RING`` orders away.
 
     Parameters
     ----------
     x : (n,) float, the signal [any unit];  fs_hz : float [Hz];  speed_rpm : float [rev/min];  freqs_hz : (k,) [Hz]
     """
-    from scipy.signal import butter, hilbert, sosfiltfilt
+    from acbb_sim.physics.spectra import squared_envelope_spectrum
 
     fr = speed_rpm / 60.0
-    sos = butter(4, [BAND[0] * fs_hz, BAND[1] * fs_hz], btype="band", fs=fs_hz, output="sos")
-    e = np.abs(hilbert(sosfiltfilt(sos, np.asarray(x, float)))) ** 2
-    e = e - e.mean()
-    s = np.abs(np.fft.rfft(e * np.hanning(len(e)))) ** 2
-    orders = np.fft.rfftfreq(len(e), 1.0 / fs_hz) / fr
+    freqs, s = squared_envelope_spectrum(np.asarray(x, float), fs_hz, (BAND[0] * fs_hz, BAND[1] * fs_hz),
+                                         window="hann")
+    s = s**2  # power
+    orders = freqs / fr
     out = np.empty(len(freqs_hz))
     for k, f in enumerate(freqs_hz):
         dist = np.abs(orders - f / fr)
