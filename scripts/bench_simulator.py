@@ -58,7 +58,11 @@ integration, resampling, writing; the numba cache warmed by one untimed run firs
 case, in three interleaved rounds: the ratio of the two s/s per round, and its median; beside it the same
 simulation called in a warm process (``acbb_sim.dataset.simulate.simulate``: no start-up, imports or cache
 loading). The peer's s/s is per integrated second (its settling counted), the process's per recorded second (its
-settling, start-up and writing not subtracted), so the ratio is the user's, not flattered.
+settling, start-up and writing not subtracted), so the ratio is the user's, not flattered. Two lower bounds are
+timed in the same rounds: a fresh process that imports numpy and numba and calls one trivial cached ``njit`` function
+(numba's import and its first dispatch, which any numba-based process pays), and one that imports what ``acbb
+simulate`` imports and simulates nothing; each is printed as the highest ratio a process costing that much could
+reach.
 
 Run from the repository root::
 
@@ -394,9 +398,18 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
            "--fault", "outer_race", "--defect-length-mm", f"{PROCESS_LENGTH * 1e3:g}", "--duration-s",
            f"{duration:g}", "--fs-hz", f"{FS:.0f}", "--seed", str(SEED), "--out", str(out / "row.parquet")]
 
-    def process_s() -> float:
+    # Two lower bounds in the same rounds: a process that starts Python, imports numpy and numba and calls one
+    # trivial cached njit function (the least any numba-based process costs), and one that also imports what
+    # ``acbb simulate`` imports (the simulator, its scipy parts, pyarrow) and simulates nothing.
+    (out / "numba_floor.py").write_text("import numba\nimport numpy as np\n\n\n@numba.njit(cache=True)\n"
+                                        "def f(x):\n    return x.sum()\n\n\nf(np.zeros(3))\n")
+    floor_cmd = [sys.executable, str(out / "numba_floor.py")]
+    import_cmd = [sys.executable, "-c", "import acbb_sim.cli.acbb, acbb_sim.dataset.simulate, pyarrow.parquet, "
+                  "pandas"]
+
+    def process_s(command=cmd) -> float:
         t0 = time.perf_counter()
-        subprocess.run(cmd, check=True, capture_output=True)
+        subprocess.run(command, check=True, capture_output=True)
         return time.perf_counter() - t0
 
     bearing = get_preset("qin2020")
@@ -413,11 +426,14 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
     cfg = SimulationConfig(bearing=bearing, speed_rpm=PROCESS_RPM, radial_load_n=LOADS[1], axial_load_n=LOADS[0],
                            fault="outer_race", defect_length_mm=PROCESS_LENGTH * 1e3, duration_s=duration, fs_hz=FS,
                            seed=SEED)
-    ratios, procs, peers, inproc = [], [], [], []
+    ratios, procs, peers, inproc, floors, imports = [], [], [], [], [], []
     try:
         warm = process_s()  # compiles on a cold cache, loads it on a warm one: not timed
+        process_s(floor_cmd)  # compiles the trivial function into its cache: not timed
         simulate(cfg)  # loads the kernel into this process: not timed
         for r in range(n_rep):
+            floors.append(process_s(floor_cmd))
+            imports.append(process_s(import_cmd))
             proc = process_s() / duration
             peer = plain_peer_run(bearing, qs, defect, t_ivp, transit, PLAIN_TOLERANCES["tight"])[0] / peer_span
             inproc.append(_timed(simulate, cfg)[1] / duration)
@@ -434,6 +450,12 @@ def _print_process(t_ivp: float, duration: float, n_rep: int = 3) -> None:
           f"{max(ratios):.0f}); in a warm process {statistics.median(inproc):.3f} s/s, ratio "
           f"{statistics.median(p / i for p, i in zip(peers, inproc, strict=True)):.0f}; yardstick after "
           f"{machine_speed_s():.2f} s")
+    floor, imported, peer = statistics.median(floors), statistics.median(imports), statistics.median(peers)
+    print(f"lower bounds of a fresh process, medians: Python + numpy + numba calling one trivial cached function "
+          f"{floor:.3f} s ({floor / duration:.3f} s/s over {duration:g} s: a numba-based process reaches at most "
+          f"ratio {peer / (floor / duration):.0f}); with acbb simulate's imports and no simulation {imported:.3f} s "
+          f"(at most ratio {peer / (max(imported, floor) / duration):.0f}); the whole process "
+          f"{statistics.median(procs) * duration:.3f} s")
 
 
 def _print_rule_table(t_fast: float, t_err: float, ivp: dict) -> None:

@@ -370,6 +370,13 @@ def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
     summary = (tmp_path / "all" / "report" / "summary.md").read_text()
     assert "| healthy recall | false alarms |" in summary
     assert f"false alarms {m['false_alarm_rate']:.3f}" in summary
+    # the rate's exact interval over the healthy windows, and how many recordings they come from
+    from training.evaluate import binomial_interval
+
+    low, high = binomial_interval(m["n_false_alarms"], m["n_healthy_windows"])
+    assert m["false_alarm_interval"] == pytest.approx([low, high])
+    assert f"exact 95 % interval is {low:.3f}-{high:.3f}" in summary
+    assert f"{m['n_healthy_recordings']} healthy recording" in summary
 
 
 def test_benchmark_without_healthy_windows_has_no_false_alarm_rate(tiny_model, tmp_path):

@@ -82,6 +82,11 @@ def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_
     # with a set missing has none
     ceiling = "the five sets: mean balanced accuracy's ceiling (labels their spectra contradict all missed)"
     assert lines[ceiling] == [f"{(0.8 + 0.9 + 0.8 + 1 + 1) / 5:.3f}", "- |"]
+    # a summary that holds the counts: the false-alarm cell gives them and the exact interval
+    rows[2] |= {"n_false_alarms": 2, "n_healthy_windows": 30, "false_alarm_interval": [0.008, 0.221]}
+    first.write_text(json.dumps({"rows": rows}))
+    assert dev.main(["--targets", str(first)]) == 0
+    assert "| CWRU 48k DE: false alarms <= 0.05 | 0.060 short (2 of 30; 95 % 0.008-0.221) |" in capsys.readouterr().out
     rows[2]["label_consistent"] = {}  # a summary from before the figure: none either
     first.write_text(json.dumps({"rows": rows}))
     assert dev.main(["--targets", str(first)]) == 0

@@ -153,6 +153,30 @@ def test_alarm_scores_against_a_hand_counted_confusion_matrix():
     assert none["false_alarm_rate"] is None and none["healthy_recall"] is None and none["n_false_alarms"] == 0
     assert none["missed_fault_rate"] == pytest.approx(0.5)
     assert alarm_scores([0, 0], [0, 3], labels)["missed_fault_rate"] is None
+    assert none["false_alarm_interval"] is None
+    low, high = a["false_alarm_interval"]
+    assert low < 3 / 5 < high
+
+
+def test_binomial_interval_meets_its_defining_tails():
+    """Clopper-Pearson: at ``low`` k or more events have probability 2.5 %, at ``high`` k or fewer (checked by the
+    binomial law itself, not the beta quantiles the function uses); the closed forms at k = 0 and k = n."""
+    from scipy.stats import binom
+
+    from training.evaluate import binomial_interval
+
+    for k, n in ((2, 45), (3, 45), (1, 30), (7, 10)):
+        low, high = binomial_interval(k, n)
+        assert low < k / n < high
+        assert binom.sf(k - 1, n, low) == pytest.approx(0.025, rel=1e-6)
+        assert binom.cdf(k, n, high) == pytest.approx(0.025, rel=1e-6)
+    # no event in 30 trials: [0, 1 - 0.025 ** (1 / 30)] = [0, 0.1157]; all events: the mirror image
+    assert binomial_interval(0, 30) == pytest.approx((0.0, 1 - 0.025 ** (1 / 30)), abs=1e-12)
+    assert binomial_interval(30, 30) == pytest.approx((0.025 ** (1 / 30), 1.0), abs=1e-12)
+    # the figures the false-alarm target reads: 2 and 3 of 45 healthy windows overlap almost wholly
+    assert binomial_interval(2, 45) == pytest.approx((0.0054, 0.1515), abs=5e-4)
+    with pytest.raises(ValueError, match="k=5, n=3"):
+        binomial_interval(5, 3)
 
 
 def test_size_rank_scores_per_class():

@@ -380,6 +380,17 @@ def _prior_line(m: dict) -> str:
             f"the rest (Bayes' rule; `--healthy-prior none`: the training prior).")
 
 
+def _interval_line(m: dict) -> str:
+    """The false-alarm rate's exact 95 % interval, with what it assumes (``evaluate.binomial_interval``)."""
+    iv = m.get("false_alarm_interval")
+    if iv is None:
+        return ""
+    rec = m.get("n_healthy_recordings")
+    return (f" Taking the windows as independent, its exact 95 % interval is {iv[0]:.3f}-{iv[1]:.3f}; they come from "
+            f"{rec if rec is not None else 'an unknown number of'} healthy recording{'' if rec == 1 else 's'}, "
+            f"so the uncertainty is wider.")
+
+
 def _summary(m: dict) -> str:
     base_alarms = m.get("baseline_envelope_false_alarm_rate")
     lines = [f"# Sim-to-real benchmark: {m['real']}", "",
@@ -414,7 +425,8 @@ def _summary(m: dict) -> str:
     if m.get("n_healthy_windows"):
         lines += ["", f"Healthy windows: {m['n_healthy_windows']}; healthy recall {m['healthy_recall']:.3f}, "
                       f"**false alarms {m['false_alarm_rate']:.3f}** ({m['n_false_alarms']} healthy windows called "
-                      f"faulty; envelope baseline {_score(m.get('baseline_envelope_false_alarm_rate'))})."]
+                      f"faulty; envelope baseline {_score(m.get('baseline_envelope_false_alarm_rate'))})."
+                      + _interval_line(m)]
     else:
         lines += ["", "No healthy recording: the false-alarm rate is not measured on this set."]
     if m.get("missed_fault_rate") is not None:

@@ -25,7 +25,7 @@ from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
 __all__ = ["pool_members", "HEALTHY_PRIOR", "training_prior", "shift_prior", "fit_temperature", "calibrated_nll",
-           "report", "alarm_scores", "size_rank_scores", "predict", "per_recording",
+           "report", "alarm_scores", "binomial_interval", "size_rank_scores", "predict", "per_recording",
            "recording_metrics", "baseline", "plot_confusion",
            "load_checkpoint", "weights_sha256", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics",
            "ensemble_report", "evaluate_checkpoint"]
@@ -208,6 +208,8 @@ def alarm_scores(y_true, y_pred, labels) -> dict:
         ``n_healthy_windows``; ``healthy_recall``, the share of healthy windows called healthy, and
         ``false_alarm_rate``, the share called faulty (any fault class; 1 - the recall), with ``n_false_alarms``;
         ``missed_fault_rate``, the share of faulty windows called healthy. A rate over no window is None, not 0.
+        ``false_alarm_interval``: the exact 95 % interval of the false-alarm rate ([low, high],
+        :func:`binomial_interval`), None without healthy windows.
     """
     y_true, y_pred = np.asarray(y_true), np.asarray(y_pred)
     h = list(labels).index("healthy")
@@ -217,7 +219,31 @@ def alarm_scores(y_true, y_pred, labels) -> dict:
     return {"n_healthy_windows": n_h, "n_false_alarms": alarms,
             "healthy_recall": (n_h - alarms) / n_h if n_h else None,
             "false_alarm_rate": alarms / n_h if n_h else None,
+            "false_alarm_interval": list(binomial_interval(alarms, n_h)) if n_h else None,
             "missed_fault_rate": float(np.sum(~healthy & (y_pred == h))) / n_f if n_f else None}
+
+
+def binomial_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """The exact (Clopper-Pearson) interval of a rate from ``k`` events in ``n`` trials.
+
+    Clopper & Pearson, Biometrika 26 (1934) 404: ``low`` is the rate at which ``k`` or more events have probability
+    ``(1 - level) / 2``, ``high`` the rate at which ``k`` or fewer have it; by the beta-binomial identity
+    ``low = B^-1((1 - level) / 2; k, n - k + 1)`` and ``high = B^-1((1 + level) / 2; k + 1, n - k)`` (0 for ``k =
+    0``, 1 for ``k = n``). The trials are taken as independent; the windows of one recording are not, so for
+    windows the interval is a lower bound of the uncertainty: the figure it qualifies rests on few recordings.
+
+    Returns
+    -------
+    (low, high) : tuple of float, dimensionless, 0 <= low <= k / n <= high <= 1
+    """
+    from scipy.stats import beta
+
+    if not 0 <= k <= n or n < 1:
+        raise ValueError(f"binomial_interval: need 0 <= k <= n and n >= 1, got k={k}, n={n}")
+    tail = (1.0 - level) / 2.0
+    low = 0.0 if k == 0 else float(beta.ppf(tail, k, n - k + 1))
+    high = 1.0 if k == n else float(beta.ppf(1.0 - tail, k + 1, n - k))
+    return low, high
 
 
 def size_rank_scores(y_true, size_true_mm, size_pred_mm, labels) -> dict:

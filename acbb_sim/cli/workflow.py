@@ -199,7 +199,8 @@ def _row(k: int, spec: str, report: Path, m: dict) -> dict:
         "accuracy": m["accuracy"], "macro_f1": m["macro_f1"], "balanced_accuracy": m.get("balanced_accuracy"),
         "baseline_envelope_accuracy": m["baseline_envelope_accuracy"],
         "healthy_recall": m.get("healthy_recall"), "false_alarm_rate": m.get("false_alarm_rate"),
-        "n_healthy_windows": m.get("n_healthy_windows"),
+        "n_healthy_windows": m.get("n_healthy_windows"), "n_false_alarms": m.get("n_false_alarms"),
+        "false_alarm_interval": m.get("false_alarm_interval"),  # exact 95 %, windows taken as independent
         "label_consistent_accuracy": lc.get("accuracy") if isinstance(lc, dict) else None,
         "label_consistent": lc if isinstance(lc, dict) else None,  # the subset's figures (benchmark metrics)
         # the all-window accuracy of a model right on every label-consistent window and on none of the others

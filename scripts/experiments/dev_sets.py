@@ -161,6 +161,17 @@ def mean_balanced_ceiling(rows: list[dict]) -> float | None:
     return None if any(v is None for v in values) else sum(values) / len(values)
 
 
+def _alarm_count(rows: list[dict], name: str, figure: str) -> str:
+    """Beside a false-alarm figure: the windows it counts and its exact 95 % interval (windows taken as independent;
+    ``training.evaluate.binomial_interval``), which show how far one window moves it; empty for other figures and
+    for summaries written before the benchmark gave them."""
+    row = {r["set"]: r for r in rows}.get(name) or {}
+    k, n, iv = row.get("n_false_alarms"), row.get("n_healthy_windows"), row.get("false_alarm_interval")
+    if figure != "false_alarm_rate" or None in (k, n, iv):
+        return ""
+    return f" ({k} of {n}; 95 % {iv[0]:.3f}-{iv[1]:.3f})"
+
+
 def target_table(records: dict[str, dict]) -> list[str]:
     """Markdown lines: one row per target, one column per summary (``{column title: dev_sets summary}``), each
     figure with "met" or "short"; the last rows count the targets met per column and give the ceiling the labels
@@ -177,7 +188,7 @@ def target_table(records: dict[str, dict]) -> list[str]:
                 continue
             ok = v >= bound if at_least else v <= bound
             met[title] += ok
-            cells.append(f"{v:.3f} {'met' if ok else 'short'}")
+            cells.append(f"{v:.3f} {'met' if ok else 'short'}{_alarm_count(records[title]['rows'], name, figure)}")
         lines.append(f"| {name}: {what} {'>=' if at_least else '<='} {bound:g} | {' | '.join(cells)} |")
     lines.append(f"| targets met (of {len(TARGETS)}) | {' | '.join(str(met[t]) for t in titles)} |")
     ceilings = [mean_balanced_ceiling(records[t]["rows"]) for t in titles]
