@@ -6,7 +6,8 @@ output, a column, the random streams). It is part of every grid fingerprint, so 
 format version is never resumed, and ``tests/test_format_version.py`` fails when a fixed seed's output changes while
 it stays the same. What each version changed, and when, is in ``CHANGELOG.md`` at the repository root."""
 
-API = ("simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model")
+API = ("simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model",
+       "diagnose_recordings")
 """The Python API (:mod:`acbb_sim.cli.api`), re-exported here and imported on first use: ``import acbb_sim`` stays
 light (``acbb --version`` reads this module alone)."""
 

@@ -82,3 +82,11 @@ def test_generate_load_train_benchmark(tmp_path):
 
     assert m["healthy_prior"] == HEALTHY_PRIOR and m["n_windows"] == 2 * (3000 // 512)
     assert (tmp_path / "report" / "summary.md").is_file()
+    # the same recordings unlabelled: one decision each, its windows those the benchmark scored
+    d = acbb_sim.diagnose_recordings(tmp_path / "run", [tmp_path / "r0.npy", tmp_path / "r1.npy"], fs_hz=12000,
+                                     speed_rpm=1797)
+    assert [r["n_windows"] for r in d] == [3000 // 512] * 2
+    for r, per in zip(d, m["per_recording"], strict=True):
+        votes = sorted(per["predicted"].values())
+        assert r["decision_share"] == votes[-1] / per["n_windows"]
+        assert votes[-1] == votes[-2] or r["decision"] == per["majority_vote"]  # a tie may go either way there

@@ -43,7 +43,7 @@ from .evaluate import (
 )
 from .model import reestimate_batchnorm
 
-__all__ = ["benchmark", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
+__all__ = ["benchmark", "window_calls", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
 
 
 def _inputs(rec: Recording, ckpts: list[dict]) -> tuple[list[np.ndarray], np.ndarray]:
@@ -59,6 +59,37 @@ def _inputs(rec: Recording, ckpts: list[dict]) -> tuple[list[np.ndarray], np.nda
         if spec not in done:
             done[spec] = spec.inputs(x, np.full(b, rec.fs_hz), np.full(b, rec.speed_rpm))
     return [done[spec] for spec in specs], w
+
+
+@torch.no_grad()
+def window_calls(models, inputs: list[np.ndarray], temps: list[float], labels: list[str],
+                 healthy_prior: float | None, train_prior: np.ndarray, norm: dict,
+                 batch_size: int = 256) -> tuple[np.ndarray, np.ndarray]:
+    """The members' pooled, calibrated class probabilities of one recording's windows under the decision prior, and
+    their mean size: what ``acbb benchmark`` and ``acbb diagnose`` call each window by.
+
+    Parameters
+    ----------
+    models : list of torch.nn.Module, one per member;  inputs : list of (B, C, L) float32, each member's input
+    temps : list of float, each member's calibration temperature (its logits are divided by it)
+    labels : the classes;  healthy_prior : the decision's prior of healthy (None: the training prior)
+    train_prior : (n_classes,) the training prior;  norm : the checkpoint's ``normalisation`` (size scale [mm])
+
+    Returns
+    -------
+    prob : (B, n_classes) float, the pooled probabilities (``pool_members``) after ``shift_prior``
+    size : (B,) float, the members' mean predicted defect size [mm]
+    """
+    logits, size = [], 0.0
+    for model, x_m, temp in zip(models, inputs, temps, strict=True):
+        l_m, s_m = [], []
+        for i in range(0, len(x_m), batch_size):
+            lg, sz = model(torch.from_numpy(x_m[i:i + batch_size]))
+            l_m.append(lg.numpy())
+            s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
+        logits.append(np.concatenate(l_m) / temp)  # (B, n_classes), calibrated
+        size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
+    return shift_prior(pool_members(logits), labels, healthy_prior, train_prior), size
 
 
 def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> None:
@@ -183,16 +214,7 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
     windows = []  # per window: recording, index, pooled class probabilities, size (windows.csv)
     unsure = []  # per window: no class holds UNSURE_BELOW of the pooled probability
     for (x, raw), rec in prepared:
-        logits, size = [], 0.0
-        for model, x_m in zip(models, x, strict=True):
-            l_m, s_m = [], []
-            for i in range(0, len(x_m), batch_size):
-                lg, sz = model(torch.from_numpy(x_m[i:i + batch_size]))
-                l_m.append(lg.numpy())
-                s_m.append(sz.numpy() * norm["size_std_mm"] + norm["size_mean_mm"])
-            logits.append(np.concatenate(l_m) / temps[len(logits)])  # (B, n_classes), calibrated
-            size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
-        prob = shift_prior(pool_members(logits), labels, healthy_prior, train_prior)  # (B, n_classes)
+        prob, size = window_calls(models, x, temps, labels, healthy_prior, train_prior, norm, batch_size)
         pred = prob.argmax(-1)
         unsure_rec = prob.max(-1) < UNSURE_BELOW
         unsure += list(unsure_rec)

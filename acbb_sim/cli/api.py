@@ -19,7 +19,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model"]
+__all__ = ["simulate_signal", "generate_dataset", "load_dataset", "train_model", "benchmark_model",
+           "diagnose_recordings"]
 
 
 def simulate_signal(*, bearing="skf6205", speed_rpm: float = 1797.0, radial_load_n: float = 300.0,
@@ -202,3 +203,42 @@ def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5,
     from training.benchmark import benchmark
 
     return benchmark(model, real, out, overwrite=overwrite, healthy_prior=healthy_prior, real_dir=real_dir)
+
+
+def diagnose_recordings(model, recordings, *, fs_hz: float | None = None, speed_rpm: float | None = None,
+                        bearing="skf6205", signal_key: str | None = None, units: str = "m/s2",
+                        healthy_prior: float | None = 0.5, out=None) -> list[dict]:
+    """Call unlabelled recordings with a trained model: ``acbb diagnose --model MODEL --recording FILE ...``.
+
+    Parameters
+    ----------
+    model : str, Path or list of them
+        A run folder (the pair, an ensemble) or checkpoints trained alike.
+    recordings : str, Path or list of them
+        Signal files (``.mat``, ``.npy``, ``.csv``); a CWRU Bearing Data Center file needs nothing else.
+    fs_hz, speed_rpm : float
+        The recordings' sample rate [Hz] and shaft speed [rpm] (not needed for CWRU files).
+    bearing : str or Path
+        A preset name or a bearing YAML.
+    signal_key : str, optional
+        The variable of a ``.mat`` holding several, the column of a ``.csv``.
+    units : str
+        ``m/s2`` or ``g``: the unit the signals are stored in.
+    healthy_prior : float or None
+        The prior of a healthy bearing each window is called under (as ``acbb benchmark``); None: the training prior.
+    out : str or Path, optional
+        A folder for ``diagnosis.json`` and ``windows.csv``.
+
+    Returns
+    -------
+    list of dict
+        One per recording (``training.diagnose.diagnose``): ``decision``, ``decision_share``, ``window_share``,
+        ``mean_probability``, ``unsure_share``, ``size_mm_median``, ``envelope_baseline``, ``frequencies_hz``.
+    """
+    from training.diagnose import diagnose
+
+    from .diagnose import load_recordings
+
+    paths = [recordings] if isinstance(recordings, str | Path) else list(recordings)
+    recs = load_recordings([str(p) for p in paths], fs_hz, speed_rpm, bearing, signal_key, units)
+    return diagnose(model, recs, out, healthy_prior=healthy_prior)

@@ -11,6 +11,7 @@ COMMANDS = {
     "evaluate": ("re-evaluate a trained checkpoint on a dataset's test split", "acbb_sim.cli.train"),
     "benchmark": ("evaluate a synthetic-trained model on real recordings", "acbb_sim.cli.train"),
     "sim2real": ("generate a grid, train on it and benchmark on real sets, in one command", "acbb_sim.cli.train"),
+    "diagnose": ("call unlabelled recordings with a trained model: each recording's decision", "acbb_sim.cli.diagnose"),
 }
 """The subcommands in the order of ``acbb --help``: name -> (its one-line help, its registrar: a function of
 ``acbb_sim.cli.acbb`` or a module with ``register(subparsers)``). A registrar builds its commands' options and

@@ -1,0 +1,115 @@
+"""``acbb diagnose`` (``training.diagnose``): unlabelled recordings called as the benchmark calls them."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+
+def test_recording_decision_is_the_majority_of_windows_with_ties_to_the_higher_mean_probability():
+    from training.diagnose import recording_decision
+
+    labels = ["healthy", "outer_race", "inner_race", "ball"]
+    # three windows: two called ball, one healthy -> ball, 2 of 3
+    p = np.array([[0.1, 0.0, 0.0, 0.9], [0.4, 0.0, 0.0, 0.6], [0.7, 0.1, 0.1, 0.1]])
+    assert recording_decision(p, labels) == ("ball", pytest.approx(2 / 3))
+    # a tie, one window each: the class of the higher mean probability (healthy 0.55 against ball 0.45)
+    tie = np.array([[0.3, 0.0, 0.0, 0.7], [0.8, 0.0, 0.0, 0.2]])
+    assert recording_decision(tie, labels) == ("healthy", 0.5)
+    with pytest.raises(ValueError, match="shape"):
+        recording_decision(np.zeros((0, 4)), labels)
+    with pytest.raises(ValueError, match="shape"):
+        recording_decision(np.ones((2, 3)) / 3, labels)
+
+
+def _recordings(folder, lengths):
+    folder.mkdir(exist_ok=True)
+    paths = []
+    for i, n in enumerate(lengths):
+        np.save(folder / f"r{i}.npy", np.random.default_rng(n).normal(size=n))
+        paths.append(folder / f"r{i}.npy")
+    return paths
+
+
+def test_diagnose_calls_every_window_as_the_benchmark_does(tiny_model, tmp_path):
+    """The same recordings through ``acbb benchmark`` (a manifest, labels given) and ``diagnose`` (no labels): the
+    same call and probabilities for every window, and each recording's decision its majority vote."""
+    from acbb_sim.cli.diagnose import load_recordings
+    from training.benchmark import benchmark
+    from training.diagnose import diagnose
+
+    paths = _recordings(tmp_path / "rec", [6000, 3000, 4600])
+    lines = ["path,label,fs_hz,speed_rpm,bearing"] + [f"{p.name},healthy,12000,1797,skf6205" for p in paths]
+    (tmp_path / "rec" / "m.csv").write_text("\n".join(lines) + "\n")
+    m = benchmark(tiny_model, f"manifest:{tmp_path / 'rec' / 'm.csv'}", tmp_path / "report")
+    with open(tmp_path / "report" / "windows.csv", newline="") as f:
+        bench = list(csv.DictReader(f))
+
+    recs = load_recordings([str(p) for p in paths], 12000, 1797, "skf6205", None, "m/s2")
+    results = diagnose(tiny_model, recs, tmp_path / "diag")
+    with open(tmp_path / "diag" / "windows.csv", newline="") as f:
+        mine = list(csv.DictReader(f))
+    assert len(mine) == len(bench) == m["n_windows"] == sum(r["n_windows"] for r in results)
+    labels = m["labels"]
+    for a, b in zip(mine, bench, strict=True):
+        assert (a["recording"], a["window"], a["predicted"]) == (b["recording"], b["window"], b["predicted"])
+        assert [float(a[f"p_{k}"]) for k in labels] == pytest.approx([float(b[f"p_{k}"]) for k in labels], abs=1e-5)
+    for r, per in zip(results, m["per_recording"], strict=True):
+        assert r["recording"] == per["recording"]
+        votes = per["predicted"]
+        assert r["window_share"] == pytest.approx({k: v / per["n_windows"] for k, v in votes.items()})
+        if sorted(votes.values())[-1] > sorted(votes.values())[-2]:  # no tie: the benchmark's majority vote
+            assert r["decision"] == per["majority_vote"]
+        assert r["decision_share"] == pytest.approx(max(votes.values()) / per["n_windows"])
+        assert (r["size_mm_median"] is None) == (r["decision"] == "healthy")
+    saved = json.loads((tmp_path / "diag" / "diagnosis.json").read_text())
+    assert [s["decision"] for s in saved["recordings"]] == [r["decision"] for r in results]
+    assert saved["labels"] == labels
+
+
+def test_diagnose_prior_moves_the_calls_towards_healthy(tiny_model, tmp_path):
+    from acbb_sim.cli.diagnose import load_recordings
+    from training.diagnose import diagnose
+
+    recs = load_recordings([str(p) for p in _recordings(tmp_path, [6000])], 12000, 1797, "skf6205", None, "m/s2")
+    low, high = (diagnose(tiny_model, recs, healthy_prior=p)[0] for p in (0.05, 0.95))
+    assert high["mean_probability"]["healthy"] > low["mean_probability"]["healthy"]
+    assert high["window_share"]["healthy"] >= low["window_share"]["healthy"]
+    with pytest.raises(ValueError, match="healthy-prior"):
+        diagnose(tiny_model, recs, healthy_prior=1.0)
+
+
+def test_acbb_diagnose_prints_each_recordings_decision(tiny_model, tmp_path, capsys):
+    from acbb_sim.cli.acbb import main
+
+    paths = _recordings(tmp_path / "rec", [6000, 4600])
+    out = tmp_path / "out"
+    assert main(["diagnose", "--model", str(tiny_model), "--recording", *map(str, paths), "--fs-hz", "12000",
+                 "--speed-rpm", "1797", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    saved = json.loads((out / "diagnosis.json").read_text())["recordings"]
+    for r in saved:
+        assert f"{r['recording']}: {r['decision']} ({r['decision_share']:.0%} of {r['n_windows']} windows" in text
+    assert "prior of healthy 0.50" in text and "bpfo" in text and "wrote" in text
+
+
+def test_acbb_diagnose_names_what_is_wrong(tiny_model, tmp_path, capsys):
+    from acbb_sim.cli.acbb import main
+
+    (path,) = _recordings(tmp_path, [6000])
+    cases = [
+        (["--recording", str(path)], "--fs-hz and --speed-rpm are required"),
+        (["--recording", str(tmp_path / "none.npy"), "--fs-hz", "12000", "--speed-rpm", "1797"], "file not found"),
+        (["--recording", str(_recordings(tmp_path / "short", [300])[0]), "--fs-hz", "12000", "--speed-rpm", "1797"],
+         "shorter than one window"),
+        (["--recording", str(path), "--fs-hz", "12000", "--speed-rpm", "1797", "--bearing", "nope"], "--bearing"),
+    ]
+    for extra, message in cases:
+        assert main(["diagnose", "--model", str(tiny_model), *extra]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.startswith("acbb: error:"), (extra, err)
+    # the parser refuses a speed of 0 before anything is read
+    assert main(["diagnose", "--model", str(tiny_model), "--recording", str(path), "--fs-hz", "12000",
+                 "--speed-rpm", "0"]) == 2
+    assert "--speed-rpm must be > 0, got 0" in capsys.readouterr().err

@@ -1,0 +1,148 @@
+"""Diagnose unlabelled recordings with a trained model (``acbb diagnose``): the decision a user acts on.
+
+``acbb benchmark`` scores a model on recordings whose labels are known; a user monitoring a machine has recordings
+whose state is the question. ``diagnose`` reads the same way the benchmark does (each recording resampled to the
+model's training rate and cut into windows of its shaft revolutions, each member's calibrated probabilities pooled,
+each window called under the prior of a monitored machine: ``training.benchmark.window_calls``), so a window is
+called here exactly as the benchmark calls it, and then gives per recording:
+
+- the **decision**: the class most of its windows are called (the benchmark's recording-level majority vote; a tie
+  goes to the class of the higher mean probability), with the share of windows behind it;
+- each class's share of the windows and its mean probability;
+- the share of *unsure* windows (no class at half of the probability or more);
+- for a fault decision, the median predicted defect size over the windows called that fault [mm];
+- the training-free envelope baseline's call (``training.baseline.envelope_diagnosis``, majority over windows) and
+  the characteristic frequencies at the recording's speed, for a reader who wants to check the fault lines.
+
+Nothing is learnt from the recordings: the weights, temperatures and normalisation are the checkpoint's.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from acbb_sim.dataset.checks import write_json
+from acbb_sim.dataset.recordings import Recording
+
+from .baseline import envelope_diagnosis
+from .benchmark import UNSURE_BELOW, _inputs, _load_members, window_calls
+from .evaluate import HEALTHY_PRIOR, training_prior
+
+__all__ = ["diagnose", "recording_decision", "DIAGNOSIS_FILE", "WINDOWS_FILE"]
+
+DIAGNOSIS_FILE = "diagnosis.json"  # OUT/diagnosis.json: one entry per recording (``diagnose``)
+WINDOWS_FILE = "windows.csv"  # OUT/windows.csv: one row per window, as the benchmark's windows.csv without labels
+
+
+def recording_decision(prob: np.ndarray, labels: list[str]) -> tuple[str, float]:
+    """The recording's call from its windows' probabilities: the class most windows are called (argmax per window),
+    a tie broken by the higher mean probability; and the share of windows called it.
+
+    Parameters
+    ----------
+    prob : (B, n_classes) float, each window's probabilities (rows sum to 1), B >= 1
+    labels : list of str, the classes in ``prob``'s column order
+
+    Returns
+    -------
+    (label, share) : the decided class and the share of the B windows called it, in (0, 1]
+    """
+    prob = np.asarray(prob, dtype=float)
+    if prob.ndim != 2 or len(prob) == 0 or prob.shape[1] != len(labels):
+        raise ValueError(f"recording_decision: need (B >= 1, {len(labels)}) probabilities, got shape {prob.shape}")
+    votes = np.bincount(prob.argmax(-1), minlength=len(labels))
+    tied = np.flatnonzero(votes == votes.max())
+    best = int(tied[np.argmax(prob.mean(0)[tied])])
+    return labels[best], float(votes[best] / len(prob))
+
+
+def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_prior: float | None = HEALTHY_PRIOR,
+             batch_size: int = 256) -> list[dict]:
+    """Call each window of each recording and decide each recording (module docstring).
+
+    Parameters
+    ----------
+    model_path : a checkpoint, a run folder, or a list of them pooled as one ensemble (``acbb benchmark --model``)
+    recordings : list of Recording, at any rate (each is resampled to the model's training rate); ``label`` unused
+    out_dir : folder for ``diagnosis.json`` and ``windows.csv``, or None (nothing written)
+    healthy_prior : the decision's prior of a healthy bearing (None: the training prior)
+
+    Returns
+    -------
+    list of dict, one per recording: ``recording``, ``n_windows``, ``decision``, ``decision_share``,
+    ``window_share`` and ``mean_probability`` (per class), ``unsure_share``, ``size_mm_median`` (None for healthy),
+    ``envelope_baseline``, ``frequencies_hz``, ``speed_rpm``, ``fs_hz`` (the recording's own rate)
+    """
+    if healthy_prior is not None and not 0.0 < healthy_prior < 1.0:
+        raise ValueError(f"--healthy-prior: must be a probability strictly between 0 and 1 (or none: the training "
+                         f"prior), got {healthy_prior!r}")
+    if not recordings:
+        raise ValueError("diagnose: no recording given")
+    models, ckpt, members = _load_members(model_path)
+    labels = list(ckpt["labels"])
+    train_prior = training_prior(ckpt, labels)
+    temps = [float(c.get("temperature") or 1.0) for c in members]
+    fs_train = ckpt.get("train_fs_hz") or 12000.0
+    results, rows = [], []
+    for rec in recordings:
+        at = rec.resampled(fs_train)
+        x, raw = _inputs(at, members)
+        if not len(raw):
+            raise ValueError(f"{rec.name}: {len(rec.signal)} samples at {rec.fs_hz:g} Hz, shorter than one window "
+                             f"of the model ({raw.shape[-1]} samples at {fs_train:g} Hz)")
+        prob, size = window_calls(models, x, temps, labels, healthy_prior, train_prior, ckpt["normalisation"],
+                                  batch_size)
+        pred = prob.argmax(-1)
+        decision, share = recording_decision(prob, labels)
+        called = pred == labels.index(decision)
+        base = Counter(envelope_diagnosis(w, at.fs_hz, at.frequencies_hz)[0] for w in raw).most_common(1)[0][0]
+        results.append({
+            "recording": rec.name, "path": rec.meta.get("path"), "fs_hz": rec.fs_hz, "speed_rpm": rec.speed_rpm,
+            "n_windows": int(len(pred)), "decision": decision, "decision_share": share,
+            "window_share": {lab: float(np.mean(pred == k)) for k, lab in enumerate(labels)},
+            "mean_probability": {lab: float(v) for lab, v in zip(labels, prob.mean(0), strict=True)},
+            "unsure_share": float(np.mean(prob.max(-1) < UNSURE_BELOW)),
+            "size_mm_median": None if decision == "healthy" else float(np.median(size[called])),
+            "envelope_baseline": base,
+            "frequencies_hz": {k: float(v) for k, v in at.frequencies_hz.items()},
+            "healthy_prior": healthy_prior})
+        rows += [[rec.name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
+                 for i in range(len(pred))]
+    if out_dir is not None:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / DIAGNOSIS_FILE, {"model": [str(p) for p in _paths(model_path)], "labels": labels,
+                                          "recordings": results})
+        tmp = out / f".{WINDOWS_FILE}.tmp"
+        with open(tmp, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(["recording", "window", "predicted", *(f"p_{lab}" for lab in labels), "size_mm"])
+            w.writerows(rows)
+        tmp.replace(out / WINDOWS_FILE)
+    return results
+
+
+def _paths(model_path) -> list:
+    return list(model_path) if isinstance(model_path, list | tuple) else [model_path]
+
+
+def print_diagnosis(results: list[dict], file=None) -> None:
+    """The decision of each recording, then its classes' window shares and mean probabilities (to ``file``, default
+    standard output)."""
+    file = sys.stdout if file is None else file
+    for r in results:
+        prior = r["healthy_prior"]
+        size = "" if r["size_mm_median"] is None else f", defect size ~{r['size_mm_median']:.2f} mm (median)"
+        print(f"{r['recording']}: {r['decision']} ({r['decision_share']:.0%} of {r['n_windows']} windows"
+              f"{size}; unsure windows {r['unsure_share']:.0%}; "
+              + ("the network's own prior" if prior is None else f"prior of healthy {prior:.2f}")
+              + f"; envelope baseline: {r['envelope_baseline']})", file=file)
+        for lab, share in r["window_share"].items():
+            print(f"  {lab:11s} windows {share:6.1%}   mean probability {r['mean_probability'][lab]:.3f}", file=file)
+        f = r["frequencies_hz"]
+        print("  at " + f"{r['speed_rpm']:g} rpm: " + ", ".join(f"{k} {v:.1f} Hz" for k, v in f.items()), file=file)
