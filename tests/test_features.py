@@ -75,6 +75,43 @@ def test_low_order_floor_reads_the_floor_below_it():
         WindowSpec(low_order_floor=-0.1)
 
 
+def test_envelope_segments_average_the_spectra_of_the_window_segments():
+    """Welch's averaging: with two segments the spectrum is the mean of the two halves' spectra (on the halves'
+    order axis, five revolutions' resolution from ten), a steady fault line stays the peak, and the noise floor's
+    scatter falls against one five-revolution window's; one segment is the plain spectrum, bit for bit."""
+    from acbb_sim.physics.spectra import squared_envelope_spectrum
+
+    fs, rpm, n = 12000.0, 1800.0, 4000  # ten revolutions
+    fr = rpm / 60
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(3)
+    x = ((1 + 0.3 * np.cos(2 * np.pi * 3.6 * fr * t)) * np.sin(2 * np.pi * 3000 * t)
+         + 0.6 * rng.standard_normal(n))[None]
+    orders = np.linspace(32 / 512, 32, 512)
+    raw = envelope_order(x, fs, rpm, normalise="unit_sum", min_order=0.0, segments=2)[0]  # (512,), unit sum
+    f, ses = squared_envelope_spectrum(x[:, :2000].reshape(1, 2000), fs)
+    _, ses2 = squared_envelope_spectrum(x[:, 2000:].reshape(1, 2000), fs)
+    want = np.interp(orders, f / fr, (ses[0] + ses2[0]) / 2, right=0.0)
+    np.testing.assert_allclose(raw, want / want.sum(), rtol=1e-9)
+    np.testing.assert_array_equal(envelope_order(x, fs, rpm, log=True, segments=1), envelope_order(x, fs, rpm, log=True))
+    # the floor's scatter (its coefficient of variation away from the line, its harmonic and the lowest orders),
+    # two segments against one five-turn window: about 1 / sqrt(2) of it (0.66-0.74 over seeds 0-3)
+    welch = envelope_order(x, fs, rpm, log=True, segments=2)[0]
+    assert abs(orders[np.argmax(welch)] - 3.6) <= 0.25
+    away = (orders > 1) & (orders < 25) & (np.abs(orders - 3.6) > 0.5) & (np.abs(orders - 7.2) > 0.5)
+    one = envelope_order(x[:, :2000], fs, rpm, normalise="unit_sum", min_order=0.0)[0]
+    cv = {k: a[away].std() / a[away].mean() for k, a in (("welch", raw), ("one", one))}
+    assert cv["welch"] < 0.8 * cv["one"]
+    with pytest.raises(ValueError, match="segments"):
+        envelope_order(x, fs, rpm, segments=0)
+    with pytest.raises(ValueError, match="envelope_segments"):
+        WindowSpec(envelope_segments=0)
+    spec = WindowSpec(representation="envelope_order", envelope_log=True, envelope_segments=2)
+    zx = (x - x.mean()) / x.std()  # the spec z-scores each window first
+    np.testing.assert_allclose(spec.inputs(x[:, None], [fs], [rpm])[0, 0],
+                               envelope_order(zx, fs, rpm, log=True, segments=2)[0], atol=1e-4)
+
+
 def test_whitened_views_stack_plain_first_and_count_channels():
     x = np.random.default_rng(0).standard_normal((3, 2, 2048))
     fs, rpm = [12000.0] * 3, [1797.0] * 3

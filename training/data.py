@@ -87,6 +87,7 @@ class WindowSpec:
     envelope_log: bool = False  # envelope_order: log1p(SES / median) before the z-score (``envelope_order``)
     envelope_whiten: str = "none"  # envelope_order: cepstrum pre-whitening: none | whitened | both (``represent``)
     low_order_floor: float = 0.0  # envelope_order: the orders below it read the spectrum's floor (0: none)
+    envelope_segments: int = 1  # envelope_order: the mean spectrum of this many segments of a window (Welch; 1: none)
     # Windows in shaft revolutions: each row's (recording's) window is window_revolutions * fs * 60 / speed_rpm
     # samples, so the envelope-order resolution (1 / window_revolutions orders) is the same at every speed and fs;
     # None: window_length samples whatever the speed.
@@ -113,6 +114,8 @@ class WindowSpec:
             raise ValueError(f"overlap: must be in [0, 1), got {self.overlap}")
         if not 0.0 <= self.low_order_floor < self.max_order:
             raise ValueError(f"low_order_floor: must be in [0, max_order), got {self.low_order_floor}")
+        if not (isinstance(self.envelope_segments, int) and self.envelope_segments >= 1):
+            raise ValueError(f"envelope_segments: must be an integer >= 1, got {self.envelope_segments!r}")
         if self.samples_per_revolution < 8:
             raise ValueError(f"samples_per_revolution: must be >= 8, got {self.samples_per_revolution}")
         bad = [c for c in self.channels if not c.startswith("accel_")]
@@ -166,7 +169,7 @@ class WindowSpec:
             windows = resample(np.asarray(windows, dtype=np.float64), self.input_length, axis=-1)
         return represent(windows, self.representation, fs_hz, speed_rpm, self.max_order, self.n_orders,
                          self.envelope_band, self.amplitude, self.envelope_log, self.envelope_whiten,
-                         self.low_order_floor)
+                         self.low_order_floor, self.envelope_segments)
 
     @property
     def input_channels(self) -> int:

@@ -460,7 +460,7 @@ def window_spec(ckpt: dict) -> WindowSpec:
 
 
 # WindowSpec fields that change a window's input, not its cut
-VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log", "low_order_floor")
+VIEW_FIELDS = ("envelope_whiten", "envelope_band", "envelope_log", "low_order_floor", "envelope_segments")
 
 
 def window_cut(spec: WindowSpec) -> WindowSpec:

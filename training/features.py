@@ -49,7 +49,7 @@ def order_axis(max_order: float, n_orders: int) -> np.ndarray:
 def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_order: float = 32.0,
                    n_orders: int = 512, band: tuple[float, float] | None = None, log: bool = False,
                    whiten: bool = False, *, orders: np.ndarray | None = None, normalise: str = "zscore",
-                   min_order: float = 0.5, floor_below: float = 0.0) -> np.ndarray:
+                   min_order: float = 0.5, floor_below: float = 0.0, segments: int = 1) -> np.ndarray:
     """Squared-envelope spectrum on a shaft-order axis, z-scored (the model input) or normalised to unit sum.
 
     Parameters
@@ -85,6 +85,13 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     floor_below : float
         The orders below it [-] set to the spectrum's median (its floor) before the log and the z-score, so that
         they carry nothing; 0: none (``WindowSpec.low_order_floor``).
+    segments : int
+        Welch's averaging (Welch, IEEE Trans. Audio Electroacoust. 15 (1967) 70): each window is cut into this many
+        equal, contiguous segments (after the pre-whitening; the last ``n mod segments`` samples dropped), and its
+        spectrum is the mean of theirs. The order resolution is one segment's (``segments`` x the bin spacing of the
+        whole window), and the variance of the noise floor's bins falls by about that factor, so a steady line
+        stands out from the floor's scatter where a single spectrum's chance peaks would match it. 1: one spectrum
+        of the whole window (``WindowSpec.envelope_segments``).
 
     Returns
     -------
@@ -98,6 +105,9 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
     speed_rpm = np.broadcast_to(np.asarray(speed_rpm, dtype=np.float64), x.shape[:1])
     if whiten:
         x = prewhiten(x)
+    if segments < 1 or x.shape[-1] // segments < 16:
+        raise ValueError(f"segments: must be >= 1 and leave >= 16 samples a segment, got {segments} for windows "
+                         f"of {x.shape[-1]}")
     orders = order_axis(max_order, n_orders) if orders is None else np.asarray(orders, dtype=np.float64)
     out = np.empty((x.shape[0], orders.size))
     for fs in np.unique(fs_hz):  # one SES call per sample rate, batched over its windows
@@ -106,7 +116,12 @@ def envelope_order(x: np.ndarray, fs_hz: np.ndarray, speed_rpm: np.ndarray, max_
             freqs, ses = _kurtogram_ses(x[idx], fs, 0.5 * max_order * speed_rpm[idx].max() / 60.0)
         else:
             hz = None if band is None else (band[0] * fs, band[1] * fs)
-            freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
+            if segments == 1:
+                freqs, ses = squared_envelope_spectrum(x[idx], fs, band=hz)  # (b, n // 2 + 1)
+            else:  # Welch: the mean spectrum of the window's segments, (b, n // segments // 2 + 1)
+                m = x.shape[-1] // segments
+                freqs, ses = squared_envelope_spectrum(x[idx][:, :m * segments].reshape(-1, m), fs, band=hz)
+                ses = ses.reshape(len(idx), segments, -1).mean(axis=1)
         for k, j in enumerate(idx):
             out[j] = np.interp(orders, freqs / (speed_rpm[j] / 60.0), ses[k], right=0.0)
     if floor_below > 0:
@@ -155,13 +170,14 @@ def log_rms(windows: np.ndarray) -> np.ndarray:
 def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_order: float = 32.0,
               n_orders: int = 512, envelope_band: tuple[float, float] | None = None,
               amplitude: bool = False, envelope_log: bool = False, envelope_whiten: str = "none",
-              low_order_floor: float = 0.0) -> np.ndarray:
+              low_order_floor: float = 0.0, envelope_segments: int = 1) -> np.ndarray:
     """Windows ``(B, C, n)`` -> model input ``(B, C, L)`` (float32), each channel z-scored.
 
     ``envelope_whiten`` (``envelope_order`` only): ``"none"``, ``"whitened"`` (cepstrum pre-whitening before the
     envelope, ``envelope_order(whiten=True)``) or ``"both"``: the plain and the whitened spectrum of each signal
     channel, ``(B, 2C, L)``, plain first. ``low_order_floor`` (``envelope_order`` only): the orders below it read
-    the spectrum's floor (``envelope_order(floor_below=...)``).
+    the spectrum's floor (``envelope_order(floor_below=...)``); ``envelope_segments``: the mean spectrum of that many
+    segments of each window (``envelope_order(segments=...)``, Welch's averaging).
 
     With ``amplitude``, C more channels follow, each constant at ``log_rms`` of its signal channel: the absolute
     level, which z-scoring removes, for models that may use it (the defect size of a simulated dataset with a
@@ -180,7 +196,8 @@ def represent(windows: np.ndarray, representation: str, fs_hz, speed_rpm, max_or
         sp = np.repeat(np.asarray(speed_rpm, dtype=float), C)
         views = {"none": (False,), "whitened": (True,), "both": (False, True)}[envelope_whiten]
         x = np.concatenate([envelope_order(w.reshape(B * C, n), fs, sp, max_order, n_orders, envelope_band,
-                                           envelope_log, wh, floor_below=low_order_floor).reshape(B, C, n_orders)
+                                           envelope_log, wh, floor_below=low_order_floor,
+                                           segments=envelope_segments).reshape(B, C, n_orders)
                             for wh in views], axis=1)
     if amplitude:
         level = np.broadcast_to(log_rms(windows)[:, :, None], (B, C, x.shape[-1])).astype(np.float32)

@@ -182,6 +182,12 @@ class TrainConfig:
              "training and at test time: a measured machine's slow level wander lives there, and no fault line of a "
              "ball bearing (the cage order, 0.35-0.5, is the lowest); 0.4 covers the lowest Fourier bin of a "
              "five-revolution window (0.2 orders) and its interpolation; 0: none")
+    envelope_segments: int = key(
+        1, ge=1, le=8,
+        help="envelope_order: each window's spectrum is the mean of the spectra of this many equal segments of it "
+             "(Welch's averaging), in training and at test time: the order resolution is one segment's, the scatter "
+             "of the floor's bins falls by about this factor; with window_revolutions 10 and 2 segments, the "
+             "five-revolution resolution from twice the signal; 1: one spectrum of the whole window")
     envelope_whiten: str | tuple[str, ...] = key(
         ("none", "whitened"), choices=WHITEN_MODES, normalise=_one_view,
         check=lambda v: isinstance(v, str) or 0 < len(v) == len(set(v)),

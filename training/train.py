@@ -233,7 +233,8 @@ def window_options(cfg: TrainConfig) -> dict:
     return dict(window_length=cfg.window_length, channels=cfg.channels, representation=cfg.representation,
                 max_order=cfg.max_order, n_orders=cfg.n_orders, envelope_band=band,
                 amplitude=cfg.amplitude_input, envelope_log=cfg.envelope_log, envelope_whiten=cfg.views[0],
-                low_order_floor=cfg.low_order_floor, window_revolutions=cfg.window_revolutions,
+                low_order_floor=cfg.low_order_floor, envelope_segments=cfg.envelope_segments,
+                window_revolutions=cfg.window_revolutions,
                 samples_per_revolution=cfg.samples_per_revolution)
 
 

@@ -60,6 +60,12 @@ envelope_log: true
 #   five-revolution window (0.2 orders) and its interpolation; 0: none
 low_order_floor: 0.0
 
+# envelope_segments (int; in [1, 8]): envelope_order: each window's spectrum is the mean of the spectra of this many
+#   equal segments of it (Welch's averaging), in training and at test time: the order resolution is one segment's, the
+#   scatter of the floor's bins falls by about this factor; with window_revolutions 10 and 2 segments, the
+#   five-revolution resolution from twice the signal; 1: one spectrum of the whole window
+envelope_segments: 1
+
 # envelope_whiten (str or list of str; one of none, whitened, both or a list of them (one network each, no repeats)):
 #   envelope_order: cepstrum pre-whitening (spectra.prewhiten, Borghesani et al. 2013: every Fourier coefficient at
 #   unit magnitude, so the transfer path's resonances and the discrete lines are gone and the impulse timing is left):
