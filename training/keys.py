@@ -185,9 +185,10 @@ class TrainConfig:
     envelope_segments: int = key(
         1, ge=1, le=8,
         help="envelope_order: each window's spectrum is the mean of the spectra of this many equal segments of it "
-             "(Welch's averaging), in training and at test time: the order resolution is one segment's, the scatter "
+             "(Welch's averaging), in training and at test time: the order resolution is one segment's, the variance "
              "of the floor's bins falls by about this factor; with window_revolutions 10 and 2 segments, the "
-             "five-revolution resolution from twice the signal; 1: one spectrum of the whole window")
+             "five-revolution resolution from twice the signal (measured 2026-12-25: five-set mean -0.017, MFPT "
+             "-0.046, docs/experiments.md); 1: one spectrum of the whole window")
     envelope_whiten: str | tuple[str, ...] = key(
         ("none", "whitened"), choices=WHITEN_MODES, normalise=_one_view,
         check=lambda v: isinstance(v, str) or 0 < len(v) == len(set(v)),

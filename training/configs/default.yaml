@@ -62,8 +62,9 @@ low_order_floor: 0.0
 
 # envelope_segments (int; in [1, 8]): envelope_order: each window's spectrum is the mean of the spectra of this many
 #   equal segments of it (Welch's averaging), in training and at test time: the order resolution is one segment's, the
-#   scatter of the floor's bins falls by about this factor; with window_revolutions 10 and 2 segments, the
-#   five-revolution resolution from twice the signal; 1: one spectrum of the whole window
+#   variance of the floor's bins falls by about this factor; with window_revolutions 10 and 2 segments, the
+#   five-revolution resolution from twice the signal (measured 2026-12-25: five-set mean -0.017, MFPT -0.046,
+#   docs/experiments.md); 1: one spectrum of the whole window
 envelope_segments: 1
 
 # envelope_whiten (str or list of str; one of none, whitened, both or a list of them (one network each, no repeats)):
