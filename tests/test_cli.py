@@ -658,3 +658,19 @@ def test_an_interrupt_a_finaliser_swallowed_is_sent_again():
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    """``acbb grids | head -1``: the pipe closed under a long listing is no error line and no traceback, and the
+    exit status is a shell's for SIGPIPE (141)."""
+    code = ("import sys; from acbb_sim.cli.acbb import main\n"
+            "sys.stdout.close = lambda: None\n"
+            "class Gone:\n"
+            "    def write(self, s): raise BrokenPipeError(32, 'Broken pipe')\n"
+            "    def flush(self): pass\n"
+            "    def fileno(self): return sys.__stdout__.fileno()\n"
+            "sys.stdout = Gone()\n"
+            "sys.exit(main(['grids']))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 141, r.stderr
+    assert r.stderr == ""

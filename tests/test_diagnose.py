@@ -92,6 +92,20 @@ def test_acbb_diagnose_prints_each_recordings_decision(tiny_model, tmp_path, cap
     for r in saved:
         assert f"{r['recording']}: {r['decision']} ({r['decision_share']:.0%} of {r['n_windows']} windows" in text
     assert "prior of healthy 0.50" in text and "bpfo" in text and "wrote" in text
+    assert all((out / f"diagnosis_{r['recording']}.png").stat().st_size > 0 for r in saved)
+
+
+def test_diagnose_names_two_files_of_one_name_apart(tiny_model, tmp_path):
+    from acbb_sim.cli.diagnose import load_recordings
+    from training.diagnose import diagnose
+
+    (a,) = _recordings(tmp_path / "day1", [6000])
+    (b,) = _recordings(tmp_path / "day2", [4600])
+    results = diagnose(tiny_model, load_recordings([str(a), str(b)], 12000, 1797, "skf6205", None, "m/s2"),
+                       tmp_path / "out")
+    assert [r["recording"] for r in results] == ["r0", "r0-2"]
+    assert [r["path"] for r in results] == [str(a), str(b)]
+    assert {p.name for p in (tmp_path / "out").glob("*.png")} == {"diagnosis_r0.png", "diagnosis_r0-2.png"}
 
 
 def test_acbb_diagnose_names_what_is_wrong(tiny_model, tmp_path, capsys):

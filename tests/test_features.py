@@ -93,7 +93,8 @@ def test_envelope_segments_average_the_spectra_of_the_window_segments():
     _, ses2 = squared_envelope_spectrum(x[:, 2000:].reshape(1, 2000), fs)
     want = np.interp(orders, f / fr, (ses[0] + ses2[0]) / 2, right=0.0)
     np.testing.assert_allclose(raw, want / want.sum(), rtol=1e-9)
-    np.testing.assert_array_equal(envelope_order(x, fs, rpm, log=True, segments=1), envelope_order(x, fs, rpm, log=True))
+    np.testing.assert_array_equal(envelope_order(x, fs, rpm, log=True, segments=1),
+                                  envelope_order(x, fs, rpm, log=True))
     # the floor's scatter (its coefficient of variation away from the line, its harmonic and the lowest orders),
     # two segments against one five-turn window: about 1 / sqrt(2) of it (0.66-0.74 over seeds 0-3)
     welch = envelope_order(x, fs, rpm, log=True, segments=2)[0]

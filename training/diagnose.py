@@ -12,7 +12,9 @@ called here exactly as the benchmark calls it, and then gives per recording:
 - the share of *unsure* windows (no class at half of the probability or more);
 - for a fault decision, the median predicted defect size over the windows called that fault [mm];
 - the training-free envelope baseline's call (``training.baseline.envelope_diagnosis``, majority over windows) and
-  the characteristic frequencies at the recording's speed, for a reader who wants to check the fault lines.
+  the characteristic frequencies at the recording's speed, for a reader who wants to check the fault lines; with an
+  output folder, a figure of the recording's squared envelope spectrum with those lines marked and of its windows'
+  probabilities (``diagnosis_figure``).
 
 Nothing is learnt from the recordings: the weights, temperatures and normalisation are the checkpoint's.
 """
@@ -69,7 +71,8 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     ----------
     model_path : a checkpoint, a run folder, or a list of them pooled as one ensemble (``acbb benchmark --model``)
     recordings : list of Recording, at any rate (each is resampled to the model's training rate); ``label`` unused
-    out_dir : folder for ``diagnosis.json`` and ``windows.csv``, or None (nothing written)
+    out_dir : folder for ``diagnosis.json``, ``windows.csv`` and one ``diagnosis_<recording>.png`` each, or None
+        (nothing written)
     healthy_prior : the decision's prior of a healthy bearing (None: the training prior)
 
     Returns
@@ -88,8 +91,10 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     train_prior = training_prior(ckpt, labels)
     temps = [float(c.get("temperature") or 1.0) for c in members]
     fs_train = ckpt.get("train_fs_hz") or 12000.0
-    results, rows = [], []
+    results, rows, names = [], [], Counter()
     for rec in recordings:
+        names[rec.name] += 1  # two files of one name (day1/acc.npy, day2/acc.npy): acc, acc-2
+        name = rec.name if names[rec.name] == 1 else f"{rec.name}-{names[rec.name]}"
         at = rec.resampled(fs_train)
         x, raw = _inputs(at, members)
         if not len(raw):
@@ -102,7 +107,7 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
         called = pred == labels.index(decision)
         base = Counter(envelope_diagnosis(w, at.fs_hz, at.frequencies_hz)[0] for w in raw).most_common(1)[0][0]
         results.append({
-            "recording": rec.name, "path": rec.meta.get("path"), "fs_hz": rec.fs_hz, "speed_rpm": rec.speed_rpm,
+            "recording": name, "path": rec.meta.get("path"), "fs_hz": rec.fs_hz, "speed_rpm": rec.speed_rpm,
             "n_windows": int(len(pred)), "decision": decision, "decision_share": share,
             "window_share": {lab: float(np.mean(pred == k)) for k, lab in enumerate(labels)},
             "mean_probability": {lab: float(v) for lab, v in zip(labels, prob.mean(0), strict=True)},
@@ -111,8 +116,11 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
             "envelope_baseline": base,
             "frequencies_hz": {k: float(v) for k, v in at.frequencies_hz.items()},
             "healthy_prior": healthy_prior})
-        rows += [[rec.name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
+        rows += [[name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
                  for i in range(len(pred))]
+        if out_dir is not None:
+            Path(out_dir).mkdir(parents=True, exist_ok=True)
+            diagnosis_figure(at, prob, labels, results[-1], Path(out_dir) / f"diagnosis_{name}.png")
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -125,6 +133,50 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
             w.writerows(rows)
         tmp.replace(out / WINDOWS_FILE)
     return results
+
+
+def diagnosis_figure(rec: Recording, prob: np.ndarray, labels: list[str], result: dict, path) -> None:
+    """One recording's figure: its squared envelope spectrum with the first three harmonics of BPFO, BPFI and 2xBSF
+    marked (demodulated in the envelope baseline's band, ``training.baseline.default_band``), and below it each
+    window's class probabilities in the order of the windows, with the decision in the title.
+
+    Parameters
+    ----------
+    rec : the recording at the model's rate;  prob : (B, n_classes) its windows' probabilities
+    labels : the classes;  result : its entry of ``diagnose``;  path : the PNG to write
+    """
+    from matplotlib.figure import Figure  # not pyplot: the caller's backend stays as it is
+
+    from acbb_sim.physics.spectra import squared_envelope_spectrum
+
+    from .baseline import default_band
+
+    fig = Figure(figsize=(9, 6.6))
+    ax = fig.subplots(2, 1)
+    fr = rec.frequencies_hz
+    f, ses = squared_envelope_spectrum(rec.signal - rec.signal.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
+    keep = (f > 0) & (f <= 4 * fr["bpfi"])
+    ax[0].plot(f[keep], ses[keep] / ses[keep].max(), lw=0.7, color="k")
+    for key, col, lab in (("bpfo", "tab:red", "BPFO"), ("bpfi", "tab:green", "BPFI"), ("two_bsf", "tab:purple",
+                                                                                       "2xBSF")):
+        for k in (1, 2, 3):
+            ax[0].axvline(k * fr[key], color=col, ls="--", lw=0.8, label=lab if k == 1 else None)
+    ax[0].set_xlabel("frequency [Hz]")
+    ax[0].set_ylabel("normalised squared envelope [-]")
+    ax[0].legend(loc="upper right", frameon=False)
+    ax[0].set_title(f"{result['recording']}: {result['decision']} ({result['decision_share']:.0%} of "
+                    f"{result['n_windows']} windows) at {rec.speed_rpm:g} rpm")
+    colours = {"healthy": "tab:blue", "outer_race": "tab:red", "inner_race": "tab:green", "ball": "tab:purple"}
+    for k, lab in enumerate(labels):
+        ax[1].plot(np.arange(len(prob)), prob[:, k], marker=".", lw=0.8, color=colours.get(lab), label=lab)
+    ax[1].axhline(UNSURE_BELOW, color="0.6", lw=0.6, ls=":")
+    ax[1].set_ylim(-0.02, 1.02)
+    ax[1].set_xlabel("window (in time order)")
+    ax[1].xaxis.get_major_locator().set_params(integer=True)
+    ax[1].set_ylabel("probability (the decision's prior)")
+    fig.tight_layout(rect=(0, 0.05, 1, 1))  # room below for the legend, which covers no data there
+    fig.legend(*ax[1].get_legend_handles_labels(), loc="lower center", ncol=len(labels), frameon=False)
+    fig.savefig(path, dpi=100)
 
 
 def _paths(model_path) -> list:

@@ -686,6 +686,9 @@ def _run(argv, parser) -> int:
         msg = (f"this command needs {top}, which is not installed: it comes with the {extra!r} extra, "
                f"pip install 'acbb-sim[{extra}]'" + (" (or first pip install torch==2.13.0 for the CPU wheel)"
                                                     if top == "torch" else ""))
+    except BrokenPipeError:  # the reader went away (acbb ... | head): no traceback, no error line (Python docs, signal)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, as a shell reports a command stopped by it
     except (UserError, ValueError) as exc:  # acbb_sim.physics.bearing.BearingError included
         from acbb_sim.dataset.checks import library_error
 

@@ -41,8 +41,10 @@ def register(subparsers) -> None:
                         "only the check against an accelerometer's range")
     p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
                    help=_PRIOR_HELP)
-    p.add_argument("--out", help="folder for diagnosis.json (every recording's decision and shares) and "
-                                 "windows.csv (every window's probabilities); without it, only the printed report")
+    p.add_argument("--out", help="folder for diagnosis.json (every recording's decision and shares), windows.csv "
+                                 "(every window's probabilities) and diagnosis_<recording>.png (its envelope spectrum "
+                                 "with the fault lines, its windows' probabilities); without it, only the printed "
+                                 "report")
     p.set_defaults(func=_cmd_diagnose)
 
 
@@ -94,5 +96,6 @@ def _cmd_diagnose(args) -> int:
     results = diagnose(model, recs, args.out, healthy_prior=args.healthy_prior)
     print_diagnosis(results)
     if args.out:
-        print(f"wrote {Path(args.out) / DIAGNOSIS_FILE} and {Path(args.out) / WINDOWS_FILE}")
+        out = Path(args.out)
+        print(f"wrote {out / DIAGNOSIS_FILE}, {out / WINDOWS_FILE} and a diagnosis_<recording>.png each")
     return 0
