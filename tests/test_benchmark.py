@@ -377,6 +377,13 @@ def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
     assert m["false_alarm_interval"] == pytest.approx([low, high])
     assert f"exact 95 % interval is {low:.3f}-{high:.3f}" in summary
     assert f"{m['n_healthy_recordings']} healthy recording" in summary
+    # the calibration of the probabilities the windows were called by, on these windows, and its diagram
+    from training.evaluate import calibration_error
+
+    assert m["real_ece"] == pytest.approx(calibration_error(p, [m["labels"].index(w["label"]) for w in win])["ece"],
+                                          abs=1e-4)
+    assert (tmp_path / "all" / "report" / "reliability.png").stat().st_size > 0
+    assert f"expected calibration error {m['real_ece']:.3f}" in summary
 
 
 def test_benchmark_without_healthy_windows_has_no_false_alarm_rate(tiny_model, tmp_path):

@@ -179,6 +179,27 @@ def test_binomial_interval_meets_its_defining_tails():
         binomial_interval(5, 3)
 
 
+def test_calibration_error_against_hand_counted_bins():
+    """ECE (Guo et al. 2017): four windows at top probability 0.9 of which two are right, four at 0.6 of which three
+    are: |0.5 - 0.9| * 4/8 + |0.75 - 0.6| * 4/8 = 0.275; probabilities that mean what they say give about 0."""
+    from training.evaluate import calibration_error
+
+    p = np.array([[0.9, 0.1]] * 4 + [[0.4, 0.6]] * 4)
+    y = np.array([0, 0, 1, 1, 1, 1, 1, 0])
+    c = calibration_error(p, y, n_bins=10)
+    assert c["ece"] == pytest.approx(0.5 * 0.4 + 0.5 * 0.15)
+    assert [(b[2], round(b[3], 6), b[4]) for b in c["bins"]] == [(4, 0.6, 0.75), (4, 0.9, 0.5)]
+    # calibrated by construction: each window's class drawn from its own probabilities
+    rng = np.random.default_rng(0)
+    q = rng.dirichlet([1.0, 1.0, 1.0], size=20000)
+    draw = (rng.random(len(q))[:, None] > np.cumsum(q, axis=1)).sum(1)
+    assert calibration_error(q, draw)["ece"] < 0.02
+    # a top probability of exactly 1 goes to the last bin
+    assert calibration_error(np.array([[1.0, 0.0]]), np.array([0]))["bins"] == [[14 / 15, 1.0, 1, 1.0, 1.0]]
+    with pytest.raises(ValueError, match="calibration_error"):
+        calibration_error(np.zeros((0, 2)), np.zeros(0))
+
+
 def test_size_rank_scores_per_class():
     from training.evaluate import size_rank_scores
 

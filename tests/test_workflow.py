@@ -106,6 +106,10 @@ def test_default_run_is_a_plain_and_a_whitened_network(tiny, tmp_path):
     assert pooled["test_accuracy"] == info["test_accuracy"] and pooled["n_members"] == 2
     assert np.sum(pooled["confusion_matrix"]) == pooled["test_n_windows"]
     assert (run / "confusion_matrix.png").is_file() and "test_recording_accuracy" in pooled
+    # the pooled probabilities' calibration on the synthetic test split, and its reliability diagram
+    assert 0.0 <= pooled["test_ece"] <= 1.0
+    assert sum(b[2] for b in pooled["test_reliability"]) == pooled["test_n_windows"]
+    assert (run / "reliability.png").is_file()
     one = json.loads((run / "seed-0-none" / "metrics.json").read_text())
     same = ensemble_test_metrics([paths[0], paths[0]], tiny / "ds")  # an ensemble of one model twice is that model
     assert same["test_accuracy"] == pytest.approx(one["test_accuracy"])

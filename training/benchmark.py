@@ -30,9 +30,11 @@ from .evaluate import (
     HEALTHY_PRIOR,
     VIEW_FIELDS,
     alarm_scores,
+    calibration_error,
     ensemble_checkpoints,
     load_checkpoint,
     plot_confusion,
+    plot_reliability,
     pool_members,
     report,
     shift_prior,
@@ -271,6 +273,9 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
         **alarms,
         "baseline_envelope_false_alarm_rate": alarms_base["false_alarm_rate"],
         "unsure_share": float(np.mean(unsure)),
+        # do the probabilities the windows are called by mean what they say on these windows (ECE, its bins)
+        **{f"real_{k}": v for k, v in calibration_error(np.array([w[4:4 + len(labels)] for w in windows]),
+                                                       y_true).items()},
         "per_class": m["real_per_class"], "confusion_matrix": m["confusion_matrix"], "labels": labels,
         "size_mae_mm": m.get("size_mae_mm"),
         "size_mae_mm_constant": m.get("size_mae_mm_constant"), "size_mean_mm_train": norm["size_mean_mm"],
@@ -297,6 +302,8 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
                        title=f"real data, {ckpt['representation']}{' + AdaBN' if adabn else ''}"
                              f"{f', ensemble of {len(models)}' if len(models) > 1 else ''}: "
                              f"accuracy {metrics['accuracy']:.3f}")
+        plot_reliability(metrics["real_bins"], out / "reliability.png",
+                         f"real windows, the decision's probabilities: ECE {metrics['real_ece']:.3f}")
         _envelope_figures([r for _, r in prepared], out)
         (out / "summary.md").write_text(_summary(metrics))
     except BaseException:
@@ -454,6 +461,9 @@ def _summary(m: dict) -> str:
     if m.get("missed_fault_rate") is not None:
         lines += [f"Faulty windows called healthy (missed faults): {m['missed_fault_rate']:.3f}. Windows with no "
                   f"class at {UNSURE_BELOW:.0%} or more of the pooled probability (unsure): {m['unsure_share']:.3f}."]
+    if m.get("real_ece") is not None:
+        lines += [f"Calibration on these windows (the probabilities they are called by): expected calibration error "
+                  f"{m['real_ece']:.3f} (0: a top probability of p is right a share p of the time; reliability.png)."]
     lines += ["", "| class | model recall | baseline recall | windows |", "|---|---|---|---|"]
     for lab in m["labels"]:
         lines.append(f"| {lab} | {m['per_class_recall'][lab]:.3f} | {m['baseline_envelope_per_class_recall'][lab]:.3f}"

@@ -25,8 +25,8 @@ from .features import FEATURE_NAMES, classical_features
 from .model import WDCNN, ModelConfig
 
 __all__ = ["pool_members", "HEALTHY_PRIOR", "training_prior", "shift_prior", "fit_temperature", "calibrated_nll",
-           "report", "alarm_scores", "binomial_interval", "size_rank_scores", "predict", "per_recording",
-           "recording_metrics", "baseline", "plot_confusion",
+           "report", "alarm_scores", "binomial_interval", "calibration_error", "plot_reliability", "size_rank_scores",
+           "predict", "per_recording", "recording_metrics", "baseline", "plot_confusion",
            "load_checkpoint", "weights_sha256", "ENSEMBLE_FILE", "ensemble_checkpoints", "ensemble_test_metrics",
            "ensemble_report", "evaluate_checkpoint"]
 
@@ -159,6 +159,65 @@ def fit_temperature(logits, y_true, n_classes: int) -> float:
     res = minimize_scalar(lambda u: calibrated_nll(logits, y_true, float(np.exp(u)), n_classes),
                           bounds=(np.log(0.05), np.log(20.0)), method="bounded", options={"xatol": 1e-4})
     return float(np.exp(res.x))
+
+
+def calibration_error(prob, y_true, n_bins: int = 15) -> dict:
+    """How far the top-class probability is from how often that class is right: the expected calibration error.
+
+    Naeini, Cooper & Hauskrecht, AAAI 2015; Guo et al., ICML 2017, Sec. 2: the windows are binned by their top
+    probability ``conf`` into ``n_bins`` equal bins of [0, 1]; ``ECE = sum_b (n_b / N) |acc_b - conf_b|``, with
+    ``acc_b`` the share of bin ``b``'s windows whose top class is the true one and ``conf_b`` their mean top
+    probability. 0 for probabilities that mean what they say; a model that says 0.9 and is right half of the time
+    adds 0.4 for those windows.
+
+    Parameters
+    ----------
+    prob : array_like, shape (N, K), rows summing to 1;  y_true : array_like of int, shape (N,), N >= 1
+    n_bins : int
+
+    Returns
+    -------
+    dict
+        ``ece`` (float, dimensionless, in [0, 1]) and ``bins``: per non-empty bin ``[low, high, n, mean confidence,
+        accuracy]``, the points of a reliability diagram.
+    """
+    prob, y_true = np.asarray(prob, dtype=float), np.asarray(y_true)
+    if prob.ndim != 2 or len(prob) != len(y_true) or len(prob) == 0:
+        raise ValueError(f"calibration_error: need (N >= 1, K) probabilities and N classes, got {prob.shape} and "
+                         f"{y_true.shape}")
+    conf, right = prob.max(-1), prob.argmax(-1) == y_true
+    which = np.minimum((conf * n_bins).astype(int), n_bins - 1)  # conf 1.0 in the last bin
+    ece, bins = 0.0, []
+    for b in range(n_bins):
+        sel = which == b
+        if sel.any():
+            c, a = float(conf[sel].mean()), float(right[sel].mean())
+            ece += sel.mean() * abs(a - c)
+            bins.append([b / n_bins, (b + 1) / n_bins, int(sel.sum()), c, a])
+    return {"ece": float(ece), "bins": bins}
+
+
+def plot_reliability(bins: list, path, title: str) -> None:
+    """A reliability diagram (``calibration_error``'s bins): each bin's accuracy against its mean confidence, the
+    diagonal where they agree, the bins' window counts beneath."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5, 5.6))
+    ax, hist = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 1]})
+    ax.plot([0, 1], [0, 1], color="0.6", lw=0.8, ls="--", label="probability = accuracy")
+    if bins:
+        b = np.asarray(bins, dtype=float)
+        ax.plot(b[:, 3], b[:, 4], marker="o", color="k", lw=1.0, label="windows binned by top probability")
+        hist.bar((b[:, 0] + b[:, 1]) / 2, b[:, 2], width=b[0, 1] - b[0, 0], color="0.7", edgecolor="0.4")
+    ax.set_ylabel("share right")
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1.02)
+    ax.legend(loc="upper left", frameon=False)
+    ax.set_title(title)
+    hist.set_xlabel("top-class probability")
+    hist.set_ylabel("windows")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
 
 
 def report(y_true, y_pred, size_true_mm, size_pred_mm, labels, prefix: str = "test") -> dict:
@@ -537,7 +596,9 @@ def ensemble_report(paths, data_dir, split: str = "test", batch_size: int = 256,
         ckpt = ckpts[0]
     labels = list(ckpt["labels"])
     m = report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], labels, prefix="test")
-    return m | recording_metrics(pred, labels) | {"labels": labels}
+    cal = calibration_error(np.exp(pred["logits"]), pred["y_true"])  # the pooled, calibrated probabilities
+    return m | recording_metrics(pred, labels) | {"labels": labels, "test_ece": cal["ece"],
+                                                  "test_reliability": cal["bins"]}
 
 
 def evaluate_checkpoint(model_path, data_dir, out_dir=None, split: str = "test", with_baseline: bool = True,

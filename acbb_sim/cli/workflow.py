@@ -98,7 +98,7 @@ def train_ensemble(cfg, n_seeds: int, *, overwrite: bool = False) -> dict:
 
 def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
     from training.data import read_dataset_info
-    from training.evaluate import ensemble_report, plot_confusion
+    from training.evaluate import ensemble_report, plot_confusion, plot_reliability
     from training.train import train
 
     views = cfg.views
@@ -128,6 +128,8 @@ def _train_ensemble(cfg, n_seeds: int, out: Path, overwrite: bool) -> dict:
         plot_confusion(pooled["confusion_matrix"], pooled["labels"], out / "confusion_matrix.png",
                        f"ensemble of {n} on {read_dataset_info(cfg.data)['dataset_id']} (test)\n"
                        f"acc {pooled['test_accuracy']:.3f}")
+        plot_reliability(pooled["test_reliability"], out / "reliability.png",
+                         f"ensemble of {n}, synthetic test split: ECE {pooled['test_ece']:.3f}")
     except BaseException:
         remove_new_folder(out, created)
         raise

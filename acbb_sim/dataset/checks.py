@@ -36,7 +36,7 @@ __all__ = ["OutputPathError", "FolderBusyError", "FolderLock", "folder_lock", "h
            "defect_size_warning", "MIN_DEFECT_MM"]
 
 RUN_ARTEFACTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png", "summary.md", "ensemble.json",
-                 "windows.csv", "evaluate")
+                 "windows.csv", "evaluate", "reliability.png")
 """What a run or report folder holds (plus ``seed-*/`` members and ``envelope_*.png``); ``--overwrite`` removes
 these and nothing else, and so does the clean-up of a failed run (``remove_new_folder``)."""
 
