@@ -26,6 +26,9 @@ def test_cli_train_evaluate_and_errors(fixture_dataset, tiny_run, tmp_path, caps
     assert json.loads((run / "metrics.json").read_text())["confusion_matrix"] == tiny_run[1]["confusion_matrix"]
     assert main(["evaluate", "--model", str(run / "model.pt"), "--data", str(fixture_dataset), "--no-baseline"]) == 0
     assert (run / "evaluate" / "metrics.json").is_file()
+    ev = json.loads((run / "evaluate" / "metrics.json").read_text())
+    assert 0.0 <= ev["test_ece"] <= 1.0 and sum(b[2] for b in ev["test_reliability"]) == ev["test_n_windows"]
+    assert (run / "evaluate" / "reliability.png").is_file()
     capsys.readouterr()
     assert main(["train", "--data", str(tmp_path / "nope"), "--out", str(run)]) == 2
     err = capsys.readouterr().err

@@ -642,6 +642,8 @@ def _evaluate(paths, ckpt, device, model_path, data_dir, out_dir, split, with_ba
     metrics |= report(pred["y_true"], pred["y_pred"], pred["size_true_mm"], pred["size_pred_mm"], labels,
                       prefix="test")
     metrics |= recording_metrics(pred, labels)
+    cal = calibration_error(np.exp(pred["logits"]), pred["y_true"])  # the pooled, calibrated probabilities
+    metrics |= {"test_ece": cal["ece"], "test_reliability": cal["bins"]}
     if with_baseline:
         train_files = scan_split(data_dir, "train", spec, labels).files
         metrics |= baseline(train_files, summary.files, spec, labels, seed=int(ckpt["config"]["seed"]))
@@ -650,6 +652,8 @@ def _evaluate(paths, ckpt, device, model_path, data_dir, out_dir, split, with_ba
         write_json(out_dir / "metrics.json", metrics, indent=2)
         plot_confusion(metrics["confusion_matrix"], labels, out_dir / "confusion_matrix.png",
                        f"{spec.representation} on {info['dataset_id']} ({split})\nacc {metrics['test_accuracy']:.3f}")
+        plot_reliability(cal["bins"], out_dir / "reliability.png",
+                         f"{info['dataset_id']} ({split}): ECE {cal['ece']:.3f}")
     except BaseException:
         remove_new_folder(out_dir, created)
         raise
