@@ -127,3 +127,29 @@ def test_acbb_diagnose_names_what_is_wrong(tiny_model, tmp_path, capsys):
     assert main(["diagnose", "--model", str(tiny_model), "--recording", str(path), "--fs-hz", "12000",
                  "--speed-rpm", "0"]) == 2
     assert "--speed-rpm must be > 0, got 0" in capsys.readouterr().err
+
+
+def test_acbb_diagnose_reads_a_manifest_without_labels(tiny_model, tmp_path, capsys):
+    """--manifest: each recording its own speed; the label column may be absent, or a cell empty; a label that is
+    given is still checked, and the error names its line."""
+    from acbb_sim.cli.acbb import main
+    from acbb_sim.dataset.recordings import load_manifest
+
+    paths = _recordings(tmp_path, [6000, 4600])
+    (tmp_path / "m.csv").write_text("path,fs_hz,speed_rpm,bearing\n"
+                                    f"{paths[0].name},12000,1797,skf6205\n{paths[1].name},12000,1730,skf6205\n")
+    recs = load_manifest(tmp_path / "m.csv", labelled=False)
+    assert [(r.label, r.speed_rpm) for r in recs] == [(None, 1797.0), (None, 1730.0)]
+    assert main(["diagnose", "--model", str(tiny_model), "--manifest", str(tmp_path / "m.csv"),
+                 "--out", str(tmp_path / "out")]) == 0
+    saved = json.loads((tmp_path / "out" / "diagnosis.json").read_text())["recordings"]
+    assert [r["speed_rpm"] for r in saved] == [1797.0, 1730.0]
+    assert "at 1730 rpm" in capsys.readouterr().out
+    (tmp_path / "b.csv").write_text(f"path,label,fs_hz,speed_rpm,bearing\n{paths[0].name},,12000,1797,skf6205\n"
+                                    f"{paths[1].name},cracked,12000,1797,skf6205\n")
+    assert main(["diagnose", "--model", str(tiny_model), "--manifest", str(tmp_path / "b.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "b.csv line 3: label must be one of healthy, outer_race, inner_race, ball or empty" in err
+    # a labelled reading (the benchmark's) still requires the column
+    with pytest.raises(ValueError, match="missing column"):
+        load_manifest(tmp_path / "m.csv")

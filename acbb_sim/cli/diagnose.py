@@ -28,10 +28,14 @@ def register(subparsers) -> None:
     p.add_argument("--model", required=True, nargs="+",
                    help="checkpoint (RUN/model.pt) or run folder (acbb train's pair, an ensemble); several trained "
                         "alike are pooled")
-    p.add_argument("--recording", required=True, nargs="+", metavar="FILE",
-                   help="signal files (.mat with --signal-key where it holds several variables, .npy, or .csv "
-                        "with --signal-key as the column number); a CWRU file by its Bearing Data Center name needs "
-                        "no other flag")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--recording", nargs="+", metavar="FILE",
+                       help="signal files (.mat with --signal-key where it holds several variables, .npy, or .csv "
+                            "with --signal-key as the column number), all at --fs-hz and --speed-rpm; a CWRU file "
+                            "by its Bearing Data Center name needs no other flag")
+    which.add_argument("--manifest", metavar="FILE.csv",
+                       help="a manifest of recordings, each with its own fs_hz, speed_rpm and bearing (the benchmark's "
+                            "columns, docs/real-data.md; the label column may be left out or empty)")
     p.add_argument("--fs-hz", type=_positive("--fs-hz"), help="sample rate of the recordings [Hz]")
     p.add_argument("--speed-rpm", type=_positive("--speed-rpm"), help="shaft speed during the recordings [rpm]")
     p.add_argument("--bearing", default="skf6205", help="the bearing: a preset name or a bearing YAML")
@@ -45,6 +49,9 @@ def register(subparsers) -> None:
                                  "(every window's probabilities) and diagnosis_<recording>.png (its envelope spectrum "
                                  "with the fault lines, its windows' probabilities); without it, only the printed "
                                  "report")
+    from .generate import add_real_dir_argument
+
+    add_real_dir_argument(p, "a --manifest")
     p.set_defaults(func=_cmd_diagnose)
 
 
@@ -91,7 +98,12 @@ def load_recordings(paths, fs_hz, speed_rpm, bearing_spec, signal_key, units) ->
 def _cmd_diagnose(args) -> int:
     from training.diagnose import DIAGNOSIS_FILE, WINDOWS_FILE, diagnose, print_diagnosis
 
-    recs = load_recordings(args.recording, args.fs_hz, args.speed_rpm, args.bearing, args.signal_key, args.units)
+    if args.manifest is not None:
+        from acbb_sim.dataset.recordings import load_manifest
+
+        recs = load_manifest(args.manifest, UNITS[args.units], real_dir=args.real_dir, labelled=False)
+    else:
+        recs = load_recordings(args.recording, args.fs_hz, args.speed_rpm, args.bearing, args.signal_key, args.units)
     model = args.model[0] if len(args.model) == 1 else args.model
     results = diagnose(model, recs, args.out, healthy_prior=args.healthy_prior)
     print_diagnosis(results)

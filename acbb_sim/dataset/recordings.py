@@ -461,17 +461,20 @@ def check_level(x: np.ndarray, where: str) -> None:
                             f"file")
 
 
-def load_manifest(csv_path, units_scale: float = 1.0, real_dir=None) -> list[Recording]:
+def load_manifest(csv_path, units_scale: float = 1.0, real_dir=None, labelled: bool = True) -> list[Recording]:
     """Load the recordings listed in a manifest CSV (module docstring); every error names row and column.
 
     ``units_scale`` multiplies every signal (e.g. ``G`` for signals stored in g). ``real_dir`` is the real-data root
     (``--real-dir``) that the rows of a ``# root: data`` manifest are relative to; None: ``ACBB_REAL_DATA``.
+    ``labelled`` False (``acbb diagnose``): the ``label`` column may be absent or a cell empty (the recording's
+    ``label`` is then None); a label given is checked as ever.
     """
     mf = read_manifest(csv_path)
     csv_path, cols, rows = mf.path, mf.columns, mf.rows
-    missing = [c for c in _MANIFEST_REQUIRED if c not in cols]
+    required = _MANIFEST_REQUIRED if labelled else tuple(c for c in _MANIFEST_REQUIRED if c != "label")
+    missing = [c for c in required if c not in cols]
     if missing:
-        raise RealDataError(f"{csv_path.name}: missing column(s) {missing}; required {list(_MANIFEST_REQUIRED)}")
+        raise RealDataError(f"{csv_path.name}: missing column(s) {missing}; required {list(required)}")
     unknown = [c for c in cols if c not in _MANIFEST_REQUIRED + _MANIFEST_OPTIONAL]
     if unknown:
         raise RealDataError(f"{csv_path.name}: unknown column(s) {unknown}")
@@ -485,9 +488,11 @@ def load_manifest(csv_path, units_scale: float = 1.0, real_dir=None) -> list[Rec
     recs, seen = [], {}
     for i, row in enumerate(rows, start=mf.first_line):  # the file's own line numbers (comments, header before)
         where = f"{csv_path.name} line {i}"
-        label = (row["label"] or "").strip()
-        if label not in LABELS:
-            raise RealDataError(f"{where}: label must be one of {', '.join(LABELS)}, got {label!r}")
+        label = (row.get("label") or "").strip()
+        if label not in LABELS and (labelled or label):
+            raise RealDataError(f"{where}: label must be one of {', '.join(LABELS)}"
+                                f"{'' if labelled else ' or empty'}, got {label!r}")
+        label = label or None
         fs = _positive(row["fs_hz"], f"{where}: fs_hz")
         rpm = _positive(row["speed_rpm"], f"{where}: speed_rpm")
         bspec = (row["bearing"] or "").strip()
