@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
-import math
 from pathlib import Path
 
+from .generate import add_real_dir_argument, positive_float
 from .train import _PRIOR_HELP, HEALTHY_PRIOR_DEFAULT, healthy_prior
 
 __all__ = ["register"]
@@ -36,8 +35,8 @@ def register(subparsers) -> None:
     which.add_argument("--manifest", metavar="FILE.csv",
                        help="a manifest of recordings, each with its own fs_hz, speed_rpm and bearing (the benchmark's "
                             "columns, docs/real-data.md; the label column may be left out or empty)")
-    p.add_argument("--fs-hz", type=_positive("--fs-hz"), help="sample rate of the recordings [Hz]")
-    p.add_argument("--speed-rpm", type=_positive("--speed-rpm"), help="shaft speed during the recordings [rpm]")
+    p.add_argument("--fs-hz", type=positive_float("--fs-hz"), help="sample rate of the recordings [Hz]")
+    p.add_argument("--speed-rpm", type=positive_float("--speed-rpm"), help="shaft speed during the recordings [rpm]")
     p.add_argument("--bearing", default="skf6205", help="the bearing: a preset name or a bearing YAML")
     p.add_argument("--signal-key", help="variable (dotted for structs) in a .mat, column of a .csv")
     p.add_argument("--units", choices=list(UNITS), default="m/s2",
@@ -49,22 +48,8 @@ def register(subparsers) -> None:
                                  "(every window's probabilities) and diagnosis_<recording>.png (its envelope spectrum "
                                  "with the fault lines, its windows' probabilities); without it, only the printed "
                                  "report")
-    from .generate import add_real_dir_argument
-
     add_real_dir_argument(p, "a --manifest")
     p.set_defaults(func=_cmd_diagnose)
-
-
-def _positive(name: str):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {text}")
-        return v
-    return conv
 
 
 def load_recordings(paths, fs_hz, speed_rpm, bearing_spec, signal_key, units) -> list:

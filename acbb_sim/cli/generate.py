@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
-__all__ = ["register", "add_arguments", "positive_int", "add_real_dir_argument"]
+__all__ = ["register", "add_arguments", "positive_int", "positive_float", "add_real_dir_argument"]
 
 
 def positive_int(name: str):
@@ -18,6 +19,21 @@ def positive_int(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
         if v < 1:
             raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        return v
+
+    return conv
+
+
+def positive_float(name: str):
+    """An argparse type: a finite number > 0, with errors naming the flag ``name``."""
+
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
+        if not math.isfinite(v) or v <= 0:
+            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {text}")
         return v
 
     return conv
