@@ -176,7 +176,10 @@ def diagnosis_figure(rec: Recording, prob: np.ndarray, labels: list[str], result
     ax[1].set_ylabel("probability (the decision's prior)")
     fig.tight_layout(rect=(0, 0.05, 1, 1))  # room below for the legend, which covers no data there
     fig.legend(*ax[1].get_legend_handles_labels(), loc="lower center", ncol=len(labels), frameon=False)
-    fig.savefig(path, dpi=100)
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")  # complete or absent: a stopped run leaves no half-written figure
+    fig.savefig(tmp, dpi=100, format="png")
+    tmp.replace(path)
 
 
 def _paths(model_path) -> list:
