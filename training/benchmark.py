@@ -16,7 +16,6 @@ are reported beside those on all windows.
 from __future__ import annotations
 
 import sys
-from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +44,8 @@ from .evaluate import (
 )
 from .model import reestimate_batchnorm
 
-__all__ = ["benchmark", "window_calls", "adapt_batchnorm", "check_disjoint", "BackgroundOverlapError"]
+__all__ = ["benchmark", "window_calls", "recording_decision", "mark_fault_lines", "adapt_batchnorm", "check_disjoint",
+           "BackgroundOverlapError"]
 
 
 def _inputs(rec: Recording, ckpts: list[dict]) -> tuple[list[np.ndarray], np.ndarray]:
@@ -92,6 +92,29 @@ def window_calls(models, inputs: list[np.ndarray], temps: list[float], labels: l
         logits.append(np.concatenate(l_m) / temp)  # (B, n_classes), calibrated
         size = size + np.concatenate(s_m) / len(models)  # (B,) [mm]
     return shift_prior(pool_members(logits), labels, healthy_prior, train_prior), size
+
+
+def recording_decision(prob: np.ndarray, labels: list[str]) -> tuple[str, float]:
+    """A recording's call from its windows' probabilities (``acbb benchmark``'s ``majority_vote``, ``acbb
+    diagnose``'s decision): the class most windows are called (argmax per window),
+    a tie broken by the higher mean probability; and the share of windows called it.
+
+    Parameters
+    ----------
+    prob : (B, n_classes) float, each window's probabilities (rows sum to 1), B >= 1
+    labels : list of str, the classes in ``prob``'s column order
+
+    Returns
+    -------
+    (label, share) : the decided class and the share of the B windows called it, in (0, 1]
+    """
+    prob = np.asarray(prob, dtype=float)
+    if prob.ndim != 2 or len(prob) == 0 or prob.shape[1] != len(labels):
+        raise ValueError(f"recording_decision: need (B >= 1, {len(labels)}) probabilities, got shape {prob.shape}")
+    votes = np.bincount(prob.argmax(-1), minlength=len(labels))
+    tied = np.flatnonzero(votes == votes.max())
+    best = int(tied[np.argmax(prob.mean(0)[tied])])
+    return labels[best], float(votes[best] / len(prob))
 
 
 def adapt_batchnorm(model, inputs: list[np.ndarray], batch_size: int = 256) -> None:
@@ -229,13 +252,12 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
         consistent += [bool(rec.meta.get("label_consistent", True))] * len(pred)
         s_true += [rec.defect_size_mm if rec.defect_size_mm is not None else np.nan] * len(pred)
         s_pred += list(size)
-        votes = Counter(pred.tolist())
         per_rec.append({"recording": rec.name, "label": rec.label, "n_windows": len(pred),
                         "accuracy": float(np.mean(pred == truth)),
                         "predicted": {lab: int(np.sum(pred == k)) for k, lab in enumerate(labels)},
                         # a window the pooled model gives no class at least half of its probability
                         "unsure_share": float(np.mean(unsure_rec)),
-                        "majority_vote": labels[votes.most_common(1)[0][0]],
+                        "majority_vote": recording_decision(prob, labels)[0],
                         "baseline_accuracy": float(np.mean(np.array(base) == truth)),
                         "label_consistent": bool(rec.meta.get("label_consistent", True)),
                         "size_true_mm": rec.defect_size_mm,
@@ -327,6 +349,15 @@ def _write_windows(path: Path, windows: list[tuple], labels: list[str]) -> None:
             w.writerow([*r[:4], *(f"{v:.6g}" for v in r[4:])])
 
 
+def mark_fault_lines(ax, frequencies_hz: dict) -> None:
+    """Dashed lines at 1-3 x BPFO, BPFI and 2xBSF [Hz] (``frequencies_hz``: ``Recording.frequencies_hz``) on a
+    spectrum's axes, each family labelled once for the legend."""
+    for key, col, lab in (("bpfo", "tab:red", "BPFO"), ("bpfi", "tab:green", "BPFI"),
+                          ("two_bsf", "tab:purple", "2xBSF")):
+        for k in (1, 2, 3):
+            ax.axvline(k * frequencies_hz[key], color=col, ls="--", lw=0.8, label=lab if k == 1 else None)
+
+
 def _envelope_figures(recs: list[Recording], out: Path) -> None:
     """Per class, one recording's squared envelope spectrum next to a simulation of the same bearing and speed
     (``training.compare.simulated_counterpart``), both demodulated in the baseline's band."""
@@ -350,10 +381,7 @@ def _envelope_figures(recs: list[Recording], out: Path) -> None:
             f, s = squared_envelope_spectrum(x - x.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
             keep = f <= 6 * fr["bpfi"]
             a.plot(f[keep], s[keep] / s[keep].max(), lw=0.7, color="k")
-            for key, col, lab in (("bpfo", "tab:red", "BPFO"), ("bpfi", "tab:green", "BPFI"),
-                                  ("two_bsf", "tab:purple", "2xBSF")):
-                for k in (1, 2, 3):
-                    a.axvline(k * fr[key], color=col, ls="--", lw=0.8, label=lab if k == 1 else None)
+            mark_fault_lines(a, fr)
             a.set_title(name)
             a.set_ylabel("normalised squared envelope [-]")
         ax[1].set_xlabel("frequency [Hz]")

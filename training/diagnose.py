@@ -6,8 +6,9 @@ model's training rate and cut into windows of its shaft revolutions, each member
 each window called under the prior of a monitored machine: ``training.benchmark.window_calls``), so a window is
 called here exactly as the benchmark calls it, and then gives per recording:
 
-- the **decision**: the class most of its windows are called (the benchmark's recording-level majority vote; a tie
-  goes to the class of the higher mean probability), with the share of windows behind it;
+- the **decision**: the class most of its windows are called (``training.benchmark.recording_decision``, the
+  benchmark's recording-level vote; a tie goes to the class of the higher mean probability), with the share of
+  windows behind it;
 - each class's share of the windows and its mean probability;
 - the share of *unsure* windows (no class at half of the probability or more);
 - for a fault decision, the median predicted defect size over the windows called that fault [mm];
@@ -32,35 +33,13 @@ from acbb_sim.dataset.checks import write_json
 from acbb_sim.dataset.recordings import Recording
 
 from .baseline import envelope_diagnosis
-from .benchmark import UNSURE_BELOW, _inputs, _load_members, window_calls
+from .benchmark import UNSURE_BELOW, _inputs, _load_members, mark_fault_lines, recording_decision, window_calls
 from .evaluate import HEALTHY_PRIOR, training_prior
 
 __all__ = ["diagnose", "recording_decision", "DIAGNOSIS_FILE", "WINDOWS_FILE"]
 
 DIAGNOSIS_FILE = "diagnosis.json"  # OUT/diagnosis.json: one entry per recording (``diagnose``)
 WINDOWS_FILE = "windows.csv"  # OUT/windows.csv: one row per window, as the benchmark's windows.csv without labels
-
-
-def recording_decision(prob: np.ndarray, labels: list[str]) -> tuple[str, float]:
-    """The recording's call from its windows' probabilities: the class most windows are called (argmax per window),
-    a tie broken by the higher mean probability; and the share of windows called it.
-
-    Parameters
-    ----------
-    prob : (B, n_classes) float, each window's probabilities (rows sum to 1), B >= 1
-    labels : list of str, the classes in ``prob``'s column order
-
-    Returns
-    -------
-    (label, share) : the decided class and the share of the B windows called it, in (0, 1]
-    """
-    prob = np.asarray(prob, dtype=float)
-    if prob.ndim != 2 or len(prob) == 0 or prob.shape[1] != len(labels):
-        raise ValueError(f"recording_decision: need (B >= 1, {len(labels)}) probabilities, got shape {prob.shape}")
-    votes = np.bincount(prob.argmax(-1), minlength=len(labels))
-    tied = np.flatnonzero(votes == votes.max())
-    best = int(tied[np.argmax(prob.mean(0)[tied])])
-    return labels[best], float(votes[best] / len(prob))
 
 
 def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_prior: float | None = HEALTHY_PRIOR,
@@ -91,6 +70,8 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     train_prior = training_prior(ckpt, labels)
     temps = [float(c.get("temperature") or 1.0) for c in members]
     fs_train = ckpt.get("train_fs_hz") or 12000.0
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
     results, rows, names = [], [], Counter()
     for rec in recordings:
         names[rec.name] += 1  # two files of one name (day1/acc.npy, day2/acc.npy): acc, acc-2
@@ -119,11 +100,9 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
         rows += [[name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
                  for i in range(len(pred))]
         if out_dir is not None:
-            Path(out_dir).mkdir(parents=True, exist_ok=True)
             diagnosis_figure(at, prob, labels, results[-1], Path(out_dir) / f"diagnosis_{name}.png")
     if out_dir is not None:
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         write_json(out / DIAGNOSIS_FILE, {"model": [str(p) for p in _paths(model_path)], "labels": labels,
                                           "recordings": results})
         tmp = out / f".{WINDOWS_FILE}.tmp"
@@ -157,10 +136,7 @@ def diagnosis_figure(rec: Recording, prob: np.ndarray, labels: list[str], result
     f, ses = squared_envelope_spectrum(rec.signal - rec.signal.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
     keep = (f > 0) & (f <= 4 * fr["bpfi"])
     ax[0].plot(f[keep], ses[keep] / ses[keep].max(), lw=0.7, color="k")
-    for key, col, lab in (("bpfo", "tab:red", "BPFO"), ("bpfi", "tab:green", "BPFI"), ("two_bsf", "tab:purple",
-                                                                                       "2xBSF")):
-        for k in (1, 2, 3):
-            ax[0].axvline(k * fr[key], color=col, ls="--", lw=0.8, label=lab if k == 1 else None)
+    mark_fault_lines(ax[0], fr)
     ax[0].set_xlabel("frequency [Hz]")
     ax[0].set_ylabel("normalised squared envelope [-]")
     ax[0].legend(loc="upper right", frameon=False)

@@ -11,7 +11,6 @@ the parser builds the options of the command being run only: ``acbb --version``,
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import re
 import signal
@@ -61,16 +60,9 @@ def _bearing_from_args(args):
 
 
 def _nonneg(name):
-    def conv(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not math.isfinite(v) or v < 0:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {text}")
-        return v
+    from .generate import nonnegative_float
 
-    return conv
+    return nonnegative_float(name)
 
 
 # acbb bearing ---------------------------------------------------------------------------------

@@ -6,37 +6,39 @@ import argparse
 import math
 import time
 
-__all__ = ["register", "add_arguments", "positive_int", "positive_float", "add_real_dir_argument"]
+__all__ = ["register", "add_arguments", "number_type", "positive_int", "positive_float", "nonnegative_float",
+           "add_real_dir_argument"]
+
+
+def number_type(name: str, cast, kind: str, ok, bound: str):
+    """An argparse type: ``cast(text)`` (``int`` or ``float``), refused unless ``ok(value)``; the errors name the
+    flag ``name``, what it must be (``kind``: "an integer", "a number") and its bound (``bound``: ">= 1")."""
+
+    def conv(text: str):
+        try:
+            v = cast(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be {kind}, got {text!r}") from None
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{name} must be {bound}, got {text}")
+        return v
+
+    return conv
 
 
 def positive_int(name: str):
-    """An argparse type: an integer >= 1, with errors naming the flag ``name``."""
-
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
-        return v
-
-    return conv
+    """An argparse type: an integer >= 1."""
+    return number_type(name, int, "an integer", lambda v: v >= 1, ">= 1")
 
 
 def positive_float(name: str):
-    """An argparse type: a finite number > 0, with errors naming the flag ``name``."""
+    """An argparse type: a finite number > 0."""
+    return number_type(name, float, "a number", lambda v: math.isfinite(v) and v > 0, "> 0")
 
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number, got {text!r}") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {text}")
-        return v
 
-    return conv
+def nonnegative_float(name: str):
+    """An argparse type: a finite number >= 0."""
+    return number_type(name, float, "a number", lambda v: math.isfinite(v) and v >= 0, ">= 0")
 
 
 def add_real_dir_argument(p: argparse.ArgumentParser, what: str = "the manifests") -> None:
