@@ -367,6 +367,13 @@ def test_benchmark_reports_false_alarms_and_every_window(tiny_model, tmp_path):
     called = {lab: sum(w["predicted"] == lab and w["label"] == "healthy" for w in win) for lab in m["labels"]}
     assert called == dict(zip(m["labels"], cm[h].tolist(), strict=True))
     assert m["unsure_share"] == pytest.approx(np.mean(p.max(1) < UNSURE_BELOW), abs=1e-9)
+    # each recording's vote is recording_decision of its windows' probabilities (acbb diagnose decides the same way)
+    from training.benchmark import recording_decision
+
+    for r in m["per_recording"]:
+        mine = np.array([[float(w[f"p_{lab}"]) for lab in m["labels"]]
+                         for w in win if w["recording"] == r["recording"]])
+        assert r["majority_vote"] == recording_decision(mine, m["labels"])[0]
     summary = (tmp_path / "all" / "report" / "summary.md").read_text()
     assert "| healthy recall | false alarms |" in summary
     assert f"false alarms {m['false_alarm_rate']:.3f}" in summary
