@@ -153,3 +153,34 @@ def test_acbb_diagnose_reads_a_manifest_without_labels(tiny_model, tmp_path, cap
     # a labelled reading (the benchmark's) still requires the column
     with pytest.raises(ValueError, match="missing column"):
         load_manifest(tmp_path / "m.csv")
+
+
+def test_diagnose_keeps_an_earlier_diagnosis_unless_overwrite_and_leaves_nothing_half_written(tiny_model, tmp_path,
+                                                                                               monkeypatch):
+    """--out holding an earlier diagnosis is refused before any window is called, its files untouched; with
+    overwrite the earlier files (a figure of a recording not called again too) are replaced; a failure while writing
+    removes what the call wrote and the folder it created."""
+    import training.diagnose as dg
+    from acbb_sim.cli.diagnose import load_recordings
+    from acbb_sim.dataset.checks import OutputPathError
+
+    paths = _recordings(tmp_path / "rec", [6000, 4600])
+    recs = load_recordings([str(p) for p in paths], 12000, 1797, "skf6205", None, "m/s2")
+    out = tmp_path / "out"
+    dg.diagnose(tiny_model, recs, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert {"diagnosis.json", "windows.csv", "diagnosis_r0.png", "diagnosis_r1.png"} <= set(before)
+    with pytest.raises(OutputPathError, match="already holds results"):
+        dg.diagnose(tiny_model, recs[:1], out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    dg.diagnose(tiny_model, recs[:1], out, overwrite=True)
+    assert {p.name for p in out.iterdir()} == {"diagnosis.json", "windows.csv", "diagnosis_r0.png"}
+    assert [r["recording"] for r in json.loads((out / "diagnosis.json").read_text())["recordings"]] == ["r0"]
+
+    def broken(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(dg, "diagnosis_figure", broken)
+    with pytest.raises(OSError, match="disk full"):
+        dg.diagnose(tiny_model, recs, tmp_path / "new")
+    assert not (tmp_path / "new").exists()

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acbb_sim.dataset.checks import write_json
+from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, write_json
 from acbb_sim.dataset.recordings import Recording
 
 from .baseline import envelope_diagnosis
@@ -43,7 +43,7 @@ WINDOWS_FILE = "windows.csv"  # OUT/windows.csv: one row per window, as the benc
 
 
 def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_prior: float | None = HEALTHY_PRIOR,
-             batch_size: int = 256) -> list[dict]:
+             batch_size: int = 256, overwrite: bool = False) -> list[dict]:
     """Call each window of each recording and decide each recording (module docstring).
 
     Parameters
@@ -51,7 +51,10 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     model_path : a checkpoint, a run folder, or a list of them pooled as one ensemble (``acbb benchmark --model``)
     recordings : list of Recording, at any rate (each is resampled to the model's training rate); ``label`` unused
     out_dir : folder for ``diagnosis.json``, ``windows.csv`` and one ``diagnosis_<recording>.png`` each, or None
-        (nothing written)
+        (nothing written). A folder that holds an earlier diagnosis (or a run's or a report's results:
+        ``acbb_sim.dataset.checks.RUN_ARTEFACTS``) is refused unless ``overwrite``, which removes them first; one
+        writer at a time (``folder_lock``); nothing is written until every recording is called, and a failure
+        while writing leaves no part of this diagnosis behind
     healthy_prior : the decision's prior of a healthy bearing (None: the training prior)
 
     Returns
@@ -70,9 +73,9 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     train_prior = training_prior(ckpt, labels)
     temps = [float(c.get("temperature") or 1.0) for c in members]
     fs_train = ckpt.get("train_fs_hz") or 12000.0
-    if out_dir is not None:
-        Path(out_dir).mkdir(parents=True, exist_ok=True)
-    results, rows, names = [], [], Counter()
+    if out_dir is not None:  # a bad or occupied --out fails before any window is called
+        open_run_folder(out_dir, "--out", overwrite, check_only=True, inputs=_paths(model_path))
+    results, rows, names, figures = [], [], Counter(), []
     for rec in recordings:
         names[rec.name] += 1  # two files of one name (day1/acc.npy, day2/acc.npy): acc, acc-2
         name = rec.name if names[rec.name] == 1 else f"{rec.name}-{names[rec.name]}"
@@ -100,9 +103,21 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
         rows += [[name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
                  for i in range(len(pred))]
         if out_dir is not None:
-            diagnosis_figure(at, prob, labels, results[-1], Path(out_dir) / f"diagnosis_{name}.png")
+            figures.append((at, prob, results[-1], f"diagnosis_{name}.png"))
     if out_dir is not None:
-        out = Path(out_dir)
+        with folder_lock(out_dir, "--out"):  # one writer per folder
+            _write(Path(out_dir), overwrite, model_path, labels, results, rows, figures)
+    return results
+
+
+def _write(out: Path, overwrite: bool, model_path, labels: list[str], results: list[dict], rows: list[list],
+           figures: list[tuple]) -> None:
+    """``diagnose``'s files in ``out``: the folder checked again under its lock, then filled; on any failure what this
+    call wrote is removed (and the folder, where this call created it)."""
+    created = open_run_folder(out, "--out", overwrite, inputs=_paths(model_path))
+    try:
+        for at, prob, result, name in figures:
+            diagnosis_figure(at, prob, labels, result, out / name)
         write_json(out / DIAGNOSIS_FILE, {"model": [str(p) for p in _paths(model_path)], "labels": labels,
                                           "recordings": results})
         tmp = out / f".{WINDOWS_FILE}.tmp"
@@ -111,7 +126,9 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
             w.writerow(["recording", "window", "predicted", *(f"p_{lab}" for lab in labels), "size_mm"])
             w.writerows(rows)
         tmp.replace(out / WINDOWS_FILE)
-    return results
+    except BaseException:
+        remove_new_folder(out, created)
+        raise
 
 
 def diagnosis_figure(rec: Recording, prob: np.ndarray, labels: list[str], result: dict, path) -> None:

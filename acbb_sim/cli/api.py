@@ -207,7 +207,7 @@ def benchmark_model(model, real: str, out, *, healthy_prior: float | None = 0.5,
 
 def diagnose_recordings(model, recordings, *, fs_hz: float | None = None, speed_rpm: float | None = None,
                         bearing="skf6205", signal_key: str | None = None, units: str = "m/s2",
-                        healthy_prior: float | None = 0.5, out=None) -> list[dict]:
+                        healthy_prior: float | None = 0.5, out=None, overwrite: bool = False) -> list[dict]:
     """Call unlabelled recordings with a trained model: ``acbb diagnose --model MODEL --recording FILE ...``.
 
     Parameters
@@ -227,7 +227,9 @@ def diagnose_recordings(model, recordings, *, fs_hz: float | None = None, speed_
     healthy_prior : float or None
         The prior of a healthy bearing each window is called under (as ``acbb benchmark``); None: the training prior.
     out : str or Path, optional
-        A folder for ``diagnosis.json`` and ``windows.csv``.
+        A folder for ``diagnosis.json``, ``windows.csv`` and the figures.
+    overwrite : bool
+        Replace an earlier diagnosis (or results) in ``out``; without it such a folder is refused.
 
     Returns
     -------
@@ -241,4 +243,4 @@ def diagnose_recordings(model, recordings, *, fs_hz: float | None = None, speed_
 
     paths = [recordings] if isinstance(recordings, str | Path) else list(recordings)
     recs = load_recordings([str(p) for p in paths], fs_hz, speed_rpm, bearing, signal_key, units)
-    return diagnose(model, recs, out, healthy_prior=healthy_prior)
+    return diagnose(model, recs, out, healthy_prior=healthy_prior, overwrite=overwrite)

@@ -48,6 +48,7 @@ def register(subparsers) -> None:
                                  "(every window's probabilities) and diagnosis_<recording>.png (its envelope spectrum "
                                  "with the fault lines, its windows' probabilities); without it, only the printed "
                                  "report")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier diagnosis (or results) in --out")
     add_real_dir_argument(p, "a --manifest")
     p.set_defaults(func=_cmd_diagnose)
 
@@ -90,7 +91,7 @@ def _cmd_diagnose(args) -> int:
     else:
         recs = load_recordings(args.recording, args.fs_hz, args.speed_rpm, args.bearing, args.signal_key, args.units)
     model = args.model[0] if len(args.model) == 1 else args.model
-    results = diagnose(model, recs, args.out, healthy_prior=args.healthy_prior)
+    results = diagnose(model, recs, args.out, healthy_prior=args.healthy_prior, overwrite=args.overwrite)
     print_diagnosis(results)
     if args.out:
         out = Path(args.out)

@@ -36,9 +36,10 @@ __all__ = ["OutputPathError", "FolderBusyError", "FolderLock", "folder_lock", "h
            "defect_size_warning", "MIN_DEFECT_MM"]
 
 RUN_ARTEFACTS = ("model.pt", "metrics.json", "config.yaml", "confusion_matrix.png", "summary.md", "ensemble.json",
-                 "windows.csv", "evaluate", "reliability.png")
-"""What a run or report folder holds (plus ``seed-*/`` members and ``envelope_*.png``); ``--overwrite`` removes
-these and nothing else, and so does the clean-up of a failed run (``remove_new_folder``)."""
+                 "windows.csv", "evaluate", "reliability.png", "diagnosis.json")
+"""What a run, report or diagnosis folder holds (plus ``seed-*/`` members, ``envelope_*.png`` and
+``diagnosis_*.png``); ``--overwrite`` removes these and nothing else, and so does the clean-up of a failed run
+(``remove_new_folder``)."""
 
 _TEMPORARY = re.compile(r"^\..+\.tmp(-\d+)?$")
 """The temporary names the writers use beside their file (``.NAME.tmp-PID``, ``.model.pt.tmp``)."""
@@ -95,7 +96,7 @@ def check_output_folder(path, flag: str) -> Path:
 def _artefacts(folder: Path) -> list[Path]:
     found = [folder / name for name in RUN_ARTEFACTS if (folder / name).exists()]
     found += sorted(p for p in folder.glob("seed-*") if p.is_dir())
-    found += sorted(folder.glob("envelope_*.png"))
+    found += sorted(folder.glob("envelope_*.png")) + sorted(folder.glob("diagnosis_*.png"))
     return found
 
 
