@@ -21,15 +21,32 @@ def test_window_stats_find_shaft_lines_and_fault_lines(load_script):
     fault = gap.window_stats(gap._cut(_am_noise(fs, rpm, [(3.58, 0.5), (7.16, 0.5)]), fs, rpm), fs, rpm,
                              np.array([3.58, 7.16]))
     assert plain.shape == (4, len(gap.STAT_NAMES))  # 20 turns: four 5-turn windows
-    top, n_lines, at_shaft, at_fault, kurt = (np.median(plain, axis=0))
-    # white noise: no line 10 dB over the floor; Gaussian kurtosis about 3
-    assert n_lines == 0 and top < 10 and kurt == pytest.approx(3.0, abs=0.5)
+    top, n_lines, at_shaft, at_fault, kurt, slope = (np.median(plain, axis=0))
+    # white noise: no line 10 dB over the floor; Gaussian kurtosis about 3; a flat floor
+    assert n_lines == 0 and top < 10 and kurt == pytest.approx(3.0, abs=0.5) and abs(slope) < 1.0
     # depth 0.5 at 1x-3x: lines over the floor (a cosine AM of noise, depth 0.5: about 9 dB), every one of the five
     # strongest bins at a shaft harmonic, none at a fault line
     assert np.all(shaft[:, 0] > np.max(plain[:, 0]) + 3) and np.all(shaft[:, 2] == 1) and np.all(shaft[:, 3] == 0)
     # at BPFO and 2 x BPFO: the strongest bins sit at the fault lines
     assert np.all(fault[:, 3] >= 0.8) and np.all(fault[:, 0] > np.max(plain[:, 0]) + 3)
     assert np.all(shaft[:, 4] > kurt + 2)  # the modulated noise is impulsive
+
+
+def test_slope_reads_a_broadband_modulation_of_the_floor(load_script):
+    """A floor amplitude-modulated by Gaussian noise of 12 shaft orders' bandwidth (``broad_modulation``, log std
+    0.4) rises below 12 orders: its slope_db is over 1.5 dB, that of the unmodulated noise within 1 dB of 0."""
+    from acbb_sim.dataset.simulate import _random_modulation
+
+    gap = load_script("experiments/healthy_gap")
+    fs, rpm = 12000.0, 1800.0
+    n = int(40 * fs * 60 / rpm)
+    rng = np.random.default_rng(1)
+    noise = rng.normal(size=n)
+    am = noise * _random_modulation(n, fs, 12 * rpm / 60, 0.4, rng)
+    k = gap.STAT_NAMES.index("slope_db")
+    plain, broad = (np.median(gap.window_stats(gap._cut(x, fs, rpm), fs, rpm, np.array([3.58]))[:, k])
+                    for x in (noise, am))
+    assert abs(plain) < 1.0 and broad > 1.5
 
 
 def test_summary_line_gives_the_percentiles(load_script):

@@ -10,10 +10,14 @@ to 32 orders, ``training.features.envelope_order``, not z-scored), for each wind
 - ``shaft``: the share of the five strongest lines within 0.15 orders of a shaft harmonic (1x-20x);
 - ``fault``: the share of them within 0.15 orders of a fault line (1-3 x BPFO, BPFI, 2 x BSF: the lines the
   classes are told apart by; ``acbb_sim.dataset.sampling.fault_line_orders``);
-- ``kurtosis``: the time window's kurtosis (3 for Gaussian noise; ``acbb_sim.physics.spectra.kurtosis``).
+- ``kurtosis``: the time window's kurtosis (3 for Gaussian noise; ``acbb_sim.physics.spectra.kurtosis``);
+- ``slope_db``: the floor's slope, the median bin between 0.6 and 12 orders over the median bin between 16 and 32
+  orders [dB] (about 0 for a stationary floor; a floor amplitude-modulated by a random process of some shaft orders'
+  bandwidth rises below that bandwidth: ``training.data.broad_modulation``).
 
 It prints the 10th / 50th / 90th percentiles of each, for the healthy rows of a generated dataset and for the
-healthy recordings of one or more real sets. Labels are used only to pick the healthy windows; nothing is fitted
+healthy recordings of one or more real sets (``--label``: the windows of another class instead). Labels are
+used only to pick the windows; nothing is fitted
 (the real data stays a test set).
 
     python scripts/experiments/healthy_gap.py --data out/dev/hitsm/dataset
@@ -35,7 +39,8 @@ import numpy as np
 WINDOW_REVOLUTIONS = 5.0  # the trainer's default window (training/configs/default.yaml)
 BAND = (0.15, 0.45)  # the trainer's default demodulation band [x fs]
 MAX_ORDER, N_ORDERS = 32.0, 512
-STAT_NAMES = ("top_db", "n_lines", "shaft", "fault", "kurtosis")
+STAT_NAMES = ("top_db", "n_lines", "shaft", "fault", "kurtosis", "slope_db")
+SLOPE_LOW, SLOPE_HIGH = (0.6, 12.0), (16.0, 32.0)  # slope_db: the two order ranges [-]
 # the development checkout's real-data root, beside the repository (a development script: not shipped)
 REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 
@@ -51,7 +56,7 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
 
     Returns
     -------
-    (B, 5) float64
+    (B, 6) float64
     """
     from acbb_sim.physics.spectra import kurtosis
     from training.features import envelope_order, order_axis
@@ -66,8 +71,11 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
     top5 = np.argsort(db, axis=1)[:, -5:]
     near_shaft = np.abs(o - np.round(o)) <= 0.15
     near_fault = np.min(np.abs(o[:, None] - np.asarray(fault_orders)[None, :]), axis=1) <= 0.15
+    low = np.median(ses[:, (orders >= SLOPE_LOW[0]) & (orders < SLOPE_LOW[1])], axis=1)
+    high = np.median(ses[:, (orders >= SLOPE_HIGH[0]) & (orders < SLOPE_HIGH[1])], axis=1)
+    slope = 10 * np.log10(np.maximum(low, 1e-30) / np.maximum(high, 1e-30))
     return np.column_stack([db.max(axis=1), (db >= 10.0).sum(axis=1), near_shaft[top5].mean(axis=1),
-                            near_fault[top5].mean(axis=1), kurtosis(windows)])
+                            near_fault[top5].mean(axis=1), kurtosis(windows), slope])
 
 
 def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
@@ -77,9 +85,10 @@ def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
     return cut_windows(signal, int(round(WINDOW_REVOLUTIONS * fs_hz * 60.0 / speed_rpm)))
 
 
-def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_dir=None) -> np.ndarray:
-    """Statistics of the healthy rows of one split of a generated dataset, (N, 5) (``real_dir``: the real-data root
-    of a hybrid dataset's background manifest)."""
+def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_dir=None,
+                      label: str = "healthy") -> np.ndarray:
+    """Statistics of the healthy (``label``) rows of one split of a generated dataset, (N, 6) (``real_dir``: the
+    real-data root of a hybrid dataset's background manifest)."""
     import pyarrow.parquet as pq
 
     from acbb_sim.dataset.grid import grid_from_dict
@@ -92,7 +101,7 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
     for path in split_files(data_dir, split):
         t = pq.read_table(path, columns=["fault", "fs_hz", "speed_rpm", "accel_y_m_s2"]).to_pylist()
         for row in t:
-            if row["fault"] != "healthy":
+            if row["fault"] != label:
                 continue
             fs, rpm = row["fs_hz"], row["speed_rpm"]
             out.append(window_stats(_cut(np.asarray(row["accel_y_m_s2"], float), fs, rpm), fs, rpm,
@@ -100,20 +109,20 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
             if len(out) >= max_rows:
                 return np.concatenate(out)
     if not out:
-        raise ValueError(f"{data_dir}: no healthy row in the {split} split")
+        raise ValueError(f"{data_dir}: no {label} row in the {split} split")
     return np.concatenate(out)
 
 
-def real_healthy(spec: str, real_dir=None) -> np.ndarray:
-    """Statistics of the windows of the healthy recordings of a ``--real`` spec, (N, 5)."""
+def real_healthy(spec: str, real_dir=None, label: str = "healthy") -> np.ndarray:
+    """Statistics of the windows of the healthy (``label``) recordings of a ``--real`` spec, (N, 6)."""
     from acbb_sim.dataset.recordings import parse_real_spec
     from acbb_sim.dataset.sampling import fault_line_orders
 
     out = [window_stats(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
                         fault_line_orders(r.bearing, r.speed_rpm))
-           for r in parse_real_spec(spec, fs_hz=None, real_dir=real_dir) if r.label == "healthy"]
+           for r in parse_real_spec(spec, fs_hz=None, real_dir=real_dir) if r.label == label]
     if not out:
-        raise ValueError(f"{spec}: no healthy recording")
+        raise ValueError(f"{spec}: no {label} recording")
     return np.concatenate(out)
 
 
@@ -128,17 +137,21 @@ def main(argv=None) -> int:
     p.add_argument("--data", action="append", default=[], help="a generated dataset folder (its healthy test rows)")
     p.add_argument("--real", action="append", default=[], help="cwru:DIR or manifest:FILE.csv (its healthy recordings)")
     p.add_argument("--split", default="test", help="the dataset split read [test]")
+    p.add_argument("--label", default="healthy", choices=("healthy", "outer_race", "inner_race", "ball"),
+                   help="the class whose windows are measured [healthy]")
     p.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else None,
                    help="real-data root of the manifests relative to it [default: ../shared/realdata beside the "
                         "repository where it exists, else ACBB_REAL_DATA]")
     args = p.parse_args(argv)
     if not args.data and not args.real:
         p.error("give at least one --data or --real")
-    print(f"{'healthy windows of':44s} {'n':>6s}  " + "  ".join(f"{s + ' p10/50/90':>20s}" for s in STAT_NAMES))
+    print(f"{args.label + ' windows of':44s} {'n':>6s}  " + "  ".join(f"{s + ' p10/50/90':>20s}" for s in STAT_NAMES))
     for d in args.data:
-        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split, real_dir=args.real_dir)))
+        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split, real_dir=args.real_dir,
+                                                               label=args.label)))
     for spec in args.real:
-        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec, real_dir=args.real_dir)))
+        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec, real_dir=args.real_dir,
+                                                                        label=args.label)))
     return 0
 
 
