@@ -139,7 +139,8 @@ def test_rows_made_in_threads_are_the_same_windows_in_the_same_order(fixture_dat
     files = split_files(fixture_dataset, "train")
     spec = WindowSpec(representation="envelope_order", window_revolutions=5, overlap=0.5, envelope_log=True,
                       envelope_band=(0.15, 0.45), envelope_whiten=whiten)
-    for augment, cache in ((Augment(speed_error=0.02, slow_am=0.1, shaft_lines=0.1, knocks=1.0), 2**26),
+    for augment, cache in ((Augment(speed_error=0.02, slow_am=0.1, shaft_lines=0.1, knocks=1.0,
+                                   broad_am=0.2), 2**26),
                            (Augment(noise_std=0.1, gain=0.2, max_shift=16), 0)):
         serial = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3, augment=augment, cache_bytes=cache)
         threaded = ShardWindows(files, spec, shuffle=True, buffer_size=16, seed=3, augment=augment,
@@ -321,6 +322,75 @@ def test_slow_am_modulates_each_row_once_in_every_class(fixture_dataset):
     assert np.median(mine[:, 0, low].mean(-1) - clean[:, 0, low].mean(-1)) > 0.5
     with pytest.raises(ValueError, match="slow_am"):
         load_config(None, {"data": str(fixture_dataset), "out": "x", "slow_am": -0.1})
+
+
+def test_broad_modulation_is_band_limited_positive_and_bounded():
+    """``broad_modulation``: mean 1 in expectation, positive, its log band-limited to BROAD_AM_ORDERS shaft orders
+    (with energy above SLOW_AM_ORDERS, unlike slow_modulation) with a std of s <= bound, s from U(0, bound) of the
+    row's own stream, not slow_modulation's (the same row, the same modulation; another row, another one)."""
+    from training.data import BROAD_AM_ORDERS, SLOW_AM_ORDERS, broad_modulation, slow_modulation
+
+    fs, rpm, n = 12000.0, 1800.0, 24000
+    f = np.fft.rfftfreq(n, 1 / fs)
+    stds = []
+    for sid in range(40):
+        m = broad_modulation(n, fs, rpm, 0.5, 7, sid)
+        assert m.shape == (n,) and np.all(m > 0)
+        g = np.log(m)
+        spec = np.abs(np.fft.rfft(g - g.mean()))
+        assert spec[f > BROAD_AM_ORDERS * rpm / 60 + 1e-9].max() < 1e-9 * spec.max()
+        above_slow = (f > 2 * SLOW_AM_ORDERS * rpm / 60) & (f <= BROAD_AM_ORDERS * rpm / 60)
+        assert np.sum(spec[above_slow] ** 2) > 0.5 * np.sum(spec**2)  # broadband: most of it above the slow band
+        stds.append(g.std())
+        np.testing.assert_array_equal(m, broad_modulation(n, fs, rpm, 0.5, 7, sid))
+        assert not np.allclose(m, slow_modulation(n, fs, rpm, 0.5, 7, sid))
+    assert max(stds) <= 0.5 + 1e-12 and min(stds) < 0.1 < 0.4 < max(stds)  # s spread over [0, bound]
+    assert not np.allclose(broad_modulation(n, fs, rpm, 0.5, 7, 0), broad_modulation(n, fs, rpm, 0.5, 7, 1))
+    big = [broad_modulation(n, fs, rpm, 0.2, 8, sid).mean() for sid in range(200)]
+    assert abs(np.mean(big) - 1.0) < 0.01
+
+
+def test_broad_am_below_lines_stops_short_of_the_lowest_fault_line():
+    """``broad_am_band: below_lines``: the band ends SHAFT_LINE_CLEAR orders below the row's lowest fault line (here
+    BPFO, 3.58 orders), the modulation then has no energy at or above it and the same spectral density below as the
+    12-order one (its log std times sqrt(band / 12)); an unknown band is refused by name."""
+    from training.data import BROAD_AM_ORDERS, SHAFT_LINE_CLEAR, broad_am_orders, broad_modulation
+
+    rpm = 1800.0
+    meta = {"speed_rpm": rpm, "bpfo_hz": 3.58 * 30, "bpfi_hz": 5.42 * 30, "bsf_hz": 2.36 * 30}
+    band = broad_am_orders("below_lines", meta)
+    assert band == pytest.approx(3.58 - SHAFT_LINE_CLEAR) and broad_am_orders("measured", meta) == BROAD_AM_ORDERS
+    fs, n = 12000.0, 24000
+    f = np.fft.rfftfreq(n, 1 / fs)
+    narrow = [np.log(broad_modulation(n, fs, rpm, 0.5, 7, sid, band)) for sid in range(40)]
+    wide = [np.log(broad_modulation(n, fs, rpm, 0.5, 7, sid)) for sid in range(40)]
+    for g in narrow:
+        spec = np.abs(np.fft.rfft(g - g.mean()))
+        assert spec[f >= 3.58 * rpm / 60].max() < 1e-9 * spec.max()
+    ratio = np.array([a.std() / b.std() for a, b in zip(narrow, wide, strict=True)])
+    assert ratio == pytest.approx(np.sqrt(band / BROAD_AM_ORDERS), rel=1e-6)
+    with pytest.raises(ValueError, match="broad_am_band"):
+        broad_am_orders("wide", meta)
+
+
+def test_broad_am_modulates_each_row_once_in_every_class(fixture_dataset):
+    """With ``broad_am``, each row (healthy ones too) is multiplied by its own broadband modulation before it is
+    cut: its inputs are the clean reader's on ``sig * broad_modulation(...)``, the same in every epoch (cached); a
+    bound below 0 is refused by name."""
+    from training.data import Augment, broad_modulation
+
+    files = split_files(fixture_dataset, "train")
+    got = augmented_inputs(files, Augment(broad_am=0.4))
+    faults = modulated_row_faults(files, got, lambda sig, meta: broad_modulation(
+        sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], 0.4, 3, int(meta["sample_id"])))
+    assert "healthy" in faults
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(got, augmented_inputs(files, Augment(broad_am=0.4),
+                                                                                  epoch=1), strict=True))
+    assert not Augment(broad_am=0.4).per_epoch and Augment(broad_am=0.4).enabled
+    clean = np.stack([x for _, x in augmented_inputs(files, None)])
+    assert not np.allclose(clean, np.stack([x for _, x in got]))
+    with pytest.raises(ValueError, match="broad_am"):
+        load_config(None, {"data": str(fixture_dataset), "out": "x", "broad_am": -0.1})
 
 
 def test_shaft_modulation_puts_lines_at_whole_orders_clear_of_the_fault_lines():

@@ -204,6 +204,43 @@ def slow_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: 
     return _random_modulation(n, fs_hz, SLOW_AM_ORDERS * speed_rpm / 60.0, s, rng)
 
 
+BROAD_AM_ORDERS = 12.0  # bandwidth of Augment.broad_am [shaft orders]: where a measured healthy envelope floor slopes
+BROAD_AM_BANDS = ("measured", "below_lines")  # Augment.broad_am_band: BROAD_AM_ORDERS, or clear of the fault lines
+
+
+def broad_modulation(n: int, fs_hz: float, speed_rpm: float, bound: float, seed: int, sample_id: int,
+                     band_orders: float = BROAD_AM_ORDERS) -> np.ndarray:
+    """The broadband random amplitude modulation of one training row (``Augment.broad_am``), shape (n,), mean 1.
+
+    ``exp(s g - s^2 / 2)``: ``s`` [-] drawn from U(0, ``bound``) times sqrt(``band_orders`` /
+    ``BROAD_AM_ORDERS``) (a narrower band is the same modulation low-passed), ``g`` unit-variance Gaussian noise
+    band-limited to ``band_orders`` times the shaft rate ``speed_rpm / 60`` [Hz]
+    (``acbb_sim.dataset.simulate._random_modulation``), from the row's own stream
+    ``SeedSequence(seed, spawn_key=(sample_id, 4))``: the same in every epoch. In the squared-envelope spectrum
+    (Randall & Antoni, MSSP 25 (2011) 485: the SES of a modulated carrier is the carrier's floor plus the
+    modulation's spectrum) this raises the floor below ``band_orders`` over the floor above: white noise with ``s`` =
+    0.3 and 12 orders reads +2.1 to +2.6 dB at 0.6-12 orders over 16-32 orders, against medians of +2.2 to +3.2 dB on
+    the measured healthy records of the development sets and +0.4 to +0.7 dB on the simulated healthy rows
+    (``scripts/experiments/healthy_gap.py``, ``slope_db``; measured and not kept, docs/experiments.md).
+    ``fs_hz`` [Hz], ``n`` samples.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(sample_id, 4)))
+    # a narrower band keeps the spectral density of the BROAD_AM_ORDERS one: the same modulation, low-passed
+    s = bound * rng.random() * math.sqrt(band_orders / BROAD_AM_ORDERS)
+    return _random_modulation(n, fs_hz, band_orders * speed_rpm / 60.0, s, rng)
+
+
+def broad_am_orders(band: str, meta: dict) -> float:
+    """The bandwidth [shaft orders] of a row's ``broad_modulation`` under ``Augment.broad_am_band``: ``measured``,
+    ``BROAD_AM_ORDERS``; ``below_lines``, up to ``SHAFT_LINE_CLEAR`` orders short of the row's lowest fault line
+    (BPFO, BPFI or 2 x BSF, ``row_fault_orders``), so the modulation puts no energy at any class's line."""
+    if band == "measured":
+        return BROAD_AM_ORDERS
+    if band == "below_lines":
+        return max(float(row_fault_orders(meta, 1).min()) - SHAFT_LINE_CLEAR, SLOW_AM_ORDERS)
+    raise ValueError(f"broad_am_band: one of {', '.join(BROAD_AM_BANDS)}, got {band!r}")
+
+
 SHAFT_LINE_ORDERS = 16  # Augment.shaft_lines: the shaft harmonics that may be present, 1x .. 16x
 SHAFT_LINE_CLEAR = 0.25  # [shaft orders]: a harmonic this close to a fault line is left out (realism.CLEAR_ORDERS)
 
@@ -311,10 +348,16 @@ class Augment:
     # upper bound of the mean number per shaft revolution of impacts that belong to no bearing (knock_signal),
     # drawn once per row: a measured machine's record is impulsive in every class, a simulated floor is Gaussian
     knocks: float = 0.0
+    # log-amplitude std bound of a broadband random amplitude modulation of the whole row (broad_modulation), drawn
+    # once per row: a measured machine's envelope floor slopes down over its first dozen shaft orders in every class,
+    # a simulated floor is flat, and among the simulated classes only the ball fault's raises its low orders
+    broad_am: float = 0.0
+    broad_am_band: str = "measured"  # its bandwidth (broad_am_orders)
 
     @property
     def enabled(self) -> bool:
-        return self.per_epoch or self.speed_error > 0 or self.slow_am > 0 or self.shaft_lines > 0 or self.knocks > 0
+        return (self.per_epoch or self.speed_error > 0 or self.slow_am > 0 or self.shaft_lines > 0 or self.knocks > 0
+                or self.broad_am > 0)
 
     @property
     def per_epoch(self) -> bool:
@@ -627,6 +670,9 @@ class ShardWindows(IterableDataset):
         if aug.slow_am:  # once per row, from the row's speed (not the speed_error one: the machine's own)
             sig = sig * slow_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.slow_am,
                                         self.seed, int(meta["sample_id"]))
+        if aug.broad_am:  # once per row, at the machine's own speed
+            sig = sig * broad_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.broad_am,
+                                         self.seed, int(meta["sample_id"]), broad_am_orders(aug.broad_am_band, meta))
         if aug.shaft_lines:  # once per row, at the machine's own speed
             sig = sig * shaft_modulation(sig.shape[-1], meta["fs_hz"], meta["speed_rpm"], aug.shaft_lines,
                                          self.seed, int(meta["sample_id"]), row_fault_orders(meta))

@@ -237,6 +237,18 @@ class TrainConfig:
              "row, drawn from U(0, bound) once per row, band-limited to half the shaft rate (a machine's level "
              "wandering with its load and speed, in every class; 0: none). 0.1 since 2026-12-24: fewer false alarms "
              "(docs/experiments.md)")
+    broad_am: float = key(
+        0.0, ge=0, le=1.5,
+        help="augmentation: bound of the log-amplitude std of a broadband random amplitude modulation of each "
+             "training row, drawn from U(0, bound) once per row, band-limited to 12 shaft orders "
+             "(training.data.broad_modulation): a measured machine's envelope floor slopes down over its first dozen "
+             "orders in every class, a simulated one is flat; 0: none (0.5 measured 2026-12-25: no false alarm on any "
+             "set, but CWRU ball faults called healthy, five-set mean -0.038: docs/experiments.md)")
+    broad_am_band: str = key(
+        "measured", choices=("measured", "below_lines"),
+        help="broad_am's bandwidth: measured, 12 shaft orders (where the measured healthy floors slope); below_lines, "
+             "up to 0.25 orders short of the row's lowest fault line (BPFO, BPFI, 2 x BSF), so it puts no energy at "
+             "any class's line (training.data.broad_am_orders)")
     shaft_lines: float = key(
         0.0, ge=0, le=2.0,
         help="augmentation: bound of the log-amplitude std of a shaft-synchronous random amplitude modulation of each "

@@ -258,7 +258,7 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
     counts = torch.tensor([splits["train"].class_counts[lab] for lab in LABELS], dtype=torch.float32)
     class_weight = (counts.sum() / (len(LABELS) * counts.clamp(min=1))).to(device) if cfg.balance_classes else None
     augment = Augment(cfg.noise_std, cfg.gain, cfg.max_shift, cfg.speed_error, cfg.slow_am, cfg.shaft_lines,
-                      cfg.knocks)
+                      cfg.knocks, cfg.broad_am, cfg.broad_am_band)
     train_ds = ShardWindows(splits["train"].files, train_spec, shuffle=True, buffer_size=cfg.shuffle_buffer,
                             augment=augment, seed=cfg.seed, cache_bytes=cfg.cache_mb * 2**20, threads=cfg.threads)
     batch_size = cfg.batch_size

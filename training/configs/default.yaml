@@ -130,6 +130,18 @@ speed_error: 0.0
 #   (docs/experiments.md)
 slow_am: 0.1
 
+# broad_am (float; in [0, 1.5]): augmentation: bound of the log-amplitude std of a broadband random amplitude
+#   modulation of each training row, drawn from U(0, bound) once per row, band-limited to 12 shaft orders
+#   (training.data.broad_modulation): a measured machine's envelope floor slopes down over its first dozen orders in
+#   every class, a simulated one is flat; 0: none (0.5 measured 2026-12-25: no false alarm on any set, but CWRU ball
+#   faults called healthy, five-set mean -0.038: docs/experiments.md)
+broad_am: 0.0
+
+# broad_am_band (str; one of measured, below_lines): broad_am's bandwidth: measured, 12 shaft orders (where the
+#   measured healthy floors slope); below_lines, up to 0.25 orders short of the row's lowest fault line (BPFO, BPFI, 2
+#   x BSF), so it puts no energy at any class's line (training.data.broad_am_orders)
+broad_am_band: measured
+
 # shaft_lines (float; in [0, 2]): augmentation: bound of the log-amplitude std of a shaft-synchronous random amplitude
 #   modulation of each training row, drawn from U(0, bound) once per row: each shaft harmonic 1x..16x present with
 #   probability 1/2 at a random weight and phase, those within 0.25 orders of a fault line left out
