@@ -277,6 +277,13 @@ def test_speed_error_order_tracks_each_row_at_its_own_offset_speed(fixture_datas
         load_config(None, {"data": str(fixture_dataset), "out": "x", "speed_error": 0.5})
 
 
+def _log_and_spectrum(m: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """A positive modulation of ``n`` samples -> its log and the magnitude spectrum of that log."""
+    assert m.shape == (n,) and np.all(m > 0)
+    g = np.log(m)
+    return g, np.abs(np.fft.rfft(g - g.mean()))
+
+
 def test_slow_modulation_is_slow_positive_and_bounded():
     """``slow_modulation``: mean 1 in expectation, positive, its log band-limited to SLOW_AM_ORDERS shaft orders
     with a std of s <= bound, s from U(0, bound) of the row's own stream (the same row, the same modulation)."""
@@ -286,9 +293,7 @@ def test_slow_modulation_is_slow_positive_and_bounded():
     stds = []
     for sid in range(40):
         m = slow_modulation(n, fs, rpm, 0.2, 7, sid)
-        assert m.shape == (n,) and np.all(m > 0)
-        g = np.log(m)
-        spec = np.abs(np.fft.rfft(g - g.mean()))
+        g, spec = _log_and_spectrum(m, n)
         f = np.fft.rfftfreq(n, 1 / fs)
         assert spec[f > SLOW_AM_ORDERS * rpm / 60 + 1e-9].max() < 1e-9 * spec.max()
         stds.append(g.std())
@@ -335,9 +340,7 @@ def test_broad_modulation_is_band_limited_positive_and_bounded():
     stds = []
     for sid in range(40):
         m = broad_modulation(n, fs, rpm, 0.5, 7, sid)
-        assert m.shape == (n,) and np.all(m > 0)
-        g = np.log(m)
-        spec = np.abs(np.fft.rfft(g - g.mean()))
+        g, spec = _log_and_spectrum(m, n)
         assert spec[f > BROAD_AM_ORDERS * rpm / 60 + 1e-9].max() < 1e-9 * spec.max()
         above_slow = (f > 2 * SLOW_AM_ORDERS * rpm / 60) & (f <= BROAD_AM_ORDERS * rpm / 60)
         assert np.sum(spec[above_slow] ** 2) > 0.5 * np.sum(spec**2)  # broadband: most of it above the slow band
