@@ -25,6 +25,7 @@ from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_fol
 from acbb_sim.dataset.recordings import LABELS, Recording, parse_real_spec
 
 from .baseline import envelope_diagnosis
+from .domain import recording_warnings
 from .evaluate import (
     HEALTHY_PRIOR,
     VIEW_FIELDS,
@@ -239,6 +240,9 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
     windows = []  # per window: recording, index, pooled class probabilities, size (windows.csv)
     unsure = []  # per window: no class holds UNSURE_BELOW of the pooled probability
     for (x, raw), rec in prepared:
+        outside = recording_warnings(rec.bearing, rec.speed_rpm, ckpt.get("train_machine"))
+        for w in outside:  # never silently: a recording outside the trained machine is named
+            print(f"acbb: warning: {rec.name}: {w}", file=sys.stderr)
         prob, size = window_calls(models, x, temps, labels, healthy_prior, train_prior, norm, batch_size)
         pred = prob.argmax(-1)
         unsure_rec = prob.max(-1) < UNSURE_BELOW
@@ -261,7 +265,9 @@ def _benchmark(model_path, real_spec, out_dir, sources, *, adabn, batch_size, fs
                         "baseline_accuracy": float(np.mean(np.array(base) == truth)),
                         "label_consistent": bool(rec.meta.get("label_consistent", True)),
                         "size_true_mm": rec.defect_size_mm,
-                        "size_pred_mm_median": float(np.median(size)) if rec.label != "healthy" else None})
+                        "size_pred_mm_median": float(np.median(size)) if rec.label != "healthy" else None,
+                        # outside the bearing or the speeds the model was trained on (training.domain)
+                        "warnings": outside})
     y_true, y_pred, y_base = np.array(y_true), np.array(y_pred), np.array(y_base)
     s_true, s_pred = np.array(s_true, float), np.array(s_pred, float)
     known = np.isfinite(s_true) | (y_true == labels.index("healthy"))
@@ -507,5 +513,8 @@ def _summary(m: dict) -> str:
               if m.get("size_mae_mm") is not None else "", "",
               *([f"Left out, shorter than one window: {', '.join(d['recording'] for d in m['dropped_recordings'])}.",
                  ""] if m.get("dropped_recordings") else []),
+              *([f"Outside the machine the model was trained on (another bearing, or a speed it never saw): "
+                 f"{', '.join(r['recording'] for r in m['per_recording'] if r.get('warnings'))} (metrics.json, "
+                 f"per_recording warnings).", ""] if any(r.get("warnings") for r in m["per_recording"]) else []),
               "![confusion matrix](confusion_matrix.png)", ""]
     return "\n".join(lines)

@@ -34,6 +34,7 @@ from acbb_sim.dataset.recordings import Recording
 
 from .baseline import envelope_diagnosis
 from .benchmark import UNSURE_BELOW, _inputs, _load_members, mark_fault_lines, recording_decision, window_calls
+from .domain import recording_warnings
 from .evaluate import HEALTHY_PRIOR, training_prior
 
 __all__ = ["diagnose", "recording_decision", "DIAGNOSIS_FILE", "WINDOWS_FILE"]
@@ -61,7 +62,8 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
     -------
     list of dict, one per recording: ``recording``, ``n_windows``, ``decision``, ``decision_share``,
     ``window_share`` and ``mean_probability`` (per class), ``unsure_share``, ``size_mm_median`` (None for healthy),
-    ``envelope_baseline``, ``frequencies_hz``, ``speed_rpm``, ``fs_hz`` (the recording's own rate)
+    ``envelope_baseline``, ``frequencies_hz``, ``speed_rpm``, ``fs_hz`` (the recording's own rate), ``warnings``
+    (``training.domain.recording_warnings``: another bearing, or a speed outside the trained range)
     """
     if healthy_prior is not None and not 0.0 < healthy_prior < 1.0:
         raise ValueError(f"--healthy-prior: must be a probability strictly between 0 and 1 (or none: the training "
@@ -99,7 +101,9 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
             "size_mm_median": None if decision == "healthy" else float(np.median(size[called])),
             "envelope_baseline": base,
             "frequencies_hz": {k: float(v) for k, v in at.frequencies_hz.items()},
-            "healthy_prior": healthy_prior})
+            "healthy_prior": healthy_prior,
+            # outside the bearing or the speeds the model was trained on (training.domain): printed, and kept here
+            "warnings": recording_warnings(rec.bearing, rec.speed_rpm, ckpt.get("train_machine"))})
         rows += [[name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
                  for i in range(len(pred))]
         if out_dir is not None:
@@ -194,3 +198,5 @@ def print_diagnosis(results: list[dict], file=None) -> None:
             print(f"  {lab:11s} windows {share:6.1%}   mean probability {r['mean_probability'][lab]:.3f}", file=file)
         f = r["frequencies_hz"]
         print("  at " + f"{r['speed_rpm']:g} rpm: " + ", ".join(f"{k} {v:.1f} Hz" for k, v in f.items()), file=file)
+        for w in r.get("warnings") or []:
+            print(f"  warning: {w}", file=file)

@@ -24,6 +24,7 @@ from tqdm import tqdm
 from acbb_sim.dataset.checks import folder_lock, open_run_folder, remove_new_folder, warn, write_json
 
 from .data import LABELS, Augment, ShardWindows, WindowSpec, read_dataset_info, scan_split
+from .domain import trained_machine
 from .evaluate import (
     baseline,
     calibrated_nll,
@@ -381,6 +382,9 @@ def _train(cfg: TrainConfig, info: dict, out: Path, baseline_metrics: dict | Non
         # the rate the model was trained at: `acbb benchmark` resamples real recordings to it, because window length
         # (samples), the envelope band (fractions of fs) and the order resolution all depend on it
         "train_fs_hz": (info.get("grid") or {}).get("signal", {}).get("fs_hz"),
+        # the bearing (its fault lines' orders) and the speed range simulated: `acbb benchmark` and `acbb diagnose`
+        # warn of a recording outside them (training.domain)
+        "train_machine": trained_machine(info),
         "schema_version": info["format_version"],  # dataset format version (acbb_sim.dataset.generate)
         # a hybrid dataset's measured background recordings (name, checksum, time range): `acbb benchmark` refuses
         # to score a recording range that overlaps one of them
