@@ -31,6 +31,16 @@ class DatasetFolderError(ValueError):
     """The output folder cannot be used as asked (different grid, foreign content, ...)."""
 
 
+def read_description(info_path: Path) -> dict | None:
+    """The parsed ``dataset_info.json`` at ``info_path``, or None where the file is not an acbb-sim dataset
+    description (unreadable, not JSON, not a mapping, or of another ``format``)."""
+    try:
+        info = json.loads(Path(info_path).read_text())
+        return info if info.get("format") == FORMAT else None
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
 SHARD_NAME = re.compile(r"^[a-z][a-z0-9_]*-\d{5}-of-\d{5}\.parquet$")
 """The name of a shard (``Shard.name``) of any split and shard count: what the generator may remove from
 ``data/`` (a user's other files there are left alone)."""
@@ -65,12 +75,8 @@ def _folder_state(out: Path, grid: GridConfig) -> tuple[str, str]:
     if not info_path.is_file():
         raise DatasetFolderError(f"--out: {out} is not empty and has no {INFO_FILE}: not an acbb-sim dataset "
                                  f"folder; choose a new or empty folder")
-    try:
-        info = json.loads(info_path.read_text())
-        ok = info.get("format") == FORMAT
-    except (ValueError, OSError, AttributeError):
-        ok = False
-    if not ok:
+    info = read_description(info_path)
+    if info is None:
         raise DatasetFolderError(f"--out: {info_path} is not an acbb-sim dataset description; "
                                  f"choose another folder (nothing is deleted)")
     if info.get("grid_sha256") == grid.fingerprint():

@@ -6,13 +6,12 @@ A row holds every value of its simulation, so :func:`rebuild_row` simulates it a
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 from acbb_sim import __version__
 
-from .folder import DATA_DIR, FORMAT, FORMAT_VERSION, INFO_FILE, DatasetFolderError
+from .folder import DATA_DIR, FORMAT_VERSION, INFO_FILE, DatasetFolderError, read_description
 from .generate import _simulate_chunk
 from .grid import CHANNELS, GridConfig
 from .plan import make_plan
@@ -71,12 +70,8 @@ def load_row(dataset: str | Path, sample_id: int, where: str = "--from-row",
     if not info_path.is_file():
         raise DatasetFolderError(f"{where}: {folder} is not an acbb-sim dataset folder (no {INFO_FILE}); give a "
                                  f"folder written by generate-dataset")
-    try:
-        info = json.loads(info_path.read_text())
-        ok = info.get("format") == FORMAT
-    except (ValueError, OSError, AttributeError):
-        ok = False
-    if not ok:
+    info = read_description(info_path)
+    if info is None:
         raise DatasetFolderError(f"{where}: {info_path} is not an acbb-sim dataset description")
     if info.get("format_version") != FORMAT_VERSION:
         raise DatasetFolderError(f"{where}: {folder} was written in data format {info.get('format_version')} "
