@@ -621,6 +621,25 @@ def test_foreign_folder_is_never_touched(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
 
 
+def test_a_dataset_info_that_is_no_dataset_description_is_refused_and_kept(tmp_path):
+    """A ``dataset_info.json`` that is not JSON, not a mapping, or of another format: ``read_description`` gives None,
+    and both readers of it, the generator's folder check and the row rebuild, refuse by name and touch nothing."""
+    from acbb_sim.dataset.folder import read_description
+    from acbb_sim.dataset.rebuild import load_row
+
+    for k, text in enumerate(["{not json", "[1, 2]", '{"format": "another tool"}']):
+        out = tmp_path / f"d{k}"
+        out.mkdir()
+        (out / "dataset_info.json").write_text(text)
+        assert read_description(out / "dataset_info.json") is None
+        with pytest.raises(DatasetFolderError, match="is not an acbb-sim dataset description"):
+            generate(tiny(), out, n_jobs=1, overwrite=True, progress=False)
+        with pytest.raises(DatasetFolderError, match="--from-row: .* is not an acbb-sim dataset description"):
+            load_row(out, 0)
+        assert (out / "dataset_info.json").read_text() == text and len(list(out.iterdir())) == 1
+    assert read_description(tmp_path / "none.json") is None
+
+
 def test_a_folder_left_with_only_an_empty_data_dir_is_generated_into(tmp_path):
     """A run stopped between making the folder's data/ and describing it leaves an empty data/ (a SIGTERM there, found
     by scripts/soak.py): the rerun generates into it; data/ holding anything else is still a foreign folder."""
