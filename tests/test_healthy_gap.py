@@ -49,6 +49,25 @@ def test_slope_reads_a_broadband_modulation_of_the_floor(load_script):
     assert abs(plain) < 1.0 and broad > 1.5
 
 
+def test_floor_profile_is_flat_for_white_noise_and_rises_below_a_modulations_band(load_script):
+    """``floor_profile`` (medians over 50 windows): white noise within 1 dB of 0 in every one-order band; noise
+    modulated broadband to 12 orders
+    (log std 0.4) over 1.5 dB in the bands below 12 orders and within 1 dB of 0 in those above 16."""
+    from acbb_sim.dataset.simulate import _random_modulation
+
+    gap = load_script("experiments/healthy_gap")
+    fs, rpm = 12000.0, 1800.0
+    n = int(250 * fs * 60 / rpm)  # 50 windows: a band's median over them is within about 0.5 dB of its value
+    rng = np.random.default_rng(2)
+    noise = rng.normal(size=n)
+    centres = 0.5 * (gap.PROFILE_EDGES[:-1] + gap.PROFILE_EDGES[1:])
+    flat = np.median(gap.floor_profile(gap._cut(noise, fs, rpm), fs, rpm), axis=0)
+    broad = np.median(gap.floor_profile(gap._cut(noise * _random_modulation(n, fs, 12 * rpm / 60, 0.4, rng), fs, rpm),
+                                        fs, rpm), axis=0)
+    assert flat.shape == centres.shape and np.all(np.abs(flat) < 1.0)
+    assert np.all(broad[centres < 11] > 1.5) and np.all(np.abs(broad[centres > 16]) < 1.0)
+
+
 def test_summary_line_gives_the_percentiles(load_script):
     gap = load_script("experiments/healthy_gap")
     stats = np.tile(np.arange(1.0, 11.0)[:, None], (1, len(gap.STAT_NAMES)))  # 1..10 in every column

@@ -16,8 +16,9 @@ to 32 orders, ``training.features.envelope_order``, not z-scored), for each wind
   bandwidth rises below that bandwidth: ``training.data.broad_modulation``).
 
 It prints the 10th / 50th / 90th percentiles of each, for the healthy rows of a generated dataset and for the
-healthy recordings of one or more real sets (``--label``: the windows of another class instead). Labels are
-used only to pick the windows; nothing is fitted
+healthy recordings of one or more real sets (``--label``: the windows of another class instead); ``--plot FILE.png``
+also draws each set's median envelope floor against the order (``floor_profile``). Labels are used only to pick the
+windows; nothing is fitted
 (the real data stays a test set).
 
     python scripts/experiments/healthy_gap.py --data out/dev/hitsm/dataset
@@ -78,6 +79,49 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
                             near_fault[top5].mean(axis=1), kurtosis(windows), slope])
 
 
+PROFILE_EDGES = np.arange(0.5, MAX_ORDER + 0.5, 1.0)  # floor_profile: bands of one order, 0.5-1.5, ..., 30.5-31.5
+
+
+def floor_profile(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders=None) -> np.ndarray:
+    """The envelope floor's shape per window: the median bin of each one-order band (``PROFILE_EDGES``) of the
+    envelope-order spectrum over the median bin between ``SLOPE_HIGH`` orders, in dB, shape (B, len(PROFILE_EDGES) -
+    1). A band's median stands for its floor, not its lines (a five-turn window has 5 bins an order, a line 1-2 of
+    them); ``fault_orders`` is not used (the signature of ``window_stats``)."""
+    from training.features import envelope_order, order_axis
+
+    orders = order_axis(MAX_ORDER, N_ORDERS)
+    ses = envelope_order(windows, np.full(len(windows), fs_hz), np.full(len(windows), speed_rpm), MAX_ORDER,
+                         N_ORDERS, BAND, normalise="unit_sum", min_order=0.0)
+    high = np.median(ses[:, (orders >= SLOPE_HIGH[0]) & (orders < SLOPE_HIGH[1])], axis=1)
+    bands = [np.median(ses[:, (orders >= a) & (orders < b)], axis=1) for a, b in zip(PROFILE_EDGES[:-1],
+                                                                                  PROFILE_EDGES[1:], strict=True)]
+    return 10 * np.log10(np.maximum(np.stack(bands, axis=1), 1e-30) / np.maximum(high, 1e-30)[:, None])
+
+
+def plot_profiles(profiles: dict, path, label: str) -> None:
+    """The median ``floor_profile`` of each named set (``profiles``: name -> (N, bands)) against the shaft order, a
+    synthetic set dashed, a real one solid; written to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    centres = 0.5 * (PROFILE_EDGES[:-1] + PROFILE_EDGES[1:])
+    fig, ax = plt.subplots(figsize=(8, 4.2))
+    for name, prof in profiles.items():
+        ax.plot(centres, np.median(prof, axis=0), "--" if name.startswith("synthetic") else "-",
+                label=f"{name} ({len(prof)} windows)")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.axvspan(*SLOPE_HIGH, color="0.92", zorder=0)
+    ax.set_xlabel("shaft order")
+    ax.set_ylabel(f"floor over its {SLOPE_HIGH[0]:g}-{SLOPE_HIGH[1]:g}-order median [dB]")
+    ax.set_title(f"envelope floor of {label} windows: median of each one-order band")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
     """The trainer's non-overlapping windows of ``WINDOW_REVOLUTIONS`` shaft turns, (k, n) (``cut_windows``)."""
     from training.windows import cut_windows
@@ -86,9 +130,10 @@ def _cut(signal: np.ndarray, fs_hz: float, speed_rpm: float) -> np.ndarray:
 
 
 def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_dir=None,
-                      label: str = "healthy") -> np.ndarray:
+                      label: str = "healthy", measure=None) -> np.ndarray:
     """Statistics of the healthy (``label``) rows of one split of a generated dataset, (N, 6) (``real_dir``: the
-    real-data root of a hybrid dataset's background manifest)."""
+    real-data root of a hybrid dataset's background manifest; ``measure``: another per-window function of
+    ``window_stats``'s signature, e.g. ``floor_profile``)."""
     import pyarrow.parquet as pq
 
     from acbb_sim.dataset.grid import grid_from_dict
@@ -104,8 +149,8 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
             if row["fault"] != label:
                 continue
             fs, rpm = row["fs_hz"], row["speed_rpm"]
-            out.append(window_stats(_cut(np.asarray(row["accel_y_m_s2"], float), fs, rpm), fs, rpm,
-                                    fault_line_orders(bearing, rpm)))
+            out.append((measure or window_stats)(_cut(np.asarray(row["accel_y_m_s2"], float), fs, rpm), fs, rpm,
+                                                 fault_line_orders(bearing, rpm)))
             if len(out) >= max_rows:
                 return np.concatenate(out)
     if not out:
@@ -113,13 +158,14 @@ def synthetic_healthy(data_dir, split: str = "test", max_rows: int = 400, real_d
     return np.concatenate(out)
 
 
-def real_healthy(spec: str, real_dir=None, label: str = "healthy") -> np.ndarray:
-    """Statistics of the windows of the healthy (``label``) recordings of a ``--real`` spec, (N, 6)."""
+def real_healthy(spec: str, real_dir=None, label: str = "healthy", measure=None) -> np.ndarray:
+    """Statistics of the windows of the healthy (``label``) recordings of a ``--real`` spec, (N, 6) (``measure``: as
+    for ``synthetic_healthy``)."""
     from acbb_sim.dataset.recordings import parse_real_spec
     from acbb_sim.dataset.sampling import fault_line_orders
 
-    out = [window_stats(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
-                        fault_line_orders(r.bearing, r.speed_rpm))
+    out = [(measure or window_stats)(_cut(r.signal, r.fs_hz, r.speed_rpm), r.fs_hz, r.speed_rpm,
+                                     fault_line_orders(r.bearing, r.speed_rpm))
            for r in parse_real_spec(spec, fs_hz=None, real_dir=real_dir) if r.label == label]
     if not out:
         raise ValueError(f"{spec}: no {label} recording")
@@ -139,6 +185,8 @@ def main(argv=None) -> int:
     p.add_argument("--split", default="test", help="the dataset split read [test]")
     p.add_argument("--label", default="healthy", choices=("healthy", "outer_race", "inner_race", "ball"),
                    help="the class whose windows are measured [healthy]")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw each set's median envelope floor against the order "
+                                                      "(floor_profile)")
     p.add_argument("--real-dir", default=str(REAL_DIR) if REAL_DIR.is_dir() else None,
                    help="real-data root of the manifests relative to it [default: ../shared/realdata beside the "
                         "repository where it exists, else ACBB_REAL_DATA]")
@@ -152,6 +200,13 @@ def main(argv=None) -> int:
     for spec in args.real:
         print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec, real_dir=args.real_dir,
                                                                         label=args.label)))
+    if args.plot:
+        profiles = {f"synthetic {Path(d).parent.name}/{Path(d).name}": synthetic_healthy(
+            d, args.split, real_dir=args.real_dir, label=args.label, measure=floor_profile) for d in args.data}
+        profiles |= {f"real {spec.split('/')[-1]}": real_healthy(spec, real_dir=args.real_dir, label=args.label,
+                                                                  measure=floor_profile) for spec in args.real}
+        plot_profiles(profiles, args.plot, args.label)
+        print(f"wrote {args.plot}")
     return 0
 
 
