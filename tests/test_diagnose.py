@@ -184,3 +184,21 @@ def test_diagnose_keeps_an_earlier_diagnosis_unless_overwrite_and_leaves_nothing
     with pytest.raises(OSError, match="disk full"):
         dg.diagnose(tiny_model, recs, tmp_path / "new")
     assert not (tmp_path / "new").exists()
+
+
+def test_units_g_reads_the_signal_times_standard_gravity():
+    """--units g: a file in g is read as the same signal in m/s^2 times standard gravity, as a file in m/s^2."""
+    import tempfile
+    from pathlib import Path
+
+    from acbb_sim.cli.diagnose import load_recordings, unit_factor
+    from acbb_sim.dataset.recordings import G
+
+    assert unit_factor("g") == G == 9.80665 and unit_factor("m/s2") == 1.0
+    with tempfile.TemporaryDirectory() as d:
+        x = np.random.default_rng(1).normal(size=4000)
+        np.save(Path(d) / "in_g.npy", x)
+        np.save(Path(d) / "in_ms2.npy", x * G)
+        (a,) = load_recordings([str(Path(d) / "in_g.npy")], 12000, 1797, "skf6205", None, "g")
+        (b,) = load_recordings([str(Path(d) / "in_ms2.npy")], 12000, 1797, "skf6205", None, "m/s2")
+    np.testing.assert_allclose(a.signal, b.signal, rtol=1e-12)

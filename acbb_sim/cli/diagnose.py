@@ -9,7 +9,14 @@ from .train import _PRIOR_HELP, HEALTHY_PRIOR_DEFAULT, healthy_prior
 
 __all__ = ["register"]
 
-UNITS = {"m/s2": 1.0, "g": 9.80665}  # the signal's unit -> its factor to m/s^2 (acbb_sim.dataset.recordings.G)
+UNITS = ("m/s2", "g")  # the units a signal may be stored in (--units)
+
+
+def unit_factor(units: str) -> float:
+    """The factor from ``units`` to m/s^2: 1, or standard gravity (``acbb_sim.dataset.recordings.G``)."""
+    from acbb_sim.dataset.recordings import G
+
+    return G if units == "g" else 1.0
 
 
 def register(subparsers) -> None:
@@ -74,7 +81,7 @@ def load_recordings(paths, fs_hz, speed_rpm, bearing_spec, signal_key, units) ->
         if fs_hz is None or speed_rpm is None:
             raise ValueError(f"--recording {path.name}: --fs-hz and --speed-rpm are required for a file that is "
                              f"not a CWRU Bearing Data Center file")
-        x = read_signal(path, signal_key, str(path)) * UNITS[units]
+        x = read_signal(path, signal_key, str(path)) * unit_factor(units)
         check_level(x, str(path))
         recs.append(Recording(path.stem, None, float(fs_hz), float(speed_rpm), bearing, x, None,
                               {"path": str(path), "sha256": file_sha256(path)}))
@@ -87,7 +94,7 @@ def _cmd_diagnose(args) -> int:
     if args.manifest is not None:
         from acbb_sim.dataset.recordings import load_manifest
 
-        recs = load_manifest(args.manifest, UNITS[args.units], real_dir=args.real_dir, labelled=False)
+        recs = load_manifest(args.manifest, unit_factor(args.units), real_dir=args.real_dir, labelled=False)
     else:
         recs = load_recordings(args.recording, args.fs_hz, args.speed_rpm, args.bearing, args.signal_key, args.units)
     model = args.model[0] if len(args.model) == 1 else args.model
