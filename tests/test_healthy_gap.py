@@ -73,3 +73,24 @@ def test_summary_line_gives_the_percentiles(load_script):
     stats = np.tile(np.arange(1.0, 11.0)[:, None], (1, len(gap.STAT_NAMES)))  # 1..10 in every column
     line = gap.summary_line("x", stats)
     assert line.split()[1] == "10" and "  1.90   5.50   9.10" in line
+
+
+def test_main_prints_each_set_and_draws_its_floor_from_one_pass(load_script, tmp_path, capsys):
+    """``--plot``: the printed statistics are those without it, and the figure is written."""
+    from acbb_sim.dataset.generate import generate
+    from acbb_sim.dataset.grid import load_grid
+
+    grid = tmp_path / "g.yaml"
+    grid.write_text("schema_version: 1\ndataset_id: gap\nseed: 5\nbearing: skf6205\nmodel: original\n"
+                    "signal: {fs_hz: 12000, duration_s: 0.4}\n"
+                    "grid: {speed_rpm: [1797], radial_load_n: [300], axial_load_n: [0], fault: [healthy, ball],"
+                    " defect_length_mm: [0.356]}\nsamples_per_condition: 4\nnoise: {snr_db: 10, rms_m_s2: 1.0}\n"
+                    "splits: {fractions: {train: 0.5, validation: 0.25, test: 0.25}}\n")
+    generate(load_grid(grid), tmp_path / "ds", n_jobs=1, progress=False)
+    gap = load_script("experiments/healthy_gap")
+    args = ["--data", str(tmp_path / "ds"), "--split", "train"]
+    assert gap.main(args) == 0
+    plain = capsys.readouterr().out
+    assert gap.main([*args, "--plot", str(tmp_path / "floor.png")]) == 0
+    drawn = capsys.readouterr().out
+    assert drawn.startswith(plain) and "wrote" in drawn and (tmp_path / "floor.png").stat().st_size > 0

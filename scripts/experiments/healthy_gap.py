@@ -46,25 +46,18 @@ SLOPE_LOW, SLOPE_HIGH = (0.6, 12.0), (16.0, 32.0)  # slope_db: the two order ran
 REAL_DIR = Path(__file__).resolve().parents[3] / "shared" / "realdata"
 
 
-def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders: np.ndarray) -> np.ndarray:
-    """The statistics of ``STAT_NAMES`` per window.
-
-    Parameters
-    ----------
-    windows : (B, n) float [any unit]
-    fs_hz : float [Hz];  speed_rpm : float [rev/min]
-    fault_orders : (k,) float, the fault lines' orders [-]
-
-    Returns
-    -------
-    (B, 6) float64
-    """
-    from acbb_sim.physics.spectra import kurtosis
+def _ses(windows: np.ndarray, fs_hz: float, speed_rpm: float) -> tuple[np.ndarray, np.ndarray]:
+    """The order axis (N_ORDERS,) and the windows' envelope-order spectra (B, N_ORDERS), normalised to unit sum."""
     from training.features import envelope_order, order_axis
 
-    orders = order_axis(MAX_ORDER, N_ORDERS)
     ses = envelope_order(windows, np.full(len(windows), fs_hz), np.full(len(windows), speed_rpm), MAX_ORDER,
                          N_ORDERS, BAND, normalise="unit_sum", min_order=0.0)
+    return order_axis(MAX_ORDER, N_ORDERS), ses
+
+
+def _stats(orders: np.ndarray, ses: np.ndarray, windows: np.ndarray, fault_orders) -> np.ndarray:
+    from acbb_sim.physics.spectra import kurtosis
+
     keep = (orders >= 0.5) & (orders <= 20.0)
     o, s = orders[keep], ses[:, keep]
     med = np.median(s, axis=1, keepdims=True)
@@ -79,7 +72,31 @@ def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orde
                             near_fault[top5].mean(axis=1), kurtosis(windows), slope])
 
 
+def window_stats(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders: np.ndarray) -> np.ndarray:
+    """The statistics of ``STAT_NAMES`` per window.
+
+    Parameters
+    ----------
+    windows : (B, n) float [any unit]
+    fs_hz : float [Hz];  speed_rpm : float [rev/min]
+    fault_orders : (k,) float, the fault lines' orders [-]
+
+    Returns
+    -------
+    (B, 6) float64
+    """
+    orders, ses = _ses(windows, fs_hz, speed_rpm)
+    return _stats(orders, ses, windows, fault_orders)
+
+
 PROFILE_EDGES = np.arange(0.5, MAX_ORDER + 0.5, 1.0)  # floor_profile: bands of one order, 0.5-1.5, ..., 30.5-31.5
+
+
+def _profile(orders: np.ndarray, ses: np.ndarray) -> np.ndarray:
+    high = np.median(ses[:, (orders >= SLOPE_HIGH[0]) & (orders < SLOPE_HIGH[1])], axis=1)
+    bands = [np.median(ses[:, (orders >= a) & (orders < b)], axis=1) for a, b in zip(PROFILE_EDGES[:-1],
+                                                                                  PROFILE_EDGES[1:], strict=True)]
+    return 10 * np.log10(np.maximum(np.stack(bands, axis=1), 1e-30) / np.maximum(high, 1e-30)[:, None])
 
 
 def floor_profile(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders=None) -> np.ndarray:
@@ -87,15 +104,13 @@ def floor_profile(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_ord
     envelope-order spectrum over the median bin between ``SLOPE_HIGH`` orders, in dB, shape (B, len(PROFILE_EDGES) -
     1). A band's median stands for its floor, not its lines (a five-turn window has 5 bins an order, a line 1-2 of
     them); ``fault_orders`` is not used (the signature of ``window_stats``)."""
-    from training.features import envelope_order, order_axis
+    return _profile(*_ses(windows, fs_hz, speed_rpm))
 
-    orders = order_axis(MAX_ORDER, N_ORDERS)
-    ses = envelope_order(windows, np.full(len(windows), fs_hz), np.full(len(windows), speed_rpm), MAX_ORDER,
-                         N_ORDERS, BAND, normalise="unit_sum", min_order=0.0)
-    high = np.median(ses[:, (orders >= SLOPE_HIGH[0]) & (orders < SLOPE_HIGH[1])], axis=1)
-    bands = [np.median(ses[:, (orders >= a) & (orders < b)], axis=1) for a, b in zip(PROFILE_EDGES[:-1],
-                                                                                  PROFILE_EDGES[1:], strict=True)]
-    return 10 * np.log10(np.maximum(np.stack(bands, axis=1), 1e-30) / np.maximum(high, 1e-30)[:, None])
+
+def stats_and_profile(windows: np.ndarray, fs_hz: float, speed_rpm: float, fault_orders) -> np.ndarray:
+    """``window_stats`` and ``floor_profile`` side by side, (B, 6 + bands), from one spectrum per window."""
+    orders, ses = _ses(windows, fs_hz, speed_rpm)
+    return np.hstack([_stats(orders, ses, windows, fault_orders), _profile(orders, ses)])
 
 
 def plot_profiles(profiles: dict, path, label: str) -> None:
@@ -194,18 +209,16 @@ def main(argv=None) -> int:
     if not args.data and not args.real:
         p.error("give at least one --data or --real")
     print(f"{args.label + ' windows of':44s} {'n':>6s}  " + "  ".join(f"{s + ' p10/50/90':>20s}" for s in STAT_NAMES))
-    for d in args.data:
-        print(summary_line(f"synthetic {d}", synthetic_healthy(d, args.split, real_dir=args.real_dir,
-                                                               label=args.label)))
-    for spec in args.real:
-        print(summary_line(f"real {spec.split('/')[-1]}", real_healthy(spec, real_dir=args.real_dir,
-                                                                        label=args.label)))
+    measure = stats_and_profile if args.plot else window_stats  # one read and one spectrum per window either way
+    k = len(STAT_NAMES)
+    found = {f"synthetic {d}": synthetic_healthy(d, args.split, real_dir=args.real_dir, label=args.label,
+                                                 measure=measure) for d in args.data}
+    found |= {f"real {spec.split('/')[-1]}": real_healthy(spec, real_dir=args.real_dir, label=args.label,
+                                                          measure=measure) for spec in args.real}
+    for name, values in found.items():
+        print(summary_line(name, values[:, :k]))
     if args.plot:
-        profiles = {f"synthetic {Path(d).parent.name}/{Path(d).name}": synthetic_healthy(
-            d, args.split, real_dir=args.real_dir, label=args.label, measure=floor_profile) for d in args.data}
-        profiles |= {f"real {spec.split('/')[-1]}": real_healthy(spec, real_dir=args.real_dir, label=args.label,
-                                                                  measure=floor_profile) for spec in args.real}
-        plot_profiles(profiles, args.plot, args.label)
+        plot_profiles({name: values[:, k:] for name, values in found.items()}, args.plot, args.label)
         print(f"wrote {args.plot}")
     return 0
 
