@@ -202,3 +202,31 @@ def test_units_g_reads_the_signal_times_standard_gravity():
         (a,) = load_recordings([str(Path(d) / "in_g.npy")], 12000, 1797, "skf6205", None, "g")
         (b,) = load_recordings([str(Path(d) / "in_ms2.npy")], 12000, 1797, "skf6205", None, "m/s2")
     np.testing.assert_allclose(a.signal, b.signal, rtol=1e-12)
+
+
+def test_the_figure_keeps_the_envelope_spectrum_up_to_four_bpfi_not_the_recording(tiny_model, tmp_path, monkeypatch):
+    """``figure_spectrum``: a 3 kHz carrier modulated at BPFO peaks at BPFO, normalised to 1, within (0, 4 x BPFI];
+    ``diagnose`` hands the figure that spectrum, not the resampled recording (which it does not keep)."""
+    import training.diagnose as dg
+    from acbb_sim.cli.diagnose import load_recordings
+
+    fs, n = 12000, 48000
+    path = tmp_path / "am.npy"
+    probe = load_recordings([str(_recordings(tmp_path / "probe", [n])[0])], fs, 1797, "skf6205", None, "m/s2")[0]
+    bpfo = probe.frequencies_hz["bpfo"]
+    t = np.arange(n) / fs
+    sig = (1 + 0.8 * np.cos(2 * np.pi * bpfo * t)) * np.sin(2 * np.pi * 3000 * t)
+    np.save(path, sig + 0.01 * np.random.default_rng(0).normal(size=n))
+    rec = load_recordings([str(path)], fs, 1797, "skf6205", None, "m/s2")[0]
+    f, ses = dg.figure_spectrum(rec)
+    assert f.shape == ses.shape and f.min() > 0 and f.max() <= 4 * rec.frequencies_hz["bpfi"]
+    assert ses.max() == pytest.approx(1.0)
+    assert abs(f[ses.argmax()] - bpfo) <= 2 * fs / n  # within two bins of the modulation
+    assert len(f) < n / 10
+
+    seen = []
+    monkeypatch.setattr(dg, "diagnosis_figure", lambda spectrum, *a, **k: seen.append(spectrum))
+    dg.diagnose(tiny_model, [rec], tmp_path / "diag")
+    (f2, ses2), = seen
+    np.testing.assert_array_equal(f2, f)
+    np.testing.assert_array_equal(ses2, ses)

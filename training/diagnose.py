@@ -106,8 +106,8 @@ def diagnose(model_path, recordings: list[Recording], out_dir=None, *, healthy_p
             "warnings": recording_warnings(rec.bearing, rec.speed_rpm, ckpt.get("train_machine"))})
         rows += [[name, i, labels[pred[i]], *(f"{p:.6f}" for p in prob[i]), f"{size[i]:.4f}"]
                  for i in range(len(pred))]
-        if out_dir is not None:
-            figures.append((at, prob, results[-1], f"diagnosis_{name}.png"))
+        if out_dir is not None:  # the figure's spectrum only: the resampled recording is not kept
+            figures.append((figure_spectrum(at), prob, results[-1], f"diagnosis_{name}.png"))
     if out_dir is not None:
         with folder_lock(out_dir, "--out"):  # one writer per folder
             _write(Path(out_dir), overwrite, model_path, labels, results, rows, figures)
@@ -120,8 +120,8 @@ def _write(out: Path, overwrite: bool, model_path, labels: list[str], results: l
     call wrote is removed (and the folder, where this call created it)."""
     created = open_run_folder(out, "--out", overwrite, inputs=_paths(model_path))
     try:
-        for at, prob, result, name in figures:
-            diagnosis_figure(at, prob, labels, result, out / name)
+        for spectrum, prob, result, name in figures:
+            diagnosis_figure(spectrum, prob, labels, result, out / name)
         write_json(out / DIAGNOSIS_FILE, {"model": [str(p) for p in _paths(model_path)], "labels": labels,
                                           "recordings": results})
         tmp = out / f".{WINDOWS_FILE}.tmp"
@@ -135,34 +135,51 @@ def _write(out: Path, overwrite: bool, model_path, labels: list[str], results: l
         raise
 
 
-def diagnosis_figure(rec: Recording, prob: np.ndarray, labels: list[str], result: dict, path) -> None:
-    """One recording's figure: its squared envelope spectrum with the first three harmonics of BPFO, BPFI and 2xBSF
-    marked (demodulated in the envelope baseline's band, ``training.baseline.default_band``), and below it each
-    window's class probabilities in the order of the windows, with the decision in the title.
+def figure_spectrum(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
+    """The part of a recording ``diagnosis_figure`` draws: its squared envelope spectrum, demodulated in the envelope
+    baseline's band (``training.baseline.default_band``), up to 4 x BPFI, normalised to its peak.
 
     Parameters
     ----------
-    rec : the recording at the model's rate;  prob : (B, n_classes) its windows' probabilities
-    labels : the classes;  result : its entry of ``diagnose``;  path : the PNG to write
-    """
-    from matplotlib.figure import Figure  # not pyplot: the caller's backend stays as it is
+    rec : the recording at the model's rate
 
+    Returns
+    -------
+    f : (K,) frequencies [Hz], 0 < f <= 4 x BPFI;  ses : (K,) the squared envelope spectrum over its maximum [-]
+    """
     from acbb_sim.physics.spectra import squared_envelope_spectrum
 
     from .baseline import default_band
 
+    f, ses = squared_envelope_spectrum(rec.signal - rec.signal.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
+    keep = (f > 0) & (f <= 4 * rec.frequencies_hz["bpfi"])
+    return f[keep], ses[keep] / ses[keep].max()
+
+
+def diagnosis_figure(spectrum: tuple[np.ndarray, np.ndarray], prob: np.ndarray, labels: list[str], result: dict,
+                     path) -> None:
+    """One recording's figure: its squared envelope spectrum with the first three harmonics of BPFO, BPFI and 2xBSF
+    marked, and below it each window's class probabilities in the order of the windows, with the decision in the
+    title.
+
+    Parameters
+    ----------
+    spectrum : ``figure_spectrum`` of the recording;  prob : (B, n_classes) its windows' probabilities
+    labels : the classes;  result : its entry of ``diagnose`` (``frequencies_hz``, ``speed_rpm`` and the decision)
+    path : the PNG to write
+    """
+    from matplotlib.figure import Figure  # not pyplot: the caller's backend stays as it is
+
     fig = Figure(figsize=(9, 6.6))
     ax = fig.subplots(2, 1)
-    fr = rec.frequencies_hz
-    f, ses = squared_envelope_spectrum(rec.signal - rec.signal.mean(), rec.fs_hz, band=default_band(rec.fs_hz))
-    keep = (f > 0) & (f <= 4 * fr["bpfi"])
-    ax[0].plot(f[keep], ses[keep] / ses[keep].max(), lw=0.7, color="k")
-    mark_fault_lines(ax[0], fr)
+    f, ses = spectrum
+    ax[0].plot(f, ses, lw=0.7, color="k")
+    mark_fault_lines(ax[0], result["frequencies_hz"])
     ax[0].set_xlabel("frequency [Hz]")
     ax[0].set_ylabel("normalised squared envelope [-]")
     ax[0].legend(loc="upper right", frameon=False)
     ax[0].set_title(f"{result['recording']}: {result['decision']} ({result['decision_share']:.0%} of "
-                    f"{result['n_windows']} windows) at {rec.speed_rpm:g} rpm")
+                    f"{result['n_windows']} windows) at {result['speed_rpm']:g} rpm")
     colours = {"healthy": "tab:blue", "outer_race": "tab:red", "inner_race": "tab:green", "ball": "tab:purple"}
     for k, lab in enumerate(labels):
         ax[1].plot(np.arange(len(prob)), prob[:, k], marker=".", lw=0.8, color=colours.get(lab), label=lab)
