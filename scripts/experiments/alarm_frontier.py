@@ -143,12 +143,12 @@ def frontier_figure(recipes: dict[str, list[dict]], path, total_windows: int) ->
     fig = Figure(figsize=(9, 6.2))
     ax = fig.subplots()
     names = list(recipes)
-    cmap = matplotlib.colormaps["tab20"]
+    colours = [c for i, c in enumerate(matplotlib.colormaps["tab20"].colors) if i not in (14, 15)]  # no greys
     for k, name in enumerate(names):
         pts = recipes[name]
         x = [p["alarms_total"] for p in pts]
         y = [p["mean"] for p in pts]
-        col = "k" if k == 0 else cmap(k % 20)
+        col = "k" if k == 0 else colours[(k - 1) % len(colours)]
         ax.scatter(x, y, s=14, color=col, alpha=0.5)
         mx, my = sum(x) / len(x), sum(y) / len(y)
         ax.scatter([mx], [my], s=70, color=col, marker="D" if k == 0 else "o", edgecolor="k", lw=0.6,
@@ -158,6 +158,7 @@ def frontier_figure(recipes: dict[str, list[dict]], path, total_windows: int) ->
             ax.axvline(mx, color="k", ls="--", lw=0.7)
     ax.set_xlabel(f"healthy windows called faulty, summed over the sets with healthy windows (of {total_windows})")
     ax.set_ylabel("mean balanced accuracy over the five development sets")
+    ax.xaxis.get_major_locator().set_params(integer=True)
     ax.set_xlim(left=-0.5)
     ax.legend(loc="lower right", fontsize=8, frameon=False)
     ax.set_title(f"Each recipe's five-set mean against its false alarms (dashed: {names[0]}, over its seeds)",
