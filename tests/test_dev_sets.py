@@ -93,3 +93,28 @@ def test_dev_sets_targets_table_marks_each_figure_met_or_short(load_script, tmp_
     assert f"| {ceiling} | - |" in capsys.readouterr().out
     with pytest.raises(SystemExit):
         dev.main(["--targets", str(tmp_path / "missing.json")])
+
+
+def test_rescoring_under_another_decision_keeps_the_default_reports(load_script, tmp_path, monkeypatch):
+    """--rescore --healthy-prior P (or --uncalibrated) writes its reports beside the run's default ones, named by the
+    decision, so the default reports (and the figures read from them) stay as they were."""
+    import training.benchmark
+
+    dev = load_script("experiments/dev_sets")
+    (tmp_path / "summary-run-x.json").write_text(json.dumps({"synthetic_test_accuracy": 0.9}))
+    seen = []
+
+    def fake_benchmark(model, spec, report, **kw):
+        seen.append((report.name, kw["healthy_prior"], kw["calibrated"]))
+        return {"accuracy": 0.5, "macro_f1": 0.5, "baseline_envelope_accuracy": 0.4, "n_windows": 10,
+                "n_recordings": 2, "per_class_recall": {"outer_race": 0.5, "inner_race": 0.5}}
+
+    monkeypatch.setattr(training.benchmark, "benchmark", fake_benchmark)
+    spec = "manifest:datasets/real/mfpt_manifest.csv"
+    s = dev.rescore(tmp_path, "run-x", [spec], 0.5)
+    assert seen[-1] == ("report-1-mfpt_manifest-run-x", 0.5, True)
+    assert s["rows"][0]["report"].endswith("report-1-mfpt_manifest-run-x") and s["synthetic_test_accuracy"] == 0.9
+    dev.rescore(tmp_path, "run-x", [spec], 0.6, decision_tag="-prior-0.6")
+    assert seen[-1] == ("report-1-mfpt_manifest-run-x-prior-0.6", 0.6, True)
+    dev.rescore(tmp_path, "run-x", [spec], 0.5, calibrated=False, decision_tag="-uncalibrated")
+    assert seen[-1] == ("report-1-mfpt_manifest-run-x-uncalibrated", 0.5, False)

@@ -69,10 +69,12 @@ def merge_record(old: dict, new: dict) -> dict:
 
 
 def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | None, calibrated: bool = True,
-            real_dir=None) -> dict:
-    """Benchmark the trained run ``out/run_name`` on ``specs`` again, into the report folders ``acbb sim2real``
-    uses, under the decision prior ``healthy_prior``; returns what ``sim2real`` returns (rows, seconds, synthetic
-    test accuracy from its summary); ``real_dir`` is the manifests' real-data root."""
+            real_dir=None, decision_tag: str = "") -> dict:
+    """Benchmark the trained run ``out/run_name`` on ``specs`` again, under the decision prior ``healthy_prior``;
+    returns what ``sim2real`` returns (rows, seconds, synthetic test accuracy from its summary); ``real_dir`` is the
+    manifests' real-data root. The reports go to the folders ``acbb sim2real`` uses, with ``decision_tag`` appended
+    (``-prior-P``, ``-uncalibrated``: a decision other than the default), so that scoring a run under another
+    decision never replaces the reports of its default one."""
     from acbb_sim.cli.workflow import _row, real_set_name
     from training.benchmark import benchmark
 
@@ -81,7 +83,7 @@ def rescore(out: Path, run_name: str, specs: list[str], healthy_prior: float | N
     t0 = time.perf_counter()
     rows = []
     for k, spec in enumerate(specs, start=1):
-        report = out / f"report-{k}-{real_set_name(spec)}{tag}"
+        report = out / f"report-{k}-{real_set_name(spec)}{tag}{decision_tag}"
         rows.append(_row(k, spec, report, benchmark(out / run_name, spec, report, overwrite=True,
                                                     healthy_prior=healthy_prior, calibrated=calibrated,
                                                     real_dir=real_dir)))
@@ -216,7 +218,8 @@ def main(argv=None) -> int:
                    help="take each workflow's grid from this folder (same file names) instead of datasets/: a "
                         "realism choice tried before it becomes the profile's")
     p.add_argument("--rescore", action="store_true",
-                   help="benchmark the runs already in OUT again (the current scoring), without training")
+                   help="benchmark the runs already in OUT again (the current scoring), without training; under "
+                        "another decision (--healthy-prior, --uncalibrated) into report folders named by it")
     p.add_argument("--healthy-prior", type=healthy_prior, default=HEALTHY_PRIOR_DEFAULT, metavar="P",
                    help="the benchmarks' prior of a healthy bearing, or none (the training prior) [the default of "
                         "acbb benchmark]; another than the default is part of the recipe's name")
@@ -244,6 +247,9 @@ def main(argv=None) -> int:
     recipe = args.set + ([f"grid-dir={args.grid_dir}"] if args.grid_dir else []) \
         + ([f"healthy-prior={prior}"] if prior != HEALTHY_PRIOR_DEFAULT else []) \
         + (["uncalibrated"] if args.uncalibrated else [])
+    # a decision other than the default names the summary and the rescored reports (never the default's)
+    prior_tag = ("" if prior == HEALTHY_PRIOR_DEFAULT else f"-prior-{prior}") + ("-uncalibrated" if args.uncalibrated
+                                                                                  else "")
     real = Path(args.real_dir)
     overrides = dict(key_value(s) for s in args.set)
     rows, seconds = [], {}
@@ -260,7 +266,8 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         run_name = "run" + (f"-{args.tag}" if args.tag else "")
         if args.rescore:
-            s = rescore(out, run_name, [spec for _, spec in present], prior, not args.uncalibrated, real_dir=real)
+            s = rescore(out, run_name, [spec for _, spec in present], prior, not args.uncalibrated, real_dir=real,
+                        decision_tag=prior_tag)
         else:
             grid_path = Path(args.grid_dir) / Path(grid).name if args.grid_dir else ROOT / grid
             s = sim2real(grid_path, [spec for _, spec in present], out, n_seeds=args.seeds, overrides=overrides,
@@ -277,8 +284,6 @@ def main(argv=None) -> int:
                              "per_class_recall": lc.get("per_class_recall"),
                              "baseline_envelope_accuracy": lc.get("baseline_envelope_accuracy"),
                              "n_windows": lc.get("n_windows")})
-    prior_tag = ("" if prior == HEALTHY_PRIOR_DEFAULT else f"-prior-{prior}") + ("-uncalibrated" if args.uncalibrated
-                                                                                  else "")
     out = Path(args.out) / f"dev_sets{'-' + args.tag if args.tag else ''}{prior_tag}.json"
     record = {"set": recipe, "seeds": args.seeds, "rows": rows, "seconds": seconds}
     if out.is_file():  # a run of the other workflow (--only) with the same tag and recipe: its rows are kept
