@@ -242,9 +242,9 @@ class TrainConfig:
         help="augmentation: bound of the log-amplitude std of a broadband random amplitude modulation of each "
              "training row, drawn from U(0, bound) once per row, band-limited to 12 shaft orders "
              "(training.data.broad_modulation): a measured machine's envelope floor slopes down over its first dozen "
-             "orders in every class, a simulated one is flat; 0: none (measured 2026-12-25: 0.25 and 0.5 leave no "
-             "false alarm on any set, but call CWRU ball faults healthy, five-set mean -0.019 over three seeds and "
-             "-0.041 over two: docs/experiments.md)")
+             "orders in every class, a simulated one is flat; 0: none (measured 2026-12-25: 0.25 and 0.5 call one "
+             "healthy window of 675 faulty over five seeds and none over two, but CWRU ball faults healthy, five-set "
+             "mean -0.016 and -0.041: docs/experiments.md)")
     broad_am_band: str = key(
         "measured", choices=("measured", "below_lines"),
         help="broad_am's bandwidth: measured, 12 shaft orders (where the measured healthy floors slope); below_lines, "
