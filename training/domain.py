@@ -21,11 +21,12 @@ FAULT_ORDERS = ("bpfo", "bpfi", "two_bsf")  # the lines the classes are told apa
 
 
 def _orders(bearing) -> dict:
-    """The fault lines' orders of a bearing [-] (kinematic, at the free contact angle): {bpfo, bpfi, two_bsf}."""
-    from acbb_sim.physics.kinematics import kinematic_frequencies
+    """The fault lines' orders of a bearing [-] (kinematic, at the free contact angle): {bpfo, bpfi, two_bsf}, the
+    first harmonics of ``acbb_sim.dataset.sampling.fault_line_orders`` (the lines the floor's interference clears)."""
+    from acbb_sim.dataset.sampling import fault_line_orders
 
-    f = kinematic_frequencies(bearing, 1000.0)  # any speed: the orders are the geometry's
-    return {k: float(f[k] / f["shaft"]) for k in FAULT_ORDERS}
+    first = fault_line_orders(bearing, 1000.0, n_harmonics=1)  # any speed: the orders are the geometry's
+    return {k: float(v) for k, v in zip(FAULT_ORDERS, first, strict=True)}
 
 
 def trained_machine(info: dict) -> dict | None:
